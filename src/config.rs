@@ -1,0 +1,733 @@
+//! Configuration files (TOML) → library types, with errors that name the file, the key and the
+//! allowed range.
+//!
+//! A general system is described by its matrices:
+//!
+//! ```toml
+//! [system]
+//! mass = [[1.0]]              # inline rows, or a path to a whitespace-separated text file
+//! stiffness = [[1.0]]         # (what Octave's `save -ascii` writes), relative to this file
+//! damping = [[0.05]]          # optional viscous matrix C, or instead:
+//! # modal_damping = 0.01      # one ratio for every mode, or a list, one per mode
+//!
+//! [[force]]                   # amplitude·cos(harmonic·Ω·t + phase) on one DOF (0-based)
+//! dof = 0
+//! amplitude = 0.18
+//!
+//! [[nonlinear]]               # f = coefficient·q³ on q = Σ weights·x[dofs]
+//! kind = "cubic"
+//! dofs = [0]
+//! coefficient = 0.1
+//!
+//! [[output]]
+//! name = "q"
+//! dof = 0
+//!
+//! [harmonic_balance]
+//! harmonics = 7
+//! time_samples = 29
+//!
+//! [continuation]
+//! omega_start = 0.5
+//! omega_end = 1.6
+//! ```
+//!
+//! Nonlinear kinds and their keys: `cubic` (`coefficient`, N/m³: f = k q³), `polynomial`
+//! (`coefficients = [c1, c2, …]`: f = Σ c_p q^p), `viscous` (`coefficient`, N·s/m: f = c q̇),
+//! `cubic_damper` (`coefficient`, N·s³/m³: f = c q̇³) and `stop` (`stiffness` N/m, `gap` m ≥ 0,
+//! optional `side = "both" | "positive" | "negative"`: f = k(q ∓ gap) beyond the gap).
+//! `dofs = [i]` acts on `x_i` (weights default `[1]`); `dofs = [i, j]` on `x_i − x_j`
+//! (weights default `[1, −1]`); any number of DOFs with explicit `weights` is allowed.
+
+use crate::continuation::ContinuationSettings;
+use crate::hb::HbSettings;
+use crate::modal::ModeSelection;
+use crate::model::{Model, Output};
+use crate::nonlinear::{NonlinearElement, NonlinearKind, StopSide};
+use crate::receptance::{HarmonicLoad, ReceptanceMethod};
+use crate::system::{Damping, LinearSystem, ModalDamping, SparseVector, SystemError};
+use faer::Mat;
+use num_complex::Complex64;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// An error in a configuration, naming the file and the key.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigError {
+    /// The file the error is in.
+    pub file: String,
+    /// The offending key, dotted (`continuation.omega_end`, `nonlinear[1].dofs`); empty when
+    /// the error concerns the whole file.
+    pub key: String,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl std::fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.key.is_empty() {
+            write!(f, "{}: {}", self.file, self.message)
+        } else {
+            write!(f, "{}: key `{}`: {}", self.file, self.key, self.message)
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+/// A matrix given inline (rows) or as a path to a text file.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum MatrixSpec {
+    Rows(Vec<Vec<f64>>),
+    File(String),
+}
+
+impl<'de> Deserialize<'de> for MatrixSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let v = toml::Value::deserialize(d)?;
+        let expected = "expected an array of rows of numbers, such as [[1.0, 0.0], [0.0, 1.0]], or \
+                        the path of a whitespace-separated text file";
+        match v {
+            toml::Value::String(s) => Ok(MatrixSpec::File(s)),
+            toml::Value::Array(rows) => {
+                let mut out = Vec::with_capacity(rows.len());
+                for (i, row) in rows.iter().enumerate() {
+                    let toml::Value::Array(row) = row else {
+                        return Err(D::Error::custom(format!("row {i} is not an array; {expected}")));
+                    };
+                    let mut r = Vec::with_capacity(row.len());
+                    for (j, x) in row.iter().enumerate() {
+                        r.push(match x {
+                            toml::Value::Float(f) => *f,
+                            toml::Value::Integer(k) => *k as f64,
+                            _ => {
+                                return Err(D::Error::custom(format!(
+                                    "entry ({i},{j}) is not a number; {expected}"
+                                )))
+                            }
+                        });
+                    }
+                    out.push(r);
+                }
+                Ok(MatrixSpec::Rows(out))
+            }
+            _ => Err(D::Error::custom(expected)),
+        }
+    }
+}
+
+/// One damping ratio for all modes, or one per mode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum RatioSpec {
+    Uniform(f64),
+    PerMode(Vec<f64>),
+}
+
+/// `[system]`: the linear structure as matrices.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SystemSection {
+    pub mass: MatrixSpec,
+    pub stiffness: MatrixSpec,
+    pub damping: Option<MatrixSpec>,
+    pub modal_damping: Option<RatioSpec>,
+}
+
+/// `[modal]`: mode selection and receptance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModalSection {
+    /// Number of retained modes (default: every mode).
+    pub modes: Option<i64>,
+    /// Alternatively, keep modes up to this frequency (rad/s).
+    pub cutoff: Option<f64>,
+    /// Static residual flexibility of the truncated modes. Default true.
+    pub residual_correction: bool,
+    /// "auto" (default), "modal" or "direct".
+    pub receptance: ReceptanceMethod,
+}
+
+impl Default for ModalSection {
+    fn default() -> Self {
+        Self {
+            modes: None,
+            cutoff: None,
+            residual_correction: true,
+            receptance: ReceptanceMethod::Auto,
+        }
+    }
+}
+
+fn one() -> i64 {
+    1
+}
+
+/// `[[force]]`: `amplitude·cos(harmonic·Ω·t + phase)` on one DOF.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForceSection {
+    pub dof: i64,
+    pub amplitude: f64,
+    #[serde(default = "one")]
+    pub harmonic: i64,
+    #[serde(default)]
+    pub phase: f64,
+    pub name: Option<String>,
+}
+
+/// `[[nonlinear]]`: one element. Which coefficient keys apply depends on `kind`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NonlinearSection {
+    pub kind: String,
+    pub dofs: Vec<i64>,
+    pub weights: Option<Vec<f64>>,
+    pub name: Option<String>,
+    pub coefficient: Option<f64>,
+    pub coefficients: Option<Vec<f64>>,
+    pub stiffness: Option<f64>,
+    pub gap: Option<f64>,
+    pub side: Option<StopSide>,
+}
+
+/// `[[output]]`: a named output coordinate, one DOF or a weighted combination.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    pub name: String,
+    pub dof: Option<i64>,
+    pub dofs: Option<Vec<i64>>,
+    pub weights: Option<Vec<f64>>,
+}
+
+fn default_harmonics() -> i64 {
+    5
+}
+
+/// `[harmonic_balance]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HbSection {
+    /// Harmonics H (default 5).
+    #[serde(default = "default_harmonics")]
+    pub harmonics: i64,
+    /// AFT samples per period (default: exact for the elements' polynomial degree).
+    pub time_samples: Option<i64>,
+}
+
+impl Default for HbSection {
+    fn default() -> Self {
+        Self {
+            harmonics: default_harmonics(),
+            time_samples: None,
+        }
+    }
+}
+
+/// A general-system configuration file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SystemFile {
+    pub system: SystemSection,
+    #[serde(default)]
+    pub modal: ModalSection,
+    #[serde(default)]
+    pub force: Vec<ForceSection>,
+    #[serde(default)]
+    pub nonlinear: Vec<NonlinearSection>,
+    #[serde(default)]
+    pub output: Vec<OutputSection>,
+    #[serde(default)]
+    pub harmonic_balance: HbSection,
+    pub continuation: ContinuationSettings,
+}
+
+/// Everything a frequency-response run needs, resolved from a file.
+#[derive(Debug, Clone)]
+pub struct FrcJob {
+    pub model: Model,
+    pub hb: HbSettings,
+    pub continuation: ContinuationSettings,
+    /// The configuration as read, overrides applied (for echoing into the results).
+    pub echo: toml::Table,
+    /// The file it came from.
+    pub source: String,
+}
+
+/// Applies `section.key=value` overrides to a parsed table. `value` is read as a TOML value
+/// (`0.5`, `[1, 2]`, `"text"`, `true`); a bare word that is not valid TOML is taken as a string.
+/// Array-of-table entries are addressed by index: `force.0.amplitude=2`.
+pub fn apply_overrides(table: &mut toml::Table, overrides: &[String], file: &str) -> Result<(), ConfigError> {
+    for ov in overrides {
+        let err = |key: &str, message: String| ConfigError {
+            file: file.to_string(),
+            key: key.to_string(),
+            message,
+        };
+        let Some((path, raw)) = ov.split_once('=') else {
+            return Err(err(ov, "an override must have the form section.key=value".into()));
+        };
+        let path = path.trim();
+        let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
+            Ok(mut t) => t.remove("v").expect("the key was just written"),
+            Err(_) => toml::Value::String(raw.trim().to_string()),
+        };
+        let parts: Vec<&str> = path.split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            return Err(err(path, "empty segment in the key path".into()));
+        }
+        set_in_table(table, &parts, value).map_err(|m| err(path, m))?;
+    }
+    Ok(())
+}
+
+fn set_in_table(t: &mut toml::Table, parts: &[&str], v: toml::Value) -> Result<(), String> {
+    let (first, rest) = parts.split_first().expect("paths are non-empty");
+    if rest.is_empty() {
+        t.insert(first.to_string(), v);
+        return Ok(());
+    }
+    let entry = t
+        .entry(first.to_string())
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    set_in_value(entry, rest, v, first)
+}
+
+fn set_in_value(cur: &mut toml::Value, parts: &[&str], v: toml::Value, parent: &str) -> Result<(), String> {
+    match cur {
+        toml::Value::Table(t) => set_in_table(t, parts, v),
+        toml::Value::Array(a) => {
+            let idx: usize = parts[0]
+                .parse()
+                .map_err(|_| format!("`{}` must be an index into the array `{parent}`", parts[0]))?;
+            let len = a.len();
+            let slot = a
+                .get_mut(idx)
+                .ok_or_else(|| format!("index {idx} is out of range: `{parent}` has {len} entries"))?;
+            if parts.len() == 1 {
+                *slot = v;
+                Ok(())
+            } else {
+                set_in_value(slot, &parts[1..], v, parts[0])
+            }
+        }
+        _ => Err(format!("`{parent}` is a value, not a table")),
+    }
+}
+
+/// Reads a TOML file into a table and applies the overrides.
+pub fn load_table(path: &Path, overrides: &[String]) -> Result<(toml::Table, String), ConfigError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+        file: file.clone(),
+        key: String::new(),
+        message: format!("cannot read the file: {e}"),
+    })?;
+    parse_table(&text, &file, overrides)
+}
+
+/// Parses TOML text into a table and applies the overrides.
+pub fn parse_table(text: &str, file: &str, overrides: &[String]) -> Result<(toml::Table, String), ConfigError> {
+    let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError {
+        file: file.to_string(),
+        key: String::new(),
+        message: format!("invalid TOML: {}", e.to_string().trim_end()),
+    })?;
+    apply_overrides(&mut table, overrides, file)?;
+    Ok((table, text.to_string()))
+}
+
+/// Deserialises a typed section set from a table; on error the message keeps the key that
+/// serde names. When there are no overrides the original text is used, so the message also
+/// points at the line.
+pub fn typed<T: serde::de::DeserializeOwned>(table: &toml::Table, text: &str, file: &str, overridden: bool) -> Result<T, ConfigError> {
+    let res = if overridden {
+        toml::Value::Table(table.clone())
+            .try_into::<T>()
+            .map_err(|e| e.to_string())
+    } else {
+        toml::from_str::<T>(text).map_err(|e| e.to_string())
+    };
+    res.map_err(|m| ConfigError {
+        file: file.to_string(),
+        key: String::new(),
+        message: m.trim_end().to_string(),
+    })
+}
+
+/// Reads a whitespace-separated matrix file (one row per line; `#` and `%` start comments).
+pub fn read_matrix_file(path: &Path) -> Result<Vec<Vec<f64>>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read matrix file {}: {e}", path.display()))?;
+    let mut rows = Vec::new();
+    for (ln, line) in text.lines().enumerate() {
+        let line = line.split(['#', '%']).next().unwrap_or("");
+        if line.trim().is_empty() {
+            continue;
+        }
+        let mut row = Vec::new();
+        for tok in line.split(|c: char| c.is_whitespace() || c == ',').filter(|t| !t.is_empty()) {
+            let v: f64 = tok
+                .parse()
+                .map_err(|_| format!("{}: line {}: `{tok}` is not a number", path.display(), ln + 1))?;
+            row.push(v);
+        }
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+fn matrix(spec: &MatrixSpec, base: &Path, file: &str, key: &str) -> Result<Mat<f64>, ConfigError> {
+    let err = |message: String| ConfigError {
+        file: file.to_string(),
+        key: key.to_string(),
+        message,
+    };
+    let rows = match spec {
+        MatrixSpec::Rows(r) => r.clone(),
+        MatrixSpec::File(p) => read_matrix_file(&base.join(p)).map_err(err)?,
+    };
+    if rows.is_empty() {
+        return Err(err("the matrix is empty".into()));
+    }
+    let n = rows.len();
+    for (i, r) in rows.iter().enumerate() {
+        if r.len() != n {
+            return Err(err(format!(
+                "the matrix must be square: it has {n} rows but row {i} has {} entries",
+                r.len()
+            )));
+        }
+    }
+    Ok(Mat::from_fn(n, n, |i, j| rows[i][j]))
+}
+
+fn dof_index(v: i64, n: usize, file: &str, key: &str) -> Result<usize, ConfigError> {
+    if v < 0 || v as usize >= n {
+        return Err(ConfigError {
+            file: file.into(),
+            key: key.into(),
+            message: format!("DOF {v} is out of range: DOFs are numbered from 0 to {} (0-based)", n - 1),
+        });
+    }
+    Ok(v as usize)
+}
+
+fn finite(v: f64, file: &str, key: &str, what: &str) -> Result<f64, ConfigError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(ConfigError {
+            file: file.into(),
+            key: key.into(),
+            message: format!("{what} must be a finite number, got {v}"),
+        })
+    }
+}
+
+fn system_error(e: SystemError, file: &str) -> ConfigError {
+    let key = match &e {
+        SystemError::NotSquare { matrix, .. }
+        | SystemError::SizeMismatch { matrix, .. }
+        | SystemError::NonFinite { matrix, .. }
+        | SystemError::NotSymmetric { matrix, .. } => format!("system.{matrix}"),
+        SystemError::MassNotPositiveDefinite | SystemError::Empty => "system.mass".into(),
+        SystemError::BadDampingRatio { .. } => "system.modal_damping".into(),
+    };
+    ConfigError {
+        file: file.into(),
+        key,
+        message: e.to_string(),
+    }
+}
+
+/// Builds the nonlinear element of one `[[nonlinear]]` entry on a structure with `n` DOFs.
+pub fn nonlinear_element(s: &NonlinearSection, index: usize, n: usize, file: &str) -> Result<NonlinearElement, ConfigError> {
+    let key = |k: &str| format!("nonlinear[{index}].{k}");
+    let err = |k: &str, message: String| ConfigError {
+        file: file.into(),
+        key: key(k),
+        message,
+    };
+    if s.dofs.is_empty() {
+        return Err(err("dofs", "must list at least one DOF".into()));
+    }
+    let dofs: Vec<usize> = s
+        .dofs
+        .iter()
+        .map(|&d| dof_index(d, n, file, &key("dofs")))
+        .collect::<Result<_, _>>()?;
+    let weights = match (&s.weights, dofs.len()) {
+        (Some(w), _) if w.len() != dofs.len() => {
+            return Err(err("weights", format!("has {} entries but dofs has {}", w.len(), dofs.len())))
+        }
+        (Some(w), _) => w.clone(),
+        (None, 1) => vec![1.0],
+        (None, 2) => vec![1.0, -1.0],
+        (None, _) => return Err(err("weights", "must be given when more than two DOFs are listed".into())),
+    };
+    for &w in &weights {
+        finite(w, file, &key("weights"), "each weight")?;
+    }
+    let need = |k: &str, v: Option<f64>| -> Result<f64, ConfigError> {
+        let v = v.ok_or_else(|| err(k, format!("is required for kind = \"{}\"", s.kind)))?;
+        finite(v, file, &key(k), k)
+    };
+    let unused = |names: &[(&str, bool)]| -> Result<(), ConfigError> {
+        for (k, present) in names {
+            if *present {
+                return Err(err(k, format!("is not used by kind = \"{}\"", s.kind)));
+            }
+        }
+        Ok(())
+    };
+    let kind = match s.kind.as_str() {
+        "cubic" | "viscous" | "cubic_damper" => {
+            unused(&[
+                ("coefficients", s.coefficients.is_some()),
+                ("stiffness", s.stiffness.is_some()),
+                ("gap", s.gap.is_some()),
+                ("side", s.side.is_some()),
+            ])?;
+            let c = need("coefficient", s.coefficient)?;
+            match s.kind.as_str() {
+                "cubic" => NonlinearKind::Cubic { coefficient: c },
+                "viscous" => NonlinearKind::ViscousDamper { coefficient: c },
+                _ => NonlinearKind::CubicDamper { coefficient: c },
+            }
+        }
+        "polynomial" => {
+            unused(&[
+                ("coefficient", s.coefficient.is_some()),
+                ("stiffness", s.stiffness.is_some()),
+                ("gap", s.gap.is_some()),
+                ("side", s.side.is_some()),
+            ])?;
+            let c = s
+                .coefficients
+                .clone()
+                .ok_or_else(|| err("coefficients", "is required for kind = \"polynomial\" (f = Σ c_p q^p, p = 1, 2, …)".into()))?;
+            if c.is_empty() || c.len() > 12 {
+                return Err(err("coefficients", format!("must have 1 to 12 entries, got {}", c.len())));
+            }
+            for &v in &c {
+                finite(v, file, &key("coefficients"), "each coefficient")?;
+            }
+            NonlinearKind::Polynomial { coefficients: c }
+        }
+        "stop" => {
+            unused(&[
+                ("coefficient", s.coefficient.is_some()),
+                ("coefficients", s.coefficients.is_some()),
+            ])?;
+            let k = need("stiffness", s.stiffness)?;
+            let g = need("gap", s.gap)?;
+            if g < 0.0 {
+                return Err(err("gap", format!("must be ≥ 0 m, got {g}")));
+            }
+            NonlinearKind::Stop {
+                stiffness: k,
+                gap: g,
+                side: s.side.unwrap_or(StopSide::Both),
+            }
+        }
+        other => {
+            return Err(err(
+                "kind",
+                format!("unknown kind `{other}`; allowed: cubic, polynomial, viscous, cubic_damper, stop"),
+            ))
+        }
+    };
+    Ok(NonlinearElement {
+        name: s.name.clone().unwrap_or_else(|| format!("nonlinear[{index}]")),
+        kind,
+        weights: SparseVector::new(n, dofs.into_iter().zip(weights)),
+    })
+}
+
+/// Validates `[harmonic_balance]` into the harmonics and optional sample count.
+pub fn hb_section(s: &HbSection, file: &str) -> Result<(usize, Option<usize>), ConfigError> {
+    let err = |k: &str, message: String| ConfigError {
+        file: file.into(),
+        key: format!("harmonic_balance.{k}"),
+        message,
+    };
+    if !(1..=200).contains(&s.harmonics) {
+        return Err(err("harmonics", format!("must lie in 1..=200, got {}", s.harmonics)));
+    }
+    let h = s.harmonics as usize;
+    let samples = match s.time_samples {
+        None => None,
+        Some(n) if n < (2 * h + 1) as i64 || n > 1 << 16 => {
+            return Err(err(
+                "time_samples",
+                format!("must lie in {}..=65536 (at least 2·harmonics + 1), got {n}", 2 * h + 1),
+            ))
+        }
+        Some(n) => Some(n as usize),
+    };
+    Ok((h, samples))
+}
+
+/// Validates `[modal]` into a mode selection.
+pub fn modal_section(s: &ModalSection, file: &str) -> Result<ModeSelection, ConfigError> {
+    let err = |k: &str, message: String| ConfigError {
+        file: file.into(),
+        key: format!("modal.{k}"),
+        message,
+    };
+    match (s.modes, s.cutoff) {
+        (Some(_), Some(_)) => Err(err("cutoff", "give either modes or cutoff, not both".into())),
+        (Some(m), None) if m < 1 => Err(err("modes", format!("must be at least 1, got {m}"))),
+        (Some(m), None) => Ok(ModeSelection::Count(m as usize)),
+        (None, Some(c)) if !(c.is_finite() && c > 0.0) => {
+            Err(err("cutoff", format!("must be a frequency > 0 rad/s, got {c}")))
+        }
+        (None, Some(c)) => Ok(ModeSelection::Cutoff(c)),
+        (None, None) => Ok(ModeSelection::All),
+    }
+}
+
+/// Validates continuation settings, naming the key.
+pub fn continuation_section(c: &ContinuationSettings, file: &str) -> Result<(), ConfigError> {
+    c.validate().map_err(|e| ConfigError {
+        file: file.into(),
+        key: format!("continuation.{}", e.key),
+        message: e.message,
+    })
+}
+
+/// Builds a general-system job from a parsed file.
+pub fn system_job(f: &SystemFile, echo: toml::Table, base: &Path, file: &str) -> Result<FrcJob, ConfigError> {
+    let mass = matrix(&f.system.mass, base, file, "system.mass")?;
+    let stiffness = matrix(&f.system.stiffness, base, file, "system.stiffness")?;
+    let n = mass.nrows();
+    let damping = match (&f.system.damping, &f.system.modal_damping) {
+        (Some(_), Some(_)) => {
+            return Err(ConfigError {
+                file: file.into(),
+                key: "system.modal_damping".into(),
+                message: "give either damping (a matrix) or modal_damping (ratios), not both".into(),
+            })
+        }
+        (Some(c), None) => Damping::Matrix(matrix(c, base, file, "system.damping")?),
+        (None, Some(RatioSpec::Uniform(x))) => Damping::Modal(ModalDamping::Uniform(*x)),
+        (None, Some(RatioSpec::PerMode(v))) => Damping::Modal(ModalDamping::PerMode(v.clone())),
+        (None, None) => Damping::None,
+    };
+    let system = LinearSystem::new(mass, stiffness, damping).map_err(|e| system_error(e, file))?;
+
+    let mut loads = Vec::new();
+    for (i, fs) in f.force.iter().enumerate() {
+        let key = |k: &str| format!("force[{i}].{k}");
+        let dof = dof_index(fs.dof, n, file, &key("dof"))?;
+        let amp = finite(fs.amplitude, file, &key("amplitude"), "amplitude")?;
+        let phase = finite(fs.phase, file, &key("phase"), "phase")?;
+        if fs.harmonic < 0 {
+            return Err(ConfigError {
+                file: file.into(),
+                key: key("harmonic"),
+                message: format!("must be ≥ 0 (0 is a constant force), got {}", fs.harmonic),
+            });
+        }
+        loads.push(HarmonicLoad {
+            harmonic: fs.harmonic as usize,
+            vector: vec![(dof, Complex64::from_polar(amp, phase))],
+            name: fs.name.clone().unwrap_or_else(|| format!("force[{i}]")),
+        });
+    }
+    let elements = f
+        .nonlinear
+        .iter()
+        .enumerate()
+        .map(|(i, s)| nonlinear_element(s, i, n, file))
+        .collect::<Result<Vec<_>, _>>()?;
+    let outputs = outputs(&f.output, n, file)?;
+    let (harmonics, samples) = hb_section(&f.harmonic_balance, file)?;
+    if let Some(l) = loads.iter().find(|l| l.harmonic > harmonics) {
+        return Err(ConfigError {
+            file: file.into(),
+            key: "harmonic_balance.harmonics".into(),
+            message: format!(
+                "is {harmonics}, but load '{}' acts at harmonic {}; raise harmonics to at least {}",
+                l.name, l.harmonic, l.harmonic
+            ),
+        });
+    }
+    let modes = modal_section(&f.modal, file)?;
+    continuation_section(&f.continuation, file)?;
+    Ok(FrcJob {
+        model: Model {
+            system,
+            elements,
+            loads,
+            outputs,
+        },
+        hb: HbSettings {
+            harmonics,
+            samples,
+            modes,
+            receptance: f.modal.receptance,
+            residual_correction: f.modal.residual_correction,
+        },
+        continuation: f.continuation.clone(),
+        echo,
+        source: file.to_string(),
+    })
+}
+
+fn outputs(list: &[OutputSection], n: usize, file: &str) -> Result<Vec<Output>, ConfigError> {
+    let mut out: Vec<Output> = Vec::new();
+    for (i, o) in list.iter().enumerate() {
+        let key = |k: &str| format!("output[{i}].{k}");
+        let err = |k: &str, message: String| ConfigError {
+            file: file.into(),
+            key: key(k),
+            message,
+        };
+        let valid_name = !o.name.is_empty()
+            && o.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+        if !valid_name {
+            return Err(err("name", format!("`{}` must be non-empty and use only letters, digits, `_` and `-`", o.name)));
+        }
+        if out.iter().any(|p| p.name == o.name) {
+            return Err(err("name", format!("`{}` is used by two outputs", o.name)));
+        }
+        let weights = match (o.dof, &o.dofs) {
+            (Some(d), None) => {
+                if o.weights.is_some() {
+                    return Err(err("weights", "goes with dofs = [...], not with dof".into()));
+                }
+                SparseVector::unit(n, dof_index(d, n, file, &key("dof"))?)
+            }
+            (None, Some(ds)) => {
+                let w = o.weights.clone().unwrap_or_else(|| vec![1.0; ds.len()]);
+                if w.len() != ds.len() || ds.is_empty() {
+                    return Err(err("weights", format!("has {} entries but dofs has {}", w.len(), ds.len())));
+                }
+                let idx = ds
+                    .iter()
+                    .map(|&d| dof_index(d, n, file, &key("dofs")))
+                    .collect::<Result<Vec<_>, _>>()?;
+                SparseVector::new(n, idx.into_iter().zip(w))
+            }
+            _ => return Err(err("dof", "give exactly one of dof = i or dofs = [i, …]".into())),
+        };
+        out.push(Output {
+            name: o.name.clone(),
+            weights,
+        });
+    }
+    Ok(out)
+}
+
+/// Loads a general-system job from a file, with overrides.
+pub fn load_system_job(path: &Path, overrides: &[String]) -> Result<FrcJob, ConfigError> {
+    let file = path.display().to_string();
+    let (table, text) = load_table(path, overrides)?;
+    let parsed: SystemFile = typed(&table, &text, &file, !overrides.is_empty())?;
+    let base: PathBuf = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    system_job(&parsed, table, &base, &file)
+}

@@ -1,0 +1,1 @@
+//! Small dense helpers over faer used by the solvers.

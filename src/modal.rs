@@ -1,0 +1,322 @@
+//! Modal analysis: the generalized symmetric eigenproblem `K φ = ω² M φ` (paper Eq. 10–14).
+//!
+//! Modes are mass-normalised (`ΦᵀMΦ = I`, `ΦᵀKΦ = diag(ω²)`) and sorted by ascending
+//! frequency. All `n` modes are computed (a dense solve); the first `h` are *retained* for the
+//! modal receptance and the rest supply its static residual flexibility. Rigid-body modes
+//! (ω = 0) are detected and never divided by.
+
+use crate::system::{Damping, LinearSystem};
+use faer::linalg::solvers::Solve;
+use faer::{Mat, Side};
+use thiserror::Error;
+
+/// An eigenvalue ω² counts as a rigid-body mode when `ω² ≤ RIGID_TOLERANCE · max ω²`.
+/// Round-off in a singular K gives |ω²| of order 1e-16·max ω²; the margin of 10⁶ above that
+/// still leaves any physical mode of a structure (spans of 10⁵ in frequency are 10¹⁰ in ω²).
+pub const RIGID_TOLERANCE: f64 = 1e-10;
+
+/// Off-diagonal terms of ΦᵀCΦ above this fraction of its largest diagonal term make the
+/// damping non-proportional (it couples the modes).
+pub const PROPORTIONAL_TOLERANCE: f64 = 1e-8;
+
+/// Which modes the modal receptance keeps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ModeSelection {
+    /// Every mode of the structure.
+    All,
+    /// The first `h` modes.
+    Count(usize),
+    /// Every mode with ω ≤ the cut-off (rad/s).
+    Cutoff(f64),
+}
+
+/// Errors of the modal analysis.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ModalError {
+    #[error("the eigenvalue solver failed to converge")]
+    EigenFailed,
+    #[error(
+        "stiffness matrix is not positive semi-definite: mode {mode} has ω² = {value:e} (rad/s)²"
+    )]
+    NegativeStiffness { mode: usize, value: f64 },
+    #[error("{requested} modes requested, but the system has only {available} DOFs")]
+    TooManyModes { requested: usize, available: usize },
+    #[error("no mode lies below the cut-off of {cutoff} rad/s")]
+    NoModesBelowCutoff { cutoff: f64 },
+    #[error("the number of retained modes must be at least 1")]
+    NoModes,
+}
+
+/// The modes of a linear structure.
+#[derive(Debug, Clone)]
+pub struct ModalBasis {
+    /// Natural frequencies ω_j (rad/s), ascending; exactly 0 for rigid-body modes.
+    pub omega: Vec<f64>,
+    /// Mode shapes, one per column, mass-normalised (n × n).
+    pub shapes: Mat<f64>,
+    /// Modal damping coefficients `c_j = φ_jᵀ C φ_j = 2 ξ_j ω_j` (1/s), one per mode.
+    pub modal_damping: Vec<f64>,
+    /// The first `rigid` modes are rigid-body modes.
+    pub rigid: usize,
+    /// The first `retained` modes are kept by the modal receptance.
+    pub retained: usize,
+    /// `max |(ΦᵀCΦ)_ij, i≠j| / max |(ΦᵀCΦ)_jj|`: zero for proportional damping.
+    pub damping_coupling: f64,
+}
+
+impl ModalBasis {
+    /// Solves `K φ = ω² M φ` by the Cholesky reduction `M = L Lᵀ`,
+    /// `L⁻¹ K L⁻ᵀ u = ω² u`, `φ = L⁻ᵀ u`.
+    pub fn new(system: &LinearSystem, selection: ModeSelection) -> Result<Self, ModalError> {
+        let n = system.dofs();
+        let llt = system
+            .mass()
+            .llt(Side::Lower)
+            .expect("LinearSystem guarantees a positive definite mass matrix");
+        let l = llt.L();
+        // A = L⁻¹ K L⁻ᵀ: solve L Y = K, then L Aᵀ = Yᵀ.
+        let mut y = system.stiffness().clone();
+        l.solve_lower_triangular_in_place(y.as_mut());
+        let mut a = y.transpose().to_owned();
+        l.solve_lower_triangular_in_place(a.as_mut());
+        for j in 0..n {
+            for i in 0..j {
+                let v = 0.5 * (a[(i, j)] + a[(j, i)]);
+                a[(i, j)] = v;
+                a[(j, i)] = v;
+            }
+        }
+        let evd = a
+            .self_adjoint_eigen(Side::Lower)
+            .map_err(|_| ModalError::EigenFailed)?;
+        let lambda: Vec<f64> = (0..n).map(|j| evd.S()[j]).collect();
+        // φ = L⁻ᵀ u: solve Lᵀ φ = u.
+        let mut shapes = evd.U().to_owned();
+        l.transpose().solve_upper_triangular_in_place(shapes.as_mut());
+
+        let lambda_max = lambda.iter().fold(0.0f64, |m, &x| m.max(x.abs()));
+        let mut omega = Vec::with_capacity(n);
+        let mut rigid = 0;
+        for (j, &lam) in lambda.iter().enumerate() {
+            if lam.abs() <= RIGID_TOLERANCE * lambda_max || lambda_max == 0.0 {
+                omega.push(0.0);
+                rigid += 1;
+            } else if lam < 0.0 {
+                return Err(ModalError::NegativeStiffness {
+                    mode: j,
+                    value: lam,
+                });
+            } else {
+                omega.push(lam.sqrt());
+            }
+        }
+
+        let retained = match selection {
+            ModeSelection::All => n,
+            ModeSelection::Count(0) => return Err(ModalError::NoModes),
+            ModeSelection::Count(h) if h > n => {
+                return Err(ModalError::TooManyModes {
+                    requested: h,
+                    available: n,
+                })
+            }
+            ModeSelection::Count(h) => h,
+            ModeSelection::Cutoff(c) => {
+                let h = omega.iter().filter(|&&w| w <= c).count();
+                if h == 0 {
+                    return Err(ModalError::NoModesBelowCutoff { cutoff: c });
+                }
+                h
+            }
+        };
+
+        let (modal_damping, damping_coupling) = match system.damping() {
+            Damping::None => (vec![0.0; n], 0.0),
+            Damping::Modal(md) => (
+                (0..n).map(|j| 2.0 * md.ratio(j) * omega[j]).collect(),
+                0.0,
+            ),
+            Damping::Matrix(c) => {
+                let pcp = shapes.transpose() * c * &shapes;
+                let diag: Vec<f64> = (0..n).map(|j| pcp[(j, j)]).collect();
+                let dmax = diag.iter().fold(0.0f64, |m, &x| m.max(x.abs()));
+                let mut off: f64 = 0.0;
+                for j in 0..n {
+                    for i in 0..n {
+                        if i != j {
+                            off = off.max(pcp[(i, j)].abs());
+                        }
+                    }
+                }
+                let coupling = if dmax > 0.0 {
+                    off / dmax
+                } else if off > 0.0 {
+                    f64::INFINITY
+                } else {
+                    0.0
+                };
+                (diag, coupling)
+            }
+        };
+
+        Ok(Self {
+            omega,
+            shapes,
+            modal_damping,
+            rigid,
+            retained,
+            damping_coupling,
+        })
+    }
+
+    /// Number of DOFs (and of modes).
+    pub fn dofs(&self) -> usize {
+        self.omega.len()
+    }
+
+    /// True when the damping is proportional (ΦᵀCΦ diagonal within
+    /// [`PROPORTIONAL_TOLERANCE`]), so that the modal receptance is exact in its damping.
+    pub fn is_proportional(&self) -> bool {
+        self.damping_coupling <= PROPORTIONAL_TOLERANCE
+    }
+
+    /// Damping ratio ξ_j = c_j / (2 ω_j); zero for rigid-body modes.
+    pub fn damping_ratio(&self, j: usize) -> f64 {
+        if self.omega[j] > 0.0 {
+            self.modal_damping[j] / (2.0 * self.omega[j])
+        } else {
+            0.0
+        }
+    }
+
+    /// The physical damping matrix that these modes imply:
+    /// `C = M Φ diag(c_j) Φᵀ M`, over all modes. For a matrix C that is proportional this
+    /// returns C itself (to round-off).
+    pub fn damping_matrix(&self, system: &LinearSystem) -> Mat<f64> {
+        if let Damping::Matrix(c) = system.damping() {
+            return c.clone();
+        }
+        let n = self.dofs();
+        let mphi = system.mass() * &self.shapes;
+        let mut scaled = mphi.clone();
+        for j in 0..n {
+            for i in 0..n {
+                scaled[(i, j)] *= self.modal_damping[j];
+            }
+        }
+        let mut c = &scaled * mphi.transpose();
+        for j in 0..n {
+            for i in 0..j {
+                let v = 0.5 * (c[(i, j)] + c[(j, i)]);
+                c[(i, j)] = v;
+                c[(j, i)] = v;
+            }
+        }
+        c
+    }
+
+    /// Solves `(K + M Φ_r Φ_rᵀ M) X = R` for the given right-hand sides and returns
+    /// `X − Φ_r Φ_rᵀ R`, the response of the elastic modes to a static load `R`:
+    /// `Σ_{ω_j>0} φ_j φ_jᵀ R / ω_j²`. With no rigid-body modes this is `K⁻¹ R`.
+    pub fn elastic_static_solve(&self, system: &LinearSystem, rhs: &Mat<f64>) -> Mat<f64> {
+        let n = self.dofs();
+        let mut ks = system.stiffness().clone();
+        if self.rigid > 0 {
+            let mphi_r = system.mass() * self.shapes.subcols(0, self.rigid);
+            ks += &mphi_r * mphi_r.transpose();
+        }
+        let phi_r = self.shapes.subcols(0, self.rigid);
+        let mut x = rhs.clone();
+        match ks.llt(Side::Lower) {
+            Ok(llt) => llt.solve_in_place(x.as_mut()),
+            Err(_) => {
+                // Fall back to the modal sum over all elastic modes.
+                let mut acc = Mat::<f64>::zeros(n, rhs.ncols());
+                for j in self.rigid..n {
+                    let phi = self.shapes.col(j);
+                    let w2 = self.omega[j] * self.omega[j];
+                    let coef = phi.transpose() * rhs;
+                    for c in 0..rhs.ncols() {
+                        for i in 0..n {
+                            acc[(i, c)] += phi[i] * coef[c] / w2;
+                        }
+                    }
+                }
+                return acc;
+            }
+        }
+        if self.rigid > 0 {
+            let proj = phi_r * (phi_r.transpose() * rhs);
+            x -= proj;
+        }
+        x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::system::ModalDamping;
+
+    /// A chain of three unit masses between walls with unit springs: ω² = 2 − √2, 2, 2 + √2
+    /// (the standard fixed–fixed chain result, 2 − 2cos(jπ/4)).
+    #[test]
+    fn three_mass_chain_frequencies_and_orthogonality() {
+        let m = Mat::<f64>::identity(3, 3);
+        let k = Mat::from_fn(3, 3, |i, j| {
+            if i == j {
+                2.0
+            } else if i.abs_diff(j) == 1 {
+                -1.0
+            } else {
+                0.0
+            }
+        });
+        let sys = LinearSystem::new(m, k, Damping::None).unwrap();
+        let b = ModalBasis::new(&sys, ModeSelection::All).unwrap();
+        let expected = [2.0 - 2f64.sqrt(), 2.0, 2.0 + 2f64.sqrt()];
+        for j in 0..3 {
+            assert!((b.omega[j] * b.omega[j] - expected[j]).abs() < 1e-14);
+        }
+        let ptmp = b.shapes.transpose() * sys.mass() * &b.shapes;
+        for i in 0..3 {
+            for j in 0..3 {
+                let id = if i == j { 1.0 } else { 0.0 };
+                assert!((ptmp[(i, j)] - id).abs() < 1e-14);
+            }
+        }
+        assert_eq!(b.rigid, 0);
+    }
+
+    /// Two free masses joined by a spring: one rigid mode, one at ω² = k(1/m1 + 1/m2).
+    #[test]
+    fn free_free_pair_has_one_rigid_mode() {
+        let m = Mat::from_fn(2, 2, |i, j| if i == j { [1.0, 3.0][i] } else { 0.0 });
+        let k = Mat::from_fn(2, 2, |i, j| if i == j { 5.0 } else { -5.0 });
+        let sys = LinearSystem::new(m, k, Damping::Modal(ModalDamping::Uniform(0.01))).unwrap();
+        let b = ModalBasis::new(&sys, ModeSelection::All).unwrap();
+        assert_eq!(b.rigid, 1);
+        assert_eq!(b.omega[0], 0.0);
+        assert!((b.omega[1].powi(2) - 5.0 * (1.0 + 1.0 / 3.0)).abs() < 1e-12);
+        assert_eq!(b.damping_ratio(0), 0.0);
+        assert!((b.damping_ratio(1) - 0.01).abs() < 1e-15);
+    }
+
+    #[test]
+    fn selection_errors() {
+        let sys = LinearSystem::new(
+            Mat::<f64>::identity(2, 2),
+            Mat::<f64>::identity(2, 2),
+            Damping::None,
+        )
+        .unwrap();
+        assert!(matches!(
+            ModalBasis::new(&sys, ModeSelection::Count(3)),
+            Err(ModalError::TooManyModes { .. })
+        ));
+        assert!(matches!(
+            ModalBasis::new(&sys, ModeSelection::Cutoff(0.5)),
+            Err(ModalError::NoModesBelowCutoff { .. })
+        ));
+    }
+}

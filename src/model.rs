@@ -1,0 +1,42 @@
+//! A model: the linear structure with its loads, nonlinear elements and outputs — everything
+//! the solver needs, independent of how it was described (TOML matrices or the vehicle
+//! builder).
+
+use crate::nonlinear::NonlinearElement;
+use crate::receptance::{Attachments, HarmonicLoad};
+use crate::system::{LinearSystem, SparseVector};
+
+/// A named output coordinate `o ᵀ x`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Output {
+    /// Column prefix in the output files.
+    pub name: String,
+    /// The weight vector `o`.
+    pub weights: SparseVector,
+}
+
+/// A linear structure carrying local nonlinear elements, under harmonic loads.
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub system: LinearSystem,
+    pub elements: Vec<NonlinearElement>,
+    pub loads: Vec<HarmonicLoad>,
+    pub outputs: Vec<Output>,
+}
+
+impl Model {
+    /// The weight vectors and loads, loads merged per harmonic.
+    pub fn attachments(&self) -> Attachments {
+        Attachments {
+            elements: self.elements.iter().map(|e| e.weights.clone()).collect(),
+            element_names: self.elements.iter().map(|e| e.name.clone()).collect(),
+            loads: Attachments::merge_loads(self.loads.clone()),
+            outputs: self.outputs.iter().map(|o| o.weights.clone()).collect(),
+        }
+    }
+
+    /// Highest harmonic at which a load acts.
+    pub fn highest_load_harmonic(&self) -> usize {
+        self.loads.iter().map(|l| l.harmonic).max().unwrap_or(0)
+    }
+}

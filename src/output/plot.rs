@@ -1,0 +1,291 @@
+//! Report-ready plots of frequency-response curves, written as SVG (text as outlines) and PNG
+//! (text rasterised from the embedded DejaVu Sans), from one description.
+
+use super::svg::SvgBackend;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::sync::Once;
+use thiserror::Error;
+
+/// Errors while drawing a plot.
+#[derive(Debug, Error)]
+pub enum PlotError {
+    #[error("plot '{title}' has no finite data to draw")]
+    NoData { title: String },
+    #[error("drawing failed: {0}")]
+    Draw(String),
+    #[error("PNG encoding failed: {0}")]
+    Png(String),
+}
+
+/// How a series is stroked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LineStyle {
+    Solid,
+    Dashed,
+}
+
+/// One curve. Series that share a `label` share one legend entry; give the stretches of one
+/// branch the same colour.
+#[derive(Debug, Clone)]
+pub struct Series {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    /// Index into the palette.
+    pub color: usize,
+    pub style: LineStyle,
+}
+
+/// A set of marked points (for example the folds).
+#[derive(Debug, Clone)]
+pub struct Markers {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A two-dimensional line plot.
+#[derive(Debug, Clone)]
+pub struct Figure {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+    pub markers: Vec<Markers>,
+    /// Fixed axis ranges; `None` fits the data.
+    pub x_range: Option<(f64, f64)>,
+    pub y_range: Option<(f64, f64)>,
+    /// Logarithmic y axis.
+    pub log_y: bool,
+}
+
+/// Pixel size of every figure.
+pub const SIZE: (u32, u32) = (1100, 700);
+
+/// A colour-blind-safe palette (Okabe–Ito), darkest first.
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(0, 0, 0),
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+    RGBColor(240, 228, 66),
+];
+
+/// The colour of palette entry `i`.
+pub fn palette(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+fn register_fonts() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        for style in [FontStyle::Normal, FontStyle::Bold, FontStyle::Italic, FontStyle::Oblique] {
+            let _ = plotters::style::register_font("sans-serif", style, dejavu::sans::regular());
+        }
+    });
+}
+
+fn ranges(fig: &Figure) -> Result<((f64, f64), (f64, f64)), PlotError> {
+    let mut xs = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut ys = (f64::INFINITY, f64::NEG_INFINITY);
+    let all = fig
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .chain(fig.markers.iter().flat_map(|m| m.points.iter()));
+    for &(x, y) in all {
+        if x.is_finite() && y.is_finite() && (!fig.log_y || y > 0.0) {
+            xs = (xs.0.min(x), xs.1.max(x));
+            ys = (ys.0.min(y), ys.1.max(y));
+        }
+    }
+    if !(xs.0.is_finite() && ys.0.is_finite()) {
+        return Err(PlotError::NoData {
+            title: fig.title.clone(),
+        });
+    }
+    let x = fig.x_range.unwrap_or(xs);
+    let mut y = fig.y_range.unwrap_or(if fig.log_y {
+        (ys.0 / 1.5, ys.1 * 1.5)
+    } else {
+        (ys.0.min(0.0), ys.1 * 1.05)
+    });
+    let x = if x.0 == x.1 { (x.0 - 0.5, x.1 + 0.5) } else { x };
+    if y.0 == y.1 {
+        y = (y.0 - 0.5, y.1 + 0.5);
+    }
+    Ok((x, y))
+}
+
+fn draw_err<E: std::error::Error>(e: E) -> PlotError {
+    PlotError::Draw(e.to_string())
+}
+
+fn draw_on<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Result<(), PlotError>
+where
+    DB::ErrorType: 'static,
+{
+    let ((x0, x1), (y0, y1)) = ranges(fig)?;
+    root.fill(&WHITE).map_err(draw_err)?;
+    let mut builder = ChartBuilder::on(&root);
+    builder
+        .caption(&fig.title, ("sans-serif", 26))
+        .margin(18)
+        .x_label_area_size(62)
+        .y_label_area_size(100);
+    if fig.log_y {
+        let mut chart = builder
+            .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+            .map_err(draw_err)?;
+        chart
+            .configure_mesh()
+            .x_desc(&fig.x_label)
+            .y_desc(&fig.y_label)
+            .label_style(("sans-serif", 17))
+            .axis_desc_style(("sans-serif", 20))
+            .light_line_style(RGBColor(235, 235, 235))
+            .y_label_formatter(&|v| format!("{v:.1e}"))
+            .draw()
+            .map_err(draw_err)?;
+        draw_series(&mut chart, fig)?;
+    } else {
+        let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(draw_err)?;
+        chart
+            .configure_mesh()
+            .x_desc(&fig.x_label)
+            .y_desc(&fig.y_label)
+            .label_style(("sans-serif", 17))
+            .axis_desc_style(("sans-serif", 20))
+            .light_line_style(RGBColor(235, 235, 235))
+            .y_label_formatter(&|v| short_number(*v))
+            .x_label_formatter(&|v| short_number(*v))
+            .draw()
+            .map_err(draw_err)?;
+        draw_series(&mut chart, fig)?;
+    }
+    root.present().map_err(draw_err)?;
+    Ok(())
+}
+
+/// A tick label with no more digits than needed.
+fn short_number(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{v:.2e}");
+    }
+    let s = format!("{v:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
+}
+
+fn draw_series<'a, DB, X, Y>(chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>, fig: &Figure) -> Result<(), PlotError>
+where
+    DB: DrawingBackend + 'a,
+    DB::ErrorType: 'static,
+    X: plotters::coord::ranged1d::Ranged<ValueType = f64>,
+    Y: plotters::coord::ranged1d::Ranged<ValueType = f64>,
+{
+    let mut labelled: Vec<String> = Vec::new();
+    for s in &fig.series {
+        let color = palette(s.color);
+        let style = ShapeStyle::from(&color).stroke_width(2);
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|(x, y)| x.is_finite() && y.is_finite() && (!fig.log_y || *y > 0.0))
+            .collect();
+        if pts.len() < 2 {
+            continue;
+        }
+        let first_of_label = !s.label.is_empty() && !labelled.contains(&s.label);
+        match s.style {
+            LineStyle::Solid => {
+                let ann = chart.draw_series(LineSeries::new(pts, style)).map_err(draw_err)?;
+                if first_of_label {
+                    ann.label(s.label.clone())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+                }
+            }
+            LineStyle::Dashed => {
+                let ann = chart
+                    .draw_series(DashedLineSeries::new(pts, 7, 5, style))
+                    .map_err(draw_err)?;
+                if first_of_label {
+                    ann.label(s.label.clone())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+                }
+            }
+        }
+        if first_of_label {
+            labelled.push(s.label.clone());
+        }
+    }
+    for m in &fig.markers {
+        let pts: Vec<(f64, f64)> = m
+            .points
+            .iter()
+            .copied()
+            .filter(|(x, y)| x.is_finite() && y.is_finite() && (!fig.log_y || *y > 0.0))
+            .collect();
+        if pts.is_empty() {
+            continue;
+        }
+        let red = RGBColor(200, 0, 0);
+        let ann = chart
+            .draw_series(pts.into_iter().map(|p| Circle::new(p, 6, ShapeStyle::from(&red).stroke_width(2))))
+            .map_err(draw_err)?;
+        if !m.label.is_empty() {
+            ann.label(m.label.clone())
+                .legend(move |(x, y)| Circle::new((x + 12, y), 6, ShapeStyle::from(&red).stroke_width(2)));
+            labelled.push(m.label.clone());
+        }
+    }
+    if !labelled.is_empty() {
+        chart
+            .configure_series_labels()
+            .label_font(("sans-serif", 17))
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(draw_err)?;
+    }
+    Ok(())
+}
+
+/// The figure as an SVG document.
+pub fn svg(fig: &Figure) -> Result<String, PlotError> {
+    register_fonts();
+    let mut out = String::new();
+    {
+        let root = SvgBackend::new(&mut out, SIZE.0, SIZE.1).into_drawing_area();
+        draw_on(root, fig)?;
+    }
+    Ok(out)
+}
+
+/// The figure as a PNG file.
+pub fn png(fig: &Figure) -> Result<Vec<u8>, PlotError> {
+    register_fonts();
+    let (w, h) = SIZE;
+    let mut buf = vec![0u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        draw_on(root, fig)?;
+    }
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut writer = enc.write_header().map_err(|e| PlotError::Png(e.to_string()))?;
+        writer.write_image_data(&buf).map_err(|e| PlotError::Png(e.to_string()))?;
+    }
+    Ok(out)
+}

@@ -1,0 +1,697 @@
+//! The receptance `H(Ω) = (K − Ω²M + iΩC)⁻¹`, condensed onto the few coordinates that the
+//! harmonic balance needs: `Bᵀ H(kΩ) B` (element × element), `Bᵀ H(kΩ) P_k` (element × load)
+//! for every harmonic `k = 0..H`, their derivatives with respect to Ω, and the output rows
+//! `Oᵀ H(kΩ) B`, `Oᵀ H(kΩ) P_k` for post-processing.
+//!
+//! Two evaluations are offered:
+//! - **modal** (paper Eq. 19): `H(Ω) = Σ_{j≤h} φ_j φ_jᵀ / (ω_j² − Ω² + iΩ c_j) + G_res`, with
+//!   `c_j = 2ξ_jω_j` and the static residual flexibility of the truncated elastic modes
+//!   `G_res = Σ_{j>h, ω_j>0} φ_j φ_jᵀ / ω_j²` (equal to `K⁻¹ − Σ_{j≤h} φ_jφ_jᵀ/ω_j²` when K is
+//!   regular). It is exact when every mode is retained and the damping is proportional.
+//! - **direct**: one complex LU of the dynamic stiffness per harmonic and frequency, solved for
+//!   the needed columns. Exact for any C; the reference in the tests.
+//!
+//! Rigid-body modes (ω_j = 0) drop out of harmonic 0, where only the elastic static
+//! flexibility acts; that is valid because every harmonic-0 load must be orthogonal to them
+//! (checked when the receptance is built).
+
+use crate::modal::ModalBasis;
+use crate::system::{LinearSystem, SparseVector};
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+use num_complex::Complex64;
+use thiserror::Error;
+
+/// A harmonic load: `p(t) = Re(P e^{ikΩt})` with the complex amplitude vector `P` (N),
+/// stored sparsely.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HarmonicLoad {
+    /// Harmonic index `k` of the load (0 for a constant force).
+    pub harmonic: usize,
+    /// `(DOF, complex amplitude)` pairs.
+    pub vector: Vec<(usize, Complex64)>,
+    /// Label used in messages.
+    pub name: String,
+}
+
+/// Where the condensed receptance attaches to the structure.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Attachments {
+    /// Element weight vectors `b_l` (the columns of B).
+    pub elements: Vec<SparseVector>,
+    /// Element names, for messages.
+    pub element_names: Vec<String>,
+    /// Loads, at most one per harmonic (see [`Attachments::merge_loads`]).
+    pub loads: Vec<HarmonicLoad>,
+    /// Output weight vectors `o` (the columns of O).
+    pub outputs: Vec<SparseVector>,
+}
+
+impl Attachments {
+    /// Sums loads that share a harmonic, so that each harmonic has at most one load vector.
+    pub fn merge_loads(loads: Vec<HarmonicLoad>) -> Vec<HarmonicLoad> {
+        let mut merged: Vec<HarmonicLoad> = Vec::new();
+        for load in loads {
+            match merged.iter_mut().find(|m| m.harmonic == load.harmonic) {
+                Some(m) => {
+                    for (i, v) in load.vector {
+                        match m.vector.iter_mut().find(|e| e.0 == i) {
+                            Some(e) => e.1 += v,
+                            None => m.vector.push((i, v)),
+                        }
+                    }
+                    m.name = format!("{} + {}", m.name, load.name);
+                }
+                None => merged.push(load),
+            }
+        }
+        merged.sort_by_key(|l| l.harmonic);
+        merged
+    }
+}
+
+/// Which receptance evaluation to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReceptanceMethod {
+    /// Modal when the damping is proportional, direct otherwise.
+    Auto,
+    /// Modal sum over the retained modes (paper Eq. 19).
+    Modal,
+    /// Direct solution of the dynamic stiffness.
+    Direct,
+}
+
+/// Errors in building the receptance.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ReceptanceError {
+    #[error(
+        "{what} is not orthogonal to rigid-body mode {mode} (|bᵀφ| = {projection:e} against a \
+         scale of {scale:e}); a static (harmonic-0) load on a free structure has no steady state. \
+         Connect the structure to ground or make the load self-equilibrated"
+    )]
+    RigidBodyLoad {
+        what: String,
+        mode: usize,
+        projection: f64,
+        scale: f64,
+    },
+    #[error(
+        "the damping matrix is not proportional (ΦᵀCΦ has off-diagonal terms up to {coupling:e} \
+         of its diagonal), so the modal receptance would drop the modal coupling; use the direct \
+         receptance (receptance = \"direct\" or \"auto\")"
+    )]
+    NonProportionalDamping { coupling: f64 },
+    #[error(
+        "only {retained} modes are retained but the structure has {rigid} rigid-body modes; \
+         retain at least every rigid-body mode"
+    )]
+    RigidModesTruncated { retained: usize, rigid: usize },
+    #[error("the dynamic stiffness is singular at Ω = {omega} rad/s (harmonic {harmonic})")]
+    SingularDynamic { omega: f64, harmonic: usize },
+}
+
+/// `Bᵀ H(kΩ) B`, `Bᵀ H(kΩ) P_k` and their Ω-derivatives for `k = 0..=H`.
+///
+/// `bb[k][l·n_e + m]` is element × element; `bp[k][l]` is element × load (zero when there is
+/// no load at harmonic `k`). `d_bb`, `d_bp` are `d/dΩ` of the same quantities at fixed `k`,
+/// that is `k·H'(kΩ)`.
+#[derive(Debug, Clone)]
+pub struct CondensedBlocks {
+    pub bb: Vec<Vec<Complex64>>,
+    pub bp: Vec<Vec<Complex64>>,
+    pub d_bb: Vec<Vec<Complex64>>,
+    pub d_bp: Vec<Vec<Complex64>>,
+}
+
+impl CondensedBlocks {
+    /// Zeroed blocks for `h` harmonics and `ne` elements.
+    pub fn new(h: usize, ne: usize) -> Self {
+        let z = Complex64::new(0.0, 0.0);
+        Self {
+            bb: vec![vec![z; ne * ne]; h + 1],
+            bp: vec![vec![z; ne]; h + 1],
+            d_bb: vec![vec![z; ne * ne]; h + 1],
+            d_bp: vec![vec![z; ne]; h + 1],
+        }
+    }
+}
+
+/// `Oᵀ H(kΩ) B` (`ob[k][o·n_e + l]`) and `Oᵀ H(kΩ) P_k` (`op[k][o]`) for `k = 0..=H`.
+#[derive(Debug, Clone)]
+pub struct OutputBlocks {
+    pub ob: Vec<Vec<Complex64>>,
+    pub op: Vec<Vec<Complex64>>,
+}
+
+impl OutputBlocks {
+    /// Zeroed blocks for `h` harmonics, `ne` elements and `no` outputs.
+    pub fn new(h: usize, ne: usize, no: usize) -> Self {
+        let z = Complex64::new(0.0, 0.0);
+        Self {
+            ob: vec![vec![z; no * ne]; h + 1],
+            op: vec![vec![z; no]; h + 1],
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct ModalReceptance {
+    /// ω_j of the retained modes (rad/s).
+    omega: Vec<f64>,
+    /// c_j = 2ξ_jω_j of the retained modes (1/s).
+    damping: Vec<f64>,
+    /// The first `rigid` retained modes are rigid-body modes.
+    rigid: usize,
+    /// `b_lᵀφ_j`, `[l·h + j]`.
+    bphi: Vec<f64>,
+    /// `o_oᵀφ_j`, `[o·h + j]`.
+    ophi: Vec<f64>,
+    /// `φ_jᵀ P` per load, `[load][j]`.
+    pphi: Vec<Vec<Complex64>>,
+    /// Residual flexibility blocks: `BᵀG_resB`, `OᵀG_resB` (real) and, per load,
+    /// `BᵀG_resP`, `OᵀG_resP`.
+    res_bb: Vec<f64>,
+    res_ob: Vec<f64>,
+    res_bp: Vec<Vec<Complex64>>,
+    res_op: Vec<Vec<Complex64>>,
+}
+
+#[derive(Debug, Clone)]
+struct DirectReceptance {
+    mass: Mat<f64>,
+    stiffness: Mat<f64>,
+    damping: Mat<f64>,
+    /// Dense B (n × n_e).
+    b: Mat<f64>,
+    /// Dense load vectors, one column per load (n × n_loads).
+    p: Mat<Complex64>,
+    /// Dense O (n × n_o).
+    o: Mat<f64>,
+    /// Static blocks at harmonic 0 (Ω-independent): BᵀG₀B, BᵀG₀P₀, OᵀG₀B, OᵀG₀P₀ with G₀ the
+    /// elastic static flexibility.
+    static_bb: Vec<f64>,
+    static_bp: Vec<f64>,
+    static_ob: Vec<f64>,
+    static_op: Vec<f64>,
+}
+
+#[derive(Debug, Clone)]
+enum Inner {
+    Modal(ModalReceptance),
+    Direct(DirectReceptance),
+}
+
+/// The condensed receptance of a structure, ready to be evaluated at any Ω.
+#[derive(Debug, Clone)]
+pub struct Receptance {
+    inner: Inner,
+    harmonics: usize,
+    ne: usize,
+    no: usize,
+    /// `load_index[k]` is the load at harmonic k, if any.
+    load_index: Vec<Option<usize>>,
+}
+
+fn dense_columns(n: usize, vectors: &[SparseVector]) -> Mat<f64> {
+    let mut m = Mat::<f64>::zeros(n, vectors.len());
+    for (c, v) in vectors.iter().enumerate() {
+        for &(i, w) in v.entries() {
+            m[(i, c)] += w;
+        }
+    }
+    m
+}
+
+impl Receptance {
+    /// Builds the receptance for harmonics `0..=harmonics`.
+    ///
+    /// `residual_correction` adds the static flexibility of the truncated modes to the modal
+    /// sum (ignored by the direct method, which is exact). With [`ReceptanceMethod::Auto`] the
+    /// modal sum is used when the damping is proportional and the direct solution otherwise;
+    /// [`Receptance::is_modal`] tells which was chosen.
+    pub fn new(
+        system: &LinearSystem,
+        modes: &ModalBasis,
+        attachments: &Attachments,
+        harmonics: usize,
+        method: ReceptanceMethod,
+        residual_correction: bool,
+    ) -> Result<Self, ReceptanceError> {
+        let n = system.dofs();
+        let ne = attachments.elements.len();
+        let no = attachments.outputs.len();
+        let mut load_index = vec![None; harmonics + 1];
+        for (i, l) in attachments.loads.iter().enumerate() {
+            if l.harmonic <= harmonics {
+                load_index[l.harmonic] = Some(i);
+            }
+        }
+        check_rigid_orthogonality(modes, attachments)?;
+
+        let use_modal = match method {
+            ReceptanceMethod::Modal => {
+                if !modes.is_proportional() {
+                    return Err(ReceptanceError::NonProportionalDamping {
+                        coupling: modes.damping_coupling,
+                    });
+                }
+                true
+            }
+            ReceptanceMethod::Direct => false,
+            ReceptanceMethod::Auto => modes.is_proportional(),
+        };
+
+        let b = dense_columns(n, &attachments.elements);
+        let o = dense_columns(n, &attachments.outputs);
+        let nl = attachments.loads.len();
+        let mut p = Mat::<Complex64>::zeros(n, nl);
+        for (c, l) in attachments.loads.iter().enumerate() {
+            for &(i, v) in &l.vector {
+                p[(i, c)] += v;
+            }
+        }
+
+        let inner = if use_modal {
+            let h = modes.retained;
+            if h < modes.rigid {
+                return Err(ReceptanceError::RigidModesTruncated {
+                    retained: h,
+                    rigid: modes.rigid,
+                });
+            }
+            let phi = modes.shapes.subcols(0, h);
+            let bphi_m = b.transpose() * phi; // ne × h
+            let ophi_m = o.transpose() * phi; // no × h
+            let mut bphi = vec![0.0; ne * h];
+            let mut ophi = vec![0.0; no * h];
+            for j in 0..h {
+                for l in 0..ne {
+                    bphi[l * h + j] = bphi_m[(l, j)];
+                }
+                for oi in 0..no {
+                    ophi[oi * h + j] = ophi_m[(oi, j)];
+                }
+            }
+            let pphi: Vec<Vec<Complex64>> = (0..nl)
+                .map(|c| {
+                    (0..h)
+                        .map(|j| (0..n).map(|i| p[(i, c)] * phi[(i, j)]).sum())
+                        .collect()
+                })
+                .collect();
+            // Residual flexibility of the truncated elastic modes.
+            let mut res_bb = vec![0.0; ne * ne];
+            let mut res_ob = vec![0.0; no * ne];
+            let mut res_bp = vec![vec![Complex64::new(0.0, 0.0); ne]; nl];
+            let mut res_op = vec![vec![Complex64::new(0.0, 0.0); no]; nl];
+            if residual_correction {
+                for j in h..n {
+                    let w2 = modes.omega[j] * modes.omega[j];
+                    let bj: Vec<f64> = (0..ne).map(|l| attachments.elements[l].dot_col(&modes.shapes, j)).collect();
+                    let oj: Vec<f64> = (0..no).map(|l| attachments.outputs[l].dot_col(&modes.shapes, j)).collect();
+                    let pj: Vec<Complex64> = (0..nl)
+                        .map(|c| (0..n).map(|i| p[(i, c)] * modes.shapes[(i, j)]).sum())
+                        .collect();
+                    for l in 0..ne {
+                        for m in 0..ne {
+                            res_bb[l * ne + m] += bj[l] * bj[m] / w2;
+                        }
+                        for c in 0..nl {
+                            res_bp[c][l] += pj[c] * (bj[l] / w2);
+                        }
+                    }
+                    for oi in 0..no {
+                        for m in 0..ne {
+                            res_ob[oi * ne + m] += oj[oi] * bj[m] / w2;
+                        }
+                        for c in 0..nl {
+                            res_op[c][oi] += pj[c] * (oj[oi] / w2);
+                        }
+                    }
+                }
+            }
+            Inner::Modal(ModalReceptance {
+                omega: modes.omega[..h].to_vec(),
+                damping: modes.modal_damping[..h].to_vec(),
+                rigid: modes.rigid,
+                bphi,
+                ophi,
+                pphi,
+                res_bb,
+                res_ob,
+                res_bp,
+                res_op,
+            })
+        } else {
+            // Static blocks from the elastic static flexibility.
+            let p0 = load_index[0].map(|c| {
+                Mat::<f64>::from_fn(n, 1, |i, _| p[(i, c)].re)
+            });
+            let mut rhs = Mat::<f64>::zeros(n, ne + 1);
+            for l in 0..ne {
+                for i in 0..n {
+                    rhs[(i, l)] = b[(i, l)];
+                }
+            }
+            if let Some(p0) = &p0 {
+                for i in 0..n {
+                    rhs[(i, ne)] = p0[(i, 0)];
+                }
+            }
+            let x = modes.elastic_static_solve(system, &rhs);
+            let btx = b.transpose() * &x;
+            let otx = o.transpose() * &x;
+            let static_bb = (0..ne * ne).map(|idx| btx[(idx / ne, idx % ne)]).collect();
+            let static_bp = (0..ne).map(|l| btx[(l, ne)]).collect();
+            let static_ob = (0..no * ne).map(|idx| otx[(idx / ne, idx % ne)]).collect();
+            let static_op = (0..no).map(|oi| otx[(oi, ne)]).collect();
+            Inner::Direct(DirectReceptance {
+                mass: system.mass().clone(),
+                stiffness: system.stiffness().clone(),
+                damping: modes.damping_matrix(system),
+                b,
+                p,
+                o,
+                static_bb,
+                static_bp,
+                static_ob,
+                static_op,
+            })
+        };
+        Ok(Self {
+            inner,
+            harmonics,
+            ne,
+            no,
+            load_index,
+        })
+    }
+
+    /// True when the modal sum is used, false for the direct solution.
+    pub fn is_modal(&self) -> bool {
+        matches!(self.inner, Inner::Modal(_))
+    }
+
+    /// Number of harmonics H.
+    pub fn harmonics(&self) -> usize {
+        self.harmonics
+    }
+
+    /// Number of nonlinear elements.
+    pub fn elements(&self) -> usize {
+        self.ne
+    }
+
+    /// Number of outputs.
+    pub fn outputs(&self) -> usize {
+        self.no
+    }
+
+    /// True when some load acts at harmonic `k`.
+    pub fn has_load(&self, k: usize) -> bool {
+        self.load_index.get(k).is_some_and(|x| x.is_some())
+    }
+
+    /// Evaluates the condensed blocks at the fundamental frequency `omega` (rad/s).
+    pub fn condensed(
+        &self,
+        omega: f64,
+        out: &mut CondensedBlocks,
+    ) -> Result<(), ReceptanceError> {
+        match &self.inner {
+            Inner::Modal(m) => {
+                self.modal_condensed(m, omega, out);
+                Ok(())
+            }
+            Inner::Direct(d) => self.direct_blocks(d, omega, Some(out), None),
+        }
+    }
+
+    /// Evaluates the output blocks at `omega` (rad/s).
+    pub fn output_blocks(
+        &self,
+        omega: f64,
+        out: &mut OutputBlocks,
+    ) -> Result<(), ReceptanceError> {
+        match &self.inner {
+            Inner::Modal(m) => {
+                self.modal_outputs(m, omega, out);
+                Ok(())
+            }
+            Inner::Direct(d) => self.direct_blocks(d, omega, None, Some(out)),
+        }
+    }
+
+    fn modal_condensed(&self, m: &ModalReceptance, omega: f64, out: &mut CondensedBlocks) {
+        let ne = self.ne;
+        let h = m.omega.len();
+        for k in 0..=self.harmonics {
+            let kf = k as f64;
+            let w = kf * omega;
+            let load = self.load_index[k];
+            let bb = &mut out.bb[k];
+            let dbb = &mut out.d_bb[k];
+            for (idx, v) in bb.iter_mut().enumerate() {
+                *v = Complex64::new(m.res_bb[idx], 0.0);
+            }
+            dbb.fill(Complex64::new(0.0, 0.0));
+            let bp = &mut out.bp[k];
+            let dbp = &mut out.d_bp[k];
+            match load {
+                Some(c) => bp.copy_from_slice(&m.res_bp[c]),
+                None => bp.fill(Complex64::new(0.0, 0.0)),
+            }
+            dbp.fill(Complex64::new(0.0, 0.0));
+            let first = if k == 0 { m.rigid } else { 0 };
+            for j in first..h {
+                let den = Complex64::new(m.omega[j] * m.omega[j] - w * w, w * m.damping[j]);
+                let inv = den.inv();
+                // d(den)/dΩ at fixed k: −2k²Ω + i k c_j.
+                let dden = Complex64::new(-2.0 * kf * w, kf * m.damping[j]);
+                let dinv = -inv * inv * dden;
+                for l in 0..ne {
+                    let bl = m.bphi[l * h + j];
+                    if bl == 0.0 {
+                        continue;
+                    }
+                    for mm in l..ne {
+                        let prod = bl * m.bphi[mm * h + j];
+                        bb[l * ne + mm] += inv * prod;
+                        dbb[l * ne + mm] += dinv * prod;
+                    }
+                    if let Some(c) = load {
+                        let pj = m.pphi[c][j] * bl;
+                        bp[l] += inv * pj;
+                        dbp[l] += dinv * pj;
+                    }
+                }
+            }
+            for l in 0..ne {
+                for mm in 0..l {
+                    bb[l * ne + mm] = bb[mm * ne + l];
+                    dbb[l * ne + mm] = dbb[mm * ne + l];
+                }
+            }
+        }
+    }
+
+    fn modal_outputs(&self, m: &ModalReceptance, omega: f64, out: &mut OutputBlocks) {
+        let (ne, no) = (self.ne, self.no);
+        let h = m.omega.len();
+        for k in 0..=self.harmonics {
+            let w = k as f64 * omega;
+            let load = self.load_index[k];
+            let ob = &mut out.ob[k];
+            for (idx, v) in ob.iter_mut().enumerate() {
+                *v = Complex64::new(m.res_ob[idx], 0.0);
+            }
+            let op = &mut out.op[k];
+            match load {
+                Some(c) => op.copy_from_slice(&m.res_op[c]),
+                None => op.fill(Complex64::new(0.0, 0.0)),
+            }
+            let first = if k == 0 { m.rigid } else { 0 };
+            for j in first..h {
+                let inv = Complex64::new(m.omega[j] * m.omega[j] - w * w, w * m.damping[j]).inv();
+                for oi in 0..no {
+                    let oj = m.ophi[oi * h + j];
+                    if oj == 0.0 {
+                        continue;
+                    }
+                    for l in 0..ne {
+                        ob[oi * ne + l] += inv * (oj * m.bphi[l * h + j]);
+                    }
+                    if let Some(c) = load {
+                        op[oi] += inv * m.pphi[c][j] * oj;
+                    }
+                }
+            }
+        }
+    }
+
+    fn direct_blocks(
+        &self,
+        d: &DirectReceptance,
+        omega: f64,
+        mut condensed: Option<&mut CondensedBlocks>,
+        mut outputs: Option<&mut OutputBlocks>,
+    ) -> Result<(), ReceptanceError> {
+        let (ne, no) = (self.ne, self.no);
+        let n = d.mass.nrows();
+        let z = Complex64::new(0.0, 0.0);
+        for k in 0..=self.harmonics {
+            let load = self.load_index[k];
+            if k == 0 {
+                if let Some(c) = condensed.as_deref_mut() {
+                    for idx in 0..ne * ne {
+                        c.bb[0][idx] = Complex64::new(d.static_bb[idx], 0.0);
+                        c.d_bb[0][idx] = z;
+                    }
+                    for l in 0..ne {
+                        c.bp[0][l] = if load.is_some() {
+                            Complex64::new(d.static_bp[l], 0.0)
+                        } else {
+                            z
+                        };
+                        c.d_bp[0][l] = z;
+                    }
+                }
+                if let Some(o) = outputs.as_deref_mut() {
+                    for idx in 0..no * ne {
+                        o.ob[0][idx] = Complex64::new(d.static_ob[idx], 0.0);
+                    }
+                    for oi in 0..no {
+                        o.op[0][oi] = if load.is_some() {
+                            Complex64::new(d.static_op[oi], 0.0)
+                        } else {
+                            z
+                        };
+                    }
+                }
+                continue;
+            }
+            let kf = k as f64;
+            let w = kf * omega;
+            let dyn_stiff = Mat::<Complex64>::from_fn(n, n, |i, j| {
+                Complex64::new(
+                    d.stiffness[(i, j)] - w * w * d.mass[(i, j)],
+                    w * d.damping[(i, j)],
+                )
+            });
+            let ncols = ne + 1;
+            let mut x = Mat::<Complex64>::zeros(n, ncols);
+            for l in 0..ne {
+                for i in 0..n {
+                    x[(i, l)] = Complex64::new(d.b[(i, l)], 0.0);
+                }
+            }
+            if let Some(c) = load {
+                for i in 0..n {
+                    x[(i, ne)] = d.p[(i, c)];
+                }
+            }
+            let lu = dyn_stiff.partial_piv_lu();
+            lu.solve_in_place(x.as_mut());
+            if x.col_iter().any(|c| c.iter().any(|v| !v.re.is_finite() || !v.im.is_finite())) {
+                return Err(ReceptanceError::SingularDynamic {
+                    omega,
+                    harmonic: k,
+                });
+            }
+            let bc = d.b.as_ref();
+            let proj = |weights: faer::MatRef<'_, f64>, row: usize, col: usize| -> Complex64 {
+                (0..n).map(|i| x[(i, col)] * weights[(i, row)]).sum()
+            };
+            if let Some(c) = condensed.as_deref_mut() {
+                // D'(Ω) X_B and D'(Ω) X_P with D' = d/dΩ [K − k²Ω²M + ikΩC] = k(−2kΩ M + i C).
+                let mut dx = Mat::<Complex64>::zeros(n, ncols);
+                for col in 0..ncols {
+                    for j in 0..n {
+                        let xj = x[(j, col)];
+                        if xj == z {
+                            continue;
+                        }
+                        for i in 0..n {
+                            let dij = Complex64::new(-2.0 * kf * w * d.mass[(i, j)], kf * d.damping[(i, j)]);
+                            dx[(i, col)] += dij * xj;
+                        }
+                    }
+                }
+                for l in 0..ne {
+                    for m in 0..ne {
+                        c.bb[k][l * ne + m] = proj(bc, l, m);
+                        let v: Complex64 = (0..n).map(|i| x[(i, l)] * dx[(i, m)]).sum();
+                        c.d_bb[k][l * ne + m] = -v;
+                    }
+                    if load.is_some() {
+                        c.bp[k][l] = proj(bc, l, ne);
+                        let v: Complex64 = (0..n).map(|i| x[(i, l)] * dx[(i, ne)]).sum();
+                        c.d_bp[k][l] = -v;
+                    } else {
+                        c.bp[k][l] = z;
+                        c.d_bp[k][l] = z;
+                    }
+                }
+            }
+            if let Some(o) = outputs.as_deref_mut() {
+                for oi in 0..no {
+                    for l in 0..ne {
+                        o.ob[k][oi * ne + l] = proj(d.o.as_ref(), oi, l);
+                    }
+                    o.op[k][oi] = if load.is_some() {
+                        proj(d.o.as_ref(), oi, ne)
+                    } else {
+                        z
+                    };
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Relative size below which `|bᵀφ_r|` counts as zero, against `Σ|b_i φ_ri|`.
+const ORTHOGONALITY_TOLERANCE: f64 = 1e-8;
+
+fn check_rigid_orthogonality(
+    modes: &ModalBasis,
+    attachments: &Attachments,
+) -> Result<(), ReceptanceError> {
+    for r in 0..modes.rigid {
+        for (l, b) in attachments.elements.iter().enumerate() {
+            let projection = b.dot_col(&modes.shapes, r).abs();
+            let scale = b.abs_dot_col(&modes.shapes, r);
+            if projection > ORTHOGONALITY_TOLERANCE * scale.max(f64::MIN_POSITIVE) {
+                return Err(ReceptanceError::RigidBodyLoad {
+                    what: format!("nonlinear element '{}'", attachments.element_names[l]),
+                    mode: r,
+                    projection,
+                    scale,
+                });
+            }
+        }
+        for load in attachments.loads.iter().filter(|l| l.harmonic == 0) {
+            let projection = load
+                .vector
+                .iter()
+                .map(|&(i, v)| v * modes.shapes[(i, r)])
+                .sum::<Complex64>()
+                .norm();
+            let scale: f64 = load
+                .vector
+                .iter()
+                .map(|&(i, v)| (v * modes.shapes[(i, r)]).norm())
+                .sum();
+            if projection > ORTHOGONALITY_TOLERANCE * scale.max(f64::MIN_POSITIVE) {
+                return Err(ReceptanceError::RigidBodyLoad {
+                    what: format!("static load '{}'", load.name),
+                    mode: r,
+                    projection,
+                    scale,
+                });
+            }
+        }
+    }
+    Ok(())
+}

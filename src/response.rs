@@ -1,0 +1,125 @@
+//! Post-processing of a periodic response given by its Fourier coefficients (crate-doc
+//! ordering): harmonic amplitudes, the peak of |x(t)| over a period, and the time signal.
+
+use crate::aft::{derivative_coefficients, evaluate_at};
+use std::f64::consts::PI;
+
+/// The periodic response of one coordinate: `2H+1` Fourier coefficients (m, or the
+/// coordinate's units) at fundamental frequency Ω (rad/s).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PeriodicResponse {
+    /// `[x₀, x_{c,1}, x_{s,1}, …]`.
+    pub coefficients: Vec<f64>,
+    /// Ω (rad/s).
+    pub omega: f64,
+}
+
+impl PeriodicResponse {
+    /// Number of harmonics H.
+    pub fn harmonics(&self) -> usize {
+        (self.coefficients.len() - 1) / 2
+    }
+
+    /// Amplitude of harmonic `k`: `|x₀|` for k = 0, `√(x_c² + x_s²)` otherwise; zero above H.
+    pub fn amplitude(&self, k: usize) -> f64 {
+        if k == 0 {
+            self.coefficients[0].abs()
+        } else if k <= self.harmonics() {
+            self.coefficients[2 * k - 1].hypot(self.coefficients[2 * k])
+        } else {
+            0.0
+        }
+    }
+
+    /// Phase of harmonic `k` (rad) in `x_k(t) = a_k cos(kΩt + φ_k)`:
+    /// `φ_k = atan2(−x_s, x_c)`.
+    pub fn phase(&self, k: usize) -> f64 {
+        if k == 0 || k > self.harmonics() {
+            0.0
+        } else {
+            (-self.coefficients[2 * k]).atan2(self.coefficients[2 * k - 1])
+        }
+    }
+
+    /// `x` at time `t` (s).
+    pub fn value_at(&self, t: f64) -> f64 {
+        evaluate_at(&self.coefficients, self.omega * t)
+    }
+
+    /// `max_t |x(t)|` over one period: the largest of `16·H + 64` samples, refined by Newton
+    /// on `dx/dτ = 0` around it (accurate to round-off for a smooth signal).
+    pub fn max_abs(&self) -> f64 {
+        let h = self.harmonics();
+        if h == 0 {
+            return self.coefficients[0].abs();
+        }
+        let samples = 16 * h + 64;
+        let dtau = 2.0 * PI / samples as f64;
+        let (mut best_tau, mut best) = (0.0, -1.0);
+        for i in 0..samples {
+            let tau = i as f64 * dtau;
+            let v = evaluate_at(&self.coefficients, tau).abs();
+            if v > best {
+                best = v;
+                best_tau = tau;
+            }
+        }
+        let mut d1 = vec![0.0; self.coefficients.len()];
+        let mut d2 = vec![0.0; self.coefficients.len()];
+        derivative_coefficients(&self.coefficients, &mut d1);
+        derivative_coefficients(&d1, &mut d2);
+        let mut tau = best_tau;
+        for _ in 0..8 {
+            let g = evaluate_at(&d1, tau);
+            let gp = evaluate_at(&d2, tau);
+            if gp == 0.0 {
+                break;
+            }
+            let step = (g / gp).clamp(-dtau, dtau);
+            tau -= step;
+            if step.abs() < 1e-15 {
+                break;
+            }
+        }
+        if (tau - best_tau).abs() <= dtau {
+            best = best.max(evaluate_at(&self.coefficients, tau).abs());
+        }
+        best
+    }
+
+    /// `samples` equally spaced `(t, x(t))` over one period `T = 2π/Ω`, from `t = 0`.
+    pub fn time_signal(&self, samples: usize) -> Vec<(f64, f64)> {
+        let period = 2.0 * PI / self.omega;
+        (0..samples)
+            .map(|i| {
+                let t = period * i as f64 / samples as f64;
+                (t, self.value_at(t))
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn amplitude_phase_and_peak() {
+        // x = 0.1 + 3 cos(τ + 0.4) + 0.5 sin 3τ
+        let (a, p) = (3.0f64, 0.4f64);
+        let c = vec![0.1, a * p.cos(), -a * p.sin(), 0.0, 0.0, 0.0, 0.5];
+        let r = PeriodicResponse {
+            coefficients: c.clone(),
+            omega: 2.0,
+        };
+        assert!((r.amplitude(1) - 3.0).abs() < 1e-15);
+        assert!((r.phase(1) - 0.4).abs() < 1e-15);
+        assert_eq!(r.amplitude(5), 0.0);
+        // Brute force over 2e5 samples agrees to the sampling error (≈ a·(Δτ)²/2 ≈ 1e-9).
+        let brute = (0..200_000)
+            .map(|i| evaluate_at(&c, 2.0 * PI * i as f64 / 200_000.0).abs())
+            .fold(0.0f64, f64::max);
+        assert!(r.max_abs() >= brute - 1e-12);
+        assert!(r.max_abs() - brute < 1e-8);
+    }
+}

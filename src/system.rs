@@ -1,0 +1,330 @@
+//! The linear structure: mass, stiffness and damping, and the sparse weight vectors through
+//! which loads, nonlinear elements and outputs attach to it.
+//!
+//! `M ẍ + C ẋ + K x = p(t) − Σ_l b_l f_l(b_lᵀx, b_lᵀẋ)`, all in SI units (kg, N/m, N·s/m).
+
+use faer::Mat;
+use thiserror::Error;
+
+/// A sparse real vector `b` of length `len`, stored as `(index, weight)` pairs.
+///
+/// It selects a coordinate of the structure: `q = bᵀx`. An element to ground at DOF `i` is
+/// `[(i, 1)]`, one between DOFs `i` and `j` is `[(i, 1), (j, −1)]`, and one that acts on the
+/// point `z_b + l φ_b` of a rigid body is `[(z, 1), (φ, l)]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SparseVector {
+    len: usize,
+    entries: Vec<(usize, f64)>,
+}
+
+impl SparseVector {
+    /// Builds the vector, summing repeated indices.
+    ///
+    /// # Panics
+    /// If an index is not below `len` (a programming error: configs are validated first).
+    pub fn new(len: usize, entries: impl IntoIterator<Item = (usize, f64)>) -> Self {
+        let mut merged: Vec<(usize, f64)> = Vec::new();
+        for (i, w) in entries {
+            assert!(i < len, "index {i} out of range for a vector of length {len}");
+            match merged.iter_mut().find(|(j, _)| *j == i) {
+                Some(e) => e.1 += w,
+                None => merged.push((i, w)),
+            }
+        }
+        merged.sort_by_key(|e| e.0);
+        Self {
+            len,
+            entries: merged,
+        }
+    }
+
+    /// The unit vector `e_i`.
+    pub fn unit(len: usize, i: usize) -> Self {
+        Self::new(len, [(i, 1.0)])
+    }
+
+    /// Length of the dense vector this represents (the number of DOFs).
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True when the dense vector has length zero.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The non-zero `(index, weight)` pairs, sorted by index.
+    pub fn entries(&self) -> &[(usize, f64)] {
+        &self.entries
+    }
+
+    /// `bᵀ x` for a dense `x`.
+    pub fn dot(&self, x: &[f64]) -> f64 {
+        self.entries.iter().map(|&(i, w)| w * x[i]).sum()
+    }
+
+    /// `bᵀ v` for the column `col` of a dense matrix.
+    pub fn dot_col(&self, m: &Mat<f64>, col: usize) -> f64 {
+        self.entries.iter().map(|&(i, w)| w * m[(i, col)]).sum()
+    }
+
+    /// Sum of `|b_i|·|x_i|`, the scale against which `bᵀx ≈ 0` is judged.
+    pub fn abs_dot_col(&self, m: &Mat<f64>, col: usize) -> f64 {
+        self.entries
+            .iter()
+            .map(|&(i, w)| (w * m[(i, col)]).abs())
+            .sum()
+    }
+
+    /// The dense vector.
+    pub fn to_dense(&self) -> Vec<f64> {
+        let mut v = vec![0.0; self.len];
+        for &(i, w) in &self.entries {
+            v[i] += w;
+        }
+        v
+    }
+}
+
+/// Modal damping ratios ξ_j, applied as `Φᵀ C Φ = diag(2 ξ_j ω_j)` (paper Eq. 14).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModalDamping {
+    /// One ratio for every mode.
+    Uniform(f64),
+    /// One ratio per mode, in ascending order of frequency. Modes beyond the list are
+    /// undamped where they are used.
+    PerMode(Vec<f64>),
+}
+
+impl ModalDamping {
+    /// The ratio of mode `j` (0-based, ascending frequency).
+    pub fn ratio(&self, j: usize) -> f64 {
+        match self {
+            ModalDamping::Uniform(x) => *x,
+            ModalDamping::PerMode(v) => v.get(j).copied().unwrap_or(0.0),
+        }
+    }
+}
+
+/// How the structure dissipates energy.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Damping {
+    /// No linear damping at all.
+    None,
+    /// Modal damping ratios.
+    Modal(ModalDamping),
+    /// A viscous damping matrix C (N·s/m), symmetric.
+    Matrix(Mat<f64>),
+}
+
+/// Errors in the definition of the linear structure.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SystemError {
+    #[error("{matrix} matrix is {rows}×{cols}, but it must be square")]
+    NotSquare {
+        matrix: &'static str,
+        rows: usize,
+        cols: usize,
+    },
+    #[error("{matrix} matrix is {found}×{found}, but the mass matrix is {expected}×{expected}")]
+    SizeMismatch {
+        matrix: &'static str,
+        expected: usize,
+        found: usize,
+    },
+    #[error("{matrix} matrix has a non-finite entry ({value}) at row {row}, column {col}")]
+    NonFinite {
+        matrix: &'static str,
+        row: usize,
+        col: usize,
+        value: f64,
+    },
+    #[error(
+        "{matrix} matrix is not symmetric: entry ({row},{col}) = {a:e} but ({col},{row}) = {b:e}"
+    )]
+    NotSymmetric {
+        matrix: &'static str,
+        row: usize,
+        col: usize,
+        a: f64,
+        b: f64,
+    },
+    #[error("mass matrix is not positive definite (its Cholesky factorisation failed)")]
+    MassNotPositiveDefinite,
+    #[error("the system has no degrees of freedom")]
+    Empty,
+    #[error("modal damping ratio {value} for mode {mode} is outside the allowed range [0, 1)")]
+    BadDampingRatio { mode: usize, value: f64 },
+}
+
+/// A linear structure `M ẍ + C ẋ + K x`, validated on construction.
+#[derive(Debug, Clone)]
+pub struct LinearSystem {
+    mass: Mat<f64>,
+    stiffness: Mat<f64>,
+    damping: Damping,
+}
+
+/// Relative tolerance for symmetry: `|a_ij − a_ji| ≤ tol · max|a|`. It admits the round-off of
+/// an assembly (about 1e-15 relative); a matrix that is symmetric in its source stays exactly
+/// symmetric when printed, since equal numbers print alike.
+pub const SYMMETRY_TOLERANCE: f64 = 1e-10;
+
+fn check_matrix(name: &'static str, m: &Mat<f64>, n: Option<usize>) -> Result<(), SystemError> {
+    if m.nrows() != m.ncols() {
+        return Err(SystemError::NotSquare {
+            matrix: name,
+            rows: m.nrows(),
+            cols: m.ncols(),
+        });
+    }
+    if let Some(n) = n {
+        if m.nrows() != n {
+            return Err(SystemError::SizeMismatch {
+                matrix: name,
+                expected: n,
+                found: m.nrows(),
+            });
+        }
+    }
+    let mut max_abs: f64 = 0.0;
+    for j in 0..m.ncols() {
+        for i in 0..m.nrows() {
+            let v = m[(i, j)];
+            if !v.is_finite() {
+                return Err(SystemError::NonFinite {
+                    matrix: name,
+                    row: i,
+                    col: j,
+                    value: v,
+                });
+            }
+            max_abs = max_abs.max(v.abs());
+        }
+    }
+    for j in 0..m.ncols() {
+        for i in 0..j {
+            let (a, b) = (m[(i, j)], m[(j, i)]);
+            if (a - b).abs() > SYMMETRY_TOLERANCE * max_abs {
+                return Err(SystemError::NotSymmetric {
+                    matrix: name,
+                    row: i,
+                    col: j,
+                    a,
+                    b,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Replaces `m` by `(m + mᵀ)/2`, removing round-off asymmetry.
+fn symmetrize(m: &mut Mat<f64>) {
+    let n = m.nrows();
+    for j in 0..n {
+        for i in 0..j {
+            let a = 0.5 * (m[(i, j)] + m[(j, i)]);
+            m[(i, j)] = a;
+            m[(j, i)] = a;
+        }
+    }
+}
+
+impl LinearSystem {
+    /// Validates and builds the structure: M and K (and C, if given) must be square, of equal
+    /// size, finite and symmetric; M must be positive definite. K may be singular (rigid-body
+    /// modes); that is handled by the modal analysis.
+    pub fn new(
+        mut mass: Mat<f64>,
+        mut stiffness: Mat<f64>,
+        mut damping: Damping,
+    ) -> Result<Self, SystemError> {
+        check_matrix("mass", &mass, None)?;
+        let n = mass.nrows();
+        if n == 0 {
+            return Err(SystemError::Empty);
+        }
+        check_matrix("stiffness", &stiffness, Some(n))?;
+        match &mut damping {
+            Damping::Matrix(c) => {
+                check_matrix("damping", c, Some(n))?;
+                symmetrize(c);
+            }
+            Damping::Modal(md) => {
+                let ratios: Vec<f64> = match md {
+                    ModalDamping::Uniform(x) => vec![*x],
+                    ModalDamping::PerMode(v) => v.clone(),
+                };
+                for (mode, &value) in ratios.iter().enumerate() {
+                    if !(value.is_finite() && (0.0..1.0).contains(&value)) {
+                        return Err(SystemError::BadDampingRatio { mode, value });
+                    }
+                }
+            }
+            Damping::None => {}
+        }
+        symmetrize(&mut mass);
+        symmetrize(&mut stiffness);
+        if mass.llt(faer::Side::Lower).is_err() {
+            return Err(SystemError::MassNotPositiveDefinite);
+        }
+        Ok(Self {
+            mass,
+            stiffness,
+            damping,
+        })
+    }
+
+    /// Number of degrees of freedom.
+    pub fn dofs(&self) -> usize {
+        self.mass.nrows()
+    }
+
+    /// Mass matrix M (kg).
+    pub fn mass(&self) -> &Mat<f64> {
+        &self.mass
+    }
+
+    /// Stiffness matrix K (N/m).
+    pub fn stiffness(&self) -> &Mat<f64> {
+        &self.stiffness
+    }
+
+    /// The damping as given.
+    pub fn damping(&self) -> &Damping {
+        &self.damping
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mat(rows: &[&[f64]]) -> Mat<f64> {
+        Mat::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
+    }
+
+    #[test]
+    fn rejects_bad_matrices() {
+        let k = mat(&[&[2.0, -1.0], &[-1.0, 2.0]]);
+        let e = LinearSystem::new(mat(&[&[1.0, 0.5], &[0.4, 1.0]]), k.clone(), Damping::None)
+            .unwrap_err();
+        assert!(matches!(e, SystemError::NotSymmetric { matrix: "mass", .. }));
+        let e = LinearSystem::new(mat(&[&[1.0, 2.0], &[2.0, 1.0]]), k.clone(), Damping::None)
+            .unwrap_err();
+        assert_eq!(e, SystemError::MassNotPositiveDefinite);
+        let e = LinearSystem::new(mat(&[&[1.0]]), k.clone(), Damping::None).unwrap_err();
+        assert!(matches!(e, SystemError::SizeMismatch { .. }));
+        let e = LinearSystem::new(mat(&[&[1.0, 0.0], &[0.0, f64::NAN]]), k, Damping::None)
+            .unwrap_err();
+        assert!(matches!(e, SystemError::NonFinite { row: 1, col: 1, .. }));
+    }
+
+    #[test]
+    fn sparse_vector_merges_and_sorts() {
+        let b = SparseVector::new(4, [(3, 1.0), (1, -1.0), (3, 0.5)]);
+        assert_eq!(b.entries(), &[(1, -1.0), (3, 1.5)]);
+        assert_eq!(b.dot(&[1.0, 2.0, 3.0, 4.0]), -2.0 + 6.0);
+    }
+}
