@@ -174,7 +174,11 @@ impl AftPlan {
     pub fn to_coefficients(&mut self, x: &[f64], out: &mut [f64]) {
         self.time.copy_from_slice(x);
         self.forward
-            .process_with_scratch(&mut self.time, &mut self.spectrum, &mut self.scratch_forward)
+            .process_with_scratch(
+                &mut self.time,
+                &mut self.spectrum,
+                &mut self.scratch_forward,
+            )
             .expect("buffer sizes come from the plan");
         let inv_n = 1.0 / self.n as f64;
         out[0] = self.spectrum[0].re * inv_n;
@@ -189,7 +193,11 @@ impl AftPlan {
     fn trig_sums(&mut self, s: &[f64]) {
         self.time.copy_from_slice(s);
         self.forward
-            .process_with_scratch(&mut self.time, &mut self.spectrum, &mut self.scratch_forward)
+            .process_with_scratch(
+                &mut self.time,
+                &mut self.spectrum,
+                &mut self.scratch_forward,
+            )
             .expect("buffer sizes come from the plan");
         let inv_n = 1.0 / self.n as f64;
         let half = self.n / 2;
@@ -440,7 +448,9 @@ mod tests {
         ];
         for &(h, n) in &[(3usize, 16usize), (5, 21), (1, 3), (0, 4)] {
             let nc = coefficient_count(h);
-            let q: Vec<f64> = (0..nc).map(|j| ((j * 7 + 3) % 5) as f64 * 0.2 - 0.3).collect();
+            let q: Vec<f64> = (0..nc)
+                .map(|j| ((j * 7 + 3) % 5) as f64 * 0.2 - 0.3)
+                .collect();
             let mut plan = AftPlan::new(h, n).unwrap();
             for kind in &kinds {
                 let e = element(kind.clone());
@@ -450,7 +460,12 @@ mod tests {
                 plan.element_forces(&e, &q, 1.7, &mut f, Some(&mut jac), Some(&mut dw));
                 let (fr, jr, dr) = dft_element_forces(&e, &q, 1.7, n);
                 let scale = 1.0 + fr.iter().chain(&jr).fold(0.0f64, |m, x| m.max(x.abs()));
-                for (a, b) in f.iter().zip(&fr).chain(jac.iter().zip(&jr)).chain(dw.iter().zip(&dr)) {
+                for (a, b) in f
+                    .iter()
+                    .zip(&fr)
+                    .chain(jac.iter().zip(&jr))
+                    .chain(dw.iter().zip(&dr))
+                {
                     assert!(
                         (a - b).abs() < 1e-12 * scale,
                         "{} H={h} N={n}: {a} vs {b}",

@@ -87,7 +87,8 @@ impl<'de> Deserialize<'de> for MatrixSpec {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         use serde::de::Error;
         let v = toml::Value::deserialize(d)?;
-        let expected = "expected an array of rows of numbers, such as [[1.0, 0.0], [0.0, 1.0]], or \
+        let expected =
+            "expected an array of rows of numbers, such as [[1.0, 0.0], [0.0, 1.0]], or \
                         the path of a whitespace-separated text file";
         match v {
             toml::Value::String(s) => Ok(MatrixSpec::File(s)),
@@ -95,7 +96,9 @@ impl<'de> Deserialize<'de> for MatrixSpec {
                 let mut out = Vec::with_capacity(rows.len());
                 for (i, row) in rows.iter().enumerate() {
                     let toml::Value::Array(row) = row else {
-                        return Err(D::Error::custom(format!("row {i} is not an array; {expected}")));
+                        return Err(D::Error::custom(format!(
+                            "row {i} is not an array; {expected}"
+                        )));
                     };
                     let mut r = Vec::with_capacity(row.len());
                     for (j, x) in row.iter().enumerate() {
@@ -260,7 +263,11 @@ pub struct FrcJob {
 /// Applies `section.key=value` overrides to a parsed table. `value` is read as a TOML value
 /// (`0.5`, `[1, 2]`, `"text"`, `true`); a bare word that is not valid TOML is taken as a string.
 /// Array-of-table entries are addressed by index: `force.0.amplitude=2`.
-pub fn apply_overrides(table: &mut toml::Table, overrides: &[String], file: &str) -> Result<(), ConfigError> {
+pub fn apply_overrides(
+    table: &mut toml::Table,
+    overrides: &[String],
+    file: &str,
+) -> Result<(), ConfigError> {
     for ov in overrides {
         let err = |key: &str, message: String| ConfigError {
             file: file.to_string(),
@@ -268,7 +275,10 @@ pub fn apply_overrides(table: &mut toml::Table, overrides: &[String], file: &str
             message,
         };
         let Some((path, raw)) = ov.split_once('=') else {
-            return Err(err(ov, "an override must have the form section.key=value".into()));
+            return Err(err(
+                ov,
+                "an override must have the form section.key=value".into(),
+            ));
         };
         let path = path.trim();
         let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
@@ -296,17 +306,22 @@ fn set_in_table(t: &mut toml::Table, parts: &[&str], v: toml::Value) -> Result<(
     set_in_value(entry, rest, v, first)
 }
 
-fn set_in_value(cur: &mut toml::Value, parts: &[&str], v: toml::Value, parent: &str) -> Result<(), String> {
+fn set_in_value(
+    cur: &mut toml::Value,
+    parts: &[&str],
+    v: toml::Value,
+    parent: &str,
+) -> Result<(), String> {
     match cur {
         toml::Value::Table(t) => set_in_table(t, parts, v),
         toml::Value::Array(a) => {
-            let idx: usize = parts[0]
-                .parse()
-                .map_err(|_| format!("`{}` must be an index into the array `{parent}`", parts[0]))?;
+            let idx: usize = parts[0].parse().map_err(|_| {
+                format!("`{}` must be an index into the array `{parent}`", parts[0])
+            })?;
             let len = a.len();
-            let slot = a
-                .get_mut(idx)
-                .ok_or_else(|| format!("index {idx} is out of range: `{parent}` has {len} entries"))?;
+            let slot = a.get_mut(idx).ok_or_else(|| {
+                format!("index {idx} is out of range: `{parent}` has {len} entries")
+            })?;
             if parts.len() == 1 {
                 *slot = v;
                 Ok(())
@@ -330,7 +345,11 @@ pub fn load_table(path: &Path, overrides: &[String]) -> Result<(toml::Table, Str
 }
 
 /// Parses TOML text into a table and applies the overrides.
-pub fn parse_table(text: &str, file: &str, overrides: &[String]) -> Result<(toml::Table, String), ConfigError> {
+pub fn parse_table(
+    text: &str,
+    file: &str,
+    overrides: &[String],
+) -> Result<(toml::Table, String), ConfigError> {
     let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError {
         file: file.to_string(),
         key: String::new(),
@@ -343,7 +362,12 @@ pub fn parse_table(text: &str, file: &str, overrides: &[String]) -> Result<(toml
 /// Deserialises a typed section set from a table; on error the message keeps the key that
 /// serde names. When there are no overrides the original text is used, so the message also
 /// points at the line.
-pub fn typed<T: serde::de::DeserializeOwned>(table: &toml::Table, text: &str, file: &str, overridden: bool) -> Result<T, ConfigError> {
+pub fn typed<T: serde::de::DeserializeOwned>(
+    table: &toml::Table,
+    text: &str,
+    file: &str,
+    overridden: bool,
+) -> Result<T, ConfigError> {
     let res = if overridden {
         toml::Value::Table(table.clone())
             .try_into::<T>()
@@ -360,7 +384,8 @@ pub fn typed<T: serde::de::DeserializeOwned>(table: &toml::Table, text: &str, fi
 
 /// Reads a whitespace-separated matrix file (one row per line; `#` and `%` start comments).
 pub fn read_matrix_file(path: &Path) -> Result<Vec<Vec<f64>>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read matrix file {}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read matrix file {}: {e}", path.display()))?;
     let mut rows = Vec::new();
     for (ln, line) in text.lines().enumerate() {
         let line = line.split(['#', '%']).next().unwrap_or("");
@@ -368,10 +393,17 @@ pub fn read_matrix_file(path: &Path) -> Result<Vec<Vec<f64>>, String> {
             continue;
         }
         let mut row = Vec::new();
-        for tok in line.split(|c: char| c.is_whitespace() || c == ',').filter(|t| !t.is_empty()) {
-            let v: f64 = tok
-                .parse()
-                .map_err(|_| format!("{}: line {}: `{tok}` is not a number", path.display(), ln + 1))?;
+        for tok in line
+            .split(|c: char| c.is_whitespace() || c == ',')
+            .filter(|t| !t.is_empty())
+        {
+            let v: f64 = tok.parse().map_err(|_| {
+                format!(
+                    "{}: line {}: `{tok}` is not a number",
+                    path.display(),
+                    ln + 1
+                )
+            })?;
             row.push(v);
         }
         rows.push(row);
@@ -409,7 +441,10 @@ fn dof_index(v: i64, n: usize, file: &str, key: &str) -> Result<usize, ConfigErr
         return Err(ConfigError {
             file: file.into(),
             key: key.into(),
-            message: format!("DOF {v} is out of range: DOFs are numbered from 0 to {} (0-based)", n - 1),
+            message: format!(
+                "DOF {v} is out of range: DOFs are numbered from 0 to {} (0-based)",
+                n - 1
+            ),
         });
     }
     Ok(v as usize)
@@ -444,7 +479,12 @@ fn system_error(e: SystemError, file: &str) -> ConfigError {
 }
 
 /// Builds the nonlinear element of one `[[nonlinear]]` entry on a structure with `n` DOFs.
-pub fn nonlinear_element(s: &NonlinearSection, index: usize, n: usize, file: &str) -> Result<NonlinearElement, ConfigError> {
+pub fn nonlinear_element(
+    s: &NonlinearSection,
+    index: usize,
+    n: usize,
+    file: &str,
+) -> Result<NonlinearElement, ConfigError> {
     let key = |k: &str| format!("nonlinear[{index}].{k}");
     let err = |k: &str, message: String| ConfigError {
         file: file.into(),
@@ -461,12 +501,20 @@ pub fn nonlinear_element(s: &NonlinearSection, index: usize, n: usize, file: &st
         .collect::<Result<_, _>>()?;
     let weights = match (&s.weights, dofs.len()) {
         (Some(w), _) if w.len() != dofs.len() => {
-            return Err(err("weights", format!("has {} entries but dofs has {}", w.len(), dofs.len())))
+            return Err(err(
+                "weights",
+                format!("has {} entries but dofs has {}", w.len(), dofs.len()),
+            ))
         }
         (Some(w), _) => w.clone(),
         (None, 1) => vec![1.0],
         (None, 2) => vec![1.0, -1.0],
-        (None, _) => return Err(err("weights", "must be given when more than two DOFs are listed".into())),
+        (None, _) => {
+            return Err(err(
+                "weights",
+                "must be given when more than two DOFs are listed".into(),
+            ))
+        }
     };
     for &w in &weights {
         finite(w, file, &key("weights"), "each weight")?;
@@ -505,12 +553,17 @@ pub fn nonlinear_element(s: &NonlinearSection, index: usize, n: usize, file: &st
                 ("gap", s.gap.is_some()),
                 ("side", s.side.is_some()),
             ])?;
-            let c = s
-                .coefficients
-                .clone()
-                .ok_or_else(|| err("coefficients", "is required for kind = \"polynomial\" (f = Σ c_p q^p, p = 1, 2, …)".into()))?;
+            let c = s.coefficients.clone().ok_or_else(|| {
+                err(
+                    "coefficients",
+                    "is required for kind = \"polynomial\" (f = Σ c_p q^p, p = 1, 2, …)".into(),
+                )
+            })?;
             if c.is_empty() || c.len() > 12 {
-                return Err(err("coefficients", format!("must have 1 to 12 entries, got {}", c.len())));
+                return Err(err(
+                    "coefficients",
+                    format!("must have 1 to 12 entries, got {}", c.len()),
+                ));
             }
             for &v in &c {
                 finite(v, file, &key("coefficients"), "each coefficient")?;
@@ -536,12 +589,17 @@ pub fn nonlinear_element(s: &NonlinearSection, index: usize, n: usize, file: &st
         other => {
             return Err(err(
                 "kind",
-                format!("unknown kind `{other}`; allowed: cubic, polynomial, viscous, cubic_damper, stop"),
+                format!(
+                "unknown kind `{other}`; allowed: cubic, polynomial, viscous, cubic_damper, stop"
+            ),
             ))
         }
     };
     Ok(NonlinearElement {
-        name: s.name.clone().unwrap_or_else(|| format!("nonlinear[{index}]")),
+        name: s
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("nonlinear[{index}]")),
         kind,
         weights: SparseVector::new(n, dofs.into_iter().zip(weights)),
     })
@@ -555,7 +613,10 @@ pub fn hb_section(s: &HbSection, file: &str) -> Result<(usize, Option<usize>), C
         message,
     };
     if !(1..=200).contains(&s.harmonics) {
-        return Err(err("harmonics", format!("must lie in 1..=200, got {}", s.harmonics)));
+        return Err(err(
+            "harmonics",
+            format!("must lie in 1..=200, got {}", s.harmonics),
+        ));
     }
     let h = s.harmonics as usize;
     let samples = match s.time_samples {
@@ -563,7 +624,10 @@ pub fn hb_section(s: &HbSection, file: &str) -> Result<(usize, Option<usize>), C
         Some(n) if n < (2 * h + 1) as i64 || n > 1 << 16 => {
             return Err(err(
                 "time_samples",
-                format!("must lie in {}..=65536 (at least 2·harmonics + 1), got {n}", 2 * h + 1),
+                format!(
+                    "must lie in {}..=65536 (at least 2·harmonics + 1), got {n}",
+                    2 * h + 1
+                ),
             ))
         }
         Some(n) => Some(n as usize),
@@ -579,12 +643,16 @@ pub fn modal_section(s: &ModalSection, file: &str) -> Result<ModeSelection, Conf
         message,
     };
     match (s.modes, s.cutoff) {
-        (Some(_), Some(_)) => Err(err("cutoff", "give either modes or cutoff, not both".into())),
+        (Some(_), Some(_)) => Err(err(
+            "cutoff",
+            "give either modes or cutoff, not both".into(),
+        )),
         (Some(m), None) if m < 1 => Err(err("modes", format!("must be at least 1, got {m}"))),
         (Some(m), None) => Ok(ModeSelection::Count(m as usize)),
-        (None, Some(c)) if !(c.is_finite() && c > 0.0) => {
-            Err(err("cutoff", format!("must be a frequency > 0 rad/s, got {c}")))
-        }
+        (None, Some(c)) if !(c.is_finite() && c > 0.0) => Err(err(
+            "cutoff",
+            format!("must be a frequency > 0 rad/s, got {c}"),
+        )),
         (None, Some(c)) => Ok(ModeSelection::Cutoff(c)),
         (None, None) => Ok(ModeSelection::All),
     }
@@ -600,7 +668,12 @@ pub fn continuation_section(c: &ContinuationSettings, file: &str) -> Result<(), 
 }
 
 /// Builds a general-system job from a parsed file.
-pub fn system_job(f: &SystemFile, echo: toml::Table, base: &Path, file: &str) -> Result<FrcJob, ConfigError> {
+pub fn system_job(
+    f: &SystemFile,
+    echo: toml::Table,
+    base: &Path,
+    file: &str,
+) -> Result<FrcJob, ConfigError> {
     let mass = matrix(&f.system.mass, base, file, "system.mass")?;
     let stiffness = matrix(&f.system.stiffness, base, file, "system.stiffness")?;
     let n = mass.nrows();
@@ -609,7 +682,8 @@ pub fn system_job(f: &SystemFile, echo: toml::Table, base: &Path, file: &str) ->
             return Err(ConfigError {
                 file: file.into(),
                 key: "system.modal_damping".into(),
-                message: "give either damping (a matrix) or modal_damping (ratios), not both".into(),
+                message: "give either damping (a matrix) or modal_damping (ratios), not both"
+                    .into(),
             })
         }
         (Some(c), None) => Damping::Matrix(matrix(c, base, file, "system.damping")?),
@@ -688,9 +762,17 @@ fn outputs(list: &[OutputSection], n: usize, file: &str) -> Result<Vec<Output>, 
             message,
         };
         let valid_name = !o.name.is_empty()
-            && o.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            && o.name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
         if !valid_name {
-            return Err(err("name", format!("`{}` must be non-empty and use only letters, digits, `_` and `-`", o.name)));
+            return Err(err(
+                "name",
+                format!(
+                    "`{}` must be non-empty and use only letters, digits, `_` and `-`",
+                    o.name
+                ),
+            ));
         }
         if out.iter().any(|p| p.name == o.name) {
             return Err(err("name", format!("`{}` is used by two outputs", o.name)));
@@ -698,14 +780,20 @@ fn outputs(list: &[OutputSection], n: usize, file: &str) -> Result<Vec<Output>, 
         let weights = match (o.dof, &o.dofs) {
             (Some(d), None) => {
                 if o.weights.is_some() {
-                    return Err(err("weights", "goes with dofs = [...], not with dof".into()));
+                    return Err(err(
+                        "weights",
+                        "goes with dofs = [...], not with dof".into(),
+                    ));
                 }
                 SparseVector::unit(n, dof_index(d, n, file, &key("dof"))?)
             }
             (None, Some(ds)) => {
                 let w = o.weights.clone().unwrap_or_else(|| vec![1.0; ds.len()]);
                 if w.len() != ds.len() || ds.is_empty() {
-                    return Err(err("weights", format!("has {} entries but dofs has {}", w.len(), ds.len())));
+                    return Err(err(
+                        "weights",
+                        format!("has {} entries but dofs has {}", w.len(), ds.len()),
+                    ));
                 }
                 let idx = ds
                     .iter()
@@ -713,7 +801,12 @@ fn outputs(list: &[OutputSection], n: usize, file: &str) -> Result<Vec<Output>, 
                     .collect::<Result<Vec<_>, _>>()?;
                 SparseVector::new(n, idx.into_iter().zip(w))
             }
-            _ => return Err(err("dof", "give exactly one of dof = i or dofs = [i, …]".into())),
+            _ => {
+                return Err(err(
+                    "dof",
+                    "give exactly one of dof = i or dofs = [i, …]".into(),
+                ))
+            }
         };
         out.push(Output {
             name: o.name.clone(),

@@ -110,36 +110,61 @@ impl ContinuationSettings {
     /// Checks every value; the error names the key and the allowed range.
     pub fn validate(&self) -> Result<(), SettingsError> {
         let err = |key: &'static str, message: String| Err(SettingsError { key, message });
-        for (key, v) in [("omega_start", self.omega_start), ("omega_end", self.omega_end)] {
+        for (key, v) in [
+            ("omega_start", self.omega_start),
+            ("omega_end", self.omega_end),
+        ] {
             if !(v.is_finite() && v > 0.0) {
-                return err(key, format!("must be a finite frequency > 0 rad/s, got {v}"));
+                return err(
+                    key,
+                    format!("must be a finite frequency > 0 rad/s, got {v}"),
+                );
             }
         }
         if self.omega_start == self.omega_end {
             return err(
                 "omega_end",
-                format!("must differ from omega_start (both are {})", self.omega_start),
+                format!(
+                    "must differ from omega_start (both are {})",
+                    self.omega_start
+                ),
             );
         }
-        for (key, v) in [("step", self.step), ("min_step", self.min_step), ("max_step", self.max_step)] {
+        for (key, v) in [
+            ("step", self.step),
+            ("min_step", self.min_step),
+            ("max_step", self.max_step),
+        ] {
             if !(v.is_finite() && v > 0.0) {
                 return err(key, format!("must be > 0, got {v}"));
             }
         }
         if self.min_step > self.step {
-            return err("min_step", format!("must be ≤ step = {}, got {}", self.step, self.min_step));
+            return err(
+                "min_step",
+                format!("must be ≤ step = {}, got {}", self.step, self.min_step),
+            );
         }
         if self.step > self.max_step {
-            return err("step", format!("must be ≤ max_step = {}, got {}", self.max_step, self.step));
+            return err(
+                "step",
+                format!("must be ≤ max_step = {}, got {}", self.max_step, self.step),
+            );
         }
         if self.max_points < 2 {
-            return err("max_points", format!("must be at least 2, got {}", self.max_points));
+            return err(
+                "max_points",
+                format!("must be at least 2, got {}", self.max_points),
+            );
         }
         if self.target_iterations == 0 {
             return err("target_iterations", "must be at least 1".into());
         }
         if !(self.max_angle > 0.0 && self.max_angle < std::f64::consts::FRAC_PI_2) {
-            return err("max_angle", format!("must lie in (0, π/2) rad, got {}", self.max_angle));
+            return err(
+                "max_angle",
+                format!("must lie in (0, π/2) rad, got {}", self.max_angle),
+            );
         }
         if self.newton.max_iterations == 0 {
             return err("newton.max_iterations", "must be at least 1".into());
@@ -357,8 +382,13 @@ impl<P: HbProblem> NewtonSystem for Arclength<'_, P> {
             self.x[i] = y[i] * self.scaling.unknowns;
         }
         let omega = y[n] * self.scaling.omega;
-        self.problem
-            .residual_and_jacobian(&self.x, omega, &mut f[..n], &mut self.jx, &mut self.jw)?;
+        self.problem.residual_and_jacobian(
+            &self.x,
+            omega,
+            &mut f[..n],
+            &mut self.jx,
+            &mut self.jw,
+        )?;
         let rs = 1.0 / self.scaling.residual;
         for v in f[..n].iter_mut() {
             *v *= rs;
@@ -410,17 +440,28 @@ fn bordered_tangent(jac: &Mat<f64>) -> Option<Vec<f64>> {
 }
 
 /// The scaling from the linear response over the range.
-fn scaling_for<P: HbProblem>(problem: &mut P, settings: &ContinuationSettings) -> Result<Scaling, HbError> {
+fn scaling_for<P: HbProblem>(
+    problem: &mut P,
+    settings: &ContinuationSettings,
+) -> Result<Scaling, HbError> {
     let (lo, hi) = ordered(settings.omega_start, settings.omega_end);
     let grid = 40;
     let mut freqs: Vec<f64> = (0..=grid)
         .map(|i| lo + (hi - lo) * i as f64 / grid as f64)
         .collect();
-    freqs.extend(problem.resonance_frequencies().into_iter().filter(|&w| w > lo && w < hi));
+    freqs.extend(
+        problem
+            .resonance_frequencies()
+            .into_iter()
+            .filter(|&w| w > lo && w < hi),
+    );
     let mut max_abs: f64 = 0.0;
     for w in freqs {
         let x = problem.linear_solution(w)?;
-        max_abs = x.iter().fold(max_abs, |m, v| if v.is_finite() { m.max(v.abs()) } else { m });
+        max_abs = x.iter().fold(
+            max_abs,
+            |m, v| if v.is_finite() { m.max(v.abs()) } else { m },
+        );
     }
     let unknowns = if max_abs > 0.0 { max_abs } else { 1.0 };
     Ok(Scaling {
@@ -457,7 +498,10 @@ struct Corrected {
 
 impl<'a, P: HbProblem> Tracer<'a, P> {
     fn unscale(&self, y: &[f64]) -> (Vec<f64>, f64) {
-        let x = y[..self.n].iter().map(|v| v * self.scaling.unknowns).collect();
+        let x = y[..self.n]
+            .iter()
+            .map(|v| v * self.scaling.unknowns)
+            .collect();
         (x, y[self.n] * self.scaling.omega)
     }
 
@@ -467,7 +511,12 @@ impl<'a, P: HbProblem> Tracer<'a, P> {
         Ok(norm2(&r))
     }
 
-    fn make_point(&mut self, c: &Corrected, step: f64, kind: PointKind) -> Result<BranchPoint, HbError> {
+    fn make_point(
+        &mut self,
+        c: &Corrected,
+        step: f64,
+        kind: PointKind,
+    ) -> Result<BranchPoint, HbError> {
         let (x, omega) = self.unscale(&c.y);
         let residual = self.residual_norm(&x, omega)?;
         Ok(BranchPoint {
@@ -482,7 +531,11 @@ impl<'a, P: HbProblem> Tracer<'a, P> {
     }
 
     /// Newton at fixed Ω from `guess` (scaled unknowns, without Ω).
-    fn solve_fixed(&mut self, guess: &[f64], omega: f64) -> Result<(Vec<f64>, usize), NewtonError<HbError>> {
+    fn solve_fixed(
+        &mut self,
+        guess: &[f64],
+        omega: f64,
+    ) -> Result<(Vec<f64>, usize), NewtonError<HbError>> {
         let n = self.n;
         let mut sys = FixedOmega {
             problem: &mut *self.problem,
@@ -513,7 +566,8 @@ impl<'a, P: HbProblem> Tracer<'a, P> {
         let mut r = vec![0.0; n];
         let mut jx = Mat::zeros(n, n);
         let mut jw = vec![0.0; n];
-        self.problem.residual_and_jacobian(&x, omega, &mut r, &mut jx, &mut jw)?;
+        self.problem
+            .residual_and_jacobian(&x, omega, &mut r, &mut jx, &mut jw)?;
         self.stats.jacobian_evaluations += 1;
         self.stats.factorizations += 1;
         let rs = 1.0 / self.scaling.residual;
@@ -576,9 +630,17 @@ impl<'a, P: HbProblem> Tracer<'a, P> {
 
     /// Locates the fold between `a` and `b` (whose tangents' Ω parts differ in sign), reached
     /// from `a` along `direction`: the root of `t_Ω(s)` on the arclength `s ∈ (0, s_b)`.
-    fn locate_fold(&mut self, a: &Corrected, b: &Corrected, direction: &[f64]) -> Option<Corrected> {
+    fn locate_fold(
+        &mut self,
+        a: &Corrected,
+        b: &Corrected,
+        direction: &[f64],
+    ) -> Option<Corrected> {
         let n = self.n;
-        let sb = dot(direction, &b.y.iter().zip(&a.y).map(|(p, q)| p - q).collect::<Vec<_>>());
+        let sb = dot(
+            direction,
+            &b.y.iter().zip(&a.y).map(|(p, q)| p - q).collect::<Vec<_>>(),
+        );
         let (mut s0, mut g0, mut y0) = (0.0, a.tangent[n], a.y.clone());
         let (mut s1, mut g1, mut y1) = (sb, b.tangent[n], b.y.clone());
         let mut best: Option<Corrected> = None;
@@ -587,7 +649,11 @@ impl<'a, P: HbProblem> Tracer<'a, P> {
             // Illinois variant of regula falsi.
             let s = (s0 * g1 - s1 * g0) / (g1 - g0);
             let frac = if s1 != s0 { (s - s0) / (s1 - s0) } else { 0.5 };
-            let guess: Vec<f64> = y0.iter().zip(&y1).map(|(p, q)| p + frac * (q - p)).collect();
+            let guess: Vec<f64> = y0
+                .iter()
+                .zip(&y1)
+                .map(|(p, q)| p + frac * (q - p))
+                .collect();
             let c = self.correct(&a.y, direction, s, &guess).ok()?;
             let g = c.tangent[n];
             let done = g.abs() < 1e-13 || (s1 - s0).abs() < 1e-14 * sb.abs();
@@ -659,7 +725,11 @@ pub fn trace_scaled<P: HbProblem>(
         stats: ContinuationStats::default(),
         n,
     };
-    let dir_sign = if settings.omega_end > settings.omega_start { 1.0 } else { -1.0 };
+    let dir_sign = if settings.omega_end > settings.omega_start {
+        1.0
+    } else {
+        -1.0
+    };
     let (lo, hi) = ordered(settings.omega_start, settings.omega_end);
     let span = settings.omega_end - settings.omega_start;
     let progress_of = |omega: f64| ((omega - settings.omega_start) / span).clamp(0.0, 1.0);
@@ -707,7 +777,12 @@ pub fn trace_scaled<P: HbProblem>(
         };
         // Predict and correct, halving the step on failure or on an excessive turn.
         let (next, used) = loop {
-            let guess: Vec<f64> = current.y.iter().zip(&direction).map(|(y, d)| y + ds * d).collect();
+            let guess: Vec<f64> = current
+                .y
+                .iter()
+                .zip(&direction)
+                .map(|(y, d)| y + ds * d)
+                .collect();
             let attempt = tr.correct(&current.y, &direction, ds, &guess);
             let failure = match attempt {
                 Ok(c) => {
@@ -802,7 +877,11 @@ pub fn trace_scaled<P: HbProblem>(
         // Step control: Newton effort and turning angle.
         let f_iter = settings.target_iterations as f64 / next.iterations.max(1) as f64;
         let turn = dot(&next.tangent, &current.tangent).clamp(-1.0, 1.0).acos();
-        let f_angle = if turn > 0.0 { 0.5 * settings.max_angle / turn } else { 2.0 };
+        let f_angle = if turn > 0.0 {
+            0.5 * settings.max_angle / turn
+        } else {
+            2.0
+        };
         let factor = f_iter.min(f_angle).clamp(0.5, 2.0);
         ds = (used * factor).clamp(settings.min_step, settings.max_step);
         previous_y = Some(std::mem::replace(&mut current, next).y);
@@ -840,7 +919,10 @@ pub fn solve_at<P: HbProblem>(
     let mut y: Vec<f64> = guess.iter().map(|v| v / scaling.unknowns).collect();
     let mut ws = NewtonWorkspace::new(n);
     let rep = newton::solve(&mut sys, &mut y, newton_settings, &mut ws)?;
-    Ok((y.into_iter().map(|v| v * scaling.unknowns).collect(), rep.iterations))
+    Ok((
+        y.into_iter().map(|v| v * scaling.unknowns).collect(),
+        rep.iterations,
+    ))
 }
 
 /// Every solution of the branch at frequency `omega`: for each stretch of consecutive points
@@ -859,12 +941,17 @@ pub fn solutions_at<P: HbProblem>(
             continue;
         }
         let frac = (omega - a.omega) / (b.omega - a.omega);
-        let guess: Vec<f64> = a.unknowns.iter().zip(&b.unknowns).map(|(p, q)| p + frac * (q - p)).collect();
+        let guess: Vec<f64> = a
+            .unknowns
+            .iter()
+            .zip(&b.unknowns)
+            .map(|(p, q)| p + frac * (q - p))
+            .collect();
         if let Ok((x, _)) = solve_at(problem, omega, &guess, branch.scaling, newton_settings) {
             let scale = branch.scaling.unknowns;
-            let duplicate = out.iter().any(|y| {
-                y.iter().zip(&x).all(|(p, q)| (p - q).abs() <= 1e-8 * scale)
-            });
+            let duplicate = out
+                .iter()
+                .any(|y| y.iter().zip(&x).all(|(p, q)| (p - q).abs() <= 1e-8 * scale));
             if !duplicate {
                 out.push(x);
             }

@@ -78,7 +78,11 @@ pub fn run(job: &FrcJob, observer: &mut dyn ContinuationObserver) -> Result<FrcR
         time_samples: problem.samples(),
         modes_retained: modes.retained,
         rigid_body_modes: modes.rigid,
-        receptance: if problem.receptance().is_modal() { "modal" } else { "direct" },
+        receptance: if problem.receptance().is_modal() {
+            "modal"
+        } else {
+            "direct"
+        },
         residual_correction: job.hb.residual_correction && problem.receptance().is_modal(),
         natural_frequencies: modes.omega[..modes.retained].to_vec(),
     };
@@ -94,7 +98,10 @@ pub fn run(job: &FrcJob, observer: &mut dyn ContinuationObserver) -> Result<FrcR
 }
 
 /// Evaluates every output at every point of a branch.
-pub fn post_process<P: HbProblem>(problem: &mut P, branch: &Branch) -> Result<Vec<FrcRow>, HbError> {
+pub fn post_process<P: HbProblem>(
+    problem: &mut P,
+    branch: &Branch,
+) -> Result<Vec<FrcRow>, HbError> {
     branch
         .points
         .iter()

@@ -17,9 +17,7 @@
 use crate::aft::{coefficient_count, AftPlan};
 use crate::modal::ModalBasis;
 use crate::nonlinear::NonlinearElement;
-use crate::receptance::{
-    Attachments, CondensedBlocks, OutputBlocks, Receptance, ReceptanceError,
-};
+use crate::receptance::{Attachments, CondensedBlocks, OutputBlocks, Receptance, ReceptanceError};
 use crate::system::{LinearSystem, SparseVector};
 use faer::Mat;
 use num_complex::Complex64;
@@ -149,7 +147,12 @@ impl CondensedHb {
         Ok(())
     }
 
-    fn element_forces(&mut self, x: &[f64], omega: f64, with_jacobian: bool) -> Result<(), HbError> {
+    fn element_forces(
+        &mut self,
+        x: &[f64],
+        omega: f64,
+        with_jacobian: bool,
+    ) -> Result<(), HbError> {
         let nc = coefficient_count(self.h);
         for (l, e) in self.elements.iter().enumerate() {
             let q = &x[l * nc..(l + 1) * nc];
@@ -327,7 +330,10 @@ impl HbProblem for CondensedHb {
                     let fk = if k == 0 {
                         Complex64::new(self.forces[l * nc], 0.0)
                     } else {
-                        Complex64::new(self.forces[l * nc + 2 * k - 1], -self.forces[l * nc + 2 * k])
+                        Complex64::new(
+                            self.forces[l * nc + 2 * k - 1],
+                            -self.forces[l * nc + 2 * k],
+                        )
                     };
                     v -= self.out_blocks.ob[k][o * ne + l] * fk;
                 }
@@ -394,7 +400,13 @@ impl FullOrderHb {
         let mut resonances = Vec::new();
         for load in &attachments.loads {
             if load.harmonic > 0 {
-                resonances.extend(modes.omega.iter().filter(|&&w| w > 0.0).map(|w| w / load.harmonic as f64));
+                resonances.extend(
+                    modes
+                        .omega
+                        .iter()
+                        .filter(|&&w| w > 0.0)
+                        .map(|w| w / load.harmonic as f64),
+                );
             }
         }
         resonances.sort_by(f64::total_cmp);
@@ -422,7 +434,13 @@ impl FullOrderHb {
     }
 
     /// Linear part `S(Ω) X − P` into `r`; with `jx`, `S(Ω)` into `jx` and `∂S/∂Ω X` into `jw`.
-    fn linear_part(&self, x: &[f64], omega: f64, r: &mut [f64], mut jac: Option<(&mut Mat<f64>, &mut [f64])>) {
+    fn linear_part(
+        &self,
+        x: &[f64],
+        omega: f64,
+        r: &mut [f64],
+        mut jac: Option<(&mut Mat<f64>, &mut [f64])>,
+    ) {
         let n = self.dofs();
         let nc = coefficient_count(self.h);
         for (ri, li) in r.iter_mut().zip(&self.loads) {
@@ -434,7 +452,11 @@ impl FullOrderHb {
         }
         for i in 0..n {
             for j in 0..n {
-                let (k, m, c) = (self.stiffness[(i, j)], self.mass[(i, j)], self.damping[(i, j)]);
+                let (k, m, c) = (
+                    self.stiffness[(i, j)],
+                    self.mass[(i, j)],
+                    self.damping[(i, j)],
+                );
                 if k == 0.0 && m == 0.0 && c == 0.0 {
                     continue;
                 }
@@ -466,7 +488,13 @@ impl FullOrderHb {
         }
     }
 
-    fn add_forces(&mut self, x: &[f64], omega: f64, r: &mut [f64], mut jac: Option<(&mut Mat<f64>, &mut [f64])>) -> Result<(), HbError> {
+    fn add_forces(
+        &mut self,
+        x: &[f64],
+        omega: f64,
+        r: &mut [f64],
+        mut jac: Option<(&mut Mat<f64>, &mut [f64])>,
+    ) -> Result<(), HbError> {
         let nc = coefficient_count(self.h);
         for (l, e) in self.elements.iter().enumerate() {
             self.q.fill(0.0);
@@ -479,7 +507,8 @@ impl FullOrderHb {
             if jac.is_some() {
                 let jf = &mut self.jf[l * nc * nc..(l + 1) * nc * nc];
                 let dw = &mut self.dfw[l * nc..(l + 1) * nc];
-                self.aft.element_forces(e, &self.q, omega, f, Some(jf), Some(dw));
+                self.aft
+                    .element_forces(e, &self.q, omega, f, Some(jf), Some(dw));
             } else {
                 self.aft.element_forces(e, &self.q, omega, f, None, None);
             }
@@ -546,7 +575,10 @@ impl HbProblem for FullOrderHb {
         self.linear_part(&x0, omega, &mut r, Some((&mut jx, &mut jw)));
         let mut rhs = Mat::<f64>::from_fn(n, 1, |i, _| -r[i]);
         if !crate::newton::lu_solve_in_place(&jx, &mut rhs) {
-            return Err(HbError::Receptance(ReceptanceError::SingularDynamic { omega, harmonic: 0 }));
+            return Err(HbError::Receptance(ReceptanceError::SingularDynamic {
+                omega,
+                harmonic: 0,
+            }));
         }
         Ok((0..n).map(|i| rhs[(i, 0)]).collect())
     }

@@ -50,6 +50,10 @@
 //! - Y.K. Cheung, S.H. Chen, S.L. Lau, *Application of the incremental harmonic balance method
 //!   to cubic non-linearity systems*, J. Sound Vib. 140 (1990) 273–286.
 
+// Dense numerical kernels index several arrays with one loop variable; iterator chains would
+// hide the algebra.
+#![allow(clippy::needless_range_loop)]
+
 pub mod aft;
 pub mod config;
 pub mod continuation;

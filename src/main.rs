@@ -13,7 +13,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "railvib", version, about = "Nonlinear steady-state vibration by condensed harmonic balance and arc-length continuation")]
+#[command(
+    name = "railvib",
+    version,
+    about = "Nonlinear steady-state vibration by condensed harmonic balance and arc-length continuation"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -46,7 +50,11 @@ struct Progress {
 
 impl Progress {
     fn new(quiet: bool) -> Self {
-        let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(1000) };
+        let bar = if quiet {
+            ProgressBar::hidden()
+        } else {
+            ProgressBar::new(1000)
+        };
         bar.set_style(
             ProgressStyle::with_template("{spinner} [{bar:40}] {percent:>3}% {msg} ({elapsed})")
                 .expect("a valid template")
@@ -61,7 +69,10 @@ impl ContinuationObserver for Progress {
         self.points += 1;
         self.bar.set_position((progress * 1000.0) as u64);
         if self.points % 16 == 0 {
-            self.bar.set_message(format!("Ω = {:.6} rad/s, {} points", point.omega, self.points));
+            self.bar.set_message(format!(
+                "Ω = {:.6} rad/s, {} points",
+                point.omega, self.points
+            ));
         }
     }
 }
@@ -86,7 +97,10 @@ fn run_frc(config: &Path, out: &Path, set: &[String], quiet: bool) -> Result<Fin
     );
     let title = format!(
         "{} — H = {}",
-        config.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+        config
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
         result.info.harmonics
     );
     frc_out::add_plots(&mut files, "frc", &frc_out::frc_figure(&result, &title))?;
@@ -111,7 +125,10 @@ fn run_frc(config: &Path, out: &Path, set: &[String], quiet: bool) -> Result<Fin
         Outcome::Finished(_) => Ok(Finish::Complete),
         Outcome::Failed(e) => {
             eprintln!("railvib: the continuation stopped early: {e}");
-            eprintln!("railvib: the {} points computed before are written", stats.points);
+            eprintln!(
+                "railvib: the {} points computed before are written",
+                stats.points
+            );
             Ok(Finish::Partial)
         }
     }
@@ -120,7 +137,12 @@ fn run_frc(config: &Path, out: &Path, set: &[String], quiet: bool) -> Result<Fin
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let res = match cli.command {
-        Command::Frc { config, out, set, quiet } => run_frc(&config, &out, &set, quiet),
+        Command::Frc {
+            config,
+            out,
+            set,
+            quiet,
+        } => run_frc(&config, &out, &set, quiet),
     };
     match res {
         Ok(Finish::Complete) => ExitCode::SUCCESS,

@@ -92,7 +92,8 @@ impl ModalBasis {
         let lambda: Vec<f64> = (0..n).map(|j| evd.S()[j]).collect();
         // φ = L⁻ᵀ u: solve Lᵀ φ = u.
         let mut shapes = evd.U().to_owned();
-        l.transpose().solve_upper_triangular_in_place(shapes.as_mut());
+        l.transpose()
+            .solve_upper_triangular_in_place(shapes.as_mut());
 
         let lambda_max = lambda.iter().fold(0.0f64, |m, &x| m.max(x.abs()));
         let mut omega = Vec::with_capacity(n);
@@ -132,10 +133,7 @@ impl ModalBasis {
 
         let (modal_damping, damping_coupling) = match system.damping() {
             Damping::None => (vec![0.0; n], 0.0),
-            Damping::Modal(md) => (
-                (0..n).map(|j| 2.0 * md.ratio(j) * omega[j]).collect(),
-                0.0,
-            ),
+            Damping::Modal(md) => ((0..n).map(|j| 2.0 * md.ratio(j) * omega[j]).collect(), 0.0),
             Damping::Matrix(c) => {
                 let pcp = shapes.transpose() * c * &shapes;
                 let diag: Vec<f64> = (0..n).map(|j| pcp[(j, j)]).collect();

@@ -12,7 +12,12 @@ pub trait NewtonSystem {
     /// Number of unknowns (and of equations).
     fn dimension(&self) -> usize;
     /// Writes `f(y)` and `∂f/∂y` (dense, `dimension × dimension`).
-    fn evaluate(&mut self, y: &[f64], f: &mut [f64], jacobian: &mut Mat<f64>) -> Result<(), Self::Error>;
+    fn evaluate(
+        &mut self,
+        y: &[f64],
+        f: &mut [f64],
+        jacobian: &mut Mat<f64>,
+    ) -> Result<(), Self::Error>;
 }
 
 /// Settings of the Newton iteration.
@@ -98,8 +103,9 @@ pub fn lu_solve_in_place(a: &Mat<f64>, b: &mut Mat<f64>) -> bool {
     b.col_iter().all(|c| c.iter().all(|v| v.is_finite()))
 }
 
-/// Runs Newton from `y` (updated in place). At least one update is always made, so that a
-/// predictor that happens to satisfy the tolerance is still corrected to full accuracy.
+/// Runs Newton from `y` (updated in place). At least one update is made unless `f(y)` is
+/// already below a thousandth of the tolerance, so that a predictor that happens to satisfy the
+/// tolerance is still corrected to full accuracy.
 pub fn solve<S: NewtonSystem>(
     system: &mut S,
     y: &mut [f64],
@@ -118,7 +124,10 @@ pub fn solve<S: NewtonSystem>(
         if !r.is_finite() {
             return Err(NewtonError::NonFinite { iteration });
         }
-        if iteration > 0 && r <= settings.tolerance {
+        // Converged: after at least one update, or at once when the start is already a
+        // thousand times inside the tolerance (an update there could only add round-off, and
+        // at a singular point such as a fold it would throw the solution away).
+        if (iteration > 0 && r <= settings.tolerance) || r <= 1e-3 * settings.tolerance {
             return Ok(NewtonReport {
                 iterations: iteration,
                 residual: r,
@@ -180,9 +189,15 @@ mod tests {
     fn converges_quadratically_to_the_root() {
         let mut y = [1.0, 1.0];
         let mut ws = NewtonWorkspace::new(2);
-        let rep = solve(&mut Toy, &mut y, &NewtonSettings::default(), &mut ws).unwrap();
+        let s = NewtonSettings {
+            max_iterations: 12,
+            tolerance: 1e-14,
+        };
+        let rep = solve(&mut Toy, &mut y, &s, &mut ws).unwrap();
+        // |f| ≤ 1e-14 bounds the error by 1e-14 / |∂f/∂y| ≈ 4e-15.
         assert!((y[0] - 2f64.sqrt()).abs() < 1e-14);
         assert!((y[1] - 2f64.sqrt().cbrt()).abs() < 1e-14);
+        // Quadratic convergence from (1, 1): six updates reach round-off.
         assert!(rep.iterations <= 7, "{rep:?}");
     }
 

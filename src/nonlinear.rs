@@ -157,7 +157,11 @@ mod tests {
                 let fqd = (kind.evaluate(q, qd + h).0 - kind.evaluate(q, qd - h).0) / (2.0 * h);
                 // Central differences of polynomials of degree ≤ 4 err by O(h²·f''') ~ 1e-11.
                 assert!((dq - fq).abs() < 1e-8, "{} dq {dq} vs {fq}", kind.name());
-                assert!((dqd - fqd).abs() < 1e-8, "{} dqd {dqd} vs {fqd}", kind.name());
+                assert!(
+                    (dqd - fqd).abs() < 1e-8,
+                    "{} dqd {dqd} vs {fqd}",
+                    kind.name()
+                );
             }
         }
     }

@@ -196,6 +196,8 @@ struct DirectReceptance {
     static_op: Vec<f64>,
 }
 
+// One receptance exists per problem: the size of the variants does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 enum Inner {
     Modal(ModalReceptance),
@@ -308,8 +310,12 @@ impl Receptance {
             if residual_correction {
                 for j in h..n {
                     let w2 = modes.omega[j] * modes.omega[j];
-                    let bj: Vec<f64> = (0..ne).map(|l| attachments.elements[l].dot_col(&modes.shapes, j)).collect();
-                    let oj: Vec<f64> = (0..no).map(|l| attachments.outputs[l].dot_col(&modes.shapes, j)).collect();
+                    let bj: Vec<f64> = (0..ne)
+                        .map(|l| attachments.elements[l].dot_col(&modes.shapes, j))
+                        .collect();
+                    let oj: Vec<f64> = (0..no)
+                        .map(|l| attachments.outputs[l].dot_col(&modes.shapes, j))
+                        .collect();
                     let pj: Vec<Complex64> = (0..nl)
                         .map(|c| (0..n).map(|i| p[(i, c)] * modes.shapes[(i, j)]).sum())
                         .collect();
@@ -345,9 +351,7 @@ impl Receptance {
             })
         } else {
             // Static blocks from the elastic static flexibility.
-            let p0 = load_index[0].map(|c| {
-                Mat::<f64>::from_fn(n, 1, |i, _| p[(i, c)].re)
-            });
+            let p0 = load_index[0].map(|c| Mat::<f64>::from_fn(n, 1, |i, _| p[(i, c)].re));
             let mut rhs = Mat::<f64>::zeros(n, ne + 1);
             for l in 0..ne {
                 for i in 0..n {
@@ -414,11 +418,7 @@ impl Receptance {
     }
 
     /// Evaluates the condensed blocks at the fundamental frequency `omega` (rad/s).
-    pub fn condensed(
-        &self,
-        omega: f64,
-        out: &mut CondensedBlocks,
-    ) -> Result<(), ReceptanceError> {
+    pub fn condensed(&self, omega: f64, out: &mut CondensedBlocks) -> Result<(), ReceptanceError> {
         match &self.inner {
             Inner::Modal(m) => {
                 self.modal_condensed(m, omega, out);
@@ -429,11 +429,7 @@ impl Receptance {
     }
 
     /// Evaluates the output blocks at `omega` (rad/s).
-    pub fn output_blocks(
-        &self,
-        omega: f64,
-        out: &mut OutputBlocks,
-    ) -> Result<(), ReceptanceError> {
+    pub fn output_blocks(&self, omega: f64, out: &mut OutputBlocks) -> Result<(), ReceptanceError> {
         match &self.inner {
             Inner::Modal(m) => {
                 self.modal_outputs(m, omega, out);
@@ -593,11 +589,10 @@ impl Receptance {
             }
             let lu = dyn_stiff.partial_piv_lu();
             lu.solve_in_place(x.as_mut());
-            if x.col_iter().any(|c| c.iter().any(|v| !v.re.is_finite() || !v.im.is_finite())) {
-                return Err(ReceptanceError::SingularDynamic {
-                    omega,
-                    harmonic: k,
-                });
+            if x.col_iter()
+                .any(|c| c.iter().any(|v| !v.re.is_finite() || !v.im.is_finite()))
+            {
+                return Err(ReceptanceError::SingularDynamic { omega, harmonic: k });
             }
             let bc = d.b.as_ref();
             let proj = |weights: faer::MatRef<'_, f64>, row: usize, col: usize| -> Complex64 {
@@ -613,7 +608,10 @@ impl Receptance {
                             continue;
                         }
                         for i in 0..n {
-                            let dij = Complex64::new(-2.0 * kf * w * d.mass[(i, j)], kf * d.damping[(i, j)]);
+                            let dij = Complex64::new(
+                                -2.0 * kf * w * d.mass[(i, j)],
+                                kf * d.damping[(i, j)],
+                            );
                             dx[(i, col)] += dij * xj;
                         }
                     }

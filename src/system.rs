@@ -25,7 +25,10 @@ impl SparseVector {
     pub fn new(len: usize, entries: impl IntoIterator<Item = (usize, f64)>) -> Self {
         let mut merged: Vec<(usize, f64)> = Vec::new();
         for (i, w) in entries {
-            assert!(i < len, "index {i} out of range for a vector of length {len}");
+            assert!(
+                i < len,
+                "index {i} out of range for a vector of length {len}"
+            );
             match merged.iter_mut().find(|(j, _)| *j == i) {
                 Some(e) => e.1 += w,
                 None => merged.push((i, w)),
@@ -310,14 +313,17 @@ mod tests {
         let k = mat(&[&[2.0, -1.0], &[-1.0, 2.0]]);
         let e = LinearSystem::new(mat(&[&[1.0, 0.5], &[0.4, 1.0]]), k.clone(), Damping::None)
             .unwrap_err();
-        assert!(matches!(e, SystemError::NotSymmetric { matrix: "mass", .. }));
+        assert!(matches!(
+            e,
+            SystemError::NotSymmetric { matrix: "mass", .. }
+        ));
         let e = LinearSystem::new(mat(&[&[1.0, 2.0], &[2.0, 1.0]]), k.clone(), Damping::None)
             .unwrap_err();
         assert_eq!(e, SystemError::MassNotPositiveDefinite);
         let e = LinearSystem::new(mat(&[&[1.0]]), k.clone(), Damping::None).unwrap_err();
         assert!(matches!(e, SystemError::SizeMismatch { .. }));
-        let e = LinearSystem::new(mat(&[&[1.0, 0.0], &[0.0, f64::NAN]]), k, Damping::None)
-            .unwrap_err();
+        let e =
+            LinearSystem::new(mat(&[&[1.0, 0.0], &[0.0, f64::NAN]]), k, Damping::None).unwrap_err();
         assert!(matches!(e, SystemError::NonFinite { row: 1, col: 1, .. }));
     }
 

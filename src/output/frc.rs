@@ -7,6 +7,17 @@ use crate::continuation::{Outcome, PointKind};
 use crate::frc::FrcResult;
 use serde_json::json;
 
+/// A number for a CSV cell: the shortest representation that reads back to the same `f64`,
+/// in exponent notation outside [1e-4, 1e6).
+pub fn num(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || (1e-4..1e6).contains(&a) || !v.is_finite() {
+        v.to_string()
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// An extra column: a header and one value per row of the result.
 #[derive(Debug, Clone)]
 pub struct Column {
@@ -27,15 +38,15 @@ pub fn frc_csv(result: &FrcResult, extra: &[Column]) -> Vec<u8> {
     header.extend(["fold", "newton_iterations", "residual"].map(String::from));
     w.write_record(&header).expect("writing to memory");
     for (i, row) in result.rows.iter().enumerate() {
-        let mut rec = vec![row.omega.to_string()];
-        rec.extend(extra.iter().map(|c| c.values[i].to_string()));
+        let mut rec = vec![num(row.omega)];
+        rec.extend(extra.iter().map(|c| num(c.values[i])));
         for o in &row.outputs {
-            rec.push(o.amplitude(1).to_string());
-            rec.push(o.max_abs().to_string());
+            rec.push(num(o.amplitude(1)));
+            rec.push(num(o.max_abs()));
         }
         rec.push(u8::from(row.kind == PointKind::Fold).to_string());
         rec.push(row.iterations.to_string());
-        rec.push(row.residual.to_string());
+        rec.push(num(row.residual));
         w.write_record(&rec).expect("writing to memory");
     }
     w.into_inner().expect("flushing to memory")
@@ -56,9 +67,9 @@ pub fn harmonics_csv(result: &FrcResult) -> Vec<u8> {
     }
     w.write_record(&header).expect("writing to memory");
     for row in &result.rows {
-        let mut rec = vec![row.omega.to_string()];
+        let mut rec = vec![num(row.omega)];
         for o in &row.outputs {
-            rec.extend(o.coefficients.iter().map(|c| c.to_string()));
+            rec.extend(o.coefficients.iter().map(|&c| num(c)));
         }
         w.write_record(&rec).expect("writing to memory");
     }
@@ -69,13 +80,22 @@ pub fn harmonics_csv(result: &FrcResult) -> Vec<u8> {
 /// `{"status": "failed", "message": …}`.
 pub fn outcome_json(outcome: &Outcome) -> serde_json::Value {
     match outcome {
-        Outcome::Finished(r) => json!({"status": "finished", "reason": r}),
+        Outcome::Finished(r) => {
+            let mut v = serde_json::to_value(r).expect("plain data");
+            v["status"] = json!("finished");
+            v
+        }
         Outcome::Failed(e) => json!({"status": "failed", "message": e.to_string()}),
     }
 }
 
 /// `frc.json`: configuration echo, problem facts, stop reason, folds and statistics.
-pub fn frc_json(result: &FrcResult, echo: &toml::Table, source: &str, extra: serde_json::Value) -> Vec<u8> {
+pub fn frc_json(
+    result: &FrcResult,
+    echo: &toml::Table,
+    source: &str,
+    extra: serde_json::Value,
+) -> Vec<u8> {
     let folds: Vec<serde_json::Value> = result
         .rows
         .iter()
@@ -123,7 +143,11 @@ pub fn frc_figure(result: &FrcResult, title: &str) -> Figure {
         .enumerate()
         .map(|(i, n)| Series {
             label: format!("{n}, harmonic 1"),
-            points: result.rows.iter().map(|r| (r.omega, r.outputs[i].amplitude(1))).collect(),
+            points: result
+                .rows
+                .iter()
+                .map(|r| (r.omega, r.outputs[i].amplitude(1)))
+                .collect(),
             color: i,
             style: LineStyle::Solid,
         })
@@ -140,7 +164,11 @@ pub fn frc_figure(result: &FrcResult, title: &str) -> Figure {
         y_label: "amplitude of harmonic 1 (m)".into(),
         series,
         markers: vec![Markers {
-            label: if fold_pts.is_empty() { String::new() } else { "fold".into() },
+            label: if fold_pts.is_empty() {
+                String::new()
+            } else {
+                "fold".into()
+            },
             points: fold_pts,
         }],
         x_range: None,

@@ -81,13 +81,21 @@ pub fn palette(i: usize) -> RGBColor {
 fn register_fonts() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
-        for style in [FontStyle::Normal, FontStyle::Bold, FontStyle::Italic, FontStyle::Oblique] {
+        for style in [
+            FontStyle::Normal,
+            FontStyle::Bold,
+            FontStyle::Italic,
+            FontStyle::Oblique,
+        ] {
             let _ = plotters::style::register_font("sans-serif", style, dejavu::sans::regular());
         }
     });
 }
 
-fn ranges(fig: &Figure) -> Result<((f64, f64), (f64, f64)), PlotError> {
+/// An `(x, y)` pair of axis ranges.
+type Ranges = ((f64, f64), (f64, f64));
+
+fn ranges(fig: &Figure) -> Result<Ranges, PlotError> {
     let mut xs = (f64::INFINITY, f64::NEG_INFINITY);
     let mut ys = (f64::INFINITY, f64::NEG_INFINITY);
     let all = fig
@@ -110,9 +118,13 @@ fn ranges(fig: &Figure) -> Result<((f64, f64), (f64, f64)), PlotError> {
     let mut y = fig.y_range.unwrap_or(if fig.log_y {
         (ys.0 / 1.5, ys.1 * 1.5)
     } else {
-        (ys.0.min(0.0), ys.1 * 1.05)
+        (ys.0.min(0.0), ys.1 * 1.15)
     });
-    let x = if x.0 == x.1 { (x.0 - 0.5, x.1 + 0.5) } else { x };
+    let x = if x.0 == x.1 {
+        (x.0 - 0.5, x.1 + 0.5)
+    } else {
+        x
+    };
     if y.0 == y.1 {
         y = (y.0 - 0.5, y.1 + 0.5);
     }
@@ -151,7 +163,9 @@ where
             .map_err(draw_err)?;
         draw_series(&mut chart, fig)?;
     } else {
-        let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(draw_err)?;
+        let mut chart = builder
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(draw_err)?;
         chart
             .configure_mesh()
             .x_desc(&fig.x_label)
@@ -183,7 +197,10 @@ fn short_number(v: f64) -> String {
     s.to_string()
 }
 
-fn draw_series<'a, DB, X, Y>(chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>, fig: &Figure) -> Result<(), PlotError>
+fn draw_series<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    fig: &Figure,
+) -> Result<(), PlotError>
 where
     DB: DrawingBackend + 'a,
     DB::ErrorType: 'static,
@@ -206,7 +223,9 @@ where
         let first_of_label = !s.label.is_empty() && !labelled.contains(&s.label);
         match s.style {
             LineStyle::Solid => {
-                let ann = chart.draw_series(LineSeries::new(pts, style)).map_err(draw_err)?;
+                let ann = chart
+                    .draw_series(LineSeries::new(pts, style))
+                    .map_err(draw_err)?;
                 if first_of_label {
                     ann.label(s.label.clone())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
@@ -238,11 +257,15 @@ where
         }
         let red = RGBColor(200, 0, 0);
         let ann = chart
-            .draw_series(pts.into_iter().map(|p| Circle::new(p, 6, ShapeStyle::from(&red).stroke_width(2))))
+            .draw_series(
+                pts.into_iter()
+                    .map(|p| Circle::new(p, 6, ShapeStyle::from(&red).stroke_width(2))),
+            )
             .map_err(draw_err)?;
         if !m.label.is_empty() {
-            ann.label(m.label.clone())
-                .legend(move |(x, y)| Circle::new((x + 12, y), 6, ShapeStyle::from(&red).stroke_width(2)));
+            ann.label(m.label.clone()).legend(move |(x, y)| {
+                Circle::new((x + 12, y), 6, ShapeStyle::from(&red).stroke_width(2))
+            });
             labelled.push(m.label.clone());
         }
     }
@@ -284,8 +307,12 @@ pub fn png(fig: &Figure) -> Result<Vec<u8>, PlotError> {
         let mut enc = png::Encoder::new(&mut out, w, h);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        let mut writer = enc.write_header().map_err(|e| PlotError::Png(e.to_string()))?;
-        writer.write_image_data(&buf).map_err(|e| PlotError::Png(e.to_string()))?;
+        let mut writer = enc
+            .write_header()
+            .map_err(|e| PlotError::Png(e.to_string()))?;
+        writer
+            .write_image_data(&buf)
+            .map_err(|e| PlotError::Png(e.to_string()))?;
     }
     Ok(out)
 }

@@ -3,9 +3,11 @@
 //! the same everywhere.
 
 use ab_glyph::{Font, FontRef, OutlineCurve, ScaleFont};
-use plotters_backend::{BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingBackend, DrawingErrorKind};
 use plotters_backend::text_anchor::{HPos, VPos};
 use plotters_backend::FontTransform;
+use plotters_backend::{
+    BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingBackend, DrawingErrorKind,
+};
 use std::fmt::Write;
 
 /// The font used for every label.
@@ -101,7 +103,11 @@ impl DrawingBackend for SvgBackend<'_> {
         Ok(())
     }
 
-    fn draw_pixel(&mut self, p: BackendCoord, c: BackendColor) -> Result<(), DrawingErrorKind<SvgError>> {
+    fn draw_pixel(
+        &mut self,
+        p: BackendCoord,
+        c: BackendColor,
+    ) -> Result<(), DrawingErrorKind<SvgError>> {
         if c.alpha > 0.0 {
             let _ = writeln!(
                 self.body,
@@ -115,7 +121,12 @@ impl DrawingBackend for SvgBackend<'_> {
         Ok(())
     }
 
-    fn draw_line<S: BackendStyle>(&mut self, a: BackendCoord, b: BackendCoord, style: &S) -> Result<(), DrawingErrorKind<SvgError>> {
+    fn draw_line<S: BackendStyle>(
+        &mut self,
+        a: BackendCoord,
+        b: BackendCoord,
+        style: &S,
+    ) -> Result<(), DrawingErrorKind<SvgError>> {
         if style.color().alpha > 0.0 {
             let _ = writeln!(
                 self.body,
@@ -130,7 +141,13 @@ impl DrawingBackend for SvgBackend<'_> {
         Ok(())
     }
 
-    fn draw_rect<S: BackendStyle>(&mut self, a: BackendCoord, b: BackendCoord, style: &S, fill: bool) -> Result<(), DrawingErrorKind<SvgError>> {
+    fn draw_rect<S: BackendStyle>(
+        &mut self,
+        a: BackendCoord,
+        b: BackendCoord,
+        style: &S,
+        fill: bool,
+    ) -> Result<(), DrawingErrorKind<SvgError>> {
         let c = style.color();
         if c.alpha == 0.0 {
             return Ok(());
@@ -142,11 +159,18 @@ impl DrawingBackend for SvgBackend<'_> {
         } else {
             format!("fill=\"none\" {}", Self::stroke_attrs(style))
         };
-        let _ = writeln!(self.body, "<rect x=\"{x}\" y=\"{y}\" width=\"{w}\" height=\"{h}\" {paint}/>");
+        let _ = writeln!(
+            self.body,
+            "<rect x=\"{x}\" y=\"{y}\" width=\"{w}\" height=\"{h}\" {paint}/>"
+        );
         Ok(())
     }
 
-    fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(&mut self, path: I, style: &S) -> Result<(), DrawingErrorKind<SvgError>> {
+    fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
+        &mut self,
+        path: I,
+        style: &S,
+    ) -> Result<(), DrawingErrorKind<SvgError>> {
         if style.color().alpha == 0.0 {
             return Ok(());
         }
@@ -163,7 +187,13 @@ impl DrawingBackend for SvgBackend<'_> {
         Ok(())
     }
 
-    fn draw_circle<S: BackendStyle>(&mut self, center: BackendCoord, radius: u32, style: &S, fill: bool) -> Result<(), DrawingErrorKind<SvgError>> {
+    fn draw_circle<S: BackendStyle>(
+        &mut self,
+        center: BackendCoord,
+        radius: u32,
+        style: &S,
+        fill: bool,
+    ) -> Result<(), DrawingErrorKind<SvgError>> {
         let c = style.color();
         if c.alpha == 0.0 {
             return Ok(());
@@ -173,11 +203,19 @@ impl DrawingBackend for SvgBackend<'_> {
         } else {
             format!("fill=\"none\" {}", Self::stroke_attrs(style))
         };
-        let _ = writeln!(self.body, "<circle cx=\"{}\" cy=\"{}\" r=\"{radius}\" {paint}/>", center.0, center.1);
+        let _ = writeln!(
+            self.body,
+            "<circle cx=\"{}\" cy=\"{}\" r=\"{radius}\" {paint}/>",
+            center.0, center.1
+        );
         Ok(())
     }
 
-    fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(&mut self, vert: I, style: &S) -> Result<(), DrawingErrorKind<SvgError>> {
+    fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
+        &mut self,
+        vert: I,
+        style: &S,
+    ) -> Result<(), DrawingErrorKind<SvgError>> {
         let c = style.color();
         if c.alpha == 0.0 {
             return Ok(());
@@ -196,7 +234,12 @@ impl DrawingBackend for SvgBackend<'_> {
         Ok(())
     }
 
-    fn draw_text<T: BackendTextStyle>(&mut self, text: &str, style: &T, pos: BackendCoord) -> Result<(), DrawingErrorKind<SvgError>> {
+    fn draw_text<T: BackendTextStyle>(
+        &mut self,
+        text: &str,
+        style: &T,
+        pos: BackendCoord,
+    ) -> Result<(), DrawingErrorKind<SvgError>> {
         let color = style.color();
         if color.alpha == 0.0 || text.is_empty() {
             return Ok(());
@@ -238,11 +281,18 @@ impl DrawingBackend for SvgBackend<'_> {
             }
             prev = Some(g);
             if let Some(outline) = self.font.outline(g) {
-                let to = |p: ab_glyph::Point| place(pen + p.x * scale.horizontal, baseline - p.y * scale.vertical);
+                let to = |p: ab_glyph::Point| {
+                    place(
+                        pen + p.x * scale.horizontal,
+                        baseline - p.y * scale.vertical,
+                    )
+                };
                 let mut last: Option<ab_glyph::Point> = None;
                 for curve in &outline.curves {
                     let start = match curve {
-                        OutlineCurve::Line(a, _) | OutlineCurve::Quad(a, _, _) | OutlineCurve::Cubic(a, _, _, _) => *a,
+                        OutlineCurve::Line(a, _)
+                        | OutlineCurve::Quad(a, _, _)
+                        | OutlineCurve::Cubic(a, _, _, _) => *a,
                     };
                     if last != Some(start) {
                         if last.is_some() {
@@ -290,16 +340,27 @@ impl DrawingBackend for SvgBackend<'_> {
         Ok(())
     }
 
-    fn estimate_text_size<T: BackendTextStyle>(&self, text: &str, style: &T) -> Result<(u32, u32), DrawingErrorKind<SvgError>> {
+    fn estimate_text_size<T: BackendTextStyle>(
+        &self,
+        text: &str,
+        style: &T,
+    ) -> Result<(u32, u32), DrawingErrorKind<SvgError>> {
         let size = style.size() as f32;
         Ok((self.layout(text, size) as u32, (size / 1.24) as u32))
     }
 
-    fn blit_bitmap(&mut self, _pos: BackendCoord, _size: (u32, u32), _src: &[u8]) -> Result<(), DrawingErrorKind<SvgError>> {
+    fn blit_bitmap(
+        &mut self,
+        _pos: BackendCoord,
+        _size: (u32, u32),
+        _src: &[u8],
+    ) -> Result<(), DrawingErrorKind<SvgError>> {
         Ok(())
     }
 }
 
 fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }

@@ -1,0 +1,350 @@
+//! End-to-end tests of the `railvib` binary: real configurations in, files out, and bad input
+//! rejected with an error that names the file and the key, leaving nothing written.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_railvib");
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("railvib-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(BIN).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const DUFFING_BODY: &str = r#"
+[[force]]
+dof = 0
+amplitude = 0.18
+
+[[nonlinear]]
+kind = "cubic"
+dofs = [0]
+coefficient = 0.1
+
+[[output]]
+name = "q"
+dof = 0
+
+[harmonic_balance]
+harmonics = 7
+
+[continuation]
+omega_start = 0.5
+omega_end = 1.6
+"#;
+
+#[test]
+fn duffing_example_writes_every_file() {
+    let dir = tmpdir("duffing");
+    let out = dir.join("out");
+    let (code, _, err) = run(&[
+        "frc",
+        &format!("{ROOT}/examples/duffing.toml"),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    for f in [
+        "frc.csv",
+        "frc_harmonics.csv",
+        "frc.json",
+        "frc.svg",
+        "frc.png",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let (header, rows) = common::read_csv(out.join("frc.csv").to_str().unwrap());
+    assert_eq!(
+        header,
+        [
+            "omega",
+            "q_a1",
+            "q_max",
+            "fold",
+            "newton_iterations",
+            "residual"
+        ]
+    );
+    assert!(rows.len() > 50);
+    let folds: Vec<f64> = rows.iter().filter(|r| r[3] == 1.0).map(|r| r[0]).collect();
+    assert_eq!(folds.len(), 2);
+    // NLvib's folds (tests/data/nlvib-duffing/README.md): Ω ≈ 1.2696 and 1.1157.
+    assert!(
+        (folds[0] - 1.2696).abs() < 1e-4 && (folds[1] - 1.1157).abs() < 1e-4,
+        "{folds:?}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("frc.json")).unwrap()).unwrap();
+    assert_eq!(json["stop"]["status"], "finished");
+    assert_eq!(json["stop"]["reason"], "reached_end");
+    assert_eq!(json["folds"].as_array().unwrap().len(), 2);
+    assert_eq!(json["config"]["harmonic_balance"]["harmonics"], 7);
+    assert_eq!(json["problem"]["receptance"], "modal");
+    let png = std::fs::read(out.join("frc.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let svg = std::fs::read_to_string(out.join("frc.svg")).unwrap();
+    assert!(svg.starts_with("<?xml") && svg.contains("<path d=\"M"));
+    assert!(
+        !svg.contains("<text"),
+        "SVG text must be outlines, needing no font"
+    );
+    // The fold markers and the axis labels are in the picture.
+    assert!(
+        svg.contains("<circle") && svg.contains("<title>excitation frequency Ω (rad/s)</title>")
+    );
+}
+
+#[test]
+fn overrides_apply_and_are_echoed() {
+    let dir = tmpdir("set");
+    let out = dir.join("out");
+    let (code, _, err) = run(&[
+        "frc",
+        &format!("{ROOT}/examples/duffing.toml"),
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "continuation.omega_end=1.0",
+        "--set",
+        "nonlinear.0.coefficient=0.0",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (_, rows) = common::read_csv(out.join("frc.csv").to_str().unwrap());
+    assert_eq!(rows.last().unwrap()[0], 1.0);
+    assert!(
+        rows.iter().all(|r| r[3] == 0.0),
+        "no fold without the cubic term"
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("frc.json")).unwrap()).unwrap();
+    assert_eq!(json["config"]["continuation"]["omega_end"], 1.0);
+}
+
+/// A very stiff bump stop (10⁹ times the spring) defeats the corrector: the run stops, exits
+/// with code 2, and still writes every point it computed, with the reason in the JSON.
+#[test]
+fn a_failed_continuation_writes_its_points() {
+    let dir = tmpdir("partial");
+    let cfg = dir.join("stiff.toml");
+    std::fs::write(
+        &cfg,
+        "[system]\nmass = [[1.0]]\nstiffness = [[1.0]]\ndamping = [[0.05]]\n[[force]]\ndof = 0\namplitude = 0.18\n\
+         [[nonlinear]]\nkind = \"stop\"\ndofs = [0]\nstiffness = 1e9\ngap = 1.0\n[[output]]\nname = \"q\"\ndof = 0\n\
+         [continuation]\nomega_start = 0.5\nomega_end = 1.6\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let (code, _, err) = run(&["frc", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("stopped early"), "{err}");
+    let (_, rows) = common::read_csv(out.join("frc.csv").to_str().unwrap());
+    assert!(rows.len() > 5);
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("frc.json")).unwrap()).unwrap();
+    assert_eq!(json["stop"]["status"], "failed");
+    assert!(json["stop"]["message"]
+        .as_str()
+        .unwrap()
+        .contains("min_step"));
+}
+
+/// Writes `system + body` as a config, runs it, and checks: exit code 1, the message names the
+/// file and every `needle`, and the output directory was not created.
+fn rejects(name: &str, system: &str, body: &str, needles: &[&str]) {
+    let dir = tmpdir(name);
+    let cfg = dir.join(format!("{name}.toml"));
+    std::fs::write(&cfg, format!("{system}\n{body}")).unwrap();
+    let out = dir.join("out");
+    let (code, _, err) = run(&["frc", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 1, "{name}: exit code {code}: {err}");
+    assert!(
+        err.contains(&format!("{name}.toml")),
+        "{name}: the file is not named: {err}"
+    );
+    for n in needles {
+        assert!(err.contains(n), "{name}: `{n}` missing from: {err}");
+    }
+    assert!(!err.contains("panicked"), "{name}: {err}");
+    assert!(
+        !Path::new(&out).exists(),
+        "{name}: output written despite the error"
+    );
+}
+
+const GOOD_SYSTEM: &str = "[system]\nmass = [[1.0]]\nstiffness = [[1.0]]\ndamping = [[0.05]]\n";
+
+#[test]
+fn bad_input_is_rejected_with_file_and_key() {
+    rejects(
+        "nonsymmetric",
+        "[system]\nmass = [[1.0, 0.1], [0.2, 1.0]]\nstiffness = [[2.0, -1.0], [-1.0, 2.0]]\n",
+        DUFFING_BODY,
+        &["system.mass", "not symmetric"],
+    );
+    rejects(
+        "notpd",
+        "[system]\nmass = [[1.0, 2.0], [2.0, 1.0]]\nstiffness = [[2.0, -1.0], [-1.0, 2.0]]\n",
+        DUFFING_BODY,
+        &["system.mass", "positive definite"],
+    );
+    rejects(
+        "unknownkey",
+        GOOD_SYSTEM,
+        &format!("{DUFFING_BODY}\nomega_stat = 3.0\n"),
+        &["omega_stat"],
+    );
+    rejects(
+        "size",
+        "[system]\nmass = [[1.0]]\nstiffness = [[2.0, -1.0], [-1.0, 2.0]]\n",
+        DUFFING_BODY,
+        &["system.stiffness", "2×2", "1×1"],
+    );
+    rejects(
+        "ragged",
+        "[system]\nmass = [[1.0, 0.0], [0.0]]\nstiffness = [[1.0]]\n",
+        DUFFING_BODY,
+        &["system.mass", "square"],
+    );
+    rejects(
+        "missingfile",
+        "[system]\nmass = \"no-such-file.txt\"\nstiffness = [[1.0]]\n",
+        DUFFING_BODY,
+        &["system.mass", "no-such-file.txt"],
+    );
+    rejects(
+        "negharmonics",
+        GOOD_SYSTEM,
+        &DUFFING_BODY.replace("harmonics = 7", "harmonics = -2"),
+        &["harmonic_balance.harmonics", "-2"],
+    );
+    rejects(
+        "negforceharmonic",
+        GOOD_SYSTEM,
+        &DUFFING_BODY.replace("amplitude = 0.18", "amplitude = 0.18\nharmonic = -1"),
+        &["force[0].harmonic"],
+    );
+    rejects(
+        "sameomega",
+        GOOD_SYSTEM,
+        &DUFFING_BODY.replace("omega_end = 1.6", "omega_end = 0.5"),
+        &["continuation.omega_end", "differ"],
+    );
+    rejects(
+        "naninline",
+        "[system]\nmass = [[nan]]\nstiffness = [[1.0]]\n",
+        DUFFING_BODY,
+        &["system.mass", "non-finite"],
+    );
+    rejects(
+        "baddof",
+        GOOD_SYSTEM,
+        &DUFFING_BODY.replace("dofs = [0]", "dofs = [3]"),
+        &["nonlinear[0].dofs", "out of range"],
+    );
+    rejects(
+        "badkind",
+        GOOD_SYSTEM,
+        &DUFFING_BODY.replace("\"cubic\"", "\"quartic\""),
+        &["nonlinear[0].kind", "quartic", "allowed"],
+    );
+    rejects(
+        "missingcoef",
+        GOOD_SYSTEM,
+        &DUFFING_BODY.replace("coefficient = 0.1", ""),
+        &["nonlinear[0].coefficient", "required"],
+    );
+    rejects(
+        "fewsamples",
+        GOOD_SYSTEM,
+        &DUFFING_BODY.replace("harmonics = 7", "harmonics = 7\ntime_samples = 10"),
+        &["harmonic_balance.time_samples", "15"],
+    );
+    rejects(
+        "negomega",
+        GOOD_SYSTEM,
+        &DUFFING_BODY.replace("omega_start = 0.5", "omega_start = -1.0"),
+        &["continuation.omega_start", "> 0"],
+    );
+}
+
+#[test]
+fn nan_in_a_matrix_file_is_rejected() {
+    let dir = tmpdir("nanfile");
+    std::fs::write(dir.join("m.txt"), "1.0 0.0\n0.0 NaN\n").unwrap();
+    std::fs::write(dir.join("k.txt"), "2.0 -1.0\n-1.0 2.0\n").unwrap();
+    let cfg = dir.join("nanfile.toml");
+    std::fs::write(
+        &cfg,
+        format!("[system]\nmass = \"m.txt\"\nstiffness = \"k.txt\"\n{DUFFING_BODY}"),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let (code, _, err) = run(&["frc", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("nanfile.toml") && err.contains("system.mass") && err.contains("non-finite"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}
+
+/// Matrices from text files (Octave `save -ascii` layout), resolved relative to the config,
+/// give the same curve as the inline ones.
+#[test]
+fn matrices_from_files() {
+    let dir = tmpdir("files");
+    std::fs::write(dir.join("m.txt"), "   1.00000000e+00\n").unwrap();
+    std::fs::write(dir.join("k.txt"), "   1.00000000e+00\n").unwrap();
+    std::fs::write(dir.join("c.txt"), "   5.00000000e-02\n").unwrap();
+    let cfg = dir.join("files.toml");
+    std::fs::write(&cfg, format!("[system]\nmass = \"m.txt\"\nstiffness = \"k.txt\"\ndamping = \"c.txt\"\n{DUFFING_BODY}")).unwrap();
+    let out = dir.join("out");
+    let (code, _, err) = run(&[
+        "frc",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (_, a) = common::read_csv(out.join("frc.csv").to_str().unwrap());
+    let out2 = dir.join("out2");
+    let (code, _, err) = run(&[
+        "frc",
+        &format!("{ROOT}/examples/duffing.toml"),
+        "--out",
+        out2.to_str().unwrap(),
+        "--set",
+        "harmonic_balance.time_samples=29",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (_, b) = common::read_csv(out2.join("frc.csv").to_str().unwrap());
+    assert_eq!(a.len(), b.len());
+    for (ra, rb) in a.iter().zip(&b) {
+        assert!((ra[1] - rb[1]).abs() < 1e-12 * rb[1].abs().max(1.0));
+    }
+}
+
+#[test]
+fn missing_config_is_an_error() {
+    let (code, _, err) = run(&["frc", "/no/such/config.toml"]);
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("/no/such/config.toml") && err.contains("cannot read"),
+        "{err}"
+    );
+}
