@@ -16,7 +16,7 @@
 //! angle of the tangent; a failed corrector halves it, and below the minimum the run stops with
 //! [`ContinuationError::StepTooSmall`], keeping every point computed so far.
 
-use crate::hb::{HbError, HbProblem};
+use crate::hb::{HbError, HbProblem, Resonance};
 use crate::newton::{self, NewtonError, NewtonSettings, NewtonSystem, NewtonWorkspace};
 use faer::Mat;
 use serde::{Deserialize, Serialize};
@@ -53,6 +53,9 @@ fn default_target_iterations() -> usize {
 fn default_max_angle() -> f64 {
     0.15
 }
+fn default_resonance_resolution() -> f64 {
+    0.25
+}
 
 /// Settings of the continuation. Lengths are in the scaled units of the module docs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -85,6 +88,13 @@ pub struct ContinuationSettings {
     /// 0.15 rad (8.6°), which draws peaks as smooth curves.
     #[serde(default = "default_max_angle")]
     pub max_angle: f64,
+    /// Near a resonance ω_r of the linear structure (half-power half-bandwidth b), the Ω
+    /// increment of a step is at most this fraction of max(b, |Ω − ω_r|). Default 0.25: steps
+    /// shrink geometrically towards a resonance and take about eight points across its
+    /// bandwidth, so that the peaks of outputs that the nonlinear elements hardly see (a car
+    /// body's bending) are resolved too.
+    #[serde(default = "default_resonance_resolution")]
+    pub resonance_resolution: f64,
     /// Newton corrector settings.
     #[serde(default)]
     pub newton: NewtonSettings,
@@ -103,6 +113,7 @@ impl ContinuationSettings {
             predictor: default_predictor(),
             target_iterations: default_target_iterations(),
             max_angle: default_max_angle(),
+            resonance_resolution: default_resonance_resolution(),
             newton: NewtonSettings::default(),
         }
     }
@@ -164,6 +175,12 @@ impl ContinuationSettings {
             return err(
                 "max_angle",
                 format!("must lie in (0, π/2) rad, got {}", self.max_angle),
+            );
+        }
+        if !(self.resonance_resolution > 0.0 && self.resonance_resolution <= 1.0) {
+            return err(
+                "resonance_resolution",
+                format!("must lie in (0, 1], got {}", self.resonance_resolution),
             );
         }
         if self.newton.max_iterations == 0 {
@@ -451,8 +468,9 @@ fn scaling_for<P: HbProblem>(
         .collect();
     freqs.extend(
         problem
-            .resonance_frequencies()
+            .resonances()
             .into_iter()
+            .map(|r| r.omega)
             .filter(|&w| w > lo && w < hi),
     );
     let mut max_abs: f64 = 0.0;
@@ -758,6 +776,13 @@ pub fn trace_scaled<P: HbProblem>(
     let mut previous_y: Option<Vec<f64>> = None;
     let mut ds = settings.step;
     let cos_max = settings.max_angle.cos();
+    let resonances: Vec<Resonance> = tr
+        .problem
+        .resonances()
+        .into_iter()
+        .filter(|r| r.omega >= lo && r.omega <= hi)
+        .collect();
+    ds = resonance_cap(ds, &current, n, &resonances, settings, scaling).max(settings.min_step);
 
     let outcome = 'run: loop {
         if points.len() >= settings.max_points {
@@ -884,6 +909,7 @@ pub fn trace_scaled<P: HbProblem>(
         };
         let factor = f_iter.min(f_angle).clamp(0.5, 2.0);
         ds = (used * factor).clamp(settings.min_step, settings.max_step);
+        ds = resonance_cap(ds, &next, n, &resonances, settings, scaling).max(settings.min_step);
         previous_y = Some(std::mem::replace(&mut current, next).y);
     };
 
@@ -896,6 +922,29 @@ pub fn trace_scaled<P: HbProblem>(
         stats,
         scaling,
     })
+}
+
+/// Caps the step `ds` so that, moving along the tangent of `at`, Ω changes by no more than
+/// `resonance_resolution · max(b, |Ω − ω_r|)` for the nearest resonance.
+fn resonance_cap(
+    ds: f64,
+    at: &Corrected,
+    n: usize,
+    resonances: &[Resonance],
+    settings: &ContinuationSettings,
+    scaling: Scaling,
+) -> f64 {
+    let omega = at.y[n] * scaling.omega;
+    let t_omega = at.tangent[n].abs() * scaling.omega;
+    if t_omega == 0.0 {
+        return ds;
+    }
+    let floor_bw = |r: &Resonance| r.half_bandwidth.max(1e-6 * r.omega);
+    let allowed = resonances
+        .iter()
+        .map(|r| settings.resonance_resolution * floor_bw(r).max((omega - r.omega).abs()))
+        .fold(f64::INFINITY, f64::min);
+    ds.min(allowed / t_omega)
 }
 
 /// Solves at a fixed Ω from a guess of the unknowns (unscaled), with the given scaling;

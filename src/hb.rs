@@ -55,11 +55,39 @@ pub trait HbProblem {
     ) -> Result<(), HbError>;
     /// The solution without nonlinear forces (the linear response), a starting guess.
     fn linear_solution(&mut self, omega: f64) -> Result<Vec<f64>, HbError>;
-    /// Frequencies (rad/s) near which the linear response peaks: `ω_j / k` for the loaded
-    /// harmonics `k`. Used to scale the continuation.
-    fn resonance_frequencies(&self) -> Vec<f64>;
+    /// The resonances of the linear response: `ω_j / k` for the loaded harmonics `k`, with
+    /// their half-power half-bandwidths. The continuation samples the linear response there to
+    /// scale itself and refines its Ω steps near them.
+    fn resonances(&self) -> Vec<Resonance>;
     /// Fourier coefficients (`2H+1`) of every output at the solution `x`.
     fn outputs(&mut self, x: &[f64], omega: f64) -> Result<Vec<Vec<f64>>, HbError>;
+}
+
+/// A resonance of the linear structure as seen by the harmonic-balance frequency Ω.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Resonance {
+    /// Ω at which harmonic `k` meets mode `j`: `ω_j / k` (rad/s).
+    pub omega: f64,
+    /// Half-power half-bandwidth in Ω, `c_j / (2k)` with `c_j = 2 ξ_j ω_j` (rad/s).
+    pub half_bandwidth: f64,
+}
+
+/// The resonances `ω_j / k` of every elastic mode for every loaded harmonic `k ≥ 1`, sorted.
+pub fn resonances_of(modes: &ModalBasis, attachments: &Attachments) -> Vec<Resonance> {
+    let mut out = Vec::new();
+    for load in attachments.loads.iter().filter(|l| l.harmonic > 0) {
+        let k = load.harmonic as f64;
+        for (j, &w) in modes.omega.iter().enumerate() {
+            if w > 0.0 {
+                out.push(Resonance {
+                    omega: w / k,
+                    half_bandwidth: modes.modal_damping[j].abs() / (2.0 * k),
+                });
+            }
+        }
+    }
+    out.sort_by(|a, b| a.omega.total_cmp(&b.omega));
+    out
 }
 
 /// The condensed harmonic-balance problem (paper §3.1).
@@ -72,7 +100,7 @@ pub struct CondensedHb {
     blocks: CondensedBlocks,
     blocks_omega: Option<f64>,
     out_blocks: OutputBlocks,
-    resonances: Vec<f64>,
+    resonances: Vec<Resonance>,
     // Workspaces, element-major.
     forces: Vec<f64>,
     force_jac: Vec<f64>,
@@ -97,17 +125,7 @@ impl CondensedHb {
         let h = receptance.harmonics();
         let ne = elements.len();
         let nc = coefficient_count(h);
-        let mut resonances = Vec::new();
-        for load in &attachments.loads {
-            if load.harmonic > 0 {
-                for &w in &modes.omega {
-                    if w > 0.0 {
-                        resonances.push(w / load.harmonic as f64);
-                    }
-                }
-            }
-        }
-        resonances.sort_by(f64::total_cmp);
+        let resonances = resonances_of(modes, attachments);
         Self {
             h,
             blocks: CondensedBlocks::new(h, ne),
@@ -311,7 +329,7 @@ impl HbProblem for CondensedHb {
         Ok(x)
     }
 
-    fn resonance_frequencies(&self) -> Vec<f64> {
+    fn resonances(&self) -> Vec<Resonance> {
         self.resonances.clone()
     }
 
@@ -361,7 +379,7 @@ pub struct FullOrderHb {
     loads: Vec<f64>,
     outputs: Vec<SparseVector>,
     aft: AftPlan,
-    resonances: Vec<f64>,
+    resonances: Vec<Resonance>,
     stiffness_scale: f64,
     q: Vec<f64>,
     f: Vec<f64>,
@@ -397,19 +415,7 @@ impl FullOrderHb {
             .map(|i| system.stiffness()[(i, i)].abs())
             .fold(0.0f64, f64::max)
             .max(f64::MIN_POSITIVE);
-        let mut resonances = Vec::new();
-        for load in &attachments.loads {
-            if load.harmonic > 0 {
-                resonances.extend(
-                    modes
-                        .omega
-                        .iter()
-                        .filter(|&&w| w > 0.0)
-                        .map(|w| w / load.harmonic as f64),
-                );
-            }
-        }
-        resonances.sort_by(f64::total_cmp);
+        let resonances = resonances_of(modes, attachments);
         let ne = elements.len();
         Self {
             h,
@@ -583,7 +589,7 @@ impl HbProblem for FullOrderHb {
         Ok((0..n).map(|i| rhs[(i, 0)]).collect())
     }
 
-    fn resonance_frequencies(&self) -> Vec<f64> {
+    fn resonances(&self) -> Vec<Resonance> {
         self.resonances.clone()
     }
 

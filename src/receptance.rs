@@ -649,8 +649,11 @@ impl Receptance {
     }
 }
 
-/// Relative size below which `|bᵀφ_r|` counts as zero, against `Σ|b_i φ_ri|`.
-const ORTHOGONALITY_TOLERANCE: f64 = 1e-8;
+/// Relative size below which `|bᵀφ_r|` counts as zero, against `Σ|b_i φ_ri|`. The rigid-body
+/// modes of a stiff assembly (a cluster of zero eigenvalues beside ω² of 1e8 and more) come out
+/// of the eigensolver accurate to about 1e-8 relative, not to ε; a load that really is not
+/// self-equilibrated gives a ratio of order one.
+const ORTHOGONALITY_TOLERANCE: f64 = 1e-6;
 
 fn check_rigid_orthogonality(
     modes: &ModalBasis,

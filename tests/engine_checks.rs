@@ -556,7 +556,7 @@ impl HbProblem for Broken {
     fn linear_solution(&mut self, w: f64) -> Result<Vec<f64>, HbError> {
         self.0.linear_solution(w)
     }
-    fn resonance_frequencies(&self) -> Vec<f64> {
+    fn resonances(&self) -> Vec<railvib::hb::Resonance> {
         vec![]
     }
     fn outputs(&mut self, x: &[f64], w: f64) -> Result<Vec<Vec<f64>>, HbError> {

@@ -2,6 +2,9 @@
 //! the solver needs, independent of how it was described (TOML matrices or the vehicle
 //! builder).
 
+pub mod beam;
+pub mod vehicle;
+
 use crate::nonlinear::NonlinearElement;
 use crate::receptance::{Attachments, HarmonicLoad};
 use crate::system::{LinearSystem, SparseVector};
