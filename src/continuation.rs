@@ -247,6 +247,8 @@ pub enum StopReason {
     LeftRange { omega: f64 },
     /// `max_points` points were computed.
     MaxPoints,
+    /// The branch is a closed loop (an isola): it came back to its first point.
+    ClosedLoop,
 }
 
 /// Why a run failed after it had started; the points computed so far are kept.
@@ -734,6 +736,36 @@ pub fn trace_scaled<P: HbProblem>(
     scaling: Scaling,
     observer: &mut dyn ContinuationObserver,
 ) -> Result<Branch, ContinuationError> {
+    let direction = if settings.omega_end > settings.omega_start {
+        1.0
+    } else {
+        -1.0
+    };
+    trace_within(
+        problem,
+        settings,
+        settings.omega_start,
+        direction,
+        guess,
+        scaling,
+        observer,
+    )
+}
+
+/// Traces from the solution near `guess` at `start` (anywhere in the range of `settings`),
+/// setting off towards higher Ω when `direction > 0` and lower Ω otherwise, until the branch
+/// leaves the range `[omega_start, omega_end]`, closes, or stops. Leaving through the boundary
+/// ahead of the initial direction is [`StopReason::ReachedEnd`]; through the other,
+/// [`StopReason::LeftRange`].
+pub fn trace_within<P: HbProblem>(
+    problem: &mut P,
+    settings: &ContinuationSettings,
+    start: f64,
+    direction: f64,
+    guess: &[f64],
+    scaling: Scaling,
+    observer: &mut dyn ContinuationObserver,
+) -> Result<Branch, ContinuationError> {
     let n = problem.unknowns();
     let mut tr = Tracer {
         problem,
@@ -743,25 +775,28 @@ pub fn trace_scaled<P: HbProblem>(
         stats: ContinuationStats::default(),
         n,
     };
-    let dir_sign = if settings.omega_end > settings.omega_start {
-        1.0
-    } else {
-        -1.0
-    };
+    let dir_sign = if direction > 0.0 { 1.0 } else { -1.0 };
     let (lo, hi) = ordered(settings.omega_start, settings.omega_end);
-    let span = settings.omega_end - settings.omega_start;
-    let progress_of = |omega: f64| ((omega - settings.omega_start) / span).clamp(0.0, 1.0);
+    let ahead = if dir_sign > 0.0 { hi } else { lo };
+    let span = ahead - start;
+    let progress_of = |omega: f64| {
+        if span == 0.0 {
+            1.0
+        } else {
+            ((omega - start) / span).clamp(0.0, 1.0)
+        }
+    };
 
     // First point.
     let y_guess: Vec<f64> = guess.iter().map(|v| v / scaling.unknowns).collect();
-    let (y0x, it0) = tr
-        .solve_fixed(&y_guess, settings.omega_start)
-        .map_err(|source| ContinuationError::StartNotConverged {
-            omega: settings.omega_start,
-            source,
-        })?;
+    let (y0x, it0) =
+        tr.solve_fixed(&y_guess, start)
+            .map_err(|source| ContinuationError::StartNotConverged {
+                omega: start,
+                source,
+            })?;
     let mut y0 = y0x;
-    y0.push(settings.omega_start / scaling.omega);
+    y0.push(start / scaling.omega);
     let t0 = tr.tangent_at(&y0, dir_sign)?;
     let mut current = Corrected {
         y: y0,
@@ -769,6 +804,8 @@ pub fn trace_scaled<P: HbProblem>(
         iterations: it0,
     };
     let mut points = Vec::new();
+    let first_y = current.y.clone();
+    let mut travelled = 0.0;
     let first = tr.make_point(&current, 0.0, PointKind::Start)?;
     observer.point(&first, 0.0);
     points.push(first);
@@ -882,8 +919,7 @@ pub fn trace_scaled<P: HbProblem>(
                 }
                 Err(e) => break Outcome::Failed(e.into()),
             }
-            let reached_end = (boundary - settings.omega_end).abs() <= f64::EPSILON * boundary;
-            break Outcome::Finished(if reached_end {
+            break Outcome::Finished(if boundary == ahead {
                 StopReason::ReachedEnd
             } else {
                 StopReason::LeftRange { omega: boundary }
@@ -897,6 +933,10 @@ pub fn trace_scaled<P: HbProblem>(
                 points.push(p);
             }
             Err(e) => break Outcome::Failed(e.into()),
+        }
+        travelled += used;
+        if travelled > 4.0 * settings.step && passes_near(&first_y, &current.y, &next.y) {
+            break Outcome::Finished(StopReason::ClosedLoop);
         }
 
         // Step control: Newton effort and turning angle.
@@ -922,6 +962,23 @@ pub fn trace_scaled<P: HbProblem>(
         stats,
         scaling,
     })
+}
+
+/// True when `p` lies within a quarter of the chord's length of the chord from `a` to `b`
+/// (with its foot inside the chord): the branch has come back to `p`.
+fn passes_near(p: &[f64], a: &[f64], b: &[f64]) -> bool {
+    let ab: Vec<f64> = b.iter().zip(a).map(|(x, y)| x - y).collect();
+    let ap: Vec<f64> = p.iter().zip(a).map(|(x, y)| x - y).collect();
+    let len2 = dot(&ab, &ab);
+    if len2 == 0.0 {
+        return false;
+    }
+    let t = dot(&ap, &ab) / len2;
+    if !(0.0..=1.0).contains(&t) {
+        return false;
+    }
+    let d2: f64 = ap.iter().zip(&ab).map(|(x, y)| (x - t * y).powi(2)).sum();
+    d2 <= 0.0625 * len2
 }
 
 /// Caps the step `ds` so that, moving along the tangent of `at`, Ω changes by no more than

@@ -1,8 +1,18 @@
-//! A frequency-response job: build the condensed problem of a model, trace the branch, and
-//! post-process every point into the outputs' harmonics.
+//! A frequency-response job: build the condensed problem of a model, trace every branch over
+//! the frequency range, and post-process every point into the outputs' harmonics.
+//!
+//! One continuation from the low-frequency end can miss branches: a branch that is cut off by
+//! folds from the low end, or a closed loop (an isola) that touches neither end. So, with
+//! [`BranchSearch::All`], three kinds of start are tried in turn: the low end, the high end,
+//! and every resonance of the linear structure inside the range (Newton at that frequency from
+//! the linear response). A start whose solution already lies on a traced branch is dropped;
+//! from a resonance the branch is traced both ways until it leaves the range or closes.
 
 use crate::config::FrcJob;
-use crate::continuation::{self, Branch, ContinuationError, ContinuationObserver, PointKind};
+use crate::continuation::{
+    self, Branch, ContinuationError, ContinuationObserver, ContinuationSettings, Outcome,
+    PointKind, Scaling, StopReason,
+};
 use crate::hb::{build_condensed, BuildError, HbError, HbProblem};
 use crate::response::PeriodicResponse;
 use thiserror::Error;
@@ -43,15 +53,80 @@ pub struct FrcRow {
     pub outputs: Vec<PeriodicResponse>,
 }
 
+/// Where a branch was started.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "start", rename_all = "snake_case")]
+pub enum BranchOrigin {
+    /// From `omega_start` towards `omega_end`.
+    LowEnd { omega: f64 },
+    /// From `omega_end` back towards `omega_start`.
+    HighEnd { omega: f64 },
+    /// From the solution at a resonance of the linear structure, traced both ways.
+    Resonance { omega: f64 },
+}
+
+impl BranchOrigin {
+    /// A sentence saying how the branch was found.
+    pub fn describe(&self) -> String {
+        match self {
+            BranchOrigin::LowEnd { omega } => {
+                format!("continued from the low-frequency end, Ω = {omega:.6} rad/s")
+            }
+            BranchOrigin::HighEnd { omega } => {
+                format!("continued back from the high-frequency end, Ω = {omega:.6} rad/s")
+            }
+            BranchOrigin::Resonance { omega } => {
+                format!(
+                    "started at the linear resonance Ω = {omega:.6} rad/s and continued both ways"
+                )
+            }
+        }
+    }
+}
+
+/// A traced branch with its post-processed rows.
+#[derive(Debug, Clone)]
+pub struct BranchResult {
+    pub origin: BranchOrigin,
+    pub branch: Branch,
+    pub rows: Vec<FrcRow>,
+}
+
 /// The result of a frequency-response job.
 #[derive(Debug, Clone)]
 pub struct FrcResult {
-    pub branch: Branch,
-    pub rows: Vec<FrcRow>,
+    pub branches: Vec<BranchResult>,
     pub output_names: Vec<String>,
     pub info: ProblemInfo,
     /// Seconds spent building the problem and tracing, post-processing included.
     pub wall_time: f64,
+}
+
+impl FrcResult {
+    /// Every row of every branch, in order, with its branch index.
+    pub fn rows(&self) -> impl Iterator<Item = (usize, &FrcRow)> {
+        self.branches
+            .iter()
+            .enumerate()
+            .flat_map(|(b, br)| br.rows.iter().map(move |r| (b, r)))
+    }
+
+    /// The first failure among the branches, if any.
+    pub fn failure(&self) -> Option<&ContinuationError> {
+        self.branches.iter().find_map(|b| match &b.branch.outcome {
+            Outcome::Failed(e) => Some(e),
+            Outcome::Finished(_) => None,
+        })
+    }
+}
+
+/// Which branches to trace.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BranchSearch {
+    /// Only the branch from `omega_start`.
+    Single,
+    /// Every branch reachable from the ends and from the linear resonances.
+    All,
 }
 
 /// Why a job produced no branch at all.
@@ -65,9 +140,13 @@ pub enum FrcError {
     Post(#[from] HbError),
 }
 
-/// Runs the job: builds the condensed problem, traces from `omega_start` to `omega_end` and
-/// evaluates every output at every point.
-pub fn run(job: &FrcJob, observer: &mut dyn ContinuationObserver) -> Result<FrcResult, FrcError> {
+/// Runs the job: builds the condensed problem, traces the branches and evaluates every output
+/// at every point.
+pub fn run(
+    job: &FrcJob,
+    search: BranchSearch,
+    observer: &mut dyn ContinuationObserver,
+) -> Result<FrcResult, FrcError> {
     let t0 = std::time::Instant::now();
     let (mut problem, modes) = build_condensed(&job.model, &job.hb)?;
     let info = ProblemInfo {
@@ -86,14 +165,158 @@ pub fn run(job: &FrcJob, observer: &mut dyn ContinuationObserver) -> Result<FrcR
         residual_correction: job.hb.residual_correction && problem.receptance().is_modal(),
         natural_frequencies: modes.omega[..modes.retained].to_vec(),
     };
-    let branch = continuation::trace(&mut problem, &job.continuation, observer)?;
-    let rows = post_process(&mut problem, &branch)?;
+    let traced = trace_branches(&mut problem, &job.continuation, search, observer)?;
+    let mut branches = Vec::new();
+    for (origin, branch) in traced {
+        let rows = post_process(&mut problem, &branch)?;
+        branches.push(BranchResult {
+            origin,
+            branch,
+            rows,
+        });
+    }
     Ok(FrcResult {
-        branch,
-        rows,
+        branches,
         output_names: job.model.outputs.iter().map(|o| o.name.clone()).collect(),
         info,
         wall_time: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// True when the solution `x` at `omega` lies on `branch` (to 1e-6 of the scale).
+fn on_branch<P: HbProblem>(problem: &mut P, branch: &Branch, omega: f64, x: &[f64]) -> bool {
+    let tol = 1e-6 * branch.scaling.unknowns;
+    let close = |y: &[f64]| y.iter().zip(x).all(|(a, b)| (a - b).abs() <= tol);
+    if branch
+        .points
+        .iter()
+        .any(|p| p.omega == omega && close(&p.unknowns))
+    {
+        return true;
+    }
+    continuation::solutions_at(
+        problem,
+        branch,
+        omega,
+        &continuation::ContinuationSettings::new(1.0, 2.0).newton,
+    )
+    .iter()
+    .any(|y| close(y))
+}
+
+/// Traces the branches of a problem over the settings' range (see the module docs).
+pub fn trace_branches<P: HbProblem>(
+    problem: &mut P,
+    settings: &ContinuationSettings,
+    search: BranchSearch,
+    observer: &mut dyn ContinuationObserver,
+) -> Result<Vec<(BranchOrigin, Branch)>, ContinuationError> {
+    let first = continuation::trace(problem, settings, observer)?;
+    let scaling = first.scaling;
+    let mut out = vec![(
+        BranchOrigin::LowEnd {
+            omega: settings.omega_start,
+        },
+        first,
+    )];
+    if search == BranchSearch::Single {
+        return Ok(out);
+    }
+    // From the high end, unless the first branch already ended there on the same solution.
+    let back = reversed(settings);
+    let guess = problem.linear_solution(back.omega_start)?;
+    if let Ok(b) = continuation::trace_scaled(problem, &back, &guess, scaling, observer) {
+        let start = &b.points[0];
+        let known = out
+            .iter()
+            .any(|(_, br)| on_branch(problem, br, start.omega, &start.unknowns));
+        if !known {
+            out.push((
+                BranchOrigin::HighEnd {
+                    omega: back.omega_start,
+                },
+                b,
+            ));
+        }
+    }
+    // From every resonance in the range.
+    let (lo, hi) = if settings.omega_start < settings.omega_end {
+        (settings.omega_start, settings.omega_end)
+    } else {
+        (settings.omega_end, settings.omega_start)
+    };
+    let mut seen: Vec<f64> = Vec::new();
+    for r in problem.resonances() {
+        if r.omega <= lo
+            || r.omega >= hi
+            || seen.iter().any(|&w| (w - r.omega).abs() <= 1e-9 * r.omega)
+        {
+            continue;
+        }
+        seen.push(r.omega);
+        let Ok(guess) = problem.linear_solution(r.omega) else {
+            continue;
+        };
+        let Ok((x, _)) =
+            continuation::solve_at(problem, r.omega, &guess, scaling, &settings.newton)
+        else {
+            continue;
+        };
+        if out
+            .iter()
+            .any(|(_, br)| on_branch(problem, br, r.omega, &x))
+        {
+            continue;
+        }
+        if let Some(b) = both_ways(problem, settings, r.omega, &x, scaling, observer) {
+            out.push((BranchOrigin::Resonance { omega: r.omega }, b));
+        }
+    }
+    Ok(out)
+}
+
+fn reversed(s: &ContinuationSettings) -> ContinuationSettings {
+    let mut b = s.clone();
+    std::mem::swap(&mut b.omega_start, &mut b.omega_end);
+    b
+}
+
+/// Traces from `(omega, x)` towards both ends of the range and joins the halves into one
+/// branch, ordered from the low-frequency side; a closed loop is traced once.
+fn both_ways<P: HbProblem>(
+    problem: &mut P,
+    settings: &ContinuationSettings,
+    omega: f64,
+    x: &[f64],
+    scaling: Scaling,
+    observer: &mut dyn ContinuationObserver,
+) -> Option<Branch> {
+    let fwd =
+        continuation::trace_within(problem, settings, omega, 1.0, x, scaling, observer).ok()?;
+    if fwd.outcome == Outcome::Finished(StopReason::ClosedLoop) {
+        return Some(fwd);
+    }
+    let bwd =
+        continuation::trace_within(problem, settings, omega, -1.0, x, scaling, observer).ok()?;
+    let mut points: Vec<_> = bwd.points.into_iter().rev().collect();
+    points.pop(); // the shared start point appears in both halves
+    points.extend(fwd.points);
+    let mut stats = fwd.stats;
+    stats.points = points.len();
+    stats.folds = points.iter().filter(|p| p.kind == PointKind::Fold).count();
+    stats.newton_iterations += bwd.stats.newton_iterations;
+    stats.jacobian_evaluations += bwd.stats.jacobian_evaluations;
+    stats.factorizations += bwd.stats.factorizations;
+    stats.rejected_steps += bwd.stats.rejected_steps;
+    let outcome = match (&bwd.outcome, &fwd.outcome) {
+        (Outcome::Failed(e), _) | (_, Outcome::Failed(e)) => Outcome::Failed(e.clone()),
+        _ => fwd.outcome.clone(),
+    };
+    Some(Branch {
+        points,
+        outcome,
+        stats,
+        scaling,
     })
 }
 

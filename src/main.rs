@@ -4,11 +4,15 @@
 //! started but stopped early (every point computed so far is written, and the reason is
 //! printed and stored in the JSON).
 
-use anyhow::{Context, Result};
-use clap::{Parser, Subcommand};
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use railvib::continuation::{BranchPoint, ContinuationObserver, Outcome};
-use railvib::output::{frc as frc_out, FileSet};
+use railvib::config::{self, Loaded};
+use railvib::continuation::{BranchPoint, ContinuationObserver};
+use railvib::frc::{BranchSearch, FrcResult};
+use railvib::modal::ModalBasis;
+use railvib::output::{frc as frc_out, vehicle as veh_out, FileSet};
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -16,33 +20,64 @@ use std::process::ExitCode;
 #[command(
     name = "railvib",
     version,
-    about = "Nonlinear steady-state vibration by condensed harmonic balance and arc-length continuation"
+    about = "Nonlinear steady-state vibration of railway vehicles by condensed harmonic balance and arc-length continuation",
+    after_help = "Without CONFIG, every command uses the embedded CRH3-like default vehicle.\n\
+                  Exit codes: 0 success; 1 bad input or I/O failure (nothing written); \
+                  2 a continuation stopped early (the points computed so far are written)."
 )]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
+#[derive(Args, Clone)]
+struct Common {
+    /// Configuration file (TOML): a general `[system]` or a vehicle; the default vehicle when
+    /// omitted.
+    config: Option<PathBuf>,
+    /// Output directory (created if needed).
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Override a configuration key: --set section.key=value (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Trace one frequency-response curve and write frc.csv, frc_harmonics.csv, frc.json,
-    /// frc.svg and frc.png.
+    /// Trace the frequency-response curve (every branch) and write frc.csv,
+    /// frc_harmonics.csv, frc.json, frc.svg and frc.png.
     Frc {
-        /// Configuration file (TOML).
-        config: PathBuf,
-        /// Output directory (created if needed).
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
-        /// Override a configuration key: --set section.key=value (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// No progress bar.
+        #[command(flatten)]
+        common: Common,
+        /// Trace only the branch that starts at omega_start.
         #[arg(long)]
-        quiet: bool,
+        single: bool,
+    },
+    /// Print and write the natural frequencies (modes.csv, modes.json); for a vehicle each mode
+    /// is labelled by where its kinetic energy sits, and B1–B5 are set beside the paper's Table 1.
+    Modes {
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Trace one curve per value of a parameter, in parallel, and overlay them
+    /// (sweep.csv, sweep.json, sweep.svg, sweep.png).
+    Sweep {
+        #[command(flatten)]
+        common: Common,
+        /// KEY=v1,v2,…; a vehicle key may omit the leading `vehicle.` (primary.beta=0,2,5).
+        #[arg(long, value_name = "KEY=V1,V2,...")]
+        param: String,
+        /// Parallel jobs (default: every core).
+        #[arg(long)]
+        jobs: Option<usize>,
     },
 }
 
-/// A progress bar over the Ω range, on stderr (hidden when stderr is not a terminal).
+/// A progress bar on stderr (hidden when stderr is not a terminal or with --quiet).
 struct Progress {
     bar: ProgressBar,
     points: usize,
@@ -82,67 +117,321 @@ enum Finish {
     Partial,
 }
 
-fn run_frc(config: &Path, out: &Path, set: &[String], quiet: bool) -> Result<Finish> {
-    let job = railvib::config::load_system_job(config, set)?;
-    let mut progress = Progress::new(quiet);
-    let result = railvib::frc::run(&job, &mut progress)?;
-    progress.bar.finish_and_clear();
-
-    let mut files = FileSet::new();
-    files.add("frc.csv", frc_out::frc_csv(&result, &[]));
-    files.add("frc_harmonics.csv", frc_out::harmonics_csv(&result));
-    files.add(
-        "frc.json",
-        frc_out::frc_json(&result, &job.echo, &job.source, serde_json::Value::Null),
-    );
-    let title = format!(
-        "{} — H = {}",
-        config
+fn title_of(config: &Option<PathBuf>, loaded: &Loaded) -> String {
+    match config {
+        Some(p) => p
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default(),
-        result.info.harmonics
+        None => match loaded.vehicle() {
+            Some(_) => "default vehicle".into(),
+            None => String::new(),
+        },
+    }
+}
+
+fn frc_files(loaded: &Loaded, result: &FrcResult, title: &str) -> Result<FileSet> {
+    let job = loaded.job();
+    let mut files = FileSet::new();
+    match loaded.vehicle() {
+        Some(v) => {
+            files.add(
+                "frc.csv",
+                frc_out::frc_csv(result, &veh_out::columns(result, v)),
+            );
+            files.add(
+                "frc.json",
+                frc_out::frc_json(
+                    result,
+                    &job.echo,
+                    &job.source,
+                    serde_json::json!({"vehicle": veh_out::json(v)}),
+                ),
+            );
+            frc_out::add_plots(&mut files, "frc", &veh_out::figures(result, v, title))?;
+        }
+        None => {
+            files.add("frc.csv", frc_out::frc_csv(result, &[]));
+            files.add(
+                "frc.json",
+                frc_out::frc_json(result, &job.echo, &job.source, serde_json::Value::Null),
+            );
+            let t = format!("{title} — H = {}", result.info.harmonics);
+            frc_out::add_plots(&mut files, "frc", &[frc_out::frc_figure(result, &t)])?;
+        }
+    }
+    files.add("frc_harmonics.csv", frc_out::harmonics_csv(result));
+    Ok(files)
+}
+
+fn report_vehicle(v: &railvib::model::vehicle::Vehicle) {
+    let d = &v.derived;
+    eprintln!(
+        "vehicle: {} DOFs, ω_c3 = {:.4} Hz, m_s = {:.2} kg, x0 = {:.3} mm, W = {:.1} kN, P = {:.1} N, K_p3 = {:.4e} N/m³",
+        v.dofs.total,
+        d.omega_c3 / (2.0 * std::f64::consts::PI),
+        d.spring_mass,
+        d.x0 * 1e3,
+        d.axle_load / 1e3,
+        d.amplitude,
+        d.cubic
     );
-    frc_out::add_plots(&mut files, "frc", &frc_out::frc_figure(&result, &title))?;
+}
+
+fn commit(files: FileSet, out: &Path) -> Result<()> {
     let written = files
         .commit(out)
         .with_context(|| format!("cannot write the results to {}", out.display()))?;
+    for p in &written {
+        eprintln!("wrote {}", p.display());
+    }
+    Ok(())
+}
 
-    let stats = &result.branch.stats;
+fn run_frc(c: &Common, single: bool) -> Result<Finish> {
+    let loaded = config::load(c.config.as_deref(), &c.set)?;
+    if let Some(v) = loaded.vehicle() {
+        report_vehicle(v);
+    }
+    let mut progress = Progress::new(c.quiet);
+    let search = if single {
+        BranchSearch::Single
+    } else {
+        BranchSearch::All
+    };
+    let result = railvib::frc::run(loaded.job(), search, &mut progress)?;
+    progress.bar.finish_and_clear();
+    let files = frc_files(&loaded, &result, &title_of(&c.config, &loaded))?;
+    commit(files, &c.out)?;
+    let points: usize = result.branches.iter().map(|b| b.rows.len()).sum();
+    let folds: usize = result.branches.iter().map(|b| b.branch.stats.folds).sum();
+    let newton: usize = result
+        .branches
+        .iter()
+        .map(|b| b.branch.stats.newton_iterations)
+        .sum();
     eprintln!(
-        "{} points, {} folds, {} Newton iterations in {:.3} s ({} receptance, {} unknowns)",
-        stats.points,
-        stats.folds,
-        stats.newton_iterations,
+        "{} branch(es), {points} points, {folds} folds, {newton} Newton iterations in {:.3} s ({} receptance, {} unknowns)",
+        result.branches.len(),
         result.wall_time,
         result.info.receptance,
         result.info.unknowns
     );
-    for p in &written {
-        eprintln!("wrote {}", p.display());
+    for (i, b) in result.branches.iter().enumerate() {
+        eprintln!(
+            "  branch {i}: {} points, {}",
+            b.rows.len(),
+            b.origin.describe()
+        );
     }
-    match &result.branch.outcome {
-        Outcome::Finished(_) => Ok(Finish::Complete),
-        Outcome::Failed(e) => {
-            eprintln!("railvib: the continuation stopped early: {e}");
-            eprintln!(
-                "railvib: the {} points computed before are written",
-                stats.points
-            );
+    match result.failure() {
+        None => Ok(Finish::Complete),
+        Some(e) => {
+            eprintln!("railvib: a continuation stopped early: {e}");
+            eprintln!("railvib: every point computed before is written");
             Ok(Finish::Partial)
         }
     }
 }
 
+fn run_modes(c: &Common) -> Result<Finish> {
+    let loaded = config::load(c.config.as_deref(), &c.set)?;
+    let job = loaded.job();
+    let modes = ModalBasis::new(&job.model.system, job.hb.modes)?;
+    let mut files = FileSet::new();
+    match loaded.vehicle() {
+        Some(v) => {
+            report_vehicle(v);
+            let rows = veh_out::mode_rows(v, &modes);
+            println!(
+                "{:>5} {:>12} {:>10}  {:<18} {:>7}",
+                "mode", "f (Hz)", "ω/ω_c3", "label", "share"
+            );
+            for r in &rows {
+                let mark = if r.index <= modes.retained {
+                    ""
+                } else {
+                    "  (truncated)"
+                };
+                println!(
+                    "{:>5} {:>12.4} {:>10.5}  {:<18} {:>7.3}{mark}",
+                    r.index, r.hz, r.ratio, r.label, r.share
+                );
+            }
+            let t1 = veh_out::table1(v, &modes);
+            println!("\nbending modes of the vehicle system against the paper's Table 1:");
+            println!(
+                "{:>4} {:>12} {:>10} {:>10}",
+                "", "f (Hz)", "ω/ω_c3", "Table 1"
+            );
+            for (k, hz, ratio, paper) in &t1 {
+                println!(
+                    "{:>4} {hz:>12.4} {ratio:>10.4} {paper:>10.2}",
+                    format!("B{k}")
+                );
+            }
+            files.add("modes.csv", veh_out::modes_csv(&rows, modes.retained));
+            let json = serde_json::json!({
+                "config": job.echo,
+                "vehicle": veh_out::json(v),
+                "retained": modes.retained,
+                "rigid_body_modes": modes.rigid,
+                "modes": rows.iter().map(|r| serde_json::json!({"mode": r.index, "frequency_hz": r.hz, "omega_norm": r.ratio, "label": r.label, "energy_share": r.share})).collect::<Vec<_>>(),
+                "table1": t1.iter().map(|(k, hz, ratio, paper)| serde_json::json!({"mode": format!("B{k}"), "frequency_hz": hz, "omega_norm": ratio, "paper": paper})).collect::<Vec<_>>(),
+            });
+            files.add("modes.json", serde_json::to_vec_pretty(&json)?);
+        }
+        None => {
+            println!(
+                "{:>5} {:>14} {:>14} {:>8}",
+                "mode", "ω (rad/s)", "f (Hz)", "ξ"
+            );
+            let mut w = csv::Writer::from_writer(Vec::new());
+            w.write_record([
+                "mode",
+                "omega_rad_s",
+                "frequency_hz",
+                "damping_ratio",
+                "retained",
+            ])?;
+            for j in 0..modes.dofs() {
+                let hz = modes.omega[j] / (2.0 * std::f64::consts::PI);
+                println!(
+                    "{:>5} {:>14.6} {:>14.6} {:>8.5}",
+                    j + 1,
+                    modes.omega[j],
+                    hz,
+                    modes.damping_ratio(j)
+                );
+                w.write_record([
+                    (j + 1).to_string(),
+                    frc_out::num(modes.omega[j]),
+                    frc_out::num(hz),
+                    frc_out::num(modes.damping_ratio(j)),
+                    u8::from(j < modes.retained).to_string(),
+                ])?;
+            }
+            files.add("modes.csv", w.into_inner()?);
+            let json = serde_json::json!({
+                "config": job.echo,
+                "retained": modes.retained,
+                "rigid_body_modes": modes.rigid,
+                "omega_rad_s": modes.omega,
+            });
+            files.add("modes.json", serde_json::to_vec_pretty(&json)?);
+        }
+    }
+    commit(files, &c.out)?;
+    Ok(Finish::Complete)
+}
+
+/// Splits `KEY=v1,v2,…` and resolves the key against the configuration's sections.
+fn sweep_values(param: &str, vehicle: bool) -> Result<(String, Vec<String>)> {
+    let Some((key, values)) = param.split_once('=') else {
+        bail!("--param must have the form KEY=v1,v2,… (got `{param}`)");
+    };
+    let key = key.trim();
+    let top = [
+        "vehicle",
+        "modal",
+        "harmonic_balance",
+        "continuation",
+        "system",
+        "force",
+        "nonlinear",
+        "output",
+        "preset",
+    ];
+    let first = key.split('.').next().unwrap_or("");
+    let key = if vehicle && !top.contains(&first) {
+        format!("vehicle.{key}")
+    } else {
+        key.to_string()
+    };
+    let values: Vec<String> = values
+        .split(',')
+        .map(|v| v.trim().to_string())
+        .filter(|v| !v.is_empty())
+        .collect();
+    if values.is_empty() {
+        bail!("--param {key}: give at least one value");
+    }
+    Ok((key, values))
+}
+
+fn run_sweep(c: &Common, param: &str, jobs: Option<usize>) -> Result<Finish> {
+    let base = config::load(c.config.as_deref(), &c.set)?;
+    let (key, values) = sweep_values(param, base.vehicle().is_some())?;
+    // Resolve every configuration first, so that a bad value fails before any work.
+    let loaded: Vec<Loaded> = values
+        .iter()
+        .map(|v| {
+            let mut set = c.set.clone();
+            set.push(format!("{key}={v}"));
+            config::load(c.config.as_deref(), &set).map_err(anyhow::Error::from)
+        })
+        .collect::<Result<_>>()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.unwrap_or(0))
+        .build()
+        .context("cannot start the thread pool")?;
+    let bar = if c.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(values.len() as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{bar:40}] {pos}/{len} curves ({elapsed})")
+            .expect("a valid template"),
+    );
+    let t0 = std::time::Instant::now();
+    let results: Vec<Result<FrcResult, railvib::frc::FrcError>> = pool.install(|| {
+        loaded
+            .par_iter()
+            .map(|l| {
+                let r = railvib::frc::run(
+                    l.job(),
+                    BranchSearch::All,
+                    &mut railvib::continuation::Silent,
+                );
+                bar.inc(1);
+                r
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let wall = t0.elapsed().as_secs_f64();
+    let mut done = Vec::new();
+    for (v, r) in values.iter().zip(results) {
+        done.push(r.with_context(|| format!("{key} = {v}"))?);
+    }
+    let files = railvib::output::sweep::files(
+        &key,
+        &values,
+        &loaded,
+        &done,
+        wall,
+        &title_of(&c.config, &base),
+    )?;
+    commit(files, &c.out)?;
+    eprintln!("{} curves of {key} in {wall:.3} s", values.len());
+    Ok(if done.iter().any(|r| r.failure().is_some()) {
+        Finish::Partial
+    } else {
+        Finish::Complete
+    })
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let res = match cli.command {
-        Command::Frc {
-            config,
-            out,
-            set,
-            quiet,
-        } => run_frc(&config, &out, &set, quiet),
+    let res = match &cli.command {
+        Command::Frc { common, single } => run_frc(common, *single),
+        Command::Modes { common } => run_modes(common),
+        Command::Sweep {
+            common,
+            param,
+            jobs,
+        } => run_sweep(common, param, *jobs),
     };
     match res {
         Ok(Finish::Complete) => ExitCode::SUCCESS,

@@ -30,20 +30,34 @@ impl Beam {
     /// # Panics
     /// If a station is not strictly inside `(0, length)` or there are fewer elements than
     /// segments (the vehicle builder validates both first).
-    pub fn with_stations(length: f64, elements: usize, stations: &[f64], ei: f64, rho_a: f64) -> Self {
+    pub fn with_stations(
+        length: f64,
+        elements: usize,
+        stations: &[f64],
+        ei: f64,
+        rho_a: f64,
+    ) -> Self {
         let mut cuts = vec![0.0];
         cuts.extend_from_slice(stations);
         cuts.push(length);
-        assert!(cuts.windows(2).all(|w| w[1] > w[0]), "stations must lie strictly inside the beam, ascending");
+        assert!(
+            cuts.windows(2).all(|w| w[1] > w[0]),
+            "stations must lie strictly inside the beam, ascending"
+        );
         let segments = cuts.len() - 1;
-        assert!(elements >= segments, "need at least one element per segment");
+        assert!(
+            elements >= segments,
+            "need at least one element per segment"
+        );
         // Largest-remainder apportionment, at least one element per segment.
         let lens: Vec<f64> = cuts.windows(2).map(|w| w[1] - w[0]).collect();
         let ideal: Vec<f64> = lens.iter().map(|l| l / length * elements as f64).collect();
         let mut counts: Vec<usize> = ideal.iter().map(|i| (i.floor() as usize).max(1)).collect();
         while counts.iter().sum::<usize>() < elements {
             let s = (0..segments)
-                .max_by(|&a, &b| (ideal[a] - counts[a] as f64).total_cmp(&(ideal[b] - counts[b] as f64)))
+                .max_by(|&a, &b| {
+                    (ideal[a] - counts[a] as f64).total_cmp(&(ideal[b] - counts[b] as f64))
+                })
                 .expect("non-empty");
             counts[s] += 1;
         }
@@ -59,7 +73,10 @@ impl Beam {
         }
         *nodes.last_mut().expect("non-empty") = length;
         for (s, &x) in stations.iter().enumerate() {
-            let i = nodes.iter().position(|&n| (n - x).abs() < 1e-12 * length).expect("stations are nodes");
+            let i = nodes
+                .iter()
+                .position(|&n| (n - x).abs() < 1e-12 * length)
+                .expect("stations are nodes");
             nodes[i] = stations[s];
         }
         Self {
@@ -81,7 +98,9 @@ impl Beam {
 
     /// Index of the node at `x`, if there is one (within 1e-9 of the length).
     pub fn node_at(&self, x: f64) -> Option<usize> {
-        self.nodes.iter().position(|&n| (n - x).abs() <= 1e-9 * self.length())
+        self.nodes
+            .iter()
+            .position(|&n| (n - x).abs() <= 1e-9 * self.length())
     }
 
     /// Assembled stiffness and consistent mass matrices.
@@ -146,12 +165,12 @@ mod tests {
 
     /// Free–free uniform beam: ω_k = (β_k L)² √(EI/(ρA L⁴)) with β_k L = 4.730041, 7.853205,
     /// 10.995608, 14.137165, 17.278760 (the roots of cos βL cosh βL = 1; Blevins, *Formulas
-    /// for natural frequency and mode shape*, Table 8-1). 40 elements resolve the first five to
-    /// 1e-5 relative (Hermite elements converge as h⁴).
+    /// for natural frequency and mode shape*, Table 8-1). Hermite elements converge as (βh)⁴: with
+    /// 80 elements the fifth mode errs by about 3e-6, inside the 1e-5 checked here.
     #[test]
     fn free_free_frequencies_match_the_closed_form() {
         let (l, ei, rho_a) = (24.775, 5.2771e9, 1775.98);
-        let beam = Beam::with_stations(l, 40, &[3.7, l - 3.7], ei, rho_a);
+        let beam = Beam::with_stations(l, 80, &[3.7, l - 3.7], ei, rho_a);
         let (k, m) = beam.matrices();
         let sys = LinearSystem::new(m, k, Damping::None).unwrap();
         let modes = ModalBasis::new(&sys, ModeSelection::All).unwrap();
@@ -175,9 +194,17 @@ mod tests {
         let i = beam.node_at(4.0).unwrap();
         assert_eq!(beam.deflection_weights(4.0), vec![(2 * i, 1.0)]);
         // A cubic w(x) = x³ is interpolated exactly from nodal values and slopes.
-        let u: Vec<f64> = beam.nodes.iter().flat_map(|&x| [x * x * x, 3.0 * x * x]).collect();
+        let u: Vec<f64> = beam
+            .nodes
+            .iter()
+            .flat_map(|&x| [x * x * x, 3.0 * x * x])
+            .collect();
         for &x in &[0.3, 7.7, 12.3875, 24.0] {
-            let w: f64 = beam.deflection_weights(x).iter().map(|&(d, c)| c * u[d]).sum();
+            let w: f64 = beam
+                .deflection_weights(x)
+                .iter()
+                .map(|&(d, c)| c * u[d])
+                .sum();
             assert!((w - x * x * x).abs() < 1e-9 * x.powi(3).max(1.0));
         }
     }

@@ -310,7 +310,7 @@ impl VehicleParams {
     pub fn paper() -> Self {
         let mut p = Self::default();
         p.body.pivot_half_distance = PAPER_PIVOT_HALF_DISTANCE;
-        p.body.bending_frequencies = Some(TABLE1_RATIOS.iter().map(|r| r * PAPER_B3_HZ).collect());
+        p.body.bending_frequencies = Some(PAPER_BENDING_HZ.to_vec());
         p.wheelset.contact = Contact::None;
         p
     }
@@ -377,7 +377,11 @@ impl VehicleParams {
         }
         positive("wheelset.mass", self.wheelset.mass, "kg")?;
         if self.wheelset.contact == Contact::Hertz {
-            positive("wheelset.contact_stiffness", self.wheelset.contact_stiffness, "N/m")?;
+            positive(
+                "wheelset.contact_stiffness",
+                self.wheelset.contact_stiffness,
+                "N/m",
+            )?;
         }
         let p = &self.primary;
         positive("primary.stiffness", p.stiffness, "N/m")?;
@@ -420,9 +424,9 @@ impl VehicleParams {
 /// secondary suspension located exactly at the node of the second bending mode").
 pub const PAPER_PIVOT_HALF_DISTANCE: f64 = 9.115;
 
-/// Third free–free bending frequency of the paper preset's car body (Hz): that of the
-/// CRH3-like vehicle system, so that frequencies stay comparable between the presets.
-pub const PAPER_B3_HZ: f64 = 54.05;
+/// Free–free bending frequencies of the paper preset's car body (Hz): Table 1 × 54.05 Hz, the
+/// B3 of the CRH3-like vehicle system, so that frequencies stay comparable between presets.
+pub const PAPER_BENDING_HZ: [f64; 5] = [17.8365, 35.673, 54.05, 76.2105, 107.019];
 
 /// Quantities the builder derives from the dimensionless parameters.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -453,7 +457,27 @@ pub enum BodyModel {
     Beam(Beam),
     /// Modal coordinates `[bounce, pitch, B1, …]`; `shapes` holds the mass-normalised beam mode
     /// shapes that give the displacement at a point.
-    Modal { beam: Beam, shapes: Mat<f64>, frequencies: Vec<f64> },
+    Modal {
+        beam: Beam,
+        shapes: Mat<f64>,
+        frequencies: Vec<f64>,
+    },
+}
+
+impl BodyModel {
+    /// Weights `(body DOF, w)` such that the car body's deflection at station `x` (m from the
+    /// front end) is `Σ w·u_DOF`.
+    pub fn point_weights(&self, x: f64) -> Vec<(usize, f64)> {
+        match self {
+            BodyModel::Beam(beam) => beam.deflection_weights(x),
+            BodyModel::Modal { beam, shapes, .. } => {
+                let w = beam.deflection_weights(x);
+                (0..shapes.ncols())
+                    .map(|j| (j, w.iter().map(|&(d, c)| c * shapes[(d, j)]).sum::<f64>()))
+                    .collect()
+            }
+        }
+    }
 }
 
 /// Where the parts of the vehicle sit in the DOF vector.
@@ -532,7 +556,11 @@ fn beam_modes(beam: &Beam) -> (Mat<f64>, Vec<f64>) {
     let nb = n - modes.rigid;
     for j in 0..nb {
         // Fix the sign: positive deflection at the front end.
-        let s = if modes.shapes[(0, modes.rigid + j)] < 0.0 { -1.0 } else { 1.0 };
+        let s = if modes.shapes[(0, modes.rigid + j)] < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
         for i in 0..n {
             shapes[(i, 2 + j)] = s * modes.shapes[(i, modes.rigid + j)];
         }
@@ -576,47 +604,49 @@ fn add_spring(k: &mut Mat<f64>, b: &[(usize, f64)], stiffness: f64) {
 fn assemble(p: &VehicleParams, model: PrimaryModel, spring_mass: f64) -> Assembly {
     let st = stations(p);
     let b = &p.body;
-    let beam = Beam::with_stations(b.length, b.elements, &st.pivots, b.bending_stiffness, b.mass / b.length);
+    let beam = Beam::with_stations(
+        b.length,
+        b.elements,
+        &st.pivots,
+        b.bending_stiffness,
+        b.mass / b.length,
+    );
     let (beam_k, beam_m) = beam.matrices();
     let (beam_shapes, _) = beam_modes(&beam);
     // The car body's own DOFs and matrices.
-    let (body, body_k, body_m, body_modes, point): (BodyModel, Mat<f64>, Mat<f64>, Mat<f64>, Box<dyn Fn(f64) -> Vec<(usize, f64)>>) =
-        match &b.bending_frequencies {
-            None => {
-                let bm = beam.clone();
-                (
-                    BodyModel::Beam(beam.clone()),
-                    beam_k,
-                    beam_m,
-                    beam_shapes,
-                    Box::new(move |x| bm.deflection_weights(x)),
-                )
-            }
-            Some(freqs) => {
-                let nm = 2 + freqs.len();
-                let shapes = beam_shapes.subcols(0, nm).to_owned();
-                let omegas: Vec<f64> = freqs.iter().map(|f| 2.0 * PI * f).collect();
-                let k = Mat::from_fn(nm, nm, |i, j| if i == j && i >= 2 { omegas[i - 2].powi(2) } else { 0.0 });
-                let m = Mat::<f64>::identity(nm, nm);
-                let bm = beam.clone();
-                let sh = shapes.clone();
-                let point = move |x: f64| -> Vec<(usize, f64)> {
-                    let w = bm.deflection_weights(x);
-                    (0..nm)
-                        .map(|j| (j, w.iter().map(|&(d, c)| c * sh[(d, j)]).sum::<f64>()))
-                        .collect()
-                };
-                (
-                    BodyModel::Modal { beam: beam.clone(), shapes, frequencies: omegas },
-                    k,
-                    m,
-                    Mat::<f64>::identity(nm, nm),
-                    Box::new(point),
-                )
-            }
-        };
+    let (body, body_k, body_m, body_modes) = match &b.bending_frequencies {
+        None => (BodyModel::Beam(beam.clone()), beam_k, beam_m, beam_shapes),
+        Some(freqs) => {
+            let nm = 2 + freqs.len();
+            let shapes = beam_shapes.subcols(0, nm).to_owned();
+            let omegas: Vec<f64> = freqs.iter().map(|f| 2.0 * PI * f).collect();
+            let k = Mat::from_fn(nm, nm, |i, j| {
+                if i == j && i >= 2 {
+                    omegas[i - 2].powi(2)
+                } else {
+                    0.0
+                }
+            });
+            let body = BodyModel::Modal {
+                beam: beam.clone(),
+                shapes,
+                frequencies: omegas,
+            };
+            (
+                body,
+                k,
+                Mat::<f64>::identity(nm, nm),
+                Mat::<f64>::identity(nm, nm),
+            )
+        }
+    };
+    let point = |x: f64| body.point_weights(x);
     let nbody = body_k.nrows();
-    let blocks = if model == PrimaryModel::Dispersed { p.primary.blocks } else { 0 };
+    let blocks = if model == PrimaryModel::Dispersed {
+        p.primary.blocks
+    } else {
+        0
+    };
     let bogie = [[nbody, nbody + 1], [nbody + 2, nbody + 3]];
     let wheelset = [nbody + 4, nbody + 5, nbody + 6, nbody + 7];
     let first_block = nbody + 8;
@@ -698,7 +728,8 @@ impl Assembly {
             DampingModel::Modal => Damping::Modal(ModalDamping::Uniform(p.damping.xi0)),
             DampingModel::Physical => Damping::Matrix(self.damping.clone()),
         };
-        LinearSystem::new(self.mass.clone(), self.stiffness.clone(), damping).expect("the vehicle assembly is symmetric with a positive definite mass")
+        LinearSystem::new(self.mass.clone(), self.stiffness.clone(), damping)
+            .expect("the vehicle assembly is symmetric with a positive definite mass")
     }
 }
 
@@ -788,7 +819,9 @@ impl Vehicle {
                 }
                 PrimaryModel::Static => elements.push(NonlinearElement {
                     name: format!("spring{}", s + 1),
-                    kind: NonlinearKind::Cubic { coefficient: cubic / 8.0 },
+                    kind: NonlinearKind::Cubic {
+                        coefficient: cubic / 8.0,
+                    },
                     weights: SparseVector::new(n, [(w, 1.0), (zb, -1.0), (pb, -arm)]),
                 }),
             }
@@ -796,7 +829,12 @@ impl Vehicle {
         let loads = vec![HarmonicLoad {
             harmonic: 1,
             vector: (0..4)
-                .map(|s| (d.wheelset[s], Complex64::from_polar(amplitude, params.excitation.phases[s])))
+                .map(|s| {
+                    (
+                        d.wheelset[s],
+                        Complex64::from_polar(amplitude, params.excitation.phases[s]),
+                    )
+                })
                 .collect(),
             name: "wheel–rail force".into(),
         }];
@@ -815,7 +853,14 @@ impl Vehicle {
             },
             Output {
                 name: "spring1".into(),
-                weights: SparseVector::new(n, [(d.wheelset[0], 1.0), (d.bogie[0][0], -1.0), (d.bogie[0][1], lw)]),
+                weights: SparseVector::new(
+                    n,
+                    [
+                        (d.wheelset[0], 1.0),
+                        (d.bogie[0][0], -1.0),
+                        (d.bogie[0][1], lw),
+                    ],
+                ),
             },
         ];
         Ok(Self {
@@ -830,7 +875,11 @@ impl Vehicle {
                 omega_c3,
                 omega_bar,
                 spring_mass,
-                continuous_surge: if spring_mass > 0.0 { PI * (p.stiffness / spring_mass).sqrt() } else { 0.0 },
+                continuous_surge: if spring_mass > 0.0 {
+                    PI * (p.stiffness / spring_mass).sqrt()
+                } else {
+                    0.0
+                },
                 x0,
                 axle_load,
                 amplitude,
@@ -854,11 +903,12 @@ impl Vehicle {
         let coef = self.body_modes.transpose() * &mc_phi;
         let sq = |i: usize| coef[i] * coef[i];
         let nbend = self.body_modes.ncols().saturating_sub(2);
-        let part = |idx: &[usize]| -> f64 {
-            idx.iter().map(|&i| phi[i] * phi[i] * m[(i, i)]).sum()
-        };
+        let part =
+            |idx: &[usize]| -> f64 { idx.iter().map(|&i| phi[i] * phi[i] * m[(i, i)]).sum() };
         let d = &self.dofs;
-        let blocks: Vec<usize> = (0..4).flat_map(|s| (0..d.blocks).map(move |j| d.spring_start[s] + j)).collect();
+        let blocks: Vec<usize> = (0..4)
+            .flat_map(|s| (0..d.blocks).map(move |j| d.spring_start[s] + j))
+            .collect();
         EnergyShares {
             body_bounce: sq(0),
             body_pitch: sq(1),
@@ -874,7 +924,16 @@ impl Vehicle {
     /// (k = 1 for B1), and that share.
     pub fn bending_mode(&self, modes: &ModalBasis, k: usize) -> Option<(usize, f64)> {
         (0..modes.dofs())
-            .map(|j| (j, self.energy_shares(modes, j).body_bending.get(k - 1).copied().unwrap_or(0.0)))
+            .map(|j| {
+                (
+                    j,
+                    self.energy_shares(modes, j)
+                        .body_bending
+                        .get(k - 1)
+                        .copied()
+                        .unwrap_or(0.0),
+                )
+            })
             .max_by(|a, b| a.1.total_cmp(&b.1))
     }
 
@@ -929,7 +988,8 @@ fn static_omega_c3(params: &VehicleParams) -> Result<f64, VehicleError> {
     if nbend < 3 {
         return Err(VehicleError {
             key: "body.bending_frequencies".into(),
-            message: "needs at least three bending modes: frequencies are normalised by the third".into(),
+            message: "needs at least three bending modes: frequencies are normalised by the third"
+                .into(),
         });
     }
     let (j, _) = v.bending_mode(&modes, 3).expect("the vehicle has modes");

@@ -18,7 +18,8 @@ pub fn num(v: f64) -> String {
     }
 }
 
-/// An extra column: a header and one value per row of the result.
+/// An extra column: a header and one value per row of the result (in [`FrcResult::rows`]
+/// order).
 #[derive(Debug, Clone)]
 pub struct Column {
     pub header: String,
@@ -26,7 +27,8 @@ pub struct Column {
 }
 
 /// `frc.csv`: `omega`, the extra columns, `<name>_a1` and `<name>_max` per output, then `fold`,
-/// `newton_iterations` and `residual`.
+/// `newton_iterations`, `residual` and `branch` (0-based; see `frc.json` for how each branch
+/// was found).
 pub fn frc_csv(result: &FrcResult, extra: &[Column]) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut header = vec!["omega".to_string()];
@@ -35,9 +37,9 @@ pub fn frc_csv(result: &FrcResult, extra: &[Column]) -> Vec<u8> {
         header.push(format!("{n}_a1"));
         header.push(format!("{n}_max"));
     }
-    header.extend(["fold", "newton_iterations", "residual"].map(String::from));
+    header.extend(["fold", "newton_iterations", "residual", "branch"].map(String::from));
     w.write_record(&header).expect("writing to memory");
-    for (i, row) in result.rows.iter().enumerate() {
+    for (i, (b, row)) in result.rows().enumerate() {
         let mut rec = vec![num(row.omega)];
         rec.extend(extra.iter().map(|c| num(c.values[i])));
         for o in &row.outputs {
@@ -47,17 +49,18 @@ pub fn frc_csv(result: &FrcResult, extra: &[Column]) -> Vec<u8> {
         rec.push(u8::from(row.kind == PointKind::Fold).to_string());
         rec.push(row.iterations.to_string());
         rec.push(num(row.residual));
+        rec.push(b.to_string());
         w.write_record(&rec).expect("writing to memory");
     }
     w.into_inner().expect("flushing to memory")
 }
 
-/// `frc_harmonics.csv`: `omega`, then every Fourier coefficient of every output
+/// `frc_harmonics.csv`: `omega`, `branch`, then every Fourier coefficient of every output
 /// (`<name>_0`, `<name>_c1`, `<name>_s1`, …) in the crate's convention.
 pub fn harmonics_csv(result: &FrcResult) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let h = result.info.harmonics;
-    let mut header = vec!["omega".to_string()];
+    let mut header = vec!["omega".to_string(), "branch".to_string()];
     for n in &result.output_names {
         header.push(format!("{n}_0"));
         for k in 1..=h {
@@ -66,8 +69,8 @@ pub fn harmonics_csv(result: &FrcResult) -> Vec<u8> {
         }
     }
     w.write_record(&header).expect("writing to memory");
-    for row in &result.rows {
-        let mut rec = vec![num(row.omega)];
+    for (b, row) in result.rows() {
+        let mut rec = vec![num(row.omega), b.to_string()];
         for o in &row.outputs {
             rec.extend(o.coefficients.iter().map(|&c| num(c)));
         }
@@ -89,27 +92,56 @@ pub fn outcome_json(outcome: &Outcome) -> serde_json::Value {
     }
 }
 
-/// `frc.json`: configuration echo, problem facts, stop reason, folds and statistics.
-pub fn frc_json(
-    result: &FrcResult,
-    echo: &toml::Table,
-    source: &str,
-    extra: serde_json::Value,
-) -> Vec<u8> {
-    let folds: Vec<serde_json::Value> = result
-        .rows
-        .iter()
-        .filter(|r| r.kind == PointKind::Fold)
-        .map(|r| {
+/// The folds of every branch: `omega`, `branch` and each output's `a1` and `max`.
+pub fn folds_json(result: &FrcResult) -> Vec<serde_json::Value> {
+    result
+        .rows()
+        .filter(|(_, r)| r.kind == PointKind::Fold)
+        .map(|(b, r)| {
             let mut m = serde_json::Map::new();
             m.insert("omega".into(), json!(r.omega));
+            m.insert("branch".into(), json!(b));
             for (n, o) in result.output_names.iter().zip(&r.outputs) {
                 m.insert(format!("{n}_a1"), json!(o.amplitude(1)));
                 m.insert(format!("{n}_max"), json!(o.max_abs()));
             }
             serde_json::Value::Object(m)
         })
+        .collect()
+}
+
+/// `frc.json`: configuration echo, problem facts, stop reason of each branch, folds and
+/// statistics.
+pub fn frc_json(
+    result: &FrcResult,
+    echo: &toml::Table,
+    source: &str,
+    extra: serde_json::Value,
+) -> Vec<u8> {
+    let branches: Vec<serde_json::Value> = result
+        .branches
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            json!({
+                "branch": i,
+                "origin": b.origin,
+                "found_by": b.origin.describe(),
+                "stop": outcome_json(&b.branch.outcome),
+                "points": b.rows.len(),
+                "omega_range": [
+                    b.rows.iter().map(|r| r.omega).fold(f64::INFINITY, f64::min),
+                    b.rows.iter().map(|r| r.omega).fold(f64::NEG_INFINITY, f64::max),
+                ],
+                "statistics": b.branch.stats,
+            })
+        })
         .collect();
+    let stop = match result.failure() {
+        Some(e) => json!({"status": "failed", "message": e.to_string()}),
+        None => outcome_json(&result.branches[0].branch.outcome),
+    };
+    let points: usize = result.branches.iter().map(|b| b.rows.len()).sum();
     let doc = json!({
         "railvib_version": env!("CARGO_PKG_VERSION"),
         "config_file": source,
@@ -120,14 +152,15 @@ pub fn frc_json(
             "residual": "2-norm of the condensed residual, in the units of the element coordinates (m)",
         },
         "problem": result.info,
-        "stop": outcome_json(&result.branch.outcome),
-        "folds": folds,
+        "stop": stop,
+        "branches": branches,
+        "folds": folds_json(result),
         "statistics": {
-            "continuation": result.branch.stats,
+            "points": points,
             "wall_time_s": result.wall_time,
-            "points_per_second": result.rows.len() as f64 / result.wall_time.max(1e-12),
+            "points_per_second": points as f64 / result.wall_time.max(1e-12),
         },
-        "scaling": result.branch.scaling,
+        "scaling": result.branches[0].branch.scaling,
         "extra": extra,
     });
     let mut s = serde_json::to_vec_pretty(&doc).expect("JSON of plain data");
@@ -135,28 +168,35 @@ pub fn frc_json(
     s
 }
 
-/// The amplitude–frequency figure: `a1` of every output against Ω, folds circled.
+/// The amplitude–frequency figure: `a1` of every output against Ω, one colour per output and
+/// branch, folds circled.
 pub fn frc_figure(result: &FrcResult, title: &str) -> Figure {
-    let series = result
-        .output_names
-        .iter()
-        .enumerate()
-        .map(|(i, n)| Series {
-            label: format!("{n}, harmonic 1"),
-            points: result
-                .rows
-                .iter()
-                .map(|r| (r.omega, r.outputs[i].amplitude(1)))
-                .collect(),
-            color: i,
-            style: LineStyle::Solid,
-        })
-        .collect();
+    let no = result.output_names.len();
+    let nb = result.branches.len();
+    let mut series = Vec::new();
+    for (b, br) in result.branches.iter().enumerate() {
+        for (i, n) in result.output_names.iter().enumerate() {
+            let label = if nb > 1 {
+                format!("{n}, branch {b}")
+            } else {
+                format!("{n}, harmonic 1")
+            };
+            series.push(Series {
+                label,
+                points: br
+                    .rows
+                    .iter()
+                    .map(|r| (r.omega, r.outputs[i].amplitude(1)))
+                    .collect(),
+                color: b * no + i,
+                style: LineStyle::Solid,
+            });
+        }
+    }
     let fold_pts: Vec<(f64, f64)> = result
-        .rows
-        .iter()
-        .filter(|r| r.kind == PointKind::Fold)
-        .flat_map(|r| r.outputs.iter().map(move |o| (r.omega, o.amplitude(1))))
+        .rows()
+        .filter(|(_, r)| r.kind == PointKind::Fold)
+        .flat_map(|(_, r)| r.outputs.iter().map(move |o| (r.omega, o.amplitude(1))))
         .collect();
     Figure {
         title: title.to_string(),
@@ -177,9 +217,9 @@ pub fn frc_figure(result: &FrcResult, title: &str) -> Figure {
     }
 }
 
-/// Adds `frc.svg` and `frc.png` of a figure to a file set.
-pub fn add_plots(files: &mut FileSet, stem: &str, fig: &Figure) -> Result<(), plot::PlotError> {
-    files.add(format!("{stem}.svg"), plot::svg(fig)?);
-    files.add(format!("{stem}.png"), plot::png(fig)?);
+/// Adds `<stem>.svg` and `<stem>.png` of figures (side by side) to a file set.
+pub fn add_plots(files: &mut FileSet, stem: &str, figs: &[Figure]) -> Result<(), plot::PlotError> {
+    files.add(format!("{stem}.svg"), plot::svg_panels(figs)?);
+    files.add(format!("{stem}.png"), plot::png_panels(figs)?);
     Ok(())
 }

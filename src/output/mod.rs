@@ -3,6 +3,8 @@
 pub mod frc;
 pub mod plot;
 pub mod svg;
+pub mod sweep;
+pub mod vehicle;
 
 use std::path::{Path, PathBuf};
 

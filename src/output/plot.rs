@@ -140,7 +140,6 @@ where
     DB::ErrorType: 'static,
 {
     let ((x0, x1), (y0, y1)) = ranges(fig)?;
-    root.fill(&WHITE).map_err(draw_err)?;
     let mut builder = ChartBuilder::on(&root);
     builder
         .caption(&fig.title, ("sans-serif", 26))
@@ -179,7 +178,6 @@ where
             .map_err(draw_err)?;
         draw_series(&mut chart, fig)?;
     }
-    root.present().map_err(draw_err)?;
     Ok(())
 }
 
@@ -282,25 +280,61 @@ where
     Ok(())
 }
 
+/// Pixel size of a canvas of `n` panels side by side.
+pub fn canvas_size(n: usize) -> (u32, u32) {
+    match n {
+        0 | 1 => SIZE,
+        2 => (1600, 650),
+        n => (560 * n as u32, 600),
+    }
+}
+
+fn draw_panels<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    figs: &[Figure],
+) -> Result<(), PlotError>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(draw_err)?;
+    let areas = root.split_evenly((1, figs.len().max(1)));
+    for (area, fig) in areas.into_iter().zip(figs) {
+        draw_on(area, fig)?;
+    }
+    root.present().map_err(draw_err)?;
+    Ok(())
+}
+
 /// The figure as an SVG document.
 pub fn svg(fig: &Figure) -> Result<String, PlotError> {
+    svg_panels(std::slice::from_ref(fig))
+}
+
+/// Figures side by side as one SVG document.
+pub fn svg_panels(figs: &[Figure]) -> Result<String, PlotError> {
     register_fonts();
+    let (w, h) = canvas_size(figs.len());
     let mut out = String::new();
     {
-        let root = SvgBackend::new(&mut out, SIZE.0, SIZE.1).into_drawing_area();
-        draw_on(root, fig)?;
+        let root = SvgBackend::new(&mut out, w, h).into_drawing_area();
+        draw_panels(root, figs)?;
     }
     Ok(out)
 }
 
 /// The figure as a PNG file.
 pub fn png(fig: &Figure) -> Result<Vec<u8>, PlotError> {
+    png_panels(std::slice::from_ref(fig))
+}
+
+/// Figures side by side as one PNG file.
+pub fn png_panels(figs: &[Figure]) -> Result<Vec<u8>, PlotError> {
     register_fonts();
-    let (w, h) = SIZE;
+    let (w, h) = canvas_size(figs.len());
     let mut buf = vec![0u8; (w * h * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        draw_on(root, fig)?;
+        draw_panels(root, figs)?;
     }
     let mut out = Vec::new();
     {

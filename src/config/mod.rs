@@ -39,6 +39,8 @@
 //! `dofs = [i]` acts on `x_i` (weights default `[1]`); `dofs = [i, j]` on `x_i − x_j`
 //! (weights default `[1, −1]`); any number of DOFs with explicit `weights` is allowed.
 
+pub mod vehicle;
+
 use crate::continuation::ContinuationSettings;
 use crate::hb::HbSettings;
 use crate::modal::ModeSelection;
@@ -814,6 +816,49 @@ fn outputs(list: &[OutputSection], n: usize, file: &str) -> Result<Vec<Output>, 
         });
     }
     Ok(out)
+}
+
+/// A configuration, resolved: a general system or a vehicle.
+#[derive(Debug, Clone)]
+pub enum Loaded {
+    /// A `[system]` file.
+    System(Box<FrcJob>),
+    /// A vehicle: a preset with overrides, or the embedded default.
+    Vehicle(Box<vehicle::VehicleJob>),
+}
+
+impl Loaded {
+    /// The frequency-response job.
+    pub fn job(&self) -> &FrcJob {
+        match self {
+            Loaded::System(j) => j,
+            Loaded::Vehicle(v) => &v.job,
+        }
+    }
+
+    /// The vehicle, for a vehicle configuration.
+    pub fn vehicle(&self) -> Option<&crate::model::vehicle::Vehicle> {
+        match self {
+            Loaded::System(_) => None,
+            Loaded::Vehicle(v) => Some(&v.vehicle),
+        }
+    }
+}
+
+/// Loads any configuration: `None` is the embedded default vehicle; a file with `[vehicle]` or
+/// `preset` is a vehicle; anything else is a general system.
+pub fn load(path: Option<&Path>, overrides: &[String]) -> Result<Loaded, ConfigError> {
+    let Some(path) = path else {
+        return vehicle::load_vehicle_job(None, overrides).map(|v| Loaded::Vehicle(Box::new(v)));
+    };
+    let file = path.display().to_string();
+    let (table, text) = load_table(path, overrides)?;
+    if vehicle::is_vehicle(&table) {
+        return vehicle::vehicle_job(&table, &file).map(|v| Loaded::Vehicle(Box::new(v)));
+    }
+    let parsed: SystemFile = typed(&table, &text, &file, !overrides.is_empty())?;
+    let base: PathBuf = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    system_job(&parsed, table, &base, &file).map(|j| Loaded::System(Box::new(j)))
 }
 
 /// Loads a general-system job from a file, with overrides.

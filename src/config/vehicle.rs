@@ -1,0 +1,257 @@
+//! Vehicle configuration files: a preset (`crh3`, the default, or `paper`) with any key of it
+//! overridden, in the layout of `presets/crh3.toml`.
+//!
+//! ```toml
+//! preset = "paper"        # optional; "crh3" by default
+//!
+//! [vehicle.primary]
+//! beta = 10.0
+//!
+//! [continuation]
+//! omega_norm_start = 0.95 # ω/ω_c3; or omega_start / omega_end in rad/s
+//! omega_norm_end = 1.05
+//! ```
+
+use super::{continuation_section, hb_section, typed, ConfigError, FrcJob, HbSection};
+use crate::continuation::ContinuationSettings;
+use crate::hb::HbSettings;
+use crate::modal::ModeSelection;
+use crate::model::vehicle::{Vehicle, VehicleParams};
+use crate::receptance::ReceptanceMethod;
+use serde::{Deserialize, Serialize};
+
+/// The embedded presets: name, TOML text.
+pub const PRESETS: [(&str, &str); 2] = [
+    ("crh3", include_str!("../../presets/crh3.toml")),
+    ("paper", include_str!("../../presets/paper.toml")),
+];
+
+/// Modes retained by default (paper §4: "53 vibration modes of the vehicle system are
+/// selected").
+pub const DEFAULT_MODES: usize = 53;
+
+/// `[modal]` of a vehicle file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VehicleModalSection {
+    /// Retained modes; default 53, or every mode when the model has fewer DOFs.
+    pub modes: Option<i64>,
+    /// Static residual flexibility of the truncated modes. Default true.
+    pub residual_correction: bool,
+    /// "auto" (default), "modal" or "direct".
+    pub receptance: ReceptanceMethod,
+}
+
+impl Default for VehicleModalSection {
+    fn default() -> Self {
+        Self {
+            modes: None,
+            residual_correction: true,
+            receptance: ReceptanceMethod::Auto,
+        }
+    }
+}
+
+/// A vehicle configuration file after the preset has been merged in.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleFile {
+    pub preset: Option<String>,
+    pub vehicle: VehicleParams,
+    #[serde(default)]
+    pub modal: VehicleModalSection,
+    #[serde(default)]
+    pub harmonic_balance: HbSection,
+    /// Continuation keys; `omega_norm_start` / `omega_norm_end` (ω/ω_c3) stand in for
+    /// `omega_start` / `omega_end` (rad/s).
+    #[serde(default)]
+    pub continuation: toml::Table,
+}
+
+/// Overlays `top` on `base`, recursively for tables; other values are replaced.
+pub fn merge(base: &mut toml::Table, top: &toml::Table) {
+    for (k, v) in top {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(t)) => merge(b, t),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
+/// The table of a preset, with the presets it builds on merged underneath.
+pub fn preset_table(name: &str, file: &str) -> Result<toml::Table, ConfigError> {
+    let text = PRESETS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| *t)
+        .ok_or_else(|| ConfigError {
+            file: file.into(),
+            key: "preset".into(),
+            message: format!(
+                "unknown preset `{name}`; allowed: {}",
+                PRESETS
+                    .iter()
+                    .map(|(n, _)| *n)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        })?;
+    let mut own: toml::Table = toml::from_str(text).expect("the embedded presets are valid TOML");
+    match own.remove("preset") {
+        Some(toml::Value::String(parent)) => {
+            let mut base = preset_table(&parent, file)?;
+            merge(&mut base, &own);
+            Ok(base)
+        }
+        _ => Ok(own),
+    }
+}
+
+/// True when a parsed configuration describes a vehicle (it has `[vehicle]` or `preset`).
+pub fn is_vehicle(table: &toml::Table) -> bool {
+    table.contains_key("vehicle") || table.contains_key("preset")
+}
+
+/// A vehicle job with the vehicle it was built from.
+#[derive(Debug, Clone)]
+pub struct VehicleJob {
+    pub job: FrcJob,
+    pub vehicle: Vehicle,
+}
+
+/// Builds a vehicle job from a user table (already overridden) on top of its preset.
+pub fn vehicle_job(user: &toml::Table, file: &str) -> Result<VehicleJob, ConfigError> {
+    let preset = match user.get("preset") {
+        None => "crh3".to_string(),
+        Some(toml::Value::String(s)) => s.clone(),
+        Some(other) => {
+            return Err(ConfigError {
+                file: file.into(),
+                key: "preset".into(),
+                message: format!("must be a string such as \"paper\", got {other}"),
+            })
+        }
+    };
+    let mut table = preset_table(&preset, file)?;
+    merge(&mut table, user);
+    table.insert("preset".into(), toml::Value::String(preset));
+    let parsed: VehicleFile = typed(&table, "", file, true)?;
+    let vehicle = Vehicle::build(&parsed.vehicle).map_err(|e| ConfigError {
+        file: file.into(),
+        key: format!("vehicle.{}", e.key),
+        message: e.message,
+    })?;
+    let (harmonics, samples) = hb_section(&parsed.harmonic_balance, file)?;
+    let n = vehicle.dofs.total;
+    let modes = match parsed.modal.modes {
+        None => ModeSelection::Count(DEFAULT_MODES.min(n)),
+        Some(m) if m < 1 || m as usize > n => {
+            return Err(ConfigError {
+                file: file.into(),
+                key: "modal.modes".into(),
+                message: format!("must lie in 1..={n} (the model has {n} DOFs), got {m}"),
+            })
+        }
+        Some(m) => ModeSelection::Count(m as usize),
+    };
+    let continuation = continuation_from(&parsed.continuation, vehicle.derived.omega_c3, file)?;
+    Ok(VehicleJob {
+        job: FrcJob {
+            model: vehicle.model.clone(),
+            hb: HbSettings {
+                harmonics,
+                samples,
+                modes,
+                receptance: parsed.modal.receptance,
+                residual_correction: parsed.modal.residual_correction,
+            },
+            continuation,
+            echo: table,
+            source: file.to_string(),
+        },
+        vehicle,
+    })
+}
+
+/// Continuation settings from a `[continuation]` table where the range may be given as
+/// `omega_norm_start` / `omega_norm_end` (× ω_c3).
+pub fn continuation_from(
+    t: &toml::Table,
+    omega_c3: f64,
+    file: &str,
+) -> Result<ContinuationSettings, ConfigError> {
+    let mut t = t.clone();
+    for (norm, abs) in [
+        ("omega_norm_start", "omega_start"),
+        ("omega_norm_end", "omega_end"),
+    ] {
+        if let Some(v) = t.remove(norm) {
+            if t.contains_key(abs) {
+                return Err(ConfigError {
+                    file: file.into(),
+                    key: format!("continuation.{norm}"),
+                    message: format!("give either {norm} (ω/ω_c3) or {abs} (rad/s), not both"),
+                });
+            }
+            let x = v
+                .as_float()
+                .or_else(|| v.as_integer().map(|i| i as f64))
+                .ok_or_else(|| ConfigError {
+                    file: file.into(),
+                    key: format!("continuation.{norm}"),
+                    message: format!("must be a number (ω/ω_c3), got {v}"),
+                })?;
+            t.insert(abs.into(), toml::Value::Float(x * omega_c3));
+        }
+    }
+    let settings: ContinuationSettings =
+        toml::Value::Table(t)
+            .try_into()
+            .map_err(|e: toml::de::Error| ConfigError {
+                file: file.into(),
+                key: "continuation".into(),
+                message: e.to_string().trim_end().to_string(),
+            })?;
+    continuation_section(&settings, file)?;
+    Ok(settings)
+}
+
+/// Loads a vehicle job: the embedded default vehicle when `path` is `None`.
+pub fn load_vehicle_job(
+    path: Option<&std::path::Path>,
+    overrides: &[String],
+) -> Result<VehicleJob, ConfigError> {
+    let (file, mut table) = match path {
+        Some(p) => {
+            let file = p.display().to_string();
+            let (t, _) = super::load_table(p, &[])?;
+            (file, t)
+        }
+        None => ("<default vehicle>".to_string(), toml::Table::new()),
+    };
+    super::apply_overrides(&mut table, overrides, &file)?;
+    vehicle_job(&table, &file)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The CRH3 preset file and the library defaults describe the same vehicle.
+    #[test]
+    fn crh3_preset_equals_the_library_defaults() {
+        let t = preset_table("crh3", "crh3").unwrap();
+        let v: VehicleParams = t["vehicle"].clone().try_into().unwrap();
+        assert_eq!(v, VehicleParams::default());
+    }
+
+    /// The paper preset file and `VehicleParams::paper()` agree.
+    #[test]
+    fn paper_preset_equals_the_library_paper_params() {
+        let t = preset_table("paper", "paper").unwrap();
+        let v: VehicleParams = t["vehicle"].clone().try_into().unwrap();
+        assert_eq!(v, VehicleParams::paper());
+    }
+}
