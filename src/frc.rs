@@ -222,21 +222,24 @@ pub fn trace_branches<P: HbProblem>(
     if search == BranchSearch::Single {
         return Ok(out);
     }
-    // From the high end, unless the first branch already ended there on the same solution.
+    // From the high end, unless the solution found there is already on a traced branch.
     let back = reversed(settings);
     let guess = problem.linear_solution(back.omega_start)?;
-    if let Ok(b) = continuation::trace_scaled(problem, &back, &guess, scaling, observer) {
-        let start = &b.points[0];
+    if let Ok((x, _)) =
+        continuation::solve_at(problem, back.omega_start, &guess, scaling, &settings.newton)
+    {
         let known = out
             .iter()
-            .any(|(_, br)| on_branch(problem, br, start.omega, &start.unknowns));
+            .any(|(_, br)| on_branch(problem, br, back.omega_start, &x));
         if !known {
-            out.push((
-                BranchOrigin::HighEnd {
-                    omega: back.omega_start,
-                },
-                b,
-            ));
+            if let Ok(b) = continuation::trace_scaled(problem, &back, &x, scaling, observer) {
+                out.push((
+                    BranchOrigin::HighEnd {
+                        omega: back.omega_start,
+                    },
+                    b,
+                ));
+            }
         }
     }
     // From every resonance in the range.

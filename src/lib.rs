@@ -65,6 +65,7 @@ pub mod model;
 pub mod newton;
 pub mod nonlinear;
 pub mod output;
+pub mod paper;
 pub mod receptance;
 pub mod response;
 pub mod system;

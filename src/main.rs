@@ -75,6 +75,19 @@ enum Command {
         #[arg(long)]
         jobs: Option<usize>,
     },
+    /// Regenerate the paper's Figs 3–10 on the `paper` preset (figNN.csv, figNN.svg,
+    /// figNN.png) and summary.json with the numbers the paper states.
+    Paper {
+        /// Output directory (created if needed).
+        #[arg(long, default_value = "out/paper")]
+        out: PathBuf,
+        /// Override a key of every curve: --set section.key=value (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
 }
 
 /// A progress bar on stderr (hidden when stderr is not a terminal or with --quiet).
@@ -422,6 +435,44 @@ fn run_sweep(c: &Common, param: &str, jobs: Option<usize>) -> Result<Finish> {
     })
 }
 
+fn run_paper(out: &Path, set: &[String], quiet: bool) -> Result<Finish> {
+    let t0 = std::time::Instant::now();
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(1)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{bar:40}] {pos}/{len} curves ({elapsed})")
+            .expect("a valid template"),
+    );
+    let figs = railvib::paper::regenerate(set, &|done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })?;
+    bar.finish_and_clear();
+    let wall = t0.elapsed().as_secs_f64();
+    let files = railvib::output::paper::files(&figs, wall)?;
+    commit(files, out)?;
+    let s = railvib::paper::summary(&figs);
+    eprintln!(
+        "Fig. 3 peak ratio at ω_s = 1.004: {:.1} (paper: about 15); Fig. 5 at β = 5: {} connected branch(es), {} folds; {:.1} s",
+        s["fig3_peak_ratio"]["value"].as_f64().unwrap_or(f64::NAN),
+        s["fig5_branches"]["connected_branches"],
+        s["fig5_branches"]["folds"],
+        wall
+    );
+    let failed = figs
+        .iter()
+        .flat_map(|f| &f.curves)
+        .any(|c| c.result.failure().is_some());
+    Ok(if failed {
+        Finish::Partial
+    } else {
+        Finish::Complete
+    })
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let res = match &cli.command {
@@ -432,6 +483,7 @@ fn main() -> ExitCode {
             param,
             jobs,
         } => run_sweep(common, param, *jobs),
+        Command::Paper { out, set, quiet } => run_paper(out, set, *quiet),
     };
     match res {
         Ok(Finish::Complete) => ExitCode::SUCCESS,

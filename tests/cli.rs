@@ -76,7 +76,8 @@ fn duffing_example_writes_every_file() {
             "q_max",
             "fold",
             "newton_iterations",
-            "residual"
+            "residual",
+            "branch"
         ]
     );
     assert!(rows.len() > 50);
@@ -347,4 +348,179 @@ fn missing_config_is_an_error() {
         err.contains("/no/such/config.toml") && err.contains("cannot read"),
         "{err}"
     );
+}
+
+/// `railvib frc` with no configuration runs the embedded default vehicle and adds the paper's
+/// dimensionless columns.
+#[test]
+fn default_vehicle_frc() {
+    let dir = tmpdir("vehicle");
+    let out = dir.join("out");
+    let (code, _, err) = run(&["frc", "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("ω_c3 = 54.04") && err.contains("m_s = 209.6"),
+        "{err}"
+    );
+    let (header, rows) = common::read_csv(out.join("frc.csv").to_str().unwrap());
+    assert_eq!(&header[..4], ["omega", "omega_norm", "gamma_c", "gamma_b"]);
+    let first = &rows[0];
+    assert!((first[1] - 0.9).abs() < 1e-12 && (rows.last().unwrap()[1] - 1.15).abs() < 1e-12);
+    // γ_c = |carbody_a1| / x0 with x0 = 52.544 mm (vehicle-parameters.md: about 52.5 mm).
+    let ic = header.iter().position(|h| h == "carbody_a1").unwrap();
+    for r in &rows {
+        assert!((r[2] * 0.052544 - r[ic]).abs() <= 1e-4 * r[ic]);
+    }
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("frc.json")).unwrap()).unwrap();
+    assert_eq!(json["extra"]["vehicle"]["dofs"], 250);
+    assert_eq!(json["problem"]["modes_retained"], 53);
+    assert!(
+        (json["extra"]["vehicle"]["derived"]["axle_load_n"]
+            .as_f64()
+            .unwrap()
+            - 144.8e3)
+            .abs()
+            < 100.0
+    );
+}
+
+#[test]
+fn modes_table_with_labels_and_table1() {
+    let dir = tmpdir("modes");
+    let out = dir.join("out");
+    let (code, stdout, err) = run(&["modes", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    for label in [
+        "car-body bounce",
+        "car-body pitch",
+        "bogie bounce",
+        "bogie pitch",
+        "B1",
+        "B3",
+        "surge",
+        "wheelset",
+        "Table 1",
+    ] {
+        assert!(stdout.contains(label), "`{label}` missing from:\n{stdout}");
+    }
+    let text = std::fs::read_to_string(out.join("modes.csv")).unwrap();
+    assert!(text.starts_with("mode,frequency_hz,omega_norm,label,energy_share,retained"));
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("modes.json")).unwrap()).unwrap();
+    let t1 = json["table1"].as_array().unwrap();
+    assert_eq!(t1.len(), 5);
+    // ω_c3 is the static-spring vehicle's B3; the spring mass moves B3 of this dispersed
+    // vehicle by less than 0.1 %.
+    assert!((t1[2]["omega_norm"].as_f64().unwrap() - 1.0).abs() < 1e-3);
+}
+
+#[test]
+fn paper_preset_modes_reproduce_table1() {
+    let dir = tmpdir("modes-paper");
+    let cfg = dir.join("p.toml");
+    std::fs::write(&cfg, "preset = \"paper\"\n").unwrap();
+    let out = dir.join("out");
+    let (code, _, err) = run(&[
+        "modes",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("modes.json")).unwrap()).unwrap();
+    // The paper's Table 1: 0.33, 0.66, 1, 1.41, 1.98.
+    for row in json["table1"].as_array().unwrap() {
+        let (ours, paper) = (
+            row["omega_norm"].as_f64().unwrap(),
+            row["paper"].as_f64().unwrap(),
+        );
+        assert!((ours - paper).abs() < 0.005, "{row}");
+    }
+}
+
+#[test]
+fn sweep_overlays_curves() {
+    let dir = tmpdir("sweep");
+    let out = dir.join("out");
+    let (code, _, err) = run(&[
+        "sweep",
+        "--param",
+        "primary.beta=0,5",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "continuation.omega_norm_start=0.97",
+        "--set",
+        "continuation.omega_norm_end=1.02",
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    for f in ["sweep.csv", "sweep.json", "sweep.svg", "sweep.png"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let (header, rows) = common::read_csv(out.join("sweep.csv").to_str().unwrap());
+    assert_eq!(header[0], "vehicle.primary.beta");
+    assert!(rows.iter().any(|r| r[0] == 0.0) && rows.iter().any(|r| r[0] == 5.0));
+}
+
+#[test]
+fn bad_vehicle_config() {
+    let check = |sets: &[&str], needles: &[&str]| {
+        let dir = tmpdir("badveh");
+        let out = dir.join("out");
+        let mut args = vec!["frc", "--out", out.to_str().unwrap()];
+        for s in sets {
+            args.push("--set");
+            args.push(s);
+        }
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 1, "{sets:?}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{sets:?}: `{n}` missing from {err}");
+        }
+        assert!(!out.exists());
+    };
+    check(
+        &["vehicle.primary.omega_s=0"],
+        &["vehicle.primary.omega_s", "> 0"],
+    );
+    check(&["vehicle.bogie.mass=-3"], &["vehicle.bogie.mass", "> 0"]);
+    check(&["modal.modes=400"], &["modal.modes", "1..=250"]);
+    check(
+        &["vehicle.body.pivot_half_distance=20"],
+        &["vehicle.body.pivot_half_distance", "inside the car body"],
+    );
+    check(&["vehicle.primary.blocks=0"], &["vehicle.primary.blocks"]);
+    check(&["preset=\"nope\""], &["preset", "nope", "crh3, paper"]);
+    check(&["vehicle.primary.stifness=1"], &["stifness"]);
+}
+
+/// `railvib paper` regenerates Figs 3–10 and the summary.
+#[test]
+fn paper_regenerates_every_figure() {
+    let dir = tmpdir("paper");
+    let out = dir.join("out");
+    let (code, _, err) = run(&["paper", "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 0, "{err}");
+    for n in 3..=10 {
+        for ext in ["csv", "svg", "png"] {
+            assert!(
+                out.join(format!("fig{n:02}.{ext}")).is_file(),
+                "fig{n:02}.{ext}"
+            );
+        }
+    }
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let ratio = s["fig3_peak_ratio"]["value"].as_f64().unwrap();
+    assert!(ratio > 10.0, "dispersed/static peak ratio {ratio}");
+    assert!(s["fig5_folds"].as_array().unwrap().len() >= 2);
+    assert_eq!(s["fig7_peak_omega_by_beta"].as_array().unwrap().len(), 4);
+    assert_eq!(s["fig9_peak_gamma_by_xi"].as_array().unwrap().len(), 3);
+    assert!(s["fig5_branches"]["branches"][0]["found_by"]
+        .as_str()
+        .unwrap()
+        .contains("low-frequency end"));
 }

@@ -838,7 +838,7 @@ impl Vehicle {
                 .collect(),
             name: "wheel–rail force".into(),
         }];
-        let outputs = vec![
+        let mut outputs = vec![
             Output {
                 name: "carbody".into(),
                 weights: SparseVector::new(n, asm.centroid_w.iter().copied()),
@@ -863,6 +863,12 @@ impl Vehicle {
                 ),
             },
         ];
+        if p.model == PrimaryModel::Dispersed {
+            outputs.push(Output {
+                name: "spring1_mid".into(),
+                weights: SparseVector::unit(n, d.spring_start[0] + middle_block(d.blocks)),
+            });
+        }
         Ok(Self {
             params: params.clone(),
             model: Model {

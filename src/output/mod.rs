@@ -1,6 +1,7 @@
 //! Output: CSV tables, JSON summaries and plots, written atomically.
 
 pub mod frc;
+pub mod paper;
 pub mod plot;
 pub mod svg;
 pub mod sweep;

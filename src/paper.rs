@@ -1,0 +1,390 @@
+//! Regeneration of the paper's Figs 3–10 (§4) on the `paper` preset, with a summary of the
+//! numbers the paper states.
+//!
+//! | figure | output | varied | fixed |
+//! |---|---|---|---|
+//! | 3, 4 | γ_c, γ_b | ω_s = ∞ (static spring), 0.98, 1.0, 1.004, 1.02 | β = 0, ξ0 = 0.001 |
+//! | 5, 6 | γ_c | β = 0, 5 (6 zooms on the peak) | ω_s = 0.98, ξ0 = 0.001 |
+//! | 7, 8 | γ_c, γ_b | β = 0, 2, 5, 10 | ω_s = 0.98, ξ0 = 0.001 |
+//! | 9, 10 | γ_c, γ_b | ξ0 = 0.001, 0.002, 0.003 | ω_s = 0.98, β = 5 |
+//!
+//! Every curve is traced with the full branch search of [`crate::frc`], so branches that one
+//! continuation from the low-frequency end would miss are found too.
+
+use crate::config::vehicle::{vehicle_job, VehicleJob};
+use crate::config::ConfigError;
+use crate::continuation::{ContinuationObserver, PointKind, Silent};
+use crate::frc::{self, BranchSearch, FrcError, FrcResult};
+use rayon::prelude::*;
+use serde_json::json;
+
+/// One curve of a figure: a label and the overrides (on the paper preset) that define it.
+#[derive(Debug, Clone)]
+pub struct CurveSpec {
+    pub label: String,
+    pub overrides: Vec<String>,
+}
+
+/// One figure: which output, over which ω/ω_c3 range, with which curves.
+#[derive(Debug, Clone)]
+pub struct FigureSpec {
+    pub number: u32,
+    pub title: String,
+    /// `carbody` (γ_c) or `bogie1` (γ_b).
+    pub output: &'static str,
+    pub range: (f64, f64),
+    pub log_y: bool,
+    pub curves: Vec<CurveSpec>,
+}
+
+fn curve(label: &str, overrides: &[&str]) -> CurveSpec {
+    CurveSpec {
+        label: label.into(),
+        overrides: overrides.iter().map(|s| s.to_string()).collect(),
+    }
+}
+
+/// The ω_s values of Figs 3–4 (∞ is the static spring).
+pub const FIG3_OMEGA_S: [f64; 4] = [0.98, 1.0, 1.004, 1.02];
+/// The β values of Figs 7–8.
+pub const FIG7_BETA: [f64; 4] = [0.0, 2.0, 5.0, 10.0];
+/// The ξ0 values of Figs 9–10.
+pub const FIG9_XI: [f64; 3] = [0.001, 0.002, 0.003];
+
+/// The figures of the paper's §4.
+pub fn figure_specs() -> Vec<FigureSpec> {
+    let fig3_curves = || {
+        let mut v = vec![curve(
+            "ω_s = ∞ (static spring)",
+            &["vehicle.primary.model=\"static\"", "vehicle.primary.beta=0"],
+        )];
+        for ws in FIG3_OMEGA_S {
+            v.push(CurveSpec {
+                label: format!("ω_s = {ws}"),
+                overrides: vec![
+                    format!("vehicle.primary.omega_s={ws}"),
+                    "vehicle.primary.beta=0".into(),
+                ],
+            });
+        }
+        v
+    };
+    let beta_curves = |betas: &[f64]| {
+        betas
+            .iter()
+            .map(|b| CurveSpec {
+                label: format!("β = {b}"),
+                overrides: vec![format!("vehicle.primary.beta={b:?}")],
+            })
+            .collect::<Vec<_>>()
+    };
+    let xi_curves = || {
+        FIG9_XI
+            .iter()
+            .map(|x| CurveSpec {
+                label: format!("ξ0 = {x}"),
+                overrides: vec![
+                    format!("vehicle.damping.xi0={x:?}"),
+                    "vehicle.primary.beta=5.0".into(),
+                ],
+            })
+            .collect::<Vec<_>>()
+    };
+    vec![
+        FigureSpec {
+            number: 3,
+            title: "Fig. 3: car-body centroid, β = 0, ξ0 = 0.001".into(),
+            output: "carbody",
+            range: (0.6, 1.2),
+            log_y: true,
+            curves: fig3_curves(),
+        },
+        FigureSpec {
+            number: 4,
+            title: "Fig. 4: bogie, β = 0, ξ0 = 0.001".into(),
+            output: "bogie1",
+            range: (0.6, 1.2),
+            log_y: true,
+            curves: fig3_curves(),
+        },
+        FigureSpec {
+            number: 5,
+            title: "Fig. 5: car-body centroid, ω_s = 0.98, ξ0 = 0.001".into(),
+            output: "carbody",
+            range: (0.95, 1.12),
+            log_y: false,
+            curves: beta_curves(&[0.0, 5.0]),
+        },
+        FigureSpec {
+            number: 6,
+            title: "Fig. 6: Fig. 5 enlarged near the peak".into(),
+            output: "carbody",
+            range: (0.99, 1.03),
+            log_y: false,
+            curves: beta_curves(&[0.0, 5.0]),
+        },
+        FigureSpec {
+            number: 7,
+            title: "Fig. 7: car-body centroid, ω_s = 0.98, ξ0 = 0.001".into(),
+            output: "carbody",
+            range: (0.95, 1.2),
+            log_y: false,
+            curves: beta_curves(&FIG7_BETA),
+        },
+        FigureSpec {
+            number: 8,
+            title: "Fig. 8: bogie, ω_s = 0.98, ξ0 = 0.001".into(),
+            output: "bogie1",
+            range: (0.95, 1.2),
+            log_y: false,
+            curves: beta_curves(&FIG7_BETA),
+        },
+        FigureSpec {
+            number: 9,
+            title: "Fig. 9: car-body centroid, ω_s = 0.98, β = 5".into(),
+            output: "carbody",
+            range: (0.95, 1.12),
+            log_y: false,
+            curves: xi_curves(),
+        },
+        FigureSpec {
+            number: 10,
+            title: "Fig. 10: bogie, ω_s = 0.98, β = 5".into(),
+            output: "bogie1",
+            range: (0.95, 1.12),
+            log_y: false,
+            curves: xi_curves(),
+        },
+    ]
+}
+
+/// A traced curve of a figure.
+#[derive(Debug, Clone)]
+pub struct Curve {
+    pub spec: CurveSpec,
+    pub job: VehicleJob,
+    pub result: FrcResult,
+}
+
+/// A regenerated figure.
+#[derive(Debug, Clone)]
+pub struct PaperFigure {
+    pub spec: FigureSpec,
+    pub curves: Vec<Curve>,
+}
+
+/// Why the reproduction could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum PaperError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error("{label}: {source}")]
+    Curve { label: String, source: FrcError },
+}
+
+/// The job of one curve: the paper preset, the figure's range and the curve's overrides, then
+/// the user's overrides.
+pub fn curve_job(
+    fig: &FigureSpec,
+    c: &CurveSpec,
+    user: &[String],
+) -> Result<VehicleJob, ConfigError> {
+    let mut table = toml::Table::new();
+    table.insert("preset".into(), toml::Value::String("paper".into()));
+    let mut sets = vec![
+        format!("continuation.omega_norm_start={:?}", fig.range.0),
+        format!("continuation.omega_norm_end={:?}", fig.range.1),
+    ];
+    sets.extend(c.overrides.iter().cloned());
+    sets.extend(user.iter().cloned());
+    crate::config::apply_overrides(&mut table, &sets, "<paper>")?;
+    vehicle_job(&table, "<paper>")
+}
+
+/// Traces every curve of every figure, in parallel; `progress` is called once per finished
+/// curve with (done, total).
+pub fn regenerate(
+    user: &[String],
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<PaperFigure>, PaperError> {
+    let specs = figure_specs();
+    let mut work = Vec::new();
+    for (fi, f) in specs.iter().enumerate() {
+        for c in &f.curves {
+            work.push((fi, c.clone(), curve_job(f, c, user)?));
+        }
+    }
+    let total = work.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let traced: Vec<Result<(usize, Curve), PaperError>> = work
+        .into_par_iter()
+        .map(|(fi, spec, job)| {
+            let mut silent = Silent;
+            let observer: &mut dyn ContinuationObserver = &mut silent;
+            let result = frc::run(&job.job, BranchSearch::All, observer).map_err(|source| {
+                PaperError::Curve {
+                    label: format!("Fig. {} {}", specs[fi].number, spec.label),
+                    source,
+                }
+            })?;
+            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress(n, total);
+            Ok((fi, Curve { spec, job, result }))
+        })
+        .collect();
+    let mut figs: Vec<PaperFigure> = specs
+        .into_iter()
+        .map(|spec| PaperFigure {
+            spec,
+            curves: Vec::new(),
+        })
+        .collect();
+    for t in traced {
+        let (fi, c) = t?;
+        figs[fi].curves.push(c);
+    }
+    Ok(figs)
+}
+
+/// γ of an output over every row of a result, with ω/ω_c3 and the fold flag.
+pub fn gamma_points(c: &Curve, output: &str) -> Vec<(usize, f64, f64, bool)> {
+    let v = &c.job.vehicle;
+    let oi = c
+        .result
+        .output_names
+        .iter()
+        .position(|n| n == output)
+        .expect("vehicle output");
+    c.result
+        .rows()
+        .map(|(b, r)| {
+            (
+                b,
+                r.omega / v.derived.omega_c3,
+                r.outputs[oi].amplitude(1) / v.derived.x0,
+                r.kind == PointKind::Fold,
+            )
+        })
+        .collect()
+}
+
+/// Largest γ of an output on a curve, as (ω/ω_c3, γ).
+pub fn peak(c: &Curve, output: &str) -> (f64, f64) {
+    gamma_points(c, output)
+        .into_iter()
+        .map(|(_, w, g, _)| (w, g))
+        .fold(
+            (f64::NAN, f64::NEG_INFINITY),
+            |a, p| if p.1 > a.1 { p } else { a },
+        )
+}
+
+/// The folds of a curve: (ω/ω_c3, γ_c, γ_b).
+pub fn folds(c: &Curve) -> Vec<(f64, f64, f64)> {
+    let gc = gamma_points(c, "carbody");
+    let gb = gamma_points(c, "bogie1");
+    gc.iter()
+        .zip(&gb)
+        .filter(|(a, _)| a.3)
+        .map(|(a, b)| (a.1, a.2, b.2))
+        .collect()
+}
+
+fn find<'a>(figs: &'a [PaperFigure], number: u32, label: &str) -> &'a Curve {
+    let f = figs
+        .iter()
+        .find(|f| f.spec.number == number)
+        .expect("figure exists");
+    f.curves
+        .iter()
+        .find(|c| c.spec.label == label)
+        .expect("curve exists")
+}
+
+/// `summary.json`: the numbers the paper states, beside railvib's.
+pub fn summary(figs: &[PaperFigure]) -> serde_json::Value {
+    let stat = find(figs, 3, "ω_s = ∞ (static spring)");
+    let (sw, sg) = peak(stat, "carbody");
+    let ratios: Vec<serde_json::Value> = FIG3_OMEGA_S
+        .iter()
+        .map(|ws| {
+            let c = find(figs, 3, &format!("ω_s = {ws}"));
+            let (w, g) = peak(c, "carbody");
+            json!({"omega_s": ws, "peak_gamma_c": g, "peak_omega_norm": w, "ratio_to_static": g / sg})
+        })
+        .collect();
+    let d1004 = find(figs, 3, "ω_s = 1.004");
+    let (_, g1004) = peak(d1004, "carbody");
+    let f5 = find(figs, 5, "β = 5");
+    let fold_list: Vec<serde_json::Value> = folds(f5)
+        .iter()
+        .map(|(w, gc, gb)| json!({"omega_norm": w, "gamma_c": gc, "gamma_b": gb}))
+        .collect();
+    let branches: Vec<serde_json::Value> = f5
+        .result
+        .branches
+        .iter()
+        .map(|b| {
+            json!({
+                "found_by": b.origin.describe(),
+                "points": b.rows.len(),
+                "folds": b.branch.stats.folds,
+                "omega_norm_range": [
+                    b.rows.iter().map(|r| r.omega).fold(f64::INFINITY, f64::min) / f5.job.vehicle.derived.omega_c3,
+                    b.rows.iter().map(|r| r.omega).fold(f64::NEG_INFINITY, f64::max) / f5.job.vehicle.derived.omega_c3,
+                ],
+            })
+        })
+        .collect();
+    let nfolds: usize = f5
+        .result
+        .branches
+        .iter()
+        .map(|b| b.branch.stats.folds)
+        .sum();
+    let by_beta: Vec<serde_json::Value> = FIG7_BETA
+        .iter()
+        .map(|b| {
+            let c = find(figs, 7, &format!("β = {b}"));
+            let (wc, gc) = peak(c, "carbody");
+            let (wb, gb) = peak(c, "bogie1");
+            let reach = folds(c).iter().map(|f| f.0).fold(f64::NAN, f64::max);
+            json!({"beta": b, "peak_omega_norm_gamma_c": wc, "peak_gamma_c": gc, "peak_omega_norm_gamma_b": wb, "peak_gamma_b": gb, "highest_fold_omega_norm": reach})
+        })
+        .collect();
+    let by_xi: Vec<serde_json::Value> = FIG9_XI
+        .iter()
+        .map(|x| {
+            let c = find(figs, 9, &format!("ξ0 = {x}"));
+            let (wc, gc) = peak(c, "carbody");
+            let (wb, gb) = peak(c, "bogie1");
+            let reach = folds(c).iter().map(|f| f.0).fold(f64::NAN, f64::max);
+            json!({"xi0": x, "peak_gamma_c": gc, "peak_omega_norm_gamma_c": wc, "peak_gamma_b": gb, "peak_omega_norm_gamma_b": wb, "highest_fold_omega_norm": reach})
+        })
+        .collect();
+    let v = &f5.job.vehicle;
+    json!({
+        "preset": "paper",
+        "omega_c3_hz": v.derived.omega_c3 / (2.0 * std::f64::consts::PI),
+        "fig3_peak_ratio": {
+            "value": g1004 / sg,
+            "omega_s": 1.004,
+            "dispersed_peak_gamma_c": g1004,
+            "static_peak_gamma_c": sg,
+            "static_peak_omega_norm": sw,
+            "paper": 15.0,
+            "by_omega_s": ratios,
+        },
+        "fig5_branches": {
+            "connected_branches": f5.result.branches.len(),
+            "folds": nfolds,
+            "stretches_between_folds": nfolds + f5.result.branches.len(),
+            "paper": 2,
+            "note": "railvib counts connected solution curves; the folds split them into stretches. The paper's two branches a→b→c and c→d→e→f→g meet at a fold.",
+            "branches": branches,
+        },
+        "fig5_folds": fold_list,
+        "fig7_peak_omega_by_beta": by_beta,
+        "fig9_peak_gamma_by_xi": by_xi,
+    })
+}
