@@ -85,3 +85,32 @@ fn duffing_residual_and_jacobian(b: divan::Bencher) {
             .unwrap();
     });
 }
+
+/// The default vehicle's condensed problem (β = 5, H = 5, 53 modes) and its ω_c3.
+fn vehicle_problem() -> (railvib::hb::CondensedHb, f64) {
+    let v =
+        railvib::model::vehicle::Vehicle::build(&railvib::model::vehicle::VehicleParams::default())
+            .unwrap();
+    let mut s = HbSettings::new(5);
+    s.modes = railvib::modal::ModeSelection::Count(53);
+    let (p, _) = build_condensed(&v.model, &s).unwrap();
+    (p, v.derived.omega_c3)
+}
+
+/// Building the default vehicle: assembly, the static-spring eigenproblem for ω_c3, the
+/// 250-DOF eigenproblem and the condensed receptance.
+#[divan::bench]
+fn vehicle_build(b: divan::Bencher) {
+    b.bench_local(|| divan::black_box(vehicle_problem().1));
+}
+
+/// The default vehicle's whole curve, ω/ω_c3 = 0.9 → 1.15, one continuation (problem built).
+#[divan::bench]
+fn vehicle_curve(b: divan::Bencher) {
+    let (mut p, w) = vehicle_problem();
+    let c = ContinuationSettings::new(0.9 * w, 1.15 * w);
+    b.bench_local(|| {
+        let branch = trace(&mut p, &c, &mut Silent).unwrap();
+        divan::black_box(branch.points.len())
+    });
+}
