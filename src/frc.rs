@@ -15,6 +15,11 @@ use crate::continuation::{
 };
 use crate::hb::{build_condensed, BuildError, HbError, HbProblem};
 use crate::response::PeriodicResponse;
+use crate::stability::{
+    bifurcation_between, crossing_fraction, BifurcationKind, Floquet, FloquetProblem,
+    StabilitySettings,
+};
+use rayon::prelude::*;
 use thiserror::Error;
 
 /// Facts about the problem that was solved, for the record.
@@ -51,6 +56,8 @@ pub struct FrcRow {
     pub residual: f64,
     /// One response per output, in the order of the model's outputs.
     pub outputs: Vec<PeriodicResponse>,
+    /// Floquet multipliers, when stability was computed.
+    pub floquet: Option<Floquet>,
 }
 
 /// Where a branch was started.
@@ -84,12 +91,29 @@ impl BranchOrigin {
     }
 }
 
+/// A bifurcation located between two neighbouring points of a branch.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Bifurcation {
+    /// What crossed the unit circle.
+    pub kind: BifurcationKind,
+    /// A name for it: `fold`, `branch_point`, `period_doubling` or `neimark_sacker`.
+    pub label: &'static str,
+    /// Multipliers that crossed.
+    pub multipliers: usize,
+    /// Ω at the crossing, interpolated (rad/s).
+    pub omega: f64,
+    /// The crossing lies between rows `after` and `after + 1` of the branch.
+    pub after: usize,
+}
+
 /// A traced branch with its post-processed rows.
 #[derive(Debug, Clone)]
 pub struct BranchResult {
     pub origin: BranchOrigin,
     pub branch: Branch,
     pub rows: Vec<FrcRow>,
+    /// Bifurcations found from the multipliers (empty without stability).
+    pub bifurcations: Vec<Bifurcation>,
 }
 
 /// The result of a frequency-response job.
@@ -120,6 +144,23 @@ impl FrcResult {
     }
 }
 
+/// How a job is run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrcOptions {
+    pub search: BranchSearch,
+    /// Floquet stability of every point, or `None` to skip it.
+    pub stability: Option<StabilitySettings>,
+}
+
+impl Default for FrcOptions {
+    fn default() -> Self {
+        Self {
+            search: BranchSearch::All,
+            stability: Some(StabilitySettings::default()),
+        }
+    }
+}
+
 /// Which branches to trace.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BranchSearch {
@@ -144,7 +185,7 @@ pub enum FrcError {
 /// at every point.
 pub fn run(
     job: &FrcJob,
-    search: BranchSearch,
+    options: &FrcOptions,
     observer: &mut dyn ContinuationObserver,
 ) -> Result<FrcResult, FrcError> {
     let t0 = std::time::Instant::now();
@@ -165,14 +206,38 @@ pub fn run(
         residual_correction: job.hb.residual_correction && problem.receptance().is_modal(),
         natural_frequencies: modes.omega[..modes.retained].to_vec(),
     };
-    let traced = trace_branches(&mut problem, &job.continuation, search, observer)?;
+    let traced = trace_branches(&mut problem, &job.continuation, options.search, observer)?;
+    let floquet = options.stability.as_ref().map(|s| {
+        let att = job.model.attachments();
+        (
+            FloquetProblem::new(
+                &modes,
+                &att,
+                &job.model.elements,
+                job.hb.harmonics,
+                info.residual_correction,
+            ),
+            s.clone(),
+        )
+    });
     let mut branches = Vec::new();
     for (origin, branch) in traced {
-        let rows = post_process(&mut problem, &branch)?;
+        let mut rows = post_process(&mut problem, &branch)?;
+        let bifurcations = match &floquet {
+            Some((fp, s)) => {
+                let labels = stability_of(fp, s, &branch);
+                for (r, f) in rows.iter_mut().zip(labels) {
+                    r.floquet = Some(f);
+                }
+                bifurcations_of(&rows)
+            }
+            None => Vec::new(),
+        };
         branches.push(BranchResult {
             origin,
             branch,
             rows,
+            bifurcations,
         });
     }
     Ok(FrcResult {
@@ -323,6 +388,88 @@ fn both_ways<P: HbProblem>(
     })
 }
 
+/// The Floquet multipliers of every point of a branch, in parallel over the points.
+pub fn stability_of(fp: &FloquetProblem, s: &StabilitySettings, branch: &Branch) -> Vec<Floquet> {
+    branch
+        .points
+        .par_iter()
+        .map(|p| fp.floquet(&p.unknowns, p.omega, s))
+        .collect()
+}
+
+/// Rows within which a multiplier crossing +1 is attributed to a located fold: the Floquet
+/// model's fold differs from the harmonic balance's by the time-discretisation error, a few
+/// points at most.
+const FOLD_NEIGHBOURHOOD: usize = 4;
+
+/// The bifurcations between neighbouring rows, from the multipliers. At each fold located by
+/// the continuation, one real multiplier crossing +1 nearby (within a few rows) is the `fold`;
+/// any other multiplier crossing +1 (a symmetric structure's pitchforks beside its folds, or a
+/// crossing away from any fold) is a `branch_point`.
+pub fn bifurcations_of(rows: &[FrcRow]) -> Vec<Bifurcation> {
+    let mut crossings: Vec<(usize, BifurcationKind, usize, f64)> = Vec::new();
+    for i in 0..rows.len().saturating_sub(1) {
+        let (Some(a), Some(b)) = (&rows[i].floquet, &rows[i + 1].floquet) else {
+            continue;
+        };
+        for (kind, count) in bifurcation_between(a, b) {
+            let f = crossing_fraction(a, b, kind);
+            crossings.push((
+                i,
+                kind,
+                count,
+                rows[i].omega + f * (rows[i + 1].omega - rows[i].omega),
+            ));
+        }
+    }
+    let folds: Vec<usize> = rows
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.kind == PointKind::Fold)
+        .map(|(i, _)| i)
+        .collect();
+    let mut fold_claimed = vec![false; crossings.len()];
+    for &f in &folds {
+        let nearest = crossings
+            .iter()
+            .enumerate()
+            .filter(|(k, c)| {
+                c.1 == BifurcationKind::RealPlusOne
+                    && !fold_claimed[*k]
+                    && c.0.abs_diff(f) <= FOLD_NEIGHBOURHOOD
+            })
+            .min_by_key(|(_, c)| c.0.abs_diff(f))
+            .map(|(k, _)| k);
+        if let Some(k) = nearest {
+            fold_claimed[k] = true;
+        }
+    }
+    let mut out = Vec::new();
+    for (k, &(after, kind, count, omega)) in crossings.iter().enumerate() {
+        let mut push = |label: &'static str, multipliers: usize| {
+            out.push(Bifurcation {
+                kind,
+                label,
+                multipliers,
+                omega,
+                after,
+            });
+        };
+        match kind {
+            BifurcationKind::RealPlusOne if fold_claimed[k] => {
+                push("fold", 1);
+                if count > 1 {
+                    push("branch_point", count - 1);
+                }
+            }
+            BifurcationKind::RealPlusOne => push("branch_point", count),
+            BifurcationKind::PeriodDoubling => push("period_doubling", count),
+            BifurcationKind::NeimarkSacker => push("neimark_sacker", count),
+        }
+    }
+    out
+}
+
 /// Evaluates every output at every point of a branch.
 pub fn post_process<P: HbProblem>(
     problem: &mut P,
@@ -345,6 +492,7 @@ pub fn post_process<P: HbProblem>(
                         omega: p.omega,
                     })
                     .collect(),
+                floquet: None,
             })
         })
         .collect()

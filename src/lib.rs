@@ -68,4 +68,5 @@ pub mod output;
 pub mod paper;
 pub mod receptance;
 pub mod response;
+pub mod stability;
 pub mod system;

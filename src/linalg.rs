@@ -1,1 +1,326 @@
-//! Small dense helpers over faer used by the solvers.
+//! Dense kernels that faer does not cover as this crate needs them.
+//!
+//! [`eigenvalues`] computes the eigenvalues of a real nonsymmetric matrix by Householder
+//! reduction to upper Hessenberg form and the Francis double-shift QR iteration (Golub & Van
+//! Loan, *Matrix Computations*, 4th ed., Alg. 7.4.2 and 7.5.2), with exceptional shifts and an
+//! iteration limit. It exists because faer 0.24's nonsymmetric eigenvalue routine can fail to
+//! terminate on monodromy matrices whose multipliers cluster near the unit circle; here a
+//! failure to converge is an error, never a hang.
+
+use faer::Mat;
+use num_complex::Complex64;
+use thiserror::Error;
+
+/// The QR iteration did not converge.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[error("the QR iteration for the eigenvalues did not converge after {iterations} iterations")]
+pub struct EigenError {
+    pub iterations: usize,
+}
+
+/// Householder reduction of `a` (n × n, row-major `a[i*n + j]`) to upper Hessenberg form, in
+/// place (the similarity is not accumulated).
+fn hessenberg(a: &mut [f64], n: usize) {
+    let mut v = vec![0.0; n];
+    for k in 0..n.saturating_sub(2) {
+        let alpha: f64 = (k + 1..n)
+            .map(|i| a[i * n + k] * a[i * n + k])
+            .sum::<f64>()
+            .sqrt();
+        if alpha == 0.0 {
+            continue;
+        }
+        let x0 = a[(k + 1) * n + k];
+        let sign = if x0 >= 0.0 { 1.0 } else { -1.0 };
+        for i in k + 1..n {
+            v[i] = a[i * n + k];
+        }
+        v[k + 1] += sign * alpha;
+        let vnorm2: f64 = (k + 1..n).map(|i| v[i] * v[i]).sum();
+        if vnorm2 == 0.0 {
+            continue;
+        }
+        // A ← (I − 2vvᵀ/vᵀv) A (I − 2vvᵀ/vᵀv)
+        for j in 0..n {
+            let s: f64 = (k + 1..n).map(|i| v[i] * a[i * n + j]).sum::<f64>() * 2.0 / vnorm2;
+            for i in k + 1..n {
+                a[i * n + j] -= s * v[i];
+            }
+        }
+        for i in 0..n {
+            let s: f64 = (k + 1..n).map(|j| a[i * n + j] * v[j]).sum::<f64>() * 2.0 / vnorm2;
+            for j in k + 1..n {
+                a[i * n + j] -= s * v[j];
+            }
+        }
+        for i in k + 2..n {
+            a[i * n + k] = 0.0;
+        }
+    }
+}
+
+/// Eigenvalues of a real square matrix, complex pairs as conjugates (real eigenvalues have an
+/// exactly zero imaginary part).
+///
+/// # Panics
+/// If `m` is not square.
+pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
+    let n = m.nrows();
+    assert_eq!(n, m.ncols(), "eigenvalues of a non-square matrix");
+    let mut a: Vec<f64> = (0..n * n).map(|idx| m[(idx / n, idx % n)]).collect();
+    hessenberg(&mut a, n);
+    let at = |a: &Vec<f64>, i: usize, j: usize| a[i * n + j];
+    let mut out = vec![Complex64::new(0.0, 0.0); n];
+    let anorm: f64 = (0..n)
+        .flat_map(|i| (i.saturating_sub(1)..n).map(move |j| (i, j)))
+        .map(|(i, j)| a[i * n + j].abs())
+        .sum();
+    let max_iterations = 30 * n.max(1);
+    let mut total_iterations = 0;
+    let mut nn = n as isize - 1;
+    let mut t = 0.0;
+    while nn >= 0 {
+        let mut its = 0;
+        loop {
+            let u = nn as usize;
+            // Find a negligible subdiagonal element.
+            let mut l = u;
+            while l > 0 {
+                let mut s = at(&a, l - 1, l - 1).abs() + at(&a, l, l).abs();
+                if s == 0.0 {
+                    s = anorm;
+                }
+                if at(&a, l, l - 1).abs() + s == s {
+                    a[l * n + l - 1] = 0.0;
+                    break;
+                }
+                l -= 1;
+            }
+            let x = at(&a, u, u);
+            if l == u {
+                out[u] = Complex64::new(x + t, 0.0);
+                nn -= 1;
+                break;
+            }
+            let y = at(&a, u - 1, u - 1);
+            let w = at(&a, u, u - 1) * at(&a, u - 1, u);
+            if l + 1 == u {
+                // A 2 × 2 block: two real eigenvalues or a complex pair.
+                let p = 0.5 * (y - x);
+                let q = p * p + w;
+                let z = q.abs().sqrt();
+                let xs = x + t;
+                if q >= 0.0 {
+                    let z = p + z.copysign(p);
+                    out[u - 1] = Complex64::new(xs + z, 0.0);
+                    out[u] = Complex64::new(if z != 0.0 { xs - w / z } else { xs + z }, 0.0);
+                } else {
+                    out[u - 1] = Complex64::new(xs + p, z);
+                    out[u] = Complex64::new(xs + p, -z);
+                }
+                nn -= 2;
+                break;
+            }
+            if its >= max_iterations {
+                return Err(EigenError {
+                    iterations: total_iterations,
+                });
+            }
+            let (mut x, mut y, mut w) = (x, y, w);
+            if its == 10 || its == 20 {
+                // Exceptional shift.
+                t += x;
+                for i in 0..=u {
+                    a[i * n + i] -= x;
+                }
+                let s = at(&a, u, u - 1).abs() + at(&a, u - 1, u - 2).abs();
+                x = 0.75 * s;
+                y = x;
+                w = -0.4375 * s * s;
+            }
+            its += 1;
+            total_iterations += 1;
+            // Look for two consecutive small subdiagonal elements.
+            let mut m = u - 2;
+            let (mut p, mut q, mut r);
+            loop {
+                let z = at(&a, m, m);
+                let rr = x - z;
+                let ss = y - z;
+                p = (rr * ss - w) / at(&a, m + 1, m) + at(&a, m, m + 1);
+                q = at(&a, m + 1, m + 1) - z - rr - ss;
+                r = at(&a, m + 2, m + 1);
+                let s = p.abs() + q.abs() + r.abs();
+                p /= s;
+                q /= s;
+                r /= s;
+                if m == l {
+                    break;
+                }
+                let uu = at(&a, m, m - 1).abs() * (q.abs() + r.abs());
+                let vv =
+                    p.abs() * (at(&a, m - 1, m - 1).abs() + z.abs() + at(&a, m + 1, m + 1).abs());
+                if uu + vv == vv {
+                    break;
+                }
+                m -= 1;
+            }
+            for i in m + 2..=u {
+                a[i * n + i - 2] = 0.0;
+                if i != m + 2 {
+                    a[i * n + i - 3] = 0.0;
+                }
+            }
+            // The double QR step on rows l..=u and columns m..=u.
+            let mut k = m;
+            while k < u {
+                let mut xk = 0.0;
+                if k != m {
+                    p = at(&a, k, k - 1);
+                    q = at(&a, k + 1, k - 1);
+                    r = if k + 1 != u {
+                        at(&a, k + 2, k - 1)
+                    } else {
+                        0.0
+                    };
+                    xk = p.abs() + q.abs() + r.abs();
+                    if xk != 0.0 {
+                        p /= xk;
+                        q /= xk;
+                        r /= xk;
+                    }
+                }
+                let s = (p * p + q * q + r * r).sqrt().copysign(p);
+                if s != 0.0 {
+                    if k == m {
+                        if l != m {
+                            a[k * n + k - 1] = -a[k * n + k - 1];
+                        }
+                    } else {
+                        a[k * n + k - 1] = -s * xk;
+                    }
+                    p += s;
+                    let xx = p / s;
+                    let yy = q / s;
+                    let zz = r / s;
+                    q /= p;
+                    r /= p;
+                    for j in k..=u {
+                        let mut pp = a[k * n + j] + q * a[(k + 1) * n + j];
+                        if k + 1 != u {
+                            pp += r * a[(k + 2) * n + j];
+                            a[(k + 2) * n + j] -= pp * zz;
+                        }
+                        a[(k + 1) * n + j] -= pp * yy;
+                        a[k * n + j] -= pp * xx;
+                    }
+                    let mmin = if u < k + 3 { u } else { k + 3 };
+                    for i in l..=mmin {
+                        let mut pp = xx * a[i * n + k] + yy * a[i * n + k + 1];
+                        if k + 1 != u {
+                            pp += zz * a[i * n + k + 2];
+                            a[i * n + k + 2] -= pp * r;
+                        }
+                        a[i * n + k + 1] -= pp * q;
+                        a[i * n + k] -= pp;
+                    }
+                }
+                k += 1;
+            }
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::linalg::solvers::Solve;
+
+    fn sorted(mut v: Vec<Complex64>) -> Vec<Complex64> {
+        v.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
+        v
+    }
+
+    /// A block-diagonal matrix with known eigenvalues (real ones and rotation-scaled pairs),
+    /// hidden by a similarity `S D S⁻¹` with a random well-conditioned S.
+    #[test]
+    fn known_spectrum_under_similarity() {
+        let n = 9;
+        let mut d = Mat::<f64>::zeros(n, n);
+        let mut expect = Vec::new();
+        for (i, &r) in [0.3, -1.7, 2.5].iter().enumerate() {
+            d[(i, i)] = r;
+            expect.push(Complex64::new(r, 0.0));
+        }
+        for (b, &(rho, th)) in [(0.99f64, 0.4f64), (1.01, 2.9), (0.5, 1.2)]
+            .iter()
+            .enumerate()
+        {
+            let i = 3 + 2 * b;
+            d[(i, i)] = rho * th.cos();
+            d[(i, i + 1)] = -rho * th.sin();
+            d[(i + 1, i)] = rho * th.sin();
+            d[(i + 1, i + 1)] = rho * th.cos();
+            expect.push(Complex64::from_polar(rho, th));
+            expect.push(Complex64::from_polar(rho, -th));
+        }
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let s = Mat::from_fn(n, n, |i, j| if i == j { 2.0 } else { 0.0 } + rnd());
+        let mut sinv = Mat::<f64>::identity(n, n);
+        s.partial_piv_lu().solve_in_place(sinv.as_mut());
+        let a = &s * &d * &sinv;
+        let got = sorted(eigenvalues(&a).unwrap());
+        let exp = sorted(expect);
+        for (g, e) in got.iter().zip(&exp) {
+            assert!((g - e).norm() < 1e-12, "{g} vs {e}");
+        }
+    }
+
+    /// The companion matrix of (x − 1)(x − 2)(x − 3)(x² + 1): roots 1, 2, 3, ±i.
+    #[test]
+    fn companion_matrix_roots() {
+        // x⁵ − 6x⁴ + 12x³ − 12x² + 11x − 6
+        let c = [-6.0, 11.0, -12.0, 12.0, -6.0]; // c0..c4 of x⁵ + c4x⁴ + … + c0
+        let n = 5;
+        let a = Mat::from_fn(n, n, |i, j| {
+            if j == n - 1 {
+                -c[i]
+            } else if i == j + 1 {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        let got = sorted(eigenvalues(&a).unwrap());
+        let exp = sorted(vec![
+            Complex64::new(1.0, 0.0),
+            Complex64::new(2.0, 0.0),
+            Complex64::new(3.0, 0.0),
+            Complex64::new(0.0, 1.0),
+            Complex64::new(0.0, -1.0),
+        ]);
+        for (g, e) in got.iter().zip(&exp) {
+            assert!((g - e).norm() < 1e-10, "{g} vs {e}");
+        }
+    }
+
+    #[test]
+    fn tiny_and_empty() {
+        assert!(eigenvalues(&Mat::<f64>::zeros(0, 0)).unwrap().is_empty());
+        let one = Mat::from_fn(1, 1, |_, _| 4.5);
+        assert_eq!(eigenvalues(&one).unwrap(), vec![Complex64::new(4.5, 0.0)]);
+        let rot = Mat::from_fn(2, 2, |i, j| [[0.0, -1.0], [1.0, 0.0]][i][j]);
+        let e = sorted(eigenvalues(&rot).unwrap());
+        assert!(
+            (e[0] - Complex64::new(0.0, -1.0)).norm() < 1e-15
+                && (e[1] - Complex64::new(0.0, 1.0)).norm() < 1e-15
+        );
+    }
+}

@@ -56,6 +56,9 @@ enum Command {
         /// Trace only the branch that starts at omega_start.
         #[arg(long)]
         single: bool,
+        /// Skip the Floquet stability of the points (no `stable` column, no dashed stretches).
+        #[arg(long)]
+        no_stability: bool,
     },
     /// Print and write the natural frequencies (modes.csv, modes.json); for a vehicle each mode
     /// is labelled by where its kinetic energy sits, and B1–B5 are set beside the paper's Table 1.
@@ -74,6 +77,9 @@ enum Command {
         /// Parallel jobs (default: every core).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Compute the Floquet stability of every point (dashed unstable stretches).
+        #[arg(long)]
+        stability: bool,
     },
     /// Regenerate the paper's Figs 3–10 on the `paper` preset (figNN.csv, figNN.svg,
     /// figNN.png) and summary.json with the numbers the paper states.
@@ -87,6 +93,9 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Compute the Floquet stability of every point (dashed unstable stretches).
+        #[arg(long)]
+        stability: bool,
     },
 }
 
@@ -201,18 +210,24 @@ fn commit(files: FileSet, out: &Path) -> Result<()> {
     Ok(())
 }
 
-fn run_frc(c: &Common, single: bool) -> Result<Finish> {
+fn options(single: bool, stability: bool) -> railvib::frc::FrcOptions {
+    railvib::frc::FrcOptions {
+        search: if single {
+            BranchSearch::Single
+        } else {
+            BranchSearch::All
+        },
+        stability: stability.then(railvib::stability::StabilitySettings::default),
+    }
+}
+
+fn run_frc(c: &Common, single: bool, stability: bool) -> Result<Finish> {
     let loaded = config::load(c.config.as_deref(), &c.set)?;
     if let Some(v) = loaded.vehicle() {
         report_vehicle(v);
     }
     let mut progress = Progress::new(c.quiet);
-    let search = if single {
-        BranchSearch::Single
-    } else {
-        BranchSearch::All
-    };
-    let result = railvib::frc::run(loaded.job(), search, &mut progress)?;
+    let result = railvib::frc::run(loaded.job(), &options(single, stability), &mut progress)?;
     progress.bar.finish_and_clear();
     let files = frc_files(&loaded, &result, &title_of(&c.config, &loaded))?;
     commit(files, &c.out)?;
@@ -372,7 +387,7 @@ fn sweep_values(param: &str, vehicle: bool) -> Result<(String, Vec<String>)> {
     Ok((key, values))
 }
 
-fn run_sweep(c: &Common, param: &str, jobs: Option<usize>) -> Result<Finish> {
+fn run_sweep(c: &Common, param: &str, jobs: Option<usize>, stability: bool) -> Result<Finish> {
     let base = config::load(c.config.as_deref(), &c.set)?;
     let (key, values) = sweep_values(param, base.vehicle().is_some())?;
     // Resolve every configuration first, so that a bad value fails before any work.
@@ -404,7 +419,7 @@ fn run_sweep(c: &Common, param: &str, jobs: Option<usize>) -> Result<Finish> {
             .map(|l| {
                 let r = railvib::frc::run(
                     l.job(),
-                    BranchSearch::All,
+                    &options(false, stability),
                     &mut railvib::continuation::Silent,
                 );
                 bar.inc(1);
@@ -435,7 +450,7 @@ fn run_sweep(c: &Common, param: &str, jobs: Option<usize>) -> Result<Finish> {
     })
 }
 
-fn run_paper(out: &Path, set: &[String], quiet: bool) -> Result<Finish> {
+fn run_paper(out: &Path, set: &[String], quiet: bool, stability: bool) -> Result<Finish> {
     let t0 = std::time::Instant::now();
     let bar = if quiet {
         ProgressBar::hidden()
@@ -446,10 +461,14 @@ fn run_paper(out: &Path, set: &[String], quiet: bool) -> Result<Finish> {
         ProgressStyle::with_template("{spinner} [{bar:40}] {pos}/{len} curves ({elapsed})")
             .expect("a valid template"),
     );
-    let figs = railvib::paper::regenerate(set, &|done, total| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-    })?;
+    let figs = railvib::paper::regenerate(
+        set,
+        stability.then(railvib::stability::StabilitySettings::default),
+        &|done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        },
+    )?;
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     let files = railvib::output::paper::files(&figs, wall)?;
@@ -476,14 +495,24 @@ fn run_paper(out: &Path, set: &[String], quiet: bool) -> Result<Finish> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let res = match &cli.command {
-        Command::Frc { common, single } => run_frc(common, *single),
+        Command::Frc {
+            common,
+            single,
+            no_stability,
+        } => run_frc(common, *single, !*no_stability),
         Command::Modes { common } => run_modes(common),
         Command::Sweep {
             common,
             param,
             jobs,
-        } => run_sweep(common, param, *jobs),
-        Command::Paper { out, set, quiet } => run_paper(out, set, *quiet),
+            stability,
+        } => run_sweep(common, param, *jobs, *stability),
+        Command::Paper {
+            out,
+            set,
+            quiet,
+            stability,
+        } => run_paper(out, set, *quiet, *stability),
     };
     match res {
         Ok(Finish::Complete) => ExitCode::SUCCESS,

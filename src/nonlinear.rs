@@ -87,6 +87,14 @@ impl NonlinearKind {
         }
     }
 
+    /// True when the force depends on `q̇` (the dampers).
+    pub fn depends_on_velocity(&self) -> bool {
+        matches!(
+            self,
+            NonlinearKind::ViscousDamper { .. } | NonlinearKind::CubicDamper { .. }
+        )
+    }
+
     /// Short name of the kind, as used in configuration files.
     pub fn name(&self) -> &'static str {
         match self {

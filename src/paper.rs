@@ -14,7 +14,8 @@
 use crate::config::vehicle::{vehicle_job, VehicleJob};
 use crate::config::ConfigError;
 use crate::continuation::{ContinuationObserver, PointKind, Silent};
-use crate::frc::{self, BranchSearch, FrcError, FrcResult};
+use crate::frc::{self, BranchSearch, FrcError, FrcOptions, FrcResult};
+use crate::stability::StabilitySettings;
 use rayon::prelude::*;
 use serde_json::json;
 
@@ -201,12 +202,17 @@ pub fn curve_job(
     vehicle_job(&table, "<paper>")
 }
 
-/// Traces every curve of every figure, in parallel; `progress` is called once per finished
-/// curve with (done, total).
+/// Traces every curve of every figure, in parallel, with Floquet stability when asked;
+/// `progress` is called once per finished curve with (done, total).
 pub fn regenerate(
     user: &[String],
+    stability: Option<StabilitySettings>,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Vec<PaperFigure>, PaperError> {
+    let options = FrcOptions {
+        search: BranchSearch::All,
+        stability,
+    };
     let specs = figure_specs();
     let mut work = Vec::new();
     for (fi, f) in specs.iter().enumerate() {
@@ -221,12 +227,11 @@ pub fn regenerate(
         .map(|(fi, spec, job)| {
             let mut silent = Silent;
             let observer: &mut dyn ContinuationObserver = &mut silent;
-            let result = frc::run(&job.job, BranchSearch::All, observer).map_err(|source| {
-                PaperError::Curve {
+            let result =
+                frc::run(&job.job, &options, observer).map_err(|source| PaperError::Curve {
                     label: format!("Fig. {} {}", specs[fi].number, spec.label),
                     source,
-                }
-            })?;
+                })?;
             let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             progress(n, total);
             Ok((fi, Curve { spec, job, result }))

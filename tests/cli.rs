@@ -77,7 +77,11 @@ fn duffing_example_writes_every_file() {
             "fold",
             "newton_iterations",
             "residual",
-            "branch"
+            "branch",
+            "stable",
+            "max_multiplier",
+            "multiplier_error",
+            "confident"
         ]
     );
     assert!(rows.len() > 50);

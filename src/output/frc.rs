@@ -26,11 +26,78 @@ pub struct Column {
     pub values: Vec<f64>,
 }
 
+/// True when the rows carry Floquet multipliers.
+pub fn has_stability(result: &FrcResult) -> bool {
+    result.rows().any(|(_, r)| r.floquet.is_some())
+}
+
+/// Splits a polyline into stretches of one stability each (solid where stable, dashed where
+/// not); neighbouring stretches share their end point so the curve stays joined.
+pub fn stretches(
+    points: &[(f64, f64)],
+    stable: &[Option<bool>],
+) -> Vec<(LineStyle, Vec<(f64, f64)>)> {
+    let style = |s: Option<bool>| {
+        if s == Some(false) {
+            LineStyle::Dashed
+        } else {
+            LineStyle::Solid
+        }
+    };
+    let mut out: Vec<(LineStyle, Vec<(f64, f64)>)> = Vec::new();
+    for (i, &p) in points.iter().enumerate() {
+        let st = style(stable.get(i).copied().flatten());
+        match out.last_mut() {
+            Some((s, pts)) if *s == st => pts.push(p),
+            Some((_, pts)) => {
+                let last = *pts.last().expect("stretches are non-empty");
+                out.push((st, vec![last, p]));
+            }
+            None => out.push((st, vec![p])),
+        }
+    }
+    out
+}
+
+/// The series of one output along one branch, split into stable (solid) and unstable (dashed)
+/// stretches, and the branch's folds; `map` turns a row into a plotted point.
+pub fn branch_series(
+    rows: &[crate::frc::FrcRow],
+    map: impl Fn(&crate::frc::FrcRow) -> (f64, f64),
+    label: &str,
+    color: usize,
+) -> (Vec<Series>, Vec<(f64, f64)>) {
+    let pts: Vec<(f64, f64)> = rows.iter().map(&map).collect();
+    let stable: Vec<Option<bool>> = rows
+        .iter()
+        .map(|r| r.floquet.as_ref().map(|f| f.is_stable()))
+        .collect();
+    let folds = rows
+        .iter()
+        .zip(&pts)
+        .filter(|(r, _)| r.kind == PointKind::Fold)
+        .map(|(_, &p)| p)
+        .collect();
+    let series = stretches(&pts, &stable)
+        .into_iter()
+        .map(|(style, points)| Series {
+            label: label.to_string(),
+            points,
+            color,
+            style,
+        })
+        .collect();
+    (series, folds)
+}
+
 /// `frc.csv`: `omega`, the extra columns, `<name>_a1` and `<name>_max` per output, then `fold`,
 /// `newton_iterations`, `residual` and `branch` (0-based; see `frc.json` for how each branch
-/// was found).
+/// was found); with stability also `stable` (0/1), `max_multiplier` (largest |μ|),
+/// `multiplier_error` (its estimated error) and `confident` (0 when the label is within three
+/// error estimates of the unit circle).
 pub fn frc_csv(result: &FrcResult, extra: &[Column]) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
+    let stab = has_stability(result);
     let mut header = vec!["omega".to_string()];
     header.extend(extra.iter().map(|c| c.header.clone()));
     for n in &result.output_names {
@@ -38,6 +105,11 @@ pub fn frc_csv(result: &FrcResult, extra: &[Column]) -> Vec<u8> {
         header.push(format!("{n}_max"));
     }
     header.extend(["fold", "newton_iterations", "residual", "branch"].map(String::from));
+    if stab {
+        header.extend(
+            ["stable", "max_multiplier", "multiplier_error", "confident"].map(String::from),
+        );
+    }
     w.write_record(&header).expect("writing to memory");
     for (i, (b, row)) in result.rows().enumerate() {
         let mut rec = vec![num(row.omega)];
@@ -50,6 +122,17 @@ pub fn frc_csv(result: &FrcResult, extra: &[Column]) -> Vec<u8> {
         rec.push(row.iterations.to_string());
         rec.push(num(row.residual));
         rec.push(b.to_string());
+        if stab {
+            match &row.floquet {
+                Some(f) => {
+                    rec.push(u8::from(f.is_stable()).to_string());
+                    rec.push(num(f.max_abs));
+                    rec.push(num(f.error));
+                    rec.push(u8::from(f.is_confident()).to_string());
+                }
+                None => rec.extend(["", "", "", ""].map(String::from)),
+            }
+        }
         w.write_record(&rec).expect("writing to memory");
     }
     w.into_inner().expect("flushing to memory")
@@ -134,6 +217,7 @@ pub fn frc_json(
                     b.rows.iter().map(|r| r.omega).fold(f64::NEG_INFINITY, f64::max),
                 ],
                 "statistics": b.branch.stats,
+                "bifurcations": b.bifurcations,
             })
         })
         .collect();
@@ -142,6 +226,22 @@ pub fn frc_json(
         None => outcome_json(&result.branches[0].branch.outcome),
     };
     let points: usize = result.branches.iter().map(|b| b.rows.len()).sum();
+    let floquets: Vec<&crate::stability::Floquet> = result
+        .rows()
+        .filter_map(|(_, r)| r.floquet.as_ref())
+        .collect();
+    let stability = if floquets.is_empty() {
+        serde_json::Value::Null
+    } else {
+        json!({
+            "method": "monodromy of the retained elastic modes (Strang splitting, exact modal propagation), error from N/2 against N steps",
+            "unstable_points": floquets.iter().filter(|f| !f.is_stable()).count(),
+            "unconfident_points": floquets.iter().filter(|f| !f.is_confident()).count(),
+            "largest_error": floquets.iter().map(|f| f.error).fold(0.0, f64::max),
+            "steps_per_period": floquets.iter().map(|f| f.steps).max(),
+            "bifurcations": result.branches.iter().enumerate().flat_map(|(i, b)| b.bifurcations.iter().map(move |x| json!({"branch": i, "label": x.label, "kind": x.kind, "omega": x.omega, "multipliers": x.multipliers}))).collect::<Vec<_>>(),
+        })
+    };
     let doc = json!({
         "railvib_version": env!("CARGO_PKG_VERSION"),
         "config_file": source,
@@ -155,6 +255,7 @@ pub fn frc_json(
         "stop": stop,
         "branches": branches,
         "folds": folds_json(result),
+        "stability": stability,
         "statistics": {
             "points": points,
             "wall_time_s": result.wall_time,
@@ -181,16 +282,13 @@ pub fn frc_figure(result: &FrcResult, title: &str) -> Figure {
             } else {
                 format!("{n}, harmonic 1")
             };
-            series.push(Series {
-                label,
-                points: br
-                    .rows
-                    .iter()
-                    .map(|r| (r.omega, r.outputs[i].amplitude(1)))
-                    .collect(),
-                color: b * no + i,
-                style: LineStyle::Solid,
-            });
+            let (s, _) = branch_series(
+                &br.rows,
+                |r| (r.omega, r.outputs[i].amplitude(1)),
+                &label,
+                b * no + i,
+            );
+            series.extend(s);
         }
     }
     let fold_pts: Vec<(f64, f64)> = result

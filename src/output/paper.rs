@@ -2,7 +2,7 @@
 //! `summary.json`.
 
 use super::frc::{add_plots, num};
-use super::plot::{Figure, LineStyle, Markers, PlotError, Series};
+use super::plot::{Figure, Markers, PlotError};
 use super::FileSet;
 use crate::paper::{gamma_points, summary, PaperFigure};
 
@@ -11,21 +11,28 @@ pub fn figure(f: &PaperFigure) -> Figure {
     let mut series = Vec::new();
     let mut folds = Vec::new();
     for (i, c) in f.curves.iter().enumerate() {
-        let pts = gamma_points(c, f.spec.output);
-        let nb = c.result.branches.len();
-        for b in 0..nb {
-            series.push(Series {
-                label: c.spec.label.clone(),
-                points: pts
-                    .iter()
-                    .filter(|p| p.0 == b)
-                    .map(|p| (p.1, p.2))
-                    .collect(),
-                color: i,
-                style: LineStyle::Solid,
-            });
+        let v = &c.job.vehicle;
+        let oi = c
+            .result
+            .output_names
+            .iter()
+            .position(|n| n == f.spec.output)
+            .expect("vehicle output");
+        for b in &c.result.branches {
+            let (s, fo) = super::frc::branch_series(
+                &b.rows,
+                |r| {
+                    (
+                        r.omega / v.derived.omega_c3,
+                        r.outputs[oi].amplitude(1) / v.derived.x0,
+                    )
+                },
+                &c.spec.label,
+                i,
+            );
+            series.extend(s);
+            folds.extend(fo);
         }
-        folds.extend(pts.iter().filter(|p| p.3).map(|p| (p.1, p.2)));
     }
     let ylabel = if f.spec.output == "carbody" {
         "γ_c = |z_c| / x0"

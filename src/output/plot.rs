@@ -114,11 +114,19 @@ fn ranges(fig: &Figure) -> Result<Ranges, PlotError> {
             title: fig.title.clone(),
         });
     }
+    // Headroom above the data for the legend: about 7 % of the height per entry.
+    let mut labels: Vec<&str> = fig.series.iter().map(|s| s.label.as_str()).filter(|l| !l.is_empty()).collect();
+    labels.sort_unstable();
+    labels.dedup();
+    let entries = labels.len()
+        + fig.markers.iter().filter(|m| !m.label.is_empty() && !m.points.is_empty()).count()
+        + usize::from(fig.series.iter().any(|s| s.style == LineStyle::Dashed));
+    let room = 1.05 + 0.075 * entries as f64;
     let x = fig.x_range.unwrap_or(xs);
     let mut y = fig.y_range.unwrap_or(if fig.log_y {
-        (ys.0 / 1.5, ys.1 * 1.5)
+        (ys.0 / 1.5, ys.1 * room.powi(6))
     } else {
-        (ys.0.min(0.0), ys.1 * 1.15)
+        (ys.0.min(0.0), ys.1 * room)
     });
     let x = if x.0 == x.1 {
         (x.0 - 0.5, x.1 + 0.5)
@@ -231,7 +239,7 @@ where
             }
             LineStyle::Dashed => {
                 let ann = chart
-                    .draw_series(DashedLineSeries::new(pts, 7, 5, style))
+                    .draw_series(DashedLineSeries::new(pts, 9, 7, style))
                     .map_err(draw_err)?;
                 if first_of_label {
                     ann.label(s.label.clone())
@@ -242,6 +250,22 @@ where
         if first_of_label {
             labelled.push(s.label.clone());
         }
+    }
+    if fig
+        .series
+        .iter()
+        .any(|s| s.style == LineStyle::Dashed && s.points.len() > 1)
+    {
+        let grey = RGBColor(90, 90, 90);
+        let style = ShapeStyle::from(&grey).stroke_width(2);
+        chart
+            .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+            .map_err(draw_err)?
+            .label("dashed: unstable")
+            .legend(move |(x, y)| {
+                plotters::element::DashedPathElement::new(vec![(x, y), (x + 24, y)], 6, 4, style)
+            });
+        labelled.push("dashed: unstable".into());
     }
     for m in &fig.markers {
         let pts: Vec<(f64, f64)> = m

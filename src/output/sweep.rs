@@ -2,7 +2,7 @@
 //! overlaid plot.
 
 use super::frc::{folds_json, num, outcome_json};
-use super::plot::{self, Figure, LineStyle, Markers, Series};
+use super::plot::{self, Figure, Markers};
 use super::FileSet;
 use crate::config::Loaded;
 use crate::continuation::PointKind;
@@ -55,24 +55,14 @@ pub fn files(
                 None => (1.0, 1.0),
             };
             for b in &r.branches {
-                let pts: Vec<(f64, f64)> = b
-                    .rows
-                    .iter()
-                    .map(|row| (row.omega / scale_x, row.outputs[oi].amplitude(1) / scale_y))
-                    .collect();
-                folds.extend(
-                    b.rows
-                        .iter()
-                        .zip(&pts)
-                        .filter(|(row, _)| row.kind == PointKind::Fold)
-                        .map(|(_, &p)| p),
+                let (s, f) = super::frc::branch_series(
+                    &b.rows,
+                    |row| (row.omega / scale_x, row.outputs[oi].amplitude(1) / scale_y),
+                    &format!("{key} = {}", values[i]),
+                    i,
                 );
-                series.push(Series {
-                    label: format!("{key} = {}", values[i]),
-                    points: pts,
-                    color: i,
-                    style: LineStyle::Solid,
-                });
+                series.extend(s);
+                folds.extend(f);
             }
         }
         panels.push(Figure {

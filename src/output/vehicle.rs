@@ -2,8 +2,7 @@
 //! derived quantities and the mode table.
 
 use super::frc::{num, Column};
-use super::plot::{Figure, LineStyle, Markers, Series};
-use crate::continuation::PointKind;
+use super::plot::{Figure, Markers, Series};
 use crate::frc::FrcResult;
 use crate::modal::ModalBasis;
 use crate::model::vehicle::{Vehicle, TABLE1_RATIOS};
@@ -59,30 +58,17 @@ pub fn gamma_series(
     let i = output_index(result, output);
     let x0 = vehicle.derived.x0;
     let mut folds = Vec::new();
-    let series = result
-        .branches
-        .iter()
-        .map(|b| {
-            let pts: Vec<(f64, f64)> = b
-                .rows
-                .iter()
-                .map(|r| (r.omega / w, r.outputs[i].amplitude(1) / x0))
-                .collect();
-            folds.extend(
-                b.rows
-                    .iter()
-                    .zip(&pts)
-                    .filter(|(r, _)| r.kind == PointKind::Fold)
-                    .map(|(_, &p)| p),
-            );
-            Series {
-                label: label.to_string(),
-                points: pts,
-                color,
-                style: LineStyle::Solid,
-            }
-        })
-        .collect();
+    let mut series = Vec::new();
+    for b in &result.branches {
+        let (s, f) = super::frc::branch_series(
+            &b.rows,
+            |r| (r.omega / w, r.outputs[i].amplitude(1) / x0),
+            label,
+            color,
+        );
+        series.extend(s);
+        folds.extend(f);
+    }
     (series, folds)
 }
 
