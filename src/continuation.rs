@@ -776,17 +776,6 @@ pub fn trace_within<P: HbProblem>(
         n,
     };
     let dir_sign = if direction > 0.0 { 1.0 } else { -1.0 };
-    let (lo, hi) = ordered(settings.omega_start, settings.omega_end);
-    let ahead = if dir_sign > 0.0 { hi } else { lo };
-    let span = ahead - start;
-    let progress_of = |omega: f64| {
-        if span == 0.0 {
-            1.0
-        } else {
-            ((omega - start) / span).clamp(0.0, 1.0)
-        }
-    };
-
     // First point.
     let y_guess: Vec<f64> = guess.iter().map(|v| v / scaling.unknowns).collect();
     let (y0x, it0) =
@@ -798,10 +787,80 @@ pub fn trace_within<P: HbProblem>(
     let mut y0 = y0x;
     y0.push(start / scaling.omega);
     let t0 = tr.tangent_at(&y0, dir_sign)?;
-    let mut current = Corrected {
+    let current = Corrected {
         y: y0,
         tangent: t0,
         iterations: it0,
+    };
+    run_branch(tr, current, dir_sign, observer)
+}
+
+/// Traces a branch that leaves the point `(origin, omega)` (unknowns unscaled, Ω in rad/s)
+/// along `direction` (scaled units, length `n + 1`): the first point is corrected on the
+/// hyperplane at one initial step along it, and the branch is then continued the usual way.
+/// This is how a branch is switched onto at a branch point, with `direction` the null vector
+/// that the other branch leaves along.
+pub fn trace_along<P: HbProblem>(
+    problem: &mut P,
+    settings: &ContinuationSettings,
+    origin: &[f64],
+    omega: f64,
+    direction: &[f64],
+    scaling: Scaling,
+    observer: &mut dyn ContinuationObserver,
+) -> Result<Branch, ContinuationError> {
+    let n = problem.unknowns();
+    let mut tr = Tracer {
+        problem,
+        settings,
+        scaling,
+        ws: NewtonWorkspace::new(n + 1),
+        stats: ContinuationStats::default(),
+        n,
+    };
+    let nd = norm2(direction);
+    let d: Vec<f64> = direction.iter().map(|v| v / nd).collect();
+    let mut y0: Vec<f64> = origin.iter().map(|v| v / scaling.unknowns).collect();
+    y0.push(omega / scaling.omega);
+    let mut step = settings.step;
+    let first = loop {
+        let guess: Vec<f64> = y0.iter().zip(&d).map(|(a, b)| a + step * b).collect();
+        match tr.correct(&y0, &d, step, &guess) {
+            Ok(c) => break c,
+            Err(source) => {
+                step *= 0.5;
+                if step < settings.min_step {
+                    return Err(ContinuationError::StartNotConverged { omega, source });
+                }
+            }
+        }
+    };
+    let dir_sign = if first.tangent[n] >= 0.0 { 1.0 } else { -1.0 };
+    run_branch(tr, first, dir_sign, observer)
+}
+
+/// The predictor–corrector loop from a first point `current` (with its oriented tangent)
+/// until the branch leaves the range, closes, or fails. `dir_sign` is the initial direction in
+/// Ω, which decides which boundary counts as the end.
+fn run_branch<P: HbProblem>(
+    mut tr: Tracer<'_, P>,
+    mut current: Corrected,
+    dir_sign: f64,
+    observer: &mut dyn ContinuationObserver,
+) -> Result<Branch, ContinuationError> {
+    let settings = tr.settings;
+    let scaling = tr.scaling;
+    let n = tr.n;
+    let start = current.y[n] * scaling.omega;
+    let (lo, hi) = ordered(settings.omega_start, settings.omega_end);
+    let ahead = if dir_sign > 0.0 { hi } else { lo };
+    let span = ahead - start;
+    let progress_of = |omega: f64| {
+        if span == 0.0 {
+            1.0
+        } else {
+            ((omega - start) / span).clamp(0.0, 1.0)
+        }
     };
     let mut points = Vec::new();
     let first_y = current.y.clone();
@@ -1064,4 +1123,78 @@ pub fn solutions_at<P: HbProblem>(
         }
     }
     out
+}
+
+/// The point of `branch` between its points `i` and `i + 1`, at fraction `frac` of the chord:
+/// Newton on the hyperplane normal to the chord through `y_i + frac (y_{i+1} − y_i)`. Used to
+/// locate events (branch points) between neighbouring points.
+pub fn point_between<P: HbProblem>(
+    problem: &mut P,
+    branch: &Branch,
+    i: usize,
+    frac: f64,
+    newton_settings: &NewtonSettings,
+) -> Option<BranchPoint> {
+    let (a, b) = (&branch.points[i], &branch.points[i + 1]);
+    let scaling = branch.scaling;
+    let n = problem.unknowns();
+    let mut settings = ContinuationSettings::new(1.0, 2.0);
+    settings.newton = *newton_settings;
+    let mut tr = Tracer {
+        problem,
+        settings: &settings,
+        scaling,
+        ws: NewtonWorkspace::new(n + 1),
+        stats: ContinuationStats::default(),
+        n,
+    };
+    let ya: Vec<f64> = a
+        .unknowns
+        .iter()
+        .map(|v| v / scaling.unknowns)
+        .chain([a.omega / scaling.omega])
+        .collect();
+    let yb: Vec<f64> = b
+        .unknowns
+        .iter()
+        .map(|v| v / scaling.unknowns)
+        .chain([b.omega / scaling.omega])
+        .collect();
+    let chord: Vec<f64> = yb.iter().zip(&ya).map(|(p, q)| p - q).collect();
+    let len = norm2(&chord);
+    if len == 0.0 {
+        return None;
+    }
+    let d: Vec<f64> = chord.iter().map(|v| v / len).collect();
+    let guess: Vec<f64> = ya.iter().zip(&chord).map(|(p, c)| p + frac * c).collect();
+    let c = tr.correct(&ya, &d, frac * len, &guess).ok()?;
+    tr.make_point(&c, frac * len, PointKind::Regular).ok()
+}
+
+/// The bordered (augmented) Jacobian `[∂R/∂y; tᵀ]` of a point in scaled units, whose
+/// determinant changes sign at a simple branch point but not at a fold.
+pub fn bordered_jacobian<P: HbProblem>(
+    problem: &mut P,
+    point: &BranchPoint,
+    scaling: Scaling,
+) -> Result<Mat<f64>, HbError> {
+    let n = problem.unknowns();
+    let mut r = vec![0.0; n];
+    let mut jx = Mat::zeros(n, n);
+    let mut jw = vec![0.0; n];
+    problem.residual_and_jacobian(&point.unknowns, point.omega, &mut r, &mut jx, &mut jw)?;
+    let rs = 1.0 / scaling.residual;
+    let mut m = Mat::<f64>::zeros(n + 1, n + 1);
+    for j in 0..n {
+        for i in 0..n {
+            m[(i, j)] = jx[(i, j)] * scaling.unknowns * rs;
+        }
+    }
+    for i in 0..n {
+        m[(i, n)] = jw[i] * scaling.omega * rs;
+    }
+    for j in 0..=n {
+        m[(n, j)] = point.tangent[j];
+    }
+    Ok(m)
 }

@@ -61,7 +61,7 @@ pub struct FrcRow {
 }
 
 /// Where a branch was started.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 #[serde(tag = "start", rename_all = "snake_case")]
 pub enum BranchOrigin {
     /// From `omega_start` towards `omega_end`.
@@ -70,6 +70,14 @@ pub enum BranchOrigin {
     HighEnd { omega: f64 },
     /// From the solution at a resonance of the linear structure, traced both ways.
     Resonance { omega: f64 },
+    /// Switched onto at a branch point of another branch, along the null vector; `block` names
+    /// the symmetry subspace it breaks into, when known.
+    BranchPoint {
+        omega: f64,
+        block: Option<String>,
+        parent: usize,
+        sign: i8,
+    },
 }
 
 impl BranchOrigin {
@@ -87,6 +95,11 @@ impl BranchOrigin {
                     "started at the linear resonance Ω = {omega:.6} rad/s and continued both ways"
                 )
             }
+            BranchOrigin::BranchPoint { omega, block, parent, sign } => format!(
+                "switched onto at the branch point Ω = {omega:.6} rad/s of branch {parent}{}, along {} the null vector",
+                block.as_ref().map(|b| format!(" (breaking into the {b} subspace)")).unwrap_or_default(),
+                if *sign > 0 { "+" } else { "−" }
+            ),
         }
     }
 }
@@ -206,7 +219,17 @@ pub fn run(
         residual_correction: job.hb.residual_correction && problem.receptance().is_modal(),
         natural_frequencies: modes.omega[..modes.retained].to_vec(),
     };
-    let traced = trace_branches(&mut problem, &job.continuation, options.search, observer)?;
+    let mut traced = trace_branches(&mut problem, &job.continuation, options.search, observer)?;
+    if options.search == BranchSearch::All {
+        let switched = switch_branches(
+            &mut problem,
+            &job.continuation,
+            &traced,
+            &job.symmetry,
+            observer,
+        )?;
+        traced.extend(switched);
+    }
     let floquet = options.stability.as_ref().map(|s| {
         let att = job.model.attachments();
         (
@@ -341,6 +364,57 @@ pub fn trace_branches<P: HbProblem>(
         }
     }
     Ok(out)
+}
+
+/// Locates the branch points of every branch in `found` and switches onto the branches that
+/// cross there, both ways along the null vector; returns the new branches (those whose first
+/// point does not already lie on a known branch).
+pub fn switch_branches<P: HbProblem>(
+    problem: &mut P,
+    settings: &ContinuationSettings,
+    found: &[(BranchOrigin, Branch)],
+    blocks: &[crate::model::SymmetryBlock],
+    observer: &mut dyn ContinuationObserver,
+) -> Result<Vec<(BranchOrigin, Branch)>, ContinuationError> {
+    let mut new: Vec<(BranchOrigin, Branch)> = Vec::new();
+    let harmonics = problem.harmonics();
+    for (parent, (_, branch)) in found.iter().enumerate() {
+        let bps =
+            crate::branching::branch_points(problem, branch, blocks, harmonics, &settings.newton)?;
+        for bp in bps {
+            for sign in [1i8, -1] {
+                let d: Vec<f64> = bp.direction.iter().map(|v| v * f64::from(sign)).collect();
+                let Ok(b) = continuation::trace_along(
+                    problem,
+                    settings,
+                    &bp.point.unknowns,
+                    bp.point.omega,
+                    &d,
+                    branch.scaling,
+                    observer,
+                ) else {
+                    continue;
+                };
+                let start = &b.points[0];
+                let known = found
+                    .iter()
+                    .chain(new.iter())
+                    .any(|(_, br)| on_branch(problem, br, start.omega, &start.unknowns));
+                if !known {
+                    new.push((
+                        BranchOrigin::BranchPoint {
+                            omega: bp.point.omega,
+                            block: bp.block.clone(),
+                            parent,
+                            sign,
+                        },
+                        b,
+                    ));
+                }
+            }
+        }
+    }
+    Ok(new)
 }
 
 fn reversed(s: &ContinuationSettings) -> ContinuationSettings {

@@ -232,6 +232,61 @@ pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
     Ok(out)
 }
 
+/// The determinant of a square matrix by LU with partial pivoting (own elimination, so that the
+/// sign is exact: faer does not expose its pivot parity).
+pub fn determinant(m: &Mat<f64>) -> f64 {
+    let n = m.nrows();
+    assert_eq!(n, m.ncols(), "determinant of a non-square matrix");
+    let mut a: Vec<f64> = (0..n * n).map(|idx| m[(idx / n, idx % n)]).collect();
+    let mut det = 1.0;
+    for k in 0..n {
+        let p = (k..n)
+            .max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))
+            .expect("non-empty range");
+        if a[p * n + k] == 0.0 {
+            return 0.0;
+        }
+        if p != k {
+            for j in 0..n {
+                a.swap(k * n + j, p * n + j);
+            }
+            det = -det;
+        }
+        let pivot = a[k * n + k];
+        det *= pivot;
+        for i in k + 1..n {
+            let f = a[i * n + k] / pivot;
+            if f != 0.0 {
+                for j in k + 1..n {
+                    a[i * n + j] -= f * a[k * n + j];
+                }
+            }
+        }
+    }
+    det
+}
+
+/// A unit vector spanning (approximately) the null space of a nearly singular square matrix,
+/// by inverse iteration from a fixed start.
+pub fn null_vector(m: &Mat<f64>) -> Vec<f64> {
+    let n = m.nrows();
+    let mut v = Mat::<f64>::from_fn(n, 1, |i, _| 1.0 + 0.1 * ((i * 7919) % 13) as f64);
+    for _ in 0..4 {
+        let mut w = v.clone();
+        if !crate::newton::lu_solve_in_place(m, &mut w) {
+            break;
+        }
+        let nw = (0..n).map(|i| w[(i, 0)] * w[(i, 0)]).sum::<f64>().sqrt();
+        if !(nw.is_finite() && nw > 0.0) {
+            break;
+        }
+        for i in 0..n {
+            v[(i, 0)] = w[(i, 0)] / nw;
+        }
+    }
+    (0..n).map(|i| v[(i, 0)]).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

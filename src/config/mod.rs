@@ -256,6 +256,10 @@ pub struct FrcJob {
     pub model: Model,
     pub hb: HbSettings,
     pub continuation: ContinuationSettings,
+    /// Invariant subspaces of the element coordinates under the model's symmetry (the first
+    /// holds the symmetric solutions), for locating symmetry-breaking branch points; empty
+    /// when the model has no known symmetry.
+    pub symmetry: Vec<crate::model::SymmetryBlock>,
     /// The configuration as read, overrides applied (for echoing into the results).
     pub echo: toml::Table,
     /// The file it came from.
@@ -749,6 +753,7 @@ pub fn system_job(
             residual_correction: f.modal.residual_correction,
         },
         continuation: f.continuation.clone(),
+        symmetry: Vec::new(),
         echo,
         source: file.to_string(),
     })

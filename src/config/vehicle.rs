@@ -168,6 +168,7 @@ pub fn vehicle_job(user: &toml::Table, file: &str) -> Result<VehicleJob, ConfigE
                 residual_correction: parsed.modal.residual_correction,
             },
             continuation,
+            symmetry: vehicle.symmetry_blocks(),
             echo: table,
             source: file.to_string(),
         },

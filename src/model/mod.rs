@@ -18,6 +18,16 @@ pub struct Output {
     pub weights: SparseVector,
 }
 
+/// An invariant subspace of the element coordinates under a symmetry of the model: the
+/// columns of `basis` (N_e × d, orthonormal) span it. On a branch of symmetric solutions the
+/// condensed Jacobian maps each block to itself, so a zero eigenvalue inside a non-symmetric
+/// block is a symmetry-breaking branch point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SymmetryBlock {
+    pub name: String,
+    pub basis: faer::Mat<f64>,
+}
+
 /// A linear structure carrying local nonlinear elements, under harmonic loads.
 #[derive(Debug, Clone)]
 pub struct Model {

@@ -115,11 +115,20 @@ fn ranges(fig: &Figure) -> Result<Ranges, PlotError> {
         });
     }
     // Headroom above the data for the legend: about 7 % of the height per entry.
-    let mut labels: Vec<&str> = fig.series.iter().map(|s| s.label.as_str()).filter(|l| !l.is_empty()).collect();
+    let mut labels: Vec<&str> = fig
+        .series
+        .iter()
+        .map(|s| s.label.as_str())
+        .filter(|l| !l.is_empty())
+        .collect();
     labels.sort_unstable();
     labels.dedup();
     let entries = labels.len()
-        + fig.markers.iter().filter(|m| !m.label.is_empty() && !m.points.is_empty()).count()
+        + fig
+            .markers
+            .iter()
+            .filter(|m| !m.label.is_empty() && !m.points.is_empty())
+            .count()
         + usize::from(fig.series.iter().any(|s| s.style == LineStyle::Dashed));
     let room = 1.05 + 0.075 * entries as f64;
     let x = fig.x_range.unwrap_or(xs);
