@@ -237,9 +237,16 @@ pub fn branch_points<P: HbProblem>(
             else {
                 continue;
             };
-            // The bordered matrix is singular at the branch point; its null vector is the
-            // direction orthogonal to the tangent.
-            let m = bordered_jacobian(problem, &bp, scaling)?;
+            // At the branch point the null space of ∂R/∂y has two dimensions: the old branch's
+            // tangent and the new branch's direction. The tangent computed there is
+            // unreliable, so border with the mean of the neighbours' tangents; the null vector
+            // is then the direction orthogonal to the old branch.
+            let mut bordered = bp.clone();
+            let (ta, tb) = (&branch.points[i].tangent, &branch.points[i + 1].tangent);
+            let mean: Vec<f64> = ta.iter().zip(tb).map(|(a, b)| 0.5 * (a + b)).collect();
+            let nm = mean.iter().map(|v| v * v).sum::<f64>().sqrt();
+            bordered.tangent = mean.into_iter().map(|v| v / nm).collect();
+            let m = bordered_jacobian(problem, &bordered, scaling)?;
             let direction = null_vector(&m);
             debug_assert_eq!(direction.len(), n + 1);
             out.push(LocatedBranchPoint {

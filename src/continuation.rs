@@ -1198,3 +1198,49 @@ pub fn bordered_jacobian<P: HbProblem>(
     }
     Ok(m)
 }
+
+/// Distance, in the branch's scaled units, from the solution `(x, omega)` to the polyline
+/// through the branch's points.
+pub fn distance_to_polyline(branch: &Branch, x: &[f64], omega: f64) -> f64 {
+    let s = branch.scaling;
+    let p: Vec<f64> = x
+        .iter()
+        .map(|v| v / s.unknowns)
+        .chain([omega / s.omega])
+        .collect();
+    let y = |q: &BranchPoint| -> Vec<f64> {
+        q.unknowns
+            .iter()
+            .map(|v| v / s.unknowns)
+            .chain([q.omega / s.omega])
+            .collect()
+    };
+    let mut best = f64::INFINITY;
+    let pts: Vec<Vec<f64>> = branch.points.iter().map(y).collect();
+    if pts.len() == 1 {
+        return norm2(
+            &p.iter()
+                .zip(&pts[0])
+                .map(|(a, b)| a - b)
+                .collect::<Vec<_>>(),
+        );
+    }
+    for w in pts.windows(2) {
+        let ab: Vec<f64> = w[1].iter().zip(&w[0]).map(|(a, b)| a - b).collect();
+        let ap: Vec<f64> = p.iter().zip(&w[0]).map(|(a, b)| a - b).collect();
+        let len2 = dot(&ab, &ab);
+        let t = if len2 > 0.0 {
+            (dot(&ap, &ab) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let d: f64 = ap
+            .iter()
+            .zip(&ab)
+            .map(|(a, b)| (a - t * b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        best = best.min(d);
+    }
+    best
+}

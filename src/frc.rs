@@ -272,24 +272,15 @@ pub fn run(
 }
 
 /// True when the solution `x` at `omega` lies on `branch` (to 1e-6 of the scale).
-fn on_branch<P: HbProblem>(problem: &mut P, branch: &Branch, omega: f64, x: &[f64]) -> bool {
-    let tol = 1e-6 * branch.scaling.unknowns;
-    let close = |y: &[f64]| y.iter().zip(x).all(|(a, b)| (a - b).abs() <= tol);
-    if branch
-        .points
-        .iter()
-        .any(|p| p.omega == omega && close(&p.unknowns))
-    {
-        return true;
-    }
-    continuation::solutions_at(
-        problem,
-        branch,
-        omega,
-        &continuation::ContinuationSettings::new(1.0, 2.0).newton,
-    )
-    .iter()
-    .any(|y| close(y))
+/// Distance (in the branch's scaled units) within which a solution counts as lying on a
+/// branch: well above the chord error of the polyline (a step of at most 0.02 turning by at
+/// most 0.15 rad deviates from the curve by 4e-4), well below the first step (0.01) that a
+/// branch switched onto at a branch point takes away from the old branch.
+const ON_BRANCH: f64 = 1.5e-3;
+
+/// True when the solution `(x, omega)` lies on the polyline of `branch`.
+fn on_branch<P: HbProblem>(_problem: &mut P, branch: &Branch, omega: f64, x: &[f64]) -> bool {
+    continuation::distance_to_polyline(branch, x, omega) <= ON_BRANCH
 }
 
 /// Traces the branches of a problem over the settings' range (see the module docs).

@@ -737,3 +737,99 @@ pub fn build_full_order(
         aft,
     ))
 }
+
+/// Fourier coefficients of every DOF (`[dof][coefficient]`) at a condensed solution `x`:
+/// `X_k = H(kΩ)(P_k − B F_k)`, with the same receptance as the condensed problem — the retained
+/// modes dynamically and, with residual correction, the truncated elastic modes statically; or
+/// the direct solution of the dynamic stiffness when the problem's receptance is direct.
+pub fn full_response(
+    problem: &mut CondensedHb,
+    model: &crate::model::Model,
+    modes: &ModalBasis,
+    residual_correction: bool,
+    x: &[f64],
+    omega: f64,
+) -> Result<Vec<Vec<f64>>, HbError> {
+    use faer::linalg::solvers::Solve;
+    let h = problem.h;
+    let nc = coefficient_count(h);
+    let n = model.system.dofs();
+    let forces = problem.forces(x, omega)?;
+    let loads = model.attachments().loads;
+    let direct = !problem.receptance.is_modal();
+    let damping = if direct {
+        Some(modes.damping_matrix(&model.system))
+    } else {
+        None
+    };
+    let mut out = vec![vec![0.0; nc]; n];
+    for k in 0..=h {
+        // r = P_k − B F_k (complex amplitude).
+        let mut r = vec![Complex64::new(0.0, 0.0); n];
+        for l in loads.iter().filter(|l| l.harmonic == k) {
+            for &(i, v) in &l.vector {
+                r[i] += v;
+            }
+        }
+        for (l, e) in model.elements.iter().enumerate() {
+            let f = if k == 0 {
+                Complex64::new(forces[l * nc], 0.0)
+            } else {
+                Complex64::new(forces[l * nc + 2 * k - 1], -forces[l * nc + 2 * k])
+            };
+            for &(i, w) in e.weights.entries() {
+                r[i] -= f * w;
+            }
+        }
+        let xk: Vec<Complex64> = match &damping {
+            Some(c) if k > 0 => {
+                let w = k as f64 * omega;
+                let (m, kk) = (model.system.mass(), model.system.stiffness());
+                let d = Mat::<Complex64>::from_fn(n, n, |i, j| {
+                    Complex64::new(kk[(i, j)] - w * w * m[(i, j)], w * c[(i, j)])
+                });
+                let mut rhs = Mat::<Complex64>::from_fn(n, 1, |i, _| r[i]);
+                d.partial_piv_lu().solve_in_place(rhs.as_mut());
+                (0..n).map(|i| rhs[(i, 0)]).collect()
+            }
+            _ => {
+                let w = k as f64 * omega;
+                let mut xk = vec![Complex64::new(0.0, 0.0); n];
+                for j in 0..n {
+                    let rigid = modes.omega[j] == 0.0;
+                    let factor = if j < modes.retained {
+                        if k == 0 && rigid {
+                            continue;
+                        }
+                        Complex64::new(
+                            modes.omega[j] * modes.omega[j] - w * w,
+                            w * modes.modal_damping[j],
+                        )
+                        .inv()
+                    } else if residual_correction && !rigid {
+                        Complex64::new(1.0 / (modes.omega[j] * modes.omega[j]), 0.0)
+                    } else {
+                        continue;
+                    };
+                    let cj: Complex64 = (0..n)
+                        .map(|i| r[i] * modes.shapes[(i, j)])
+                        .sum::<Complex64>()
+                        * factor;
+                    for i in 0..n {
+                        xk[i] += cj * modes.shapes[(i, j)];
+                    }
+                }
+                xk
+            }
+        };
+        for i in 0..n {
+            if k == 0 {
+                out[i][0] = xk[i].re;
+            } else {
+                out[i][2 * k - 1] = xk[i].re;
+                out[i][2 * k] = -xk[i].im;
+            }
+        }
+    }
+    Ok(out)
+}

@@ -71,3 +71,5 @@ pub mod receptance;
 pub mod response;
 pub mod stability;
 pub mod system;
+pub mod timedomain;
+pub mod verify;

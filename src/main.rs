@@ -81,6 +81,34 @@ enum Command {
         #[arg(long)]
         stability: bool,
     },
+    /// Check harmonic-balance solutions against direct time integration of the full model:
+    /// at one frequency (--at) every solution there, or a stepped-frequency sweep (--sweep).
+    Verify {
+        #[command(flatten)]
+        common: Common,
+        /// Frequency to check: ω/ω_c3 for a vehicle (rad/s with --rad-s), rad/s otherwise.
+        #[arg(long, value_name = "OMEGA")]
+        at: Option<f64>,
+        /// Read --at in rad/s for a vehicle too.
+        #[arg(long)]
+        rad_s: bool,
+        /// Start the integration from rest instead of the harmonic-balance orbit.
+        #[arg(long)]
+        from_rest: bool,
+        /// A stepped-frequency time simulation over the configured range, `up` or `down`,
+        /// carrying the state from step to step, overlaid on the harmonic-balance curve.
+        #[arg(long, value_name = "up|down")]
+        sweep: Option<String>,
+        /// Frequencies of the sweep.
+        #[arg(long, default_value_t = 41)]
+        points: usize,
+        /// Time steps per period.
+        #[arg(long)]
+        steps: Option<usize>,
+        /// Most periods per frequency.
+        #[arg(long)]
+        periods: Option<usize>,
+    },
     /// Regenerate the paper's Figs 3–10 on the `paper` preset (figNN.csv, figNN.svg,
     /// figNN.png) and summary.json with the numbers the paper states.
     Paper {
@@ -492,6 +520,256 @@ fn run_paper(out: &Path, set: &[String], quiet: bool, stability: bool) -> Result
     })
 }
 
+struct VerifyArgs {
+    at: Option<f64>,
+    rad_s: bool,
+    from_rest: bool,
+    sweep: Option<String>,
+    points: usize,
+    steps: Option<usize>,
+    periods: Option<usize>,
+}
+
+fn run_verify(c: &Common, a: &VerifyArgs) -> Result<Finish> {
+    use railvib::timedomain::TimeSettings;
+    let loaded = config::load(c.config.as_deref(), &c.set)?;
+    let job = loaded.job();
+    let mut ts = TimeSettings::default();
+    if let Some(s) = a.steps {
+        if s < 16 {
+            bail!("--steps must be at least 16, got {s}");
+        }
+        ts.steps_per_period = s;
+    }
+    if let Some(p) = a.periods {
+        if p < 2 {
+            bail!("--periods must be at least 2, got {p}");
+        }
+        ts.max_periods = p;
+    }
+    let scale = loaded
+        .vehicle()
+        .map(|v| v.derived.omega_c3)
+        .filter(|_| !a.rad_s)
+        .unwrap_or(1.0);
+    let (mut problem, modes) = railvib::hb::build_condensed(&job.model, &job.hb)?;
+    let mut progress = Progress::new(c.quiet);
+    let mut traced = railvib::frc::trace_branches(
+        &mut problem,
+        &job.continuation,
+        BranchSearch::All,
+        &mut progress,
+    )?;
+    let switched = railvib::frc::switch_branches(
+        &mut problem,
+        &job.continuation,
+        &traced,
+        &job.symmetry,
+        &mut progress,
+    )?;
+    traced.extend(switched);
+    progress.bar.finish_and_clear();
+    let branches: Vec<railvib::continuation::Branch> = traced.into_iter().map(|(_, b)| b).collect();
+    let names: Vec<String> = job.model.outputs.iter().map(|o| o.name.clone()).collect();
+    let mut files = FileSet::new();
+    match (&a.at, &a.sweep) {
+        (Some(at), None) => {
+            let omega = at * scale;
+            let (lo, hi) = (
+                job.continuation.omega_start.min(job.continuation.omega_end),
+                job.continuation.omega_start.max(job.continuation.omega_end),
+            );
+            if !(omega >= lo && omega <= hi) {
+                bail!("--at {at} (Ω = {omega} rad/s) lies outside the continuation range [{lo}, {hi}] rad/s");
+            }
+            let res = railvib::verify::verify_at(
+                &job.model,
+                &job.hb,
+                &mut problem,
+                &modes,
+                &branches,
+                omega,
+                &ts,
+                a.from_rest,
+                false,
+            )?;
+            if res.is_empty() {
+                bail!("no harmonic-balance solution found at Ω = {omega} rad/s");
+            }
+            let mut w = csv::Writer::from_writer(Vec::new());
+            w.write_record([
+                "omega",
+                "solution",
+                "branch",
+                "stable",
+                "output",
+                "harmonic",
+                "hb_amplitude",
+                "td_amplitude",
+                "hb_phase",
+                "td_phase",
+                "difference",
+            ])?;
+            for (si, v) in res.iter().enumerate() {
+                println!(
+                    "solution {si} (branch {}, {}): {} periods, change per period {:.1e}{}, {:.2} s",
+                    v.branch,
+                    match v.stable { Some(true) => "stable", Some(false) => "unstable", None => "stability unknown" },
+                    v.periods,
+                    v.change,
+                    if v.converged { "" } else { " (not converged)" },
+                    v.time_s
+                );
+                println!(
+                    "  {:<12} {:>3} {:>14} {:>14} {:>9} {:>9} {:>10}",
+                    "output",
+                    "k",
+                    "HB amplitude",
+                    "TD amplitude",
+                    "HB phase",
+                    "TD phase",
+                    "difference"
+                );
+                for h in &v.comparisons {
+                    if h.harmonic > 0
+                        && h.hb_amplitude
+                            < 1e-6
+                                * v.comparisons
+                                    .iter()
+                                    .filter(|x| x.output == h.output)
+                                    .map(|x| x.hb_amplitude)
+                                    .fold(0.0, f64::max)
+                    {
+                        continue;
+                    }
+                    println!(
+                        "  {:<12} {:>3} {:>14.6e} {:>14.6e} {:>9.4} {:>9.4} {:>10.2e}",
+                        h.output,
+                        h.harmonic,
+                        h.hb_amplitude,
+                        h.td_amplitude,
+                        h.hb_phase,
+                        h.td_phase,
+                        h.difference
+                    );
+                    w.write_record([
+                        frc_out::num(v.omega),
+                        si.to_string(),
+                        v.branch.to_string(),
+                        v.stable
+                            .map(|s| u8::from(s).to_string())
+                            .unwrap_or_default(),
+                        h.output.clone(),
+                        h.harmonic.to_string(),
+                        frc_out::num(h.hb_amplitude),
+                        frc_out::num(h.td_amplitude),
+                        frc_out::num(h.hb_phase),
+                        frc_out::num(h.td_phase),
+                        frc_out::num(h.difference),
+                    ])?;
+                }
+                println!(
+                    "  first-harmonic amplitude: worst relative difference {:.3e}",
+                    v.first_harmonic_error
+                );
+            }
+            files.add("verify.csv", w.into_inner()?);
+            let json = serde_json::json!({"config": job.echo, "omega": omega, "time_settings": ts, "from_rest": a.from_rest, "solutions": res});
+            files.add("verify.json", serde_json::to_vec_pretty(&json)?);
+        }
+        (None, Some(dir)) => {
+            let up = match dir.as_str() {
+                "up" => true,
+                "down" => false,
+                other => bail!("--sweep must be `up` or `down`, got `{other}`"),
+            };
+            if a.points < 2 {
+                bail!("--points must be at least 2, got {}", a.points);
+            }
+            let (lo, hi) = (
+                job.continuation.omega_start.min(job.continuation.omega_end),
+                job.continuation.omega_start.max(job.continuation.omega_end),
+            );
+            let mut omegas: Vec<f64> = (0..a.points)
+                .map(|i| lo + (hi - lo) * i as f64 / (a.points - 1) as f64)
+                .collect();
+            if !up {
+                omegas.reverse();
+            }
+            let bar = if c.quiet {
+                ProgressBar::hidden()
+            } else {
+                ProgressBar::new(a.points as u64)
+            };
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{spinner} [{bar:40}] {pos}/{len} frequencies ({elapsed})",
+                )
+                .expect("a valid template"),
+            );
+            let t0 = std::time::Instant::now();
+            let steps = railvib::verify::stepped_sweep(
+                &job.model,
+                &modes,
+                &omegas,
+                job.hb.harmonics,
+                &ts,
+                &mut |d, _| bar.set_position(d as u64),
+            );
+            bar.finish_and_clear();
+            let wall = t0.elapsed().as_secs_f64();
+            let hb = railvib::frc::run(
+                job,
+                &options(false, true),
+                &mut railvib::continuation::Silent,
+            )?;
+            let mut w = csv::Writer::from_writer(Vec::new());
+            let mut header = vec!["omega".to_string(), "periods".into(), "converged".into()];
+            header.extend(names.iter().map(|n| format!("{n}_a1")));
+            w.write_record(&header)?;
+            for s in &steps {
+                let mut rec = vec![
+                    frc_out::num(s.omega),
+                    s.periods.to_string(),
+                    u8::from(s.converged).to_string(),
+                ];
+                rec.extend(s.amplitudes.iter().map(|&x| frc_out::num(x)));
+                w.write_record(&rec)?;
+            }
+            files.add("verify_sweep.csv", w.into_inner()?);
+            let json = serde_json::json!({"config": job.echo, "direction": dir, "time_settings": ts, "wall_time_s": wall, "steps": steps});
+            files.add("verify_sweep.json", serde_json::to_vec_pretty(&json)?);
+            let (xs, ys, title) = match loaded.vehicle() {
+                Some(v) => (v.derived.omega_c3, v.derived.x0, "γ_c"),
+                None => (1.0, 1.0, names[0].as_str()),
+            };
+            let mut fig = match loaded.vehicle() {
+                Some(v) => veh_out::figures(&hb, v, &title_of(&c.config, &loaded)).remove(0),
+                None => frc_out::frc_figure(&hb, &title_of(&c.config, &loaded)),
+            };
+            if loaded.vehicle().is_none() {
+                fig.series.retain(|s| s.label.starts_with(&names[0]));
+            }
+            fig.markers.push(railvib::output::plot::Markers {
+                label: format!("time integration, sweep {dir} ({title})"),
+                points: steps
+                    .iter()
+                    .map(|s| (s.omega / xs, s.amplitudes[0] / ys))
+                    .collect(),
+                cross: true,
+            });
+            frc_out::add_plots(&mut files, "verify_sweep", &[fig])?;
+            eprintln!(
+                "{} frequencies in {wall:.2} s of time integration",
+                steps.len()
+            );
+        }
+        _ => bail!("give exactly one of --at OMEGA or --sweep up|down"),
+    }
+    commit(files, &c.out)?;
+    Ok(Finish::Complete)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let res = match &cli.command {
@@ -507,6 +785,27 @@ fn main() -> ExitCode {
             jobs,
             stability,
         } => run_sweep(common, param, *jobs, *stability),
+        Command::Verify {
+            common,
+            at,
+            rad_s,
+            from_rest,
+            sweep,
+            points,
+            steps,
+            periods,
+        } => run_verify(
+            common,
+            &VerifyArgs {
+                at: *at,
+                rad_s: *rad_s,
+                from_rest: *from_rest,
+                sweep: sweep.clone(),
+                points: *points,
+                steps: *steps,
+                periods: *periods,
+            },
+        ),
         Command::Paper {
             out,
             set,

@@ -308,6 +308,7 @@ pub fn frc_figure(result: &FrcResult, title: &str) -> Figure {
                 "fold".into()
             },
             points: fold_pts,
+            cross: false,
         }],
         x_range: None,
         y_range: None,

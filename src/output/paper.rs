@@ -51,6 +51,7 @@ pub fn figure(f: &PaperFigure) -> Figure {
                 "fold".into()
             },
             points: folds,
+            cross: false,
         }],
         x_range: Some(f.spec.range),
         y_range: None,

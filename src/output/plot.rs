@@ -41,6 +41,9 @@ pub struct Series {
 pub struct Markers {
     pub label: String,
     pub points: Vec<(f64, f64)>,
+    /// Red circles (false, for folds) or green crosses (true, for samples such as a
+    /// time-domain sweep).
+    pub cross: bool,
 }
 
 /// A two-dimensional line plot.
@@ -286,17 +289,36 @@ where
         if pts.is_empty() {
             continue;
         }
-        let red = RGBColor(200, 0, 0);
-        let ann = chart
-            .draw_series(
-                pts.into_iter()
-                    .map(|p| Circle::new(p, 6, ShapeStyle::from(&red).stroke_width(2))),
-            )
-            .map_err(draw_err)?;
+        let (color, cross) = if m.cross {
+            (RGBColor(0, 130, 60), true)
+        } else {
+            (RGBColor(200, 0, 0), false)
+        };
+        let style = ShapeStyle::from(&color).stroke_width(2);
+        let ann = if cross {
+            chart
+                .draw_series(
+                    pts.into_iter()
+                        .map(|p| EmptyElement::at(p) + Cross::new((0, 0), 5, style)),
+                )
+                .map_err(draw_err)?
+        } else {
+            chart
+                .draw_series(
+                    pts.into_iter()
+                        .map(|p| EmptyElement::at(p) + Circle::new((0, 0), 6, style)),
+                )
+                .map_err(draw_err)?
+        };
         if !m.label.is_empty() {
-            ann.label(m.label.clone()).legend(move |(x, y)| {
-                Circle::new((x + 12, y), 6, ShapeStyle::from(&red).stroke_width(2))
-            });
+            ann.label(m.label.clone())
+                .legend(move |(x, y)| -> DynElement<'static, _, _> {
+                    if cross {
+                        Cross::new((x + 12, y), 5, style).into_dyn()
+                    } else {
+                        Circle::new((x + 12, y), 6, style).into_dyn()
+                    }
+                });
             labelled.push(m.label.clone());
         }
     }

@@ -81,6 +81,7 @@ pub fn files(
                     "fold".into()
                 },
                 points: folds,
+                cross: false,
             }],
             x_range: None,
             y_range: None,

@@ -93,6 +93,7 @@ pub fn figures(result: &FrcResult, vehicle: &Vehicle, title: &str) -> Vec<Figure
                     "fold".into()
                 },
                 points: folds,
+                cross: false,
             }],
             x_range: None,
             y_range: None,

@@ -1,0 +1,269 @@
+//! `verify`: the harmonic-balance solution against direct time integration of the full model.
+//!
+//! At a frequency Ω every solution of the traced branches is taken in turn. Its orbit is first
+//! refined with every mode retained (so that the time integration starts on the full model's
+//! own periodic orbit, not merely near it — with ξ0 = 0.001 a start that is off by the modal
+//! truncation would need thousands of periods to settle), then integrated with HHT-α until the
+//! outputs repeat from one period to the next. The last period's harmonics are compared with
+//! the harmonic-balance solution as traced.
+
+use crate::continuation::{solutions_at, solve_at, Branch};
+use crate::hb::{build_condensed, full_response, CondensedHb, HbError, HbProblem, HbSettings};
+use crate::modal::{ModalBasis, ModeSelection};
+use crate::model::Model;
+use crate::newton::NewtonSettings;
+use crate::response::PeriodicResponse;
+use crate::stability::{FloquetProblem, StabilitySettings};
+use crate::timedomain::{state_from_coefficients, steady_state, State, SteadyState, TimeSettings};
+use serde::Serialize;
+
+/// One harmonic of one output, harmonic balance against time domain.
+#[derive(Debug, Clone, Serialize)]
+pub struct HarmonicComparison {
+    pub output: String,
+    pub harmonic: usize,
+    pub hb_amplitude: f64,
+    pub td_amplitude: f64,
+    /// Phase of `a cos(kΩt + φ)` (rad).
+    pub hb_phase: f64,
+    pub td_phase: f64,
+    /// `|X_td − X_hb| / |X_hb,1|`: the complex difference relative to the output's
+    /// first-harmonic amplitude.
+    pub difference: f64,
+}
+
+/// The check of one harmonic-balance solution.
+#[derive(Debug, Clone, Serialize)]
+pub struct Verification {
+    pub omega: f64,
+    /// The branch the solution lies on.
+    pub branch: usize,
+    /// Floquet label of the harmonic-balance solution.
+    pub stable: Option<bool>,
+    pub max_multiplier: Option<f64>,
+    pub periods: usize,
+    pub converged: bool,
+    /// The last change per period (fraction of the peak).
+    pub change: f64,
+    /// Relative difference of the first-harmonic amplitude, worst over the outputs.
+    pub first_harmonic_error: f64,
+    pub comparisons: Vec<HarmonicComparison>,
+    /// Seconds of time integration.
+    pub time_s: f64,
+}
+
+/// Compares harmonic-balance outputs with time-domain ones.
+pub fn compare(
+    names: &[String],
+    hb: &[PeriodicResponse],
+    td: &[PeriodicResponse],
+) -> (Vec<HarmonicComparison>, f64) {
+    let mut out = Vec::new();
+    let mut worst: f64 = 0.0;
+    for ((name, a), b) in names.iter().zip(hb).zip(td) {
+        let a1 = a.amplitude(1).max(f64::MIN_POSITIVE);
+        for k in 0..=a.harmonics() {
+            let (ca, cb) = if k == 0 {
+                ((a.coefficients[0], 0.0), (b.coefficients[0], 0.0))
+            } else {
+                (
+                    (a.coefficients[2 * k - 1], a.coefficients[2 * k]),
+                    (b.coefficients[2 * k - 1], b.coefficients[2 * k]),
+                )
+            };
+            let diff = (ca.0 - cb.0).hypot(ca.1 - cb.1) / a1;
+            out.push(HarmonicComparison {
+                output: name.clone(),
+                harmonic: k,
+                hb_amplitude: a.amplitude(k),
+                td_amplitude: b.amplitude(k),
+                hb_phase: a.phase(k),
+                td_phase: b.phase(k),
+                difference: diff,
+            });
+        }
+        worst = worst.max((b.amplitude(1) - a.amplitude(1)).abs() / a1);
+    }
+    (out, worst)
+}
+
+/// The full model's viscous damping matrix (the same damping as the harmonic balance).
+pub fn damping_of(model: &Model, modes: &ModalBasis) -> faer::Mat<f64> {
+    modes.damping_matrix(&model.system)
+}
+
+/// Steady state of the full model at `omega` from `start`: in modal coordinates (every mode)
+/// when the damping is proportional, in physical coordinates otherwise.
+pub fn full_model_steady_state(
+    model: &Model,
+    modes: &ModalBasis,
+    omega: f64,
+    start: &State,
+    harmonics: usize,
+    settings: &TimeSettings,
+) -> SteadyState {
+    if modes.is_proportional() {
+        crate::timedomain::steady_state_modal(model, modes, omega, start, harmonics, settings)
+    } else {
+        steady_state(
+            model,
+            &damping_of(model, modes),
+            omega,
+            start,
+            harmonics,
+            settings,
+        )
+    }
+}
+
+/// The full-model orbit to start the time integration from: the solution `x` (of `problem`),
+/// refined with every mode retained when possible.
+pub fn start_state(
+    model: &Model,
+    hb: &HbSettings,
+    problem: &mut CondensedHb,
+    modes: &ModalBasis,
+    x: &[f64],
+    omega: f64,
+    scaling: crate::continuation::Scaling,
+) -> Result<State, HbError> {
+    let mut all = hb.clone();
+    all.modes = ModeSelection::All;
+    let refined = build_condensed(model, &all).ok().and_then(|(mut pa, ma)| {
+        let tight = NewtonSettings {
+            max_iterations: 20,
+            tolerance: 1e-11,
+        };
+        let (xa, _) = solve_at(&mut pa, omega, x, scaling, &tight).ok()?;
+        let full = full_response(&mut pa, model, &ma, false, &xa, omega).ok()?;
+        Some(state_from_coefficients(&full, omega))
+    });
+    match refined {
+        Some(s) => Ok(s),
+        None => {
+            let full = full_response(problem, model, modes, hb.residual_correction, x, omega)?;
+            Ok(state_from_coefficients(&full, omega))
+        }
+    }
+}
+
+/// Verifies every solution of `branches` at `omega` (only the stable ones with
+/// `stable_only`).
+#[allow(clippy::too_many_arguments)]
+pub fn verify_at(
+    model: &Model,
+    hb: &HbSettings,
+    problem: &mut CondensedHb,
+    modes: &ModalBasis,
+    branches: &[Branch],
+    omega: f64,
+    settings: &TimeSettings,
+    from_rest: bool,
+    stable_only: bool,
+) -> Result<Vec<Verification>, HbError> {
+    let names: Vec<String> = model.outputs.iter().map(|o| o.name.clone()).collect();
+    let fp = FloquetProblem::new(
+        modes,
+        &model.attachments(),
+        &model.elements,
+        hb.harmonics,
+        hb.residual_correction && problem.receptance().is_modal(),
+    );
+    let newton = NewtonSettings {
+        max_iterations: 20,
+        tolerance: 1e-11,
+    };
+    let mut out = Vec::new();
+    let mut seen: Vec<Vec<f64>> = Vec::new();
+    for (bi, b) in branches.iter().enumerate() {
+        for x in solutions_at(problem, b, omega, &newton) {
+            let dup = seen.iter().any(|y| {
+                y.iter()
+                    .zip(&x)
+                    .all(|(p, q)| (p - q).abs() <= 1e-7 * b.scaling.unknowns)
+            });
+            if dup {
+                continue;
+            }
+            seen.push(x.clone());
+            let hbo: Vec<PeriodicResponse> = problem
+                .outputs(&x, omega)?
+                .into_iter()
+                .map(|c| PeriodicResponse {
+                    coefficients: c,
+                    omega,
+                })
+                .collect();
+            let fl = fp.floquet(&x, omega, &StabilitySettings::default());
+            if stable_only && !fl.is_stable() {
+                continue;
+            }
+            let start = if from_rest {
+                State {
+                    x: vec![0.0; model.system.dofs()],
+                    v: vec![0.0; model.system.dofs()],
+                }
+            } else {
+                start_state(model, hb, problem, modes, &x, omega, b.scaling)?
+            };
+            let t0 = std::time::Instant::now();
+            let ss: SteadyState =
+                full_model_steady_state(model, modes, omega, &start, hb.harmonics, settings);
+            let time_s = t0.elapsed().as_secs_f64();
+            let (comparisons, first_harmonic_error) = compare(&names, &hbo, &ss.outputs);
+            out.push(Verification {
+                omega,
+                branch: bi,
+                stable: Some(fl.is_stable()),
+                max_multiplier: Some(fl.max_abs),
+                periods: ss.periods,
+                converged: ss.converged,
+                change: ss.change,
+                first_harmonic_error,
+                comparisons,
+                time_s,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// One step of a stepped-frequency sweep in the time domain.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepStep {
+    pub omega: f64,
+    pub periods: usize,
+    pub converged: bool,
+    /// First-harmonic amplitude of each output.
+    pub amplitudes: Vec<f64>,
+}
+
+/// A stepped-frequency time simulation over `omegas` (in order), carrying the state from
+/// each frequency to the next and starting from rest; `progress` is called after each step.
+pub fn stepped_sweep(
+    model: &Model,
+    modes: &ModalBasis,
+    omegas: &[f64],
+    harmonics: usize,
+    settings: &TimeSettings,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Vec<SweepStep> {
+    let n = model.system.dofs();
+    let mut state = State {
+        x: vec![0.0; n],
+        v: vec![0.0; n],
+    };
+    let mut out = Vec::new();
+    for (i, &w) in omegas.iter().enumerate() {
+        let ss = full_model_steady_state(model, modes, w, &state, harmonics, settings);
+        out.push(SweepStep {
+            omega: w,
+            periods: ss.periods,
+            converged: ss.converged,
+            amplitudes: ss.outputs.iter().map(|o| o.amplitude(1)).collect(),
+        });
+        state = ss.state;
+        progress(i + 1, omegas.len());
+    }
+    out
+}

@@ -1,0 +1,274 @@
+//! Floquet stability, bifurcations, branch switching and time-domain verification.
+
+mod common;
+
+use common::{all_outputs, duffing, element, force};
+use faer::Mat;
+use num_complex::Complex64;
+use railvib::config::FrcJob;
+use railvib::continuation::{trace, ContinuationSettings, Outcome, PointKind, Silent, StopReason};
+use railvib::frc::{self, BranchSearch, FrcOptions};
+use railvib::hb::{build_condensed, HbSettings};
+use railvib::modal::ModeSelection;
+use railvib::model::vehicle::{Vehicle, VehicleParams};
+use railvib::model::Model;
+use railvib::nonlinear::NonlinearKind;
+use railvib::stability::{FloquetProblem, StabilitySettings};
+use railvib::system::{Damping, LinearSystem, ModalDamping};
+use railvib::timedomain::TimeSettings;
+use railvib::verify::verify_at;
+
+fn job(model: Model, hb: HbSettings, lo: f64, hi: f64) -> FrcJob {
+    FrcJob {
+        model,
+        hb,
+        continuation: ContinuationSettings::new(lo, hi),
+        symmetry: Vec::new(),
+        echo: toml::Table::new(),
+        source: "test".into(),
+    }
+}
+
+/// Duffing (NLvib's example): the middle branch between the folds is unstable, the outer ones
+/// stable, and the multipliers cross +1 at the continuation's folds (NLvib README: Ω ≈ 1.2696
+/// and 1.1157) to 1e-3 in Ω.
+#[test]
+fn duffing_middle_branch_is_unstable() {
+    let r = frc::run(
+        &job(duffing(0.1), HbSettings::new(7), 0.5, 1.6),
+        &FrcOptions::default(),
+        &mut Silent,
+    )
+    .unwrap();
+    assert_eq!(r.branches.len(), 1);
+    let b = &r.branches[0];
+    let folds: Vec<usize> = b
+        .rows
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.kind == PointKind::Fold)
+        .map(|(i, _)| i)
+        .collect();
+    assert_eq!(folds.len(), 2);
+    for (i, row) in b.rows.iter().enumerate() {
+        let f = row.floquet.as_ref().unwrap();
+        if row.kind == PointKind::Fold {
+            continue;
+        }
+        let middle = i > folds[0] && i < folds[1];
+        assert_eq!(
+            f.is_stable(),
+            !middle,
+            "Ω = {} (row {i}): max |μ| = {}",
+            row.omega,
+            f.max_abs
+        );
+    }
+    let flagged: Vec<f64> = b
+        .bifurcations
+        .iter()
+        .filter(|x| x.label == "fold")
+        .map(|x| x.omega)
+        .collect();
+    assert_eq!(flagged.len(), 2, "{:?}", b.bifurcations);
+    assert!(
+        (flagged[0] - b.rows[folds[0]].omega).abs() < 1e-3 && (flagged[0] - 1.2696).abs() < 1e-3
+    );
+    assert!(
+        (flagged[1] - b.rows[folds[1]].omega).abs() < 1e-3 && (flagged[1] - 1.1157).abs() < 1e-3
+    );
+    assert!(
+        b.bifurcations.iter().all(|x| x.label == "fold"),
+        "only folds expected: {:?}",
+        b.bifurcations
+    );
+}
+
+/// A linear system: every point is stable and the multipliers are exp(λ_j T) with
+/// λ_j = −ξ_jω_j ± iω_j√(1 − ξ_j²), the modal eigenvalues.
+#[test]
+fn linear_multipliers_are_the_modal_exponentials() {
+    let (m, k) = common::chain_matrices(3);
+    let sys = LinearSystem::new(m, k, Damping::Modal(ModalDamping::Uniform(0.02))).unwrap();
+    let model = Model {
+        system: sys,
+        elements: vec![element(
+            3,
+            2,
+            Some(1),
+            NonlinearKind::Cubic { coefficient: 0.0 },
+            "zero",
+        )],
+        loads: vec![force(3, 2, 1.0, 1)],
+        outputs: all_outputs(3),
+    };
+    let (_, modes) = build_condensed(&model, &HbSettings::new(3)).unwrap();
+    let fp = FloquetProblem::new(&modes, &model.attachments(), &model.elements, 3, true);
+    let omega = 7.3;
+    let t = 2.0 * std::f64::consts::PI / omega;
+    let f = fp.floquet(&[0.0; 7], omega, &StabilitySettings::default());
+    assert!(f.is_stable());
+    let mut expect: Vec<Complex64> = Vec::new();
+    for j in 0..3 {
+        let (w, xi) = (modes.omega[j], 0.02);
+        let wd = w * (1.0f64 - xi * xi).sqrt();
+        expect.push(Complex64::new(-xi * w, wd).scale(t).exp());
+        expect.push(Complex64::new(-xi * w, -wd).scale(t).exp());
+    }
+    for e in &expect {
+        let nearest = f
+            .multipliers
+            .iter()
+            .map(|m| (m - e).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(nearest < 1e-10, "{e} not among {:?}", f.multipliers);
+    }
+}
+
+/// Time integration of a stable Duffing point reproduces the HB amplitude to 0.5 %; started
+/// on the unstable middle branch, it leaves it.
+#[test]
+fn time_integration_of_duffing() {
+    let model = duffing(0.1);
+    let hb = HbSettings::new(7);
+    let (mut p, modes) = build_condensed(&model, &hb).unwrap();
+    let b = trace(&mut p, &ContinuationSettings::new(0.5, 1.6), &mut Silent).unwrap();
+    let res = verify_at(
+        &model,
+        &hb,
+        &mut p,
+        &modes,
+        &[b],
+        1.2,
+        &TimeSettings::default(),
+        false,
+        false,
+    )
+    .unwrap();
+    assert_eq!(res.len(), 3, "three solutions at Ω = 1.2");
+    for v in &res {
+        if v.stable == Some(true) {
+            assert!(v.converged);
+            assert!(
+                v.first_harmonic_error < 5e-3,
+                "stable point: {:e}",
+                v.first_harmonic_error
+            );
+        } else {
+            assert!(
+                v.first_harmonic_error > 0.1,
+                "the unstable point was kept: {:e}",
+                v.first_harmonic_error
+            );
+        }
+    }
+    assert_eq!(res.iter().filter(|v| v.stable == Some(true)).count(), 2);
+}
+
+/// Two identical Duffing oscillators joined by a weak spring, forced in phase: the symmetric
+/// branch has simple pitchforks beside its folds (found by the bordered determinant, no
+/// symmetry given), and the switched branch breaks the symmetry.
+#[test]
+fn general_branch_point_and_switching() {
+    let sys = LinearSystem::new(
+        Mat::<f64>::identity(2, 2),
+        Mat::from_fn(2, 2, |i, j| if i == j { 1.02 } else { -0.02 }),
+        Damping::Matrix(Mat::from_fn(2, 2, |i, j| if i == j { 0.05 } else { 0.0 })),
+    )
+    .unwrap();
+    let model = Model {
+        system: sys,
+        elements: vec![
+            element(2, 0, None, NonlinearKind::Cubic { coefficient: 0.1 }, "a"),
+            element(2, 1, None, NonlinearKind::Cubic { coefficient: 0.1 }, "b"),
+        ],
+        loads: vec![force(2, 0, 0.18, 1), force(2, 1, 0.18, 1)],
+        outputs: all_outputs(2),
+    };
+    let r = frc::run(
+        &job(model, HbSettings::new(5), 0.5, 1.6),
+        &FrcOptions {
+            search: BranchSearch::All,
+            stability: None,
+        },
+        &mut Silent,
+    )
+    .unwrap();
+    assert!(r.branches.len() >= 2, "no branch switched onto");
+    let switched = &r.branches[1];
+    assert!(matches!(
+        switched.origin,
+        frc::BranchOrigin::BranchPoint { .. }
+    ));
+    let asym = switched
+        .rows
+        .iter()
+        .map(|row| (row.outputs[0].amplitude(1) - row.outputs[1].amplitude(1)).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        asym > 0.1,
+        "switched branch is symmetric (asymmetry {asym})"
+    );
+}
+
+/// The paper preset at β = 5: the symmetric branch has bogie-antisymmetric branch points beside
+/// its folds; the branch switched onto there is a closed loop that breaks the symmetry; one
+/// stable point of each branch agrees with time integration of the full model to 1 %.
+#[test]
+fn vehicle_branches_against_time_integration() {
+    let v = Vehicle::build(&VehicleParams::paper()).unwrap();
+    let mut hb = HbSettings::new(5);
+    hb.modes = ModeSelection::Count(53);
+    let w = v.derived.omega_c3;
+    let mut j = job(v.model.clone(), hb.clone(), 0.95 * w, 1.12 * w);
+    j.symmetry = v.symmetry_blocks();
+    let (mut p, modes) = build_condensed(&j.model, &j.hb).unwrap();
+    let mut traced =
+        frc::trace_branches(&mut p, &j.continuation, BranchSearch::All, &mut Silent).unwrap();
+    let switched =
+        frc::switch_branches(&mut p, &j.continuation, &traced, &j.symmetry, &mut Silent).unwrap();
+    assert!(!switched.is_empty(), "no symmetry-breaking branch");
+    let (origin, asym) = &switched[0];
+    match origin {
+        frc::BranchOrigin::BranchPoint { block, omega, .. } => {
+            assert_eq!(block.as_deref(), Some("bogie_antisymmetric"));
+            assert!(
+                (omega / w - 1.0856).abs() < 1e-3 || (omega / w - 1.0125).abs() < 1e-3,
+                "at {}",
+                omega / w
+            );
+        }
+        o => panic!("unexpected origin {o:?}"),
+    }
+    assert_eq!(asym.outcome, Outcome::Finished(StopReason::ClosedLoop));
+    let d = railvib::branching::distance_from_block(asym, &j.symmetry[0].basis, 11);
+    assert!(d > 0.1, "the switched branch is symmetric ({d})");
+    traced.extend(switched);
+    let branches: Vec<_> = traced.into_iter().map(|(_, b)| b).collect();
+    let res = verify_at(
+        &j.model,
+        &j.hb,
+        &mut p,
+        &modes,
+        &branches,
+        1.05 * w,
+        &TimeSettings::default(),
+        false,
+        true,
+    )
+    .unwrap();
+    for branch in 0..2 {
+        let stable: Vec<_> = res
+            .iter()
+            .filter(|x| x.branch == branch && x.stable == Some(true))
+            .collect();
+        assert!(!stable.is_empty(), "no stable point on branch {branch}");
+        for x in stable {
+            assert!(
+                x.first_harmonic_error < 0.01,
+                "branch {branch}: {:e}",
+                x.first_harmonic_error
+            );
+        }
+    }
+}
