@@ -114,3 +114,78 @@ fn vehicle_curve(b: divan::Bencher) {
         divan::black_box(branch.points.len())
     });
 }
+
+/// One condensed receptance evaluation of the default vehicle at Ω = ω_c3 (all harmonics
+/// 0..=5, values and Ω-derivatives).
+#[divan::bench]
+fn vehicle_receptance(b: divan::Bencher) {
+    let v = railvib::model::vehicle::Vehicle::build(&railvib::model::vehicle::VehicleParams::default()).unwrap();
+    let modes = railvib::modal::ModalBasis::new(&v.model.system, railvib::modal::ModeSelection::Count(53)).unwrap();
+    let att = v.model.attachments();
+    let r = railvib::receptance::Receptance::new(&v.model.system, &modes, &att, 5, railvib::receptance::ReceptanceMethod::Modal, true).unwrap();
+    let mut blocks = railvib::receptance::CondensedBlocks::new(5, 8);
+    let w = v.derived.omega_c3;
+    b.bench_local(|| r.condensed(divan::black_box(w), &mut blocks).unwrap());
+}
+
+/// AFT forces and analytic Jacobian of the vehicle's 8 cubic elements (H = 5).
+#[divan::bench]
+fn vehicle_aft_residual_and_jacobian(b: divan::Bencher) {
+    let (mut p, w) = vehicle_problem();
+    let n = p.unknowns();
+    let x: Vec<f64> = p.linear_solution(w).unwrap().iter().map(|v| v * 50.0).collect();
+    let mut r = vec![0.0; n];
+    let mut jx = Mat::<f64>::zeros(n, n);
+    let mut jw = vec![0.0; n];
+    // Alternate between two frequencies so that the receptance is evaluated every time too.
+    let mut flip = false;
+    b.bench_local(|| {
+        flip = !flip;
+        let om = if flip { w } else { w * (1.0 + 1e-9) };
+        p.residual_and_jacobian(divan::black_box(&x), om, &mut r, &mut jx, &mut jw).unwrap();
+    });
+}
+
+/// LU factorisation and solve of the vehicle's condensed Jacobian (88 unknowns, bordered: 89).
+#[divan::bench]
+fn vehicle_condensed_lu(b: divan::Bencher) {
+    let (mut p, w) = vehicle_problem();
+    let n = p.unknowns();
+    let x = p.linear_solution(w).unwrap();
+    let mut r = vec![0.0; n];
+    let mut jx = Mat::<f64>::zeros(n, n);
+    let mut jw = vec![0.0; n];
+    p.residual_and_jacobian(&x, w, &mut r, &mut jx, &mut jw).unwrap();
+    let rhs = Mat::<f64>::from_fn(n, 1, |i, _| r[i]);
+    b.bench_local(|| {
+        let mut y = rhs.clone();
+        divan::black_box(railvib::newton::lu_solve_in_place(&jx, &mut y));
+    });
+}
+
+/// One Newton step at fixed Ω on the vehicle (evaluation + LU + update).
+#[divan::bench]
+fn vehicle_newton_step(b: divan::Bencher) {
+    let (mut p, w) = vehicle_problem();
+    let x0 = p.linear_solution(w).unwrap();
+    let scaling = railvib::continuation::Scaling { unknowns: 1e-3, omega: w, residual: 1e-3 };
+    let one = railvib::newton::NewtonSettings { max_iterations: 1, tolerance: 1e-300 };
+    b.bench_local(|| {
+        divan::black_box(railvib::continuation::solve_at(&mut p, w, &x0, scaling, &one).ok());
+    });
+}
+
+/// Floquet multipliers of one vehicle point (monodromy with N/2 and N steps, two QR
+/// eigenvalue solves of 98 × 98).
+#[divan::bench(sample_count = 20)]
+fn vehicle_floquet_point(b: divan::Bencher) {
+    let v = railvib::model::vehicle::Vehicle::build(&railvib::model::vehicle::VehicleParams::default()).unwrap();
+    let mut s = HbSettings::new(5);
+    s.modes = railvib::modal::ModeSelection::Count(53);
+    let (mut p, modes) = build_condensed(&v.model, &s).unwrap();
+    let fp = railvib::stability::FloquetProblem::new(&modes, &v.model.attachments(), &v.model.elements, 5, true);
+    let w = v.derived.omega_c3;
+    let x = p.linear_solution(w).unwrap();
+    let st = railvib::stability::StabilitySettings::default();
+    b.bench_local(|| divan::black_box(fp.floquet(&x, w, &st).max_abs));
+}

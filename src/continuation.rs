@@ -458,6 +458,20 @@ fn bordered_tangent(jac: &Mat<f64>) -> Option<Vec<f64>> {
     Some(z.into_iter().map(|v| v / nz).collect())
 }
 
+/// As [`bordered_tangent`], from a factorisation of the bordered matrix (size `m`).
+fn bordered_tangent_lu(lu: &faer::linalg::solvers::PartialPivLu<f64>, m: usize) -> Option<Vec<f64>> {
+    use faer::linalg::solvers::Solve;
+    let mut rhs = Mat::<f64>::zeros(m, 1);
+    rhs[(m - 1, 0)] = 1.0;
+    lu.solve_in_place(rhs.as_mut());
+    let z: Vec<f64> = (0..m).map(|i| rhs[(i, 0)]).collect();
+    let nz = norm2(&z);
+    if !(nz.is_finite() && nz > 0.0) {
+        return None;
+    }
+    Some(z.into_iter().map(|v| v / nz).collect())
+}
+
 /// The scaling from the linear response over the range.
 fn scaling_for<P: HbProblem>(
     problem: &mut P,
@@ -514,6 +528,8 @@ struct Corrected {
     y: Vec<f64>,
     tangent: Vec<f64>,
     iterations: usize,
+    /// `‖R‖₂` at the point, when the corrector already has it.
+    residual: Option<f64>,
 }
 
 impl<'a, P: HbProblem> Tracer<'a, P> {
@@ -538,7 +554,10 @@ impl<'a, P: HbProblem> Tracer<'a, P> {
         kind: PointKind,
     ) -> Result<BranchPoint, HbError> {
         let (x, omega) = self.unscale(&c.y);
-        let residual = self.residual_norm(&x, omega)?;
+        let residual = match c.residual {
+            Some(r) => r,
+            None => self.residual_norm(&x, omega)?,
+        };
         Ok(BranchPoint {
             omega,
             unknowns: x,
@@ -630,15 +649,25 @@ impl<'a, P: HbProblem> Tracer<'a, P> {
             Ok(r) => {
                 self.stats.newton_iterations += r.iterations;
                 self.stats.jacobian_evaluations += r.iterations + 1;
-                self.stats.factorizations += r.iterations + 1;
+                self.stats.factorizations += r.iterations;
                 // The workspace Jacobian is [∂R/∂y; dᵀ] at the solution: the bordered matrix.
-                let tangent = bordered_tangent(&self.ws.jacobian).ok_or(NewtonError::Singular {
+                // Its factorisation from the last update serves for the tangent.
+                let tangent = match &self.ws.last_lu {
+                    Some(lu) => bordered_tangent_lu(lu, n + 1),
+                    None => {
+                        self.stats.factorizations += 1;
+                        bordered_tangent(&self.ws.jacobian)
+                    }
+                }
+                .ok_or(NewtonError::Singular {
                     iteration: r.iterations,
                 })?;
+                let residual = norm2(&self.ws.residual[..n]) * self.scaling.residual;
                 Ok(Corrected {
                     y,
                     tangent,
                     iterations: r.iterations,
+                    residual: Some(residual),
                 })
             }
             Err(e) => {
@@ -791,6 +820,7 @@ pub fn trace_within<P: HbProblem>(
         y: y0,
         tangent: t0,
         iterations: it0,
+        residual: None,
     };
     run_branch(tr, current, dir_sign, observer)
 }
@@ -970,6 +1000,7 @@ fn run_branch<P: HbProblem>(
                 y,
                 tangent: next.tangent.clone(),
                 iterations: its,
+                residual: None,
             };
             match tr.make_point(&end, used, PointKind::End) {
                 Ok(p) => {

@@ -72,6 +72,10 @@ pub struct NewtonWorkspace {
     pub residual: Vec<f64>,
     pub jacobian: Mat<f64>,
     delta: Mat<f64>,
+    /// The factorisation of the Jacobian of the last update (at the last iterate but one), if
+    /// an update was made: close enough to the solution's Jacobian (they differ by the last,
+    /// tiny, update) to solve for a tangent without another factorisation.
+    pub last_lu: Option<faer::linalg::solvers::PartialPivLu<f64>>,
 }
 
 impl NewtonWorkspace {
@@ -81,6 +85,7 @@ impl NewtonWorkspace {
             residual: vec![0.0; n],
             jacobian: Mat::zeros(n, n),
             delta: Mat::zeros(n, 1),
+            last_lu: None,
         }
     }
 
@@ -115,6 +120,7 @@ pub fn solve<S: NewtonSystem>(
     let n = system.dimension();
     assert_eq!(y.len(), n, "Newton: unknown vector has the wrong length");
     ws.ensure(n);
+    ws.last_lu = None;
     let mut first_norm = None;
     for iteration in 0..=settings.max_iterations {
         system
@@ -149,9 +155,12 @@ pub fn solve<S: NewtonSystem>(
         for i in 0..n {
             ws.delta[(i, 0)] = -ws.residual[i];
         }
-        if !lu_solve_in_place(&ws.jacobian, &mut ws.delta) {
+        let lu = ws.jacobian.partial_piv_lu();
+        lu.solve_in_place(ws.delta.as_mut());
+        if !ws.delta.col(0).iter().all(|v| v.is_finite()) {
             return Err(NewtonError::Singular { iteration });
         }
+        ws.last_lu = Some(lu);
         for i in 0..n {
             y[i] += ws.delta[(i, 0)];
         }
