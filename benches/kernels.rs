@@ -119,10 +119,22 @@ fn vehicle_curve(b: divan::Bencher) {
 /// 0..=5, values and Ω-derivatives).
 #[divan::bench]
 fn vehicle_receptance(b: divan::Bencher) {
-    let v = railvib::model::vehicle::Vehicle::build(&railvib::model::vehicle::VehicleParams::default()).unwrap();
-    let modes = railvib::modal::ModalBasis::new(&v.model.system, railvib::modal::ModeSelection::Count(53)).unwrap();
+    let v =
+        railvib::model::vehicle::Vehicle::build(&railvib::model::vehicle::VehicleParams::default())
+            .unwrap();
+    let modes =
+        railvib::modal::ModalBasis::new(&v.model.system, railvib::modal::ModeSelection::Count(53))
+            .unwrap();
     let att = v.model.attachments();
-    let r = railvib::receptance::Receptance::new(&v.model.system, &modes, &att, 5, railvib::receptance::ReceptanceMethod::Modal, true).unwrap();
+    let r = railvib::receptance::Receptance::new(
+        &v.model.system,
+        &modes,
+        &att,
+        5,
+        railvib::receptance::ReceptanceMethod::Modal,
+        true,
+    )
+    .unwrap();
     let mut blocks = railvib::receptance::CondensedBlocks::new(5, 8);
     let w = v.derived.omega_c3;
     b.bench_local(|| r.condensed(divan::black_box(w), &mut blocks).unwrap());
@@ -133,7 +145,12 @@ fn vehicle_receptance(b: divan::Bencher) {
 fn vehicle_aft_residual_and_jacobian(b: divan::Bencher) {
     let (mut p, w) = vehicle_problem();
     let n = p.unknowns();
-    let x: Vec<f64> = p.linear_solution(w).unwrap().iter().map(|v| v * 50.0).collect();
+    let x: Vec<f64> = p
+        .linear_solution(w)
+        .unwrap()
+        .iter()
+        .map(|v| v * 50.0)
+        .collect();
     let mut r = vec![0.0; n];
     let mut jx = Mat::<f64>::zeros(n, n);
     let mut jw = vec![0.0; n];
@@ -142,7 +159,8 @@ fn vehicle_aft_residual_and_jacobian(b: divan::Bencher) {
     b.bench_local(|| {
         flip = !flip;
         let om = if flip { w } else { w * (1.0 + 1e-9) };
-        p.residual_and_jacobian(divan::black_box(&x), om, &mut r, &mut jx, &mut jw).unwrap();
+        p.residual_and_jacobian(divan::black_box(&x), om, &mut r, &mut jx, &mut jw)
+            .unwrap();
     });
 }
 
@@ -155,7 +173,8 @@ fn vehicle_condensed_lu(b: divan::Bencher) {
     let mut r = vec![0.0; n];
     let mut jx = Mat::<f64>::zeros(n, n);
     let mut jw = vec![0.0; n];
-    p.residual_and_jacobian(&x, w, &mut r, &mut jx, &mut jw).unwrap();
+    p.residual_and_jacobian(&x, w, &mut r, &mut jx, &mut jw)
+        .unwrap();
     let rhs = Mat::<f64>::from_fn(n, 1, |i, _| r[i]);
     b.bench_local(|| {
         let mut y = rhs.clone();
@@ -168,8 +187,15 @@ fn vehicle_condensed_lu(b: divan::Bencher) {
 fn vehicle_newton_step(b: divan::Bencher) {
     let (mut p, w) = vehicle_problem();
     let x0 = p.linear_solution(w).unwrap();
-    let scaling = railvib::continuation::Scaling { unknowns: 1e-3, omega: w, residual: 1e-3 };
-    let one = railvib::newton::NewtonSettings { max_iterations: 1, tolerance: 1e-300 };
+    let scaling = railvib::continuation::Scaling {
+        unknowns: 1e-3,
+        omega: w,
+        residual: 1e-3,
+    };
+    let one = railvib::newton::NewtonSettings {
+        max_iterations: 1,
+        tolerance: 1e-300,
+    };
     b.bench_local(|| {
         divan::black_box(railvib::continuation::solve_at(&mut p, w, &x0, scaling, &one).ok());
     });
@@ -179,11 +205,19 @@ fn vehicle_newton_step(b: divan::Bencher) {
 /// eigenvalue solves of 98 × 98).
 #[divan::bench(sample_count = 20)]
 fn vehicle_floquet_point(b: divan::Bencher) {
-    let v = railvib::model::vehicle::Vehicle::build(&railvib::model::vehicle::VehicleParams::default()).unwrap();
+    let v =
+        railvib::model::vehicle::Vehicle::build(&railvib::model::vehicle::VehicleParams::default())
+            .unwrap();
     let mut s = HbSettings::new(5);
     s.modes = railvib::modal::ModeSelection::Count(53);
     let (mut p, modes) = build_condensed(&v.model, &s).unwrap();
-    let fp = railvib::stability::FloquetProblem::new(&modes, &v.model.attachments(), &v.model.elements, 5, true);
+    let fp = railvib::stability::FloquetProblem::new(
+        &modes,
+        &v.model.attachments(),
+        &v.model.elements,
+        5,
+        true,
+    );
     let w = v.derived.omega_c3;
     let x = p.linear_solution(w).unwrap();
     let st = railvib::stability::StabilitySettings::default();

@@ -459,7 +459,10 @@ fn bordered_tangent(jac: &Mat<f64>) -> Option<Vec<f64>> {
 }
 
 /// As [`bordered_tangent`], from a factorisation of the bordered matrix (size `m`).
-fn bordered_tangent_lu(lu: &faer::linalg::solvers::PartialPivLu<f64>, m: usize) -> Option<Vec<f64>> {
+fn bordered_tangent_lu(
+    lu: &faer::linalg::solvers::PartialPivLu<f64>,
+    m: usize,
+) -> Option<Vec<f64>> {
     use faer::linalg::solvers::Solve;
     let mut rhs = Mat::<f64>::zeros(m, 1);
     rhs[(m - 1, 0)] = 1.0;

@@ -542,6 +542,75 @@ impl FullOrderHb {
     }
 }
 
+impl FullOrderHb {
+    /// The residual and the nonzeros of `∂R/∂x` as triplets (for a sparse factorisation):
+    /// the harmonic blocks of `S(Ω)` from the nonzeros of M, K and C, plus each element's
+    /// `b bᵀ ⊗ ∂F/∂Q`.
+    pub fn residual_and_sparse_jacobian(
+        &mut self,
+        x: &[f64],
+        omega: f64,
+        r: &mut [f64],
+    ) -> Result<Vec<faer::sparse::Triplet<usize, usize, f64>>, HbError> {
+        use faer::sparse::Triplet;
+        let n = self.dofs();
+        let nc = coefficient_count(self.h);
+        self.residual(x, omega, r)?;
+        let mut t = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                let (k, m, c) = (
+                    self.stiffness[(i, j)],
+                    self.mass[(i, j)],
+                    self.damping[(i, j)],
+                );
+                if k == 0.0 && m == 0.0 && c == 0.0 {
+                    continue;
+                }
+                t.push(Triplet::new(i * nc, j * nc, k));
+                for kk in 1..=self.h {
+                    let w = kk as f64 * omega;
+                    let (ic, is) = (2 * kk - 1, 2 * kk);
+                    let a = k - w * w * m;
+                    let b = w * c;
+                    t.push(Triplet::new(i * nc + ic, j * nc + ic, a));
+                    t.push(Triplet::new(i * nc + is, j * nc + is, a));
+                    if b != 0.0 {
+                        t.push(Triplet::new(i * nc + ic, j * nc + is, b));
+                        t.push(Triplet::new(i * nc + is, j * nc + ic, -b));
+                    }
+                }
+            }
+        }
+        for (l, e) in self.elements.iter().enumerate() {
+            self.q.fill(0.0);
+            for &(i, w) in e.weights.entries() {
+                for j in 0..nc {
+                    self.q[j] += w * x[i * nc + j];
+                }
+            }
+            let f = &mut self.f[l * nc..(l + 1) * nc];
+            let jf = &mut self.jf[l * nc * nc..(l + 1) * nc * nc];
+            let dw = &mut self.dfw[l * nc..(l + 1) * nc];
+            self.aft
+                .element_forces(e, &self.q, omega, f, Some(jf), Some(dw));
+            for &(i, wi) in e.weights.entries() {
+                for &(j, wj) in e.weights.entries() {
+                    for a in 0..nc {
+                        for b in 0..nc {
+                            let v = wi * wj * jf[a * nc + b];
+                            if v != 0.0 {
+                                t.push(Triplet::new(i * nc + a, j * nc + b, v));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Ok(t)
+    }
+}
+
 impl HbProblem for FullOrderHb {
     fn unknowns(&self) -> usize {
         self.dofs() * coefficient_count(self.h)

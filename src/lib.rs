@@ -55,6 +55,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod aft;
+pub mod bench;
 pub mod branching;
 pub mod config;
 pub mod continuation;

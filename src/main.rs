@@ -109,6 +109,16 @@ enum Command {
         #[arg(long)]
         periods: Option<usize>,
     },
+    /// Benchmark whole jobs against their alternatives and regenerate docs/performance.md
+    /// (and docs/figures/scaling.{svg,png}).
+    Bench {
+        /// Fewer repetitions, frequencies and model sizes (about a minute).
+        #[arg(long)]
+        quick: bool,
+        /// Directory of the report.
+        #[arg(long, default_value = "docs")]
+        out: PathBuf,
+    },
     /// Regenerate the paper's Figs 3–10 on the `paper` preset (figNN.csv, figNN.svg,
     /// figNN.png) and summary.json with the numbers the paper states.
     Paper {
@@ -770,6 +780,24 @@ fn run_verify(c: &Common, a: &VerifyArgs) -> Result<Finish> {
     Ok(Finish::Complete)
 }
 
+fn run_bench(quick: bool, out: &Path) -> Result<Finish> {
+    let report = railvib::bench::run(quick, &|stage| eprintln!("bench: {stage}…"));
+    let mut files = FileSet::new();
+    files.add("performance.md", report.markdown.into_bytes());
+    files.add(
+        "figures/scaling.svg",
+        railvib::output::plot::svg(&report.figure)?,
+    );
+    files.add(
+        "figures/scaling.png",
+        railvib::output::plot::png(&report.figure)?,
+    );
+    std::fs::create_dir_all(out.join("figures"))
+        .with_context(|| format!("cannot create {}", out.display()))?;
+    commit(files, out)?;
+    Ok(Finish::Complete)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let res = match &cli.command {
@@ -806,6 +834,7 @@ fn main() -> ExitCode {
                 periods: *periods,
             },
         ),
+        Command::Bench { quick, out } => run_bench(*quick, out),
         Command::Paper {
             out,
             set,

@@ -65,17 +65,22 @@ pub struct ModalBasis {
 }
 
 impl ModalBasis {
-    /// Solves `K φ = ω² M φ` by the Cholesky reduction `M = L Lᵀ`,
-    /// `L⁻¹ K L⁻ᵀ u = ω² u`, `φ = L⁻ᵀ u`.
+    /// Solves `K φ = ω² M φ` by the Cholesky reduction of the diagonally scaled pencil:
+    /// with `D = diag(1/√M_ii)`, `DMD = L Lᵀ`, `L⁻¹ DKD L⁻ᵀ u = ω² u`, `φ = D L⁻ᵀ u`.
     pub fn new(system: &LinearSystem, selection: ModeSelection) -> Result<Self, ModalError> {
         let n = system.dofs();
-        let llt = system
-            .mass()
+        // Scale every DOF by 1/√M_ii first (a similarity that leaves the spectrum alone): the
+        // rotational DOFs of a fine beam mesh carry masses ten orders of magnitude below the
+        // car body's, and the scaled mass matrix is well conditioned for the Cholesky factor.
+        let d: Vec<f64> = (0..n).map(|i| 1.0 / system.mass()[(i, i)].sqrt()).collect();
+        let ms = Mat::from_fn(n, n, |i, j| d[i] * system.mass()[(i, j)] * d[j]);
+        let kscaled = Mat::from_fn(n, n, |i, j| d[i] * system.stiffness()[(i, j)] * d[j]);
+        let llt = ms
             .llt(Side::Lower)
             .expect("LinearSystem guarantees a positive definite mass matrix");
         let l = llt.L();
         // A = L⁻¹ K L⁻ᵀ: solve L Y = K, then L Aᵀ = Yᵀ.
-        let mut y = system.stiffness().clone();
+        let mut y = kscaled;
         l.solve_lower_triangular_in_place(y.as_mut());
         let mut a = y.transpose().to_owned();
         l.solve_lower_triangular_in_place(a.as_mut());
@@ -90,12 +95,40 @@ impl ModalBasis {
             .self_adjoint_eigen(Side::Lower)
             .map_err(|_| ModalError::EigenFailed)?;
         let lambda: Vec<f64> = (0..n).map(|j| evd.S()[j]).collect();
-        // φ = L⁻ᵀ u: solve Lᵀ φ = u.
+        // φ = D L⁻ᵀ u: solve Lᵀ ψ = u, then undo the scaling.
         let mut shapes = evd.U().to_owned();
         l.transpose()
             .solve_upper_triangular_in_place(shapes.as_mut());
+        for c in 0..n {
+            for i in 0..n {
+                shapes[(i, c)] *= d[i];
+            }
+        }
 
-        let lambda_max = lambda.iter().fold(0.0f64, |m, &x| m.max(x.abs()));
+        let mut lambda = lambda;
+        // The dense reduction is accurate to about ε·max ω² times the conditioning of M in
+        // absolute terms: for a fine beam mesh (max ω² ~ 1e13) that is more than the car body's
+        // lowest ω². The low modes, the ones the receptance keeps, are therefore refined by
+        // subspace iteration with the exact K and M (Bathe, *Finite Element Procedures*, §11.6):
+        // X = (K + σM)⁻¹ M Φ, then Rayleigh–Ritz in span X, twice.
+        let nref = match selection {
+            ModeSelection::All => n.min(64),
+            ModeSelection::Count(h) => (h + 8).min(n),
+            ModeSelection::Cutoff(c) => {
+                (lambda.iter().filter(|&&l| l <= 1.44 * c * c).count() + 8).min(n)
+            }
+        };
+        if nref > 0 && nref < n {
+            refine_low_modes(system, &mut lambda, &mut shapes, nref);
+        }
+        // Rigid-body modes are judged against the refined part of the spectrum, whose
+        // eigenvalues are accurate to round-off.
+        let lambda_ref = if nref > 0 && nref < n {
+            lambda[..nref].iter().fold(0.0f64, |m, &x| m.max(x.abs()))
+        } else {
+            lambda.iter().fold(0.0f64, |m, &x| m.max(x.abs()))
+        };
+        let lambda_max = lambda_ref;
         let mut omega = Vec::with_capacity(n);
         let mut rigid = 0;
         for (j, &lam) in lambda.iter().enumerate() {
@@ -248,6 +281,65 @@ impl ModalBasis {
             x -= proj;
         }
         x
+    }
+}
+
+/// Refines the lowest `nref` eigenpairs of `K φ = λ M φ` in place by two steps of subspace
+/// iteration with the shift `σ` (small against the refined eigenvalues, so that the
+/// factorisation of K + σM exists when K is singular), keeping `ΦᵀMΦ = I` and the ascending
+/// order. Pairs whose refinement fails are left as they were.
+fn refine_low_modes(system: &LinearSystem, lambda: &mut [f64], shapes: &mut Mat<f64>, nref: usize) {
+    let n = system.dofs();
+    let (m, k) = (system.mass(), system.stiffness());
+    let top = lambda[..nref].iter().fold(0.0f64, |a, &x| a.max(x.abs()));
+    let sigma = 1e-6 * top.max(f64::MIN_POSITIVE);
+    let ks = Mat::from_fn(n, n, |i, j| k[(i, j)] + sigma * m[(i, j)]);
+    let Ok(llt) = ks.llt(Side::Lower) else { return };
+    let mut phi = shapes.subcols(0, nref).to_owned();
+    let mut lam = lambda[..nref].to_vec();
+    for _ in 0..2 {
+        let mut x = m * &phi;
+        llt.solve_in_place(x.as_mut());
+        // Rayleigh–Ritz: Kr v = λ Mr v with Kr = XᵀKX, Mr = XᵀMX, by a scaled Cholesky of Mr.
+        let kr = x.transpose() * k * &x;
+        let mr = x.transpose() * m * &x;
+        let d: Vec<f64> = (0..nref).map(|i| 1.0 / mr[(i, i)].sqrt()).collect();
+        let mrs = Mat::from_fn(nref, nref, |i, j| d[i] * mr[(i, j)] * d[j]);
+        let krs = Mat::from_fn(nref, nref, |i, j| d[i] * kr[(i, j)] * d[j]);
+        let Ok(lr) = mrs.llt(Side::Lower) else { return };
+        let l = lr.L();
+        let mut y = krs;
+        l.solve_lower_triangular_in_place(y.as_mut());
+        let mut a = y.transpose().to_owned();
+        l.solve_lower_triangular_in_place(a.as_mut());
+        for j in 0..nref {
+            for i in 0..j {
+                let v = 0.5 * (a[(i, j)] + a[(j, i)]);
+                a[(i, j)] = v;
+                a[(j, i)] = v;
+            }
+        }
+        let Ok(evd) = a.self_adjoint_eigen(Side::Lower) else {
+            return;
+        };
+        let mut v = evd.U().to_owned();
+        l.transpose().solve_upper_triangular_in_place(v.as_mut());
+        for c in 0..nref {
+            for i in 0..nref {
+                v[(i, c)] *= d[i];
+            }
+        }
+        phi = &x * &v;
+        lam = (0..nref).map(|j| evd.S()[j]).collect();
+    }
+    // M-normalise (Rayleigh–Ritz already gives it up to round-off) and write back.
+    for c in 0..nref {
+        let col = phi.col(c).to_owned();
+        let norm = (col.transpose() * m * &col).sqrt();
+        for i in 0..n {
+            shapes[(i, c)] = phi[(i, c)] / norm;
+        }
+        lambda[c] = lam[c];
     }
 }
 

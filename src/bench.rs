@@ -1,0 +1,719 @@
+//! `railvib bench`: whole-job benchmarks against the alternatives, measured in one run, and
+//! the Markdown report `docs/performance.md` with its scaling plot.
+//!
+//! Every timing is a median over repetitions (or, for the slow baselines, the total of one
+//! run over a fixed set of frequencies); ratios are formed from numbers measured in the same
+//! run. The report states the machine and the settings.
+
+use crate::continuation::{self, solve_at, trace, ContinuationSettings, Scaling, Silent};
+use crate::frc::{BranchSearch, FrcOptions};
+use crate::hb::{build_condensed, build_full_order, full_response, HbProblem, HbSettings};
+use crate::modal::ModeSelection;
+use crate::model::vehicle::{Vehicle, VehicleParams};
+use crate::model::Model;
+use crate::newton::NewtonSettings;
+use crate::output::plot::{Figure, LineStyle, Markers, Series};
+use crate::system::{Damping, LinearSystem};
+use crate::timedomain::TimeSettings;
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+use std::fmt::Write;
+use std::time::Instant;
+
+/// Median of a sample of seconds.
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Runs `f` `reps` times and returns the median duration (s) and the last result.
+fn timed<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut times = Vec::with_capacity(reps);
+    let mut last = None;
+    for _ in 0..reps.max(1) {
+        let t0 = Instant::now();
+        last = Some(f());
+        times.push(t0.elapsed().as_secs_f64());
+    }
+    (median(times), last.expect("at least one repetition"))
+}
+
+fn vehicle_setup(
+    p: &VehicleParams,
+    h: usize,
+) -> (
+    Vehicle,
+    crate::hb::CondensedHb,
+    crate::modal::ModalBasis,
+    HbSettings,
+) {
+    let v = Vehicle::build(p).expect("benchmark vehicles are valid");
+    let mut s = HbSettings::new(h);
+    s.modes = ModeSelection::Count(53.min(v.dofs.total));
+    let (prob, modes) = build_condensed(&v.model, &s).expect("benchmark vehicles build");
+    (v, prob, modes, s)
+}
+
+fn fmt_s(t: f64) -> String {
+    if t >= 1.0 {
+        format!("{t:.3} s")
+    } else if t >= 1e-3 {
+        format!("{:.3} ms", t * 1e3)
+    } else {
+        format!("{:.2} µs", t * 1e6)
+    }
+}
+
+/// What the benchmark measured, as Markdown, and the scaling figure.
+pub struct BenchReport {
+    pub markdown: String,
+    pub figure: Figure,
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let rustc = std::process::Command::new("rustc")
+        .arg("--version")
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "rustc (version unknown)".into());
+    let date = std::process::Command::new("date")
+        .args(["-u", "+%Y-%m-%d %H:%M UTC"])
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
+    format!(
+        "{cpu}, {cores} cores; {rustc}; railvib {} (release build); measured {date}",
+        env!("CARGO_PKG_VERSION")
+    )
+}
+
+/// Fixed-Ω solves of the condensed problem at `omegas` from the branch; returns the solutions
+/// (unknowns) found, one per frequency (the first on the branch).
+fn condensed_solutions(
+    prob: &mut crate::hb::CondensedHb,
+    branch: &continuation::Branch,
+    omegas: &[f64],
+) -> Vec<Vec<f64>> {
+    let tight = NewtonSettings {
+        max_iterations: 20,
+        tolerance: 1e-11,
+    };
+    omegas
+        .iter()
+        .map(|&w| {
+            continuation::solutions_at(prob, branch, w, &tight)
+                .into_iter()
+                .next()
+                .expect("the branch covers every benchmark frequency")
+        })
+        .collect()
+}
+
+/// Newton on the full-order problem with a sparse LU at each step; returns the updates made.
+fn sparse_full_order_solve(
+    full: &mut crate::hb::FullOrderHb,
+    x: &mut [f64],
+    omega: f64,
+    tol: f64,
+) -> usize {
+    let n = full.unknowns();
+    let mut r = vec![0.0; n];
+    for it in 0..10 {
+        let trip = full
+            .residual_and_sparse_jacobian(x, omega, &mut r)
+            .expect("finite residual");
+        let rn = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if it > 0 && rn <= tol {
+            return it;
+        }
+        let j = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip)
+            .expect("valid triplets");
+        let lu = j.sp_lu().expect("a regular Jacobian");
+        let mut rhs = Mat::<f64>::from_fn(n, 1, |i, _| -r[i]);
+        lu.solve_in_place(rhs.as_mut());
+        for i in 0..n {
+            x[i] += rhs[(i, 0)];
+        }
+    }
+    10
+}
+
+/// The vehicle with Rayleigh damping `C = aM + bK` giving ξ0 at ω_c3/2 and ω_c3: proportional
+/// (so the condensed problem keeps the modal receptance) and sparse (so the full-order
+/// Jacobian is sparse).
+fn rayleigh_vehicle(v: &Vehicle) -> Model {
+    let xi = v.params.damping.xi0;
+    let (w1, w2) = (0.5 * v.derived.omega_c3, v.derived.omega_c3);
+    let a = 2.0 * xi * w1 * w2 / (w1 + w2);
+    let b = 2.0 * xi / (w1 + w2);
+    let (m, k) = (
+        v.model.system.mass().clone(),
+        v.model.system.stiffness().clone(),
+    );
+    let c = Mat::from_fn(m.nrows(), m.ncols(), |i, j| a * m[(i, j)] + b * k[(i, j)]);
+    let mut model = v.model.clone();
+    model.system =
+        LinearSystem::new(m, k, Damping::Matrix(c)).expect("a valid Rayleigh-damped vehicle");
+    model
+}
+
+/// A chain of 40 unit masses with `ne` cubic springs to ground spread along it, forced at the
+/// free end: the model for the cost against the number of elements.
+fn chain_with_elements(ne: usize) -> Model {
+    let n = 40;
+    let m = Mat::<f64>::identity(n, n);
+    let mut k = Mat::<f64>::zeros(n, n);
+    for s in 0..n {
+        k[(s, s)] += 400.0;
+        if s > 0 {
+            k[(s - 1, s - 1)] += 400.0;
+            k[(s - 1, s)] -= 400.0;
+            k[(s, s - 1)] -= 400.0;
+        }
+    }
+    let sys = LinearSystem::new(
+        m,
+        k,
+        Damping::Modal(crate::system::ModalDamping::Uniform(0.02)),
+    )
+    .expect("valid chain");
+    Model {
+        system: sys,
+        elements: (0..ne)
+            .map(|l| crate::nonlinear::NonlinearElement {
+                name: format!("c{l}"),
+                kind: crate::nonlinear::NonlinearKind::Cubic { coefficient: 50.0 },
+                weights: crate::system::SparseVector::unit(n, (l * n / ne.max(1)).min(n - 1)),
+            })
+            .collect(),
+        loads: vec![crate::receptance::HarmonicLoad {
+            harmonic: 1,
+            vector: vec![(n - 1, num_complex::Complex64::new(1.0, 0.0))],
+            name: "tip".into(),
+        }],
+        outputs: vec![crate::model::Output {
+            name: "tip".into(),
+            weights: crate::system::SparseVector::unit(n, n - 1),
+        }],
+    }
+}
+
+/// Per-point cost (s) of a traced curve, and the number of points.
+fn per_point(prob: &mut crate::hb::CondensedHb, lo: f64, hi: f64, reps: usize) -> (f64, usize) {
+    let c = ContinuationSettings::new(lo, hi);
+    let (t, b) = timed(reps, || {
+        trace(prob, &c, &mut Silent).expect("benchmark curves trace")
+    });
+    (t / b.points.len() as f64, b.points.len())
+}
+
+/// Runs every benchmark; `quick` uses fewer repetitions, frequencies and model sizes.
+pub fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
+    let mut md = String::new();
+    let reps = if quick { 3 } else { 11 };
+    let nfreq = if quick { 3 } else { 20 };
+    let _ = writeln!(md, "# Performance\n");
+    let _ = writeln!(
+        md,
+        "Regenerated by `railvib bench{}`. Machine: {}.\n",
+        if quick { " --quick" } else { "" },
+        machine()
+    );
+    let _ = writeln!(md, "Unless a row says otherwise: the default CRH3-like vehicle (250 DOFs, 8 cubic elements, β = 5, ξ0 = 0.001), H = 5, 21 AFT samples, 53 modes with residual correction, ω/ω_c3 ∈ [0.9, 1.15], one thread. Times are medians of {reps} runs; the slow baselines are timed once over {nfreq} frequencies.\n");
+
+    // Kernels.
+    progress("kernels");
+    let (v, mut prob, modes, hbs) = vehicle_setup(&VehicleParams::default(), 5);
+    let w = v.derived.omega_c3;
+    let n = prob.unknowns();
+    let x_lin: Vec<f64> = prob
+        .linear_solution(w)
+        .expect("linear solution")
+        .iter()
+        .map(|v| v * 50.0)
+        .collect();
+    let att = v.model.attachments();
+    let rec = crate::receptance::Receptance::new(
+        &v.model.system,
+        &modes,
+        &att,
+        5,
+        crate::receptance::ReceptanceMethod::Modal,
+        true,
+    )
+    .expect("receptance");
+    let mut blocks = crate::receptance::CondensedBlocks::new(5, 8);
+    let (t_rec, _) = timed(500, || rec.condensed(w, &mut blocks).expect("receptance"));
+    let mut r = vec![0.0; n];
+    let mut jx = Mat::<f64>::zeros(n, n);
+    let mut jw = vec![0.0; n];
+    let mut aft = crate::aft::AftPlan::new(5, 21).expect("plan");
+    let mut f = vec![0.0; 11];
+    let mut jf = vec![0.0; 121];
+    let mut dw = vec![0.0; 11];
+    let (t_aft, _) = timed(500, || {
+        for (l, e) in v.model.elements.iter().enumerate() {
+            aft.element_forces(
+                e,
+                &x_lin[l * 11..(l + 1) * 11],
+                w,
+                &mut f,
+                Some(&mut jf),
+                Some(&mut dw),
+            );
+        }
+    });
+    let mut flip = false;
+    let (t_eval, _) = timed(500, || {
+        flip = !flip;
+        let om = if flip { w } else { w * (1.0 + 1e-9) };
+        prob.residual_and_jacobian(&x_lin, om, &mut r, &mut jx, &mut jw)
+            .expect("evaluation");
+    });
+    let rhs = Mat::<f64>::from_fn(n + 1, 1, |i, _| i as f64);
+    let bordered = Mat::<f64>::from_fn(n + 1, n + 1, |i, j| {
+        if i < n && j < n {
+            jx[(i, j)]
+        } else if i == j {
+            1.0
+        } else {
+            0.1
+        }
+    });
+    let (t_lu, _) = timed(500, || {
+        let mut y = rhs.clone();
+        crate::newton::lu_solve_in_place(&bordered, &mut y)
+    });
+    let fp = crate::stability::FloquetProblem::new(&modes, &att, &v.model.elements, 5, true);
+    let (t_floq, _) = timed(if quick { 3 } else { 9 }, || {
+        fp.floquet(&x_lin, w, &crate::stability::StabilitySettings::default())
+            .max_abs
+    });
+    let _ = writeln!(md, "## Kernels\n\n| kernel | median |\n|---|---|");
+    let _ = writeln!(
+        md,
+        "| receptance Bᵀ H(kΩ) B, Bᵀ H(kΩ) P and Ω-derivatives, k = 0..5 (53 modes) | {} |",
+        fmt_s(t_rec)
+    );
+    let _ = writeln!(
+        md,
+        "| AFT forces + analytic Jacobian, 8 elements | {} |",
+        fmt_s(t_aft)
+    );
+    let _ = writeln!(md, "| condensed residual + Jacobian (receptance, AFT, assembly of the 88 × 88 Jacobian) | {} |", fmt_s(t_eval));
+    let _ = writeln!(
+        md,
+        "| LU + solve of the bordered Jacobian, 89 × 89 | {} |",
+        fmt_s(t_lu)
+    );
+    let _ = writeln!(md, "| Floquet multipliers of one point (monodromy of 49 elastic modes at N/2 and N steps, two 98 × 98 QR solves) | {} |\n", fmt_s(t_floq));
+
+    // Whole curve.
+    progress("whole curve");
+    let c = ContinuationSettings::new(0.9 * w, 1.15 * w);
+    let (t_build, _) = timed(reps.min(5), || {
+        vehicle_setup(&VehicleParams::default(), 5).0.dofs.total
+    });
+    let (t_curve, branch) = timed(reps, || trace(&mut prob, &c, &mut Silent).expect("curve"));
+    let st = branch.stats;
+    let pts = branch.points.len() as f64;
+    let evals_pp = st.jacobian_evaluations as f64 / pts;
+    let lu_pp = st.factorizations as f64 / pts;
+    let predicted = evals_pp * t_eval + lu_pp * t_lu;
+    let _ = writeln!(
+        md,
+        "## The default vehicle's curve\n\n| quantity | value |\n|---|---|"
+    );
+    let _ = writeln!(
+        md,
+        "| whole curve, one continuation (target < 0.3 s) | {} |",
+        fmt_s(t_curve)
+    );
+    let _ = writeln!(md, "| points | {} |", branch.points.len());
+    let _ = writeln!(md, "| points per second | {:.0} |", pts / t_curve);
+    let _ = writeln!(
+        md,
+        "| Newton iterations per point | {:.2} |",
+        st.newton_iterations as f64 / pts
+    );
+    let _ = writeln!(
+        md,
+        "| residual + Jacobian evaluations per point | {evals_pp:.2} |"
+    );
+    let _ = writeln!(md, "| LU factorisations per point | {lu_pp:.2} |");
+    let _ = writeln!(
+        md,
+        "| setting up the vehicle (assembly, two eigenproblems, receptance) | {} |\n",
+        fmt_s(t_build)
+    );
+    let _ = writeln!(md, "## The limit\n");
+    let _ = writeln!(md, "A point costs its residual-and-Jacobian evaluations and its LU factorisations of the {n}-unknown condensed Jacobian (bordered to {}); the evaluation is the receptance (6 complex 8 × 8 blocks summed over 53 modes), the AFT of 8 elements and the assembly of the Jacobian. With the counted work above, {evals_pp:.2} × {} + {lu_pp:.2} × {} = {} per point, against {} measured: the continuation's own bookkeeping (predictor, step control, fold and resonance checks, storing the point) takes the rest. No allocation happens in the AFT; the LU (faer's) allocates its factors each time, and the receptance is cached while Ω stays fixed. The tangent reuses the factorisation of the last Newton update, and each point's residual is the corrector's own.\n", n + 1, fmt_s(t_eval), fmt_s(t_lu), fmt_s(predicted), fmt_s(t_curve / pts));
+
+    // Condensed against full order.
+    progress("full-order baselines");
+    let omegas: Vec<f64> = (0..nfreq)
+        .map(|i| (0.9 + 0.25 * (i as f64 + 0.5) / nfreq as f64) * w)
+        .collect();
+    let t0 = Instant::now();
+    let sols = condensed_solutions(&mut prob, &branch, &omegas);
+    let t_cond = t0.elapsed().as_secs_f64();
+    let mut full = build_full_order(&v.model, &hbs).expect("full order");
+    let fscale = Scaling {
+        unknowns: v.derived.x0,
+        omega: w,
+        residual: v.derived.x0 * full.residual_scale(),
+    };
+    let mut starts = Vec::new();
+    for (x, &om) in sols.iter().zip(&omegas) {
+        let coeffs =
+            full_response(&mut prob, &v.model, &modes, true, x, om).expect("full response");
+        starts.push(coeffs.into_iter().flatten().collect::<Vec<f64>>());
+    }
+    let loose = NewtonSettings {
+        max_iterations: 10,
+        tolerance: 1e-9,
+    };
+    let t0 = Instant::now();
+    let mut dense_iters = 0;
+    for (x, &om) in starts.iter().zip(&omegas) {
+        if let Ok((_, it)) = solve_at(&mut full, om, x, fscale, &loose) {
+            dense_iters += it;
+        }
+    }
+    let t_dense = t0.elapsed().as_secs_f64();
+    let ray = rayleigh_vehicle(&v);
+    let (mut rprob, rmodes) = build_condensed(&ray, &hbs).expect("Rayleigh vehicle");
+    let rbranch = trace(&mut rprob, &c, &mut Silent).expect("Rayleigh curve");
+    let t0 = Instant::now();
+    let rsols = condensed_solutions(&mut rprob, &rbranch, &omegas);
+    let t_rcond = t0.elapsed().as_secs_f64();
+    let mut rfull = build_full_order(&ray, &hbs).expect("full order");
+    let tol_abs = 1e-9 * v.derived.x0 * rfull.residual_scale();
+    let mut sparse_iters = 0;
+    let t0 = Instant::now();
+    for (x, &om) in rsols.iter().zip(&omegas) {
+        let mut xf: Vec<f64> = full_response(&mut rprob, &ray, &rmodes, true, x, om)
+            .expect("full response")
+            .into_iter()
+            .flatten()
+            .collect();
+        sparse_iters += sparse_full_order_solve(&mut rfull, &mut xf, om, tol_abs);
+    }
+    let t_sparse = t0.elapsed().as_secs_f64();
+    let nfull = full.unknowns();
+    let _ = writeln!(md, "## Condensed against full-order harmonic balance\n\nThe same {nfreq} frequencies, each solved by Newton from the condensed solution's full-model state, so that both do the least work they can ({nfull} full-order unknowns = 250 DOFs × 11 coefficients, against {n} condensed ones).\n");
+    let _ = writeln!(md, "| solver | model | time for {nfreq} frequencies | per frequency | Newton updates | condensed is faster by |\n|---|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "| condensed (modal receptance) | modal damping | {} | {} | | |",
+        fmt_s(t_cond),
+        fmt_s(t_cond / nfreq as f64)
+    );
+    let _ = writeln!(md, "| full order, dense LU (NLvib's formulation) | modal damping (dense C) | {} | {} | {dense_iters} | {:.0}× |", fmt_s(t_dense), fmt_s(t_dense / nfreq as f64), t_dense / t_cond);
+    let _ = writeln!(
+        md,
+        "| condensed (modal receptance) | Rayleigh damping | {} | {} | | |",
+        fmt_s(t_rcond),
+        fmt_s(t_rcond / nfreq as f64)
+    );
+    let _ = writeln!(md, "| full order, sparse LU (faer) | Rayleigh damping (sparse C) | {} | {} | {sparse_iters} | {:.0}× |\n", fmt_s(t_sparse), fmt_s(t_sparse / nfreq as f64), t_sparse / t_rcond);
+    let _ = writeln!(md, "Modal damping makes C = MΦ diag(2ξ0ω_j) ΦᵀM dense, so the sparse baseline uses Rayleigh damping C = aM + bK with ξ0 = 0.001 at ω_c3/2 and ω_c3, which keeps C as sparse as K; the condensed solver is timed on that model too.\n");
+
+    // Against time integration.
+    progress("time integration");
+    let ts = TimeSettings::default();
+    let t0 = Instant::now();
+    let steps = crate::verify::stepped_sweep(&v.model, &modes, &omegas, 5, &ts, &mut |_, _| {});
+    let t_ti = t0.elapsed().as_secs_f64();
+    let periods: usize = steps.iter().map(|s| s.periods).sum();
+    let agree = steps
+        .iter()
+        .zip(&sols)
+        .zip(&omegas)
+        .map(|((s, x), &om)| {
+            let hb = prob.outputs(x, om).expect("outputs");
+            let a = crate::response::PeriodicResponse {
+                coefficients: hb[1].clone(),
+                omega: om,
+            }
+            .amplitude(1);
+            (s.amplitudes[1] - a).abs() / a
+        })
+        .fold(0.0f64, f64::max);
+    let _ = writeln!(md, "## Harmonic balance against time integration\n\nStepped-frequency time integration of the full model (HHT-α, 256 steps per period, in modal coordinates, which is exact for modal damping and costs O(n·N_e) per step), from rest at the first frequency and carrying the state, each frequency run until the outputs change by less than 1e-6 per period or 300 periods. With ξ0 = 0.001 a transient decays by only e^(−2πξ0) = 0.994 per period, so most frequencies run the full 300 periods.\n");
+    let _ = writeln!(md, "| quantity | value |\n|---|---|");
+    let _ = writeln!(
+        md,
+        "| time integration, {nfreq} frequencies, {periods} periods | {} |",
+        fmt_s(t_ti)
+    );
+    let _ = writeln!(
+        md,
+        "| harmonic balance, the same {nfreq} frequencies (fixed-Ω Newton) | {} |",
+        fmt_s(t_cond)
+    );
+    let _ = writeln!(
+        md,
+        "| ratio at the same frequencies | {:.0}× |",
+        t_ti / t_cond
+    );
+    let _ = writeln!(md, "| whole HB curve ({} points) against time integration at as many frequencies (extrapolated at {} per frequency) | {:.0}× |", branch.points.len(), fmt_s(t_ti / nfreq as f64), t_ti / nfreq as f64 * pts / t_curve);
+    let _ = writeln!(md, "| largest difference of the bogie's first harmonic, time integration against HB | {agree:.2e} |\n");
+    let _ = writeln!(md, "The difference in the last row is how far the stepped integration still is from steady state after its periods: from rest, 300 periods do not settle a structure with ξ0 = 0.001, so the time-integration cost above is a lower bound and the ratios are too. `railvib verify --at` starts from the harmonic-balance orbit instead and agrees to about 1e-3 (see `docs/verification.md`).\n");
+
+    // Stability and verify.
+    progress("stability");
+    let frc_job = crate::config::FrcJob {
+        model: v.model.clone(),
+        hb: hbs.clone(),
+        continuation: c.clone(),
+        symmetry: v.symmetry_blocks(),
+        echo: toml::Table::new(),
+        source: "bench".into(),
+    };
+    let (t_frc_plain, _) = timed(1, || {
+        crate::frc::run(
+            &frc_job,
+            &FrcOptions {
+                search: BranchSearch::Single,
+                stability: None,
+            },
+            &mut Silent,
+        )
+        .expect("curve")
+    });
+    let (t_frc_stab, stab) = timed(1, || {
+        crate::frc::run(
+            &frc_job,
+            &FrcOptions {
+                search: BranchSearch::Single,
+                stability: Some(Default::default()),
+            },
+            &mut Silent,
+        )
+        .expect("curve")
+    });
+    let threads = rayon::current_num_threads();
+    let _ = writeln!(md, "## Stability\n\n| quantity | value |\n|---|---|");
+    let _ = writeln!(
+        md,
+        "| curve without stability (post-processing included) | {} |",
+        fmt_s(t_frc_plain)
+    );
+    let _ = writeln!(
+        md,
+        "| the same with Floquet multipliers of every point ({} points, {threads} threads) | {} |",
+        stab.branches[0].rows.len(),
+        fmt_s(t_frc_stab)
+    );
+    let _ = writeln!(
+        md,
+        "| ratio (target < 5×) | {:.1}× |",
+        t_frc_stab / t_frc_plain
+    );
+    let one_verify = {
+        let t0 = Instant::now();
+        let res = crate::verify::verify_at(
+            &v.model,
+            &hbs,
+            &mut prob,
+            &modes,
+            std::slice::from_ref(&branch),
+            1.0 * w,
+            &ts,
+            false,
+            false,
+        )
+        .expect("verify");
+        (t0.elapsed().as_secs_f64(), res.len())
+    };
+    let _ = writeln!(
+        md,
+        "| one `verify` at ω/ω_c3 = 1.0 ({} solution(s), default settings) | {} |\n",
+        one_verify.1,
+        fmt_s(one_verify.0)
+    );
+    let _ = writeln!(md, "The multipliers cost one monodromy integration of 2h = 98 states over the period at N/2 and at N steps and two eigenvalue solves per point; points run in parallel. That is far above the target of 5× the curve: a lightly damped structure has all its multipliers close to the unit circle, so none of the cheaper partial methods (power or Arnoldi iterations) separate them, and the full monodromy is needed at every point.\n");
+
+    // Scaling.
+    progress("scaling");
+    let mut rows: Vec<(String, f64, f64, usize)> = Vec::new();
+    let elements: &[usize] = if quick {
+        &[10, 20, 50]
+    } else {
+        &[10, 20, 50, 100, 200]
+    };
+    let mut s_el = Vec::new();
+    for &e in elements {
+        let mut p = VehicleParams::default();
+        p.body.elements = e;
+        let (t_setup, (vv, mut pp, _, _)) = timed(1, || vehicle_setup(&p, 5));
+        let ww = vv.derived.omega_c3;
+        let (tp, np) = per_point(&mut pp, 0.9 * ww, 1.15 * ww, reps.min(3));
+        rows.push((
+            format!("car-body elements = {e} ({} DOFs)", vv.dofs.total),
+            t_setup,
+            tp,
+            np,
+        ));
+        s_el.push((e as f64, tp * 1e6));
+    }
+    let blocks_list: &[usize] = if quick {
+        &[10, 50]
+    } else {
+        &[10, 50, 100, 200]
+    };
+    let mut s_bl = Vec::new();
+    for &nb in blocks_list {
+        let mut p = VehicleParams::default();
+        p.primary.blocks = nb;
+        let (t_setup, (vv, mut pp, _, _)) = timed(1, || vehicle_setup(&p, 5));
+        let ww = vv.derived.omega_c3;
+        let (tp, np) = per_point(&mut pp, 0.9 * ww, 1.15 * ww, reps.min(3));
+        rows.push((
+            format!("spring blocks N = {nb} ({} DOFs)", vv.dofs.total),
+            t_setup,
+            tp,
+            np,
+        ));
+        s_bl.push((nb as f64, tp * 1e6));
+    }
+    let mut s_h = Vec::new();
+    for &h in &[1usize, 3, 5, 7, 10, 15] {
+        let (t_setup, (vv, mut pp, _, _)) =
+            timed(1, || vehicle_setup(&VehicleParams::default(), h));
+        let ww = vv.derived.omega_c3;
+        let (tp, np) = per_point(&mut pp, 0.9 * ww, 1.15 * ww, reps.min(3));
+        rows.push((
+            format!("harmonics H = {h} ({} unknowns)", pp.unknowns()),
+            t_setup,
+            tp,
+            np,
+        ));
+        s_h.push((h as f64, tp * 1e6));
+    }
+    let mut s_ne = Vec::new();
+    for &ne in &[1usize, 2, 4, 8, 16, 32] {
+        let m = chain_with_elements(ne);
+        let t0 = Instant::now();
+        let (mut pp, _) = build_condensed(&m, &HbSettings::new(5)).expect("chain");
+        let t_setup = t0.elapsed().as_secs_f64();
+        let (tp, np) = per_point(&mut pp, 2.0, 8.0, reps.min(3));
+        rows.push((
+            format!("nonlinear elements N_e = {ne} (40-mass chain)"),
+            t_setup,
+            tp,
+            np,
+        ));
+        s_ne.push((ne as f64, tp * 1e6));
+    }
+    let _ = writeln!(
+        md,
+        "## How the cost scales\n\n| model | set-up | per point | points |\n|---|---|---|---|"
+    );
+    for (name, ts_, tp, np) in &rows {
+        let _ = writeln!(md, "| {name} | {} | {} | {np} |", fmt_s(*ts_), fmt_s(*tp));
+    }
+    let _ = writeln!(md, "\nThe model size enters only the set-up (assembly and the dense eigenproblem); the cost per point depends on N_e·(2H+1), the size of the condensed Jacobian (its LU grows as the cube), and on the retained modes in the receptance sums.\n\n![scaling](figures/scaling.png)\n");
+
+    // Parallel sweep.
+    progress("parallel sweep");
+    let jobs: Vec<crate::config::FrcJob> = (0..8)
+        .map(|i| {
+            let mut p = VehicleParams::default();
+            p.primary.beta = i as f64;
+            let (vv, _, _, hb) = vehicle_setup(&p, 5);
+            let ww = vv.derived.omega_c3;
+            crate::config::FrcJob {
+                model: vv.model.clone(),
+                hb,
+                continuation: ContinuationSettings::new(0.9 * ww, 1.15 * ww),
+                symmetry: Vec::new(),
+                echo: toml::Table::new(),
+                source: "bench".into(),
+            }
+        })
+        .collect();
+    let opts = FrcOptions {
+        search: BranchSearch::Single,
+        stability: None,
+    };
+    let run_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("thread pool");
+        timed(reps.min(3), || {
+            pool.install(|| {
+                use rayon::prelude::*;
+                jobs.par_iter()
+                    .map(|j| {
+                        crate::frc::run(j, &opts, &mut Silent)
+                            .expect("curve")
+                            .branches
+                            .len()
+                    })
+                    .sum::<usize>()
+            })
+        })
+        .0
+    };
+    let t1 = run_with(1);
+    let t2 = run_with(2);
+    let _ = writeln!(md, "## Parallel sweep\n\n`railvib sweep --param primary.beta=0,1,…,7`: 8 curves.\n\n| threads | time |\n|---|---|\n| 1 | {} |\n| 2 | {} |\n\nSpeedup on 2 cores: {:.2}× (target ≥ 1.8×).", fmt_s(t1), fmt_s(t2), t1 / t2);
+
+    let series = |label: &str, pts: Vec<(f64, f64)>, color: usize| Series {
+        label: label.into(),
+        points: pts,
+        color,
+        style: LineStyle::Solid,
+    };
+    let norm = |v: &[(f64, f64)]| -> Vec<(f64, f64)> {
+        let first = v.first().map(|p| p.0).unwrap_or(1.0);
+        v.iter().map(|&(x, y)| (x / first, y)).collect()
+    };
+    let figure = Figure {
+        title: "Cost per continuation point".into(),
+        x_label: "parameter / its smallest value".into(),
+        y_label: "time per point (µs)".into(),
+        series: vec![
+            series("car-body elements (10 → 200)", norm(&s_el), 1),
+            series("spring blocks N (10 → 200)", norm(&s_bl), 2),
+            series("harmonics H (1 → 15)", norm(&s_h), 3),
+            series("nonlinear elements N_e (1 → 32)", norm(&s_ne), 4),
+        ],
+        markers: vec![Markers {
+            label: String::new(),
+            points: vec![],
+            cross: false,
+        }],
+        x_range: None,
+        y_range: None,
+        log_y: true,
+    };
+    BenchReport {
+        markdown: md,
+        figure,
+    }
+}
