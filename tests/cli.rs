@@ -528,3 +528,88 @@ fn paper_regenerates_every_figure() {
         .unwrap()
         .contains("low-frequency end"));
 }
+
+/// `railvib verify --at`: every solution at Ω = 1.2 of the Duffing oscillator against time
+/// integration; the stable ones agree to 0.5 %, the unstable one is left.
+#[test]
+fn verify_at_a_frequency() {
+    let dir = tmpdir("verify");
+    let out = dir.join("out");
+    let (code, stdout, err) = run(&[
+        "verify",
+        &format!("{ROOT}/examples/duffing.toml"),
+        "--at",
+        "1.2",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(stdout.matches("solution ").count(), 3, "{stdout}");
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("verify.json")).unwrap()).unwrap();
+    for s in json["solutions"].as_array().unwrap() {
+        let e = s["first_harmonic_error"].as_f64().unwrap();
+        if s["stable"] == true {
+            assert!(e < 5e-3, "{e}");
+        } else {
+            assert!(e > 0.1, "{e}");
+        }
+    }
+    assert!(out.join("verify.csv").is_file());
+}
+
+#[test]
+fn verify_sweep_and_bad_arguments() {
+    let dir = tmpdir("vsweep");
+    let out = dir.join("out");
+    let (code, _, err) = run(&[
+        "verify",
+        &format!("{ROOT}/examples/duffing.toml"),
+        "--sweep",
+        "up",
+        "--points",
+        "12",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    for f in [
+        "verify_sweep.csv",
+        "verify_sweep.json",
+        "verify_sweep.svg",
+        "verify_sweep.png",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let (_, rows) = common::read_csv(out.join("verify_sweep.csv").to_str().unwrap());
+    assert_eq!(rows.len(), 12);
+    assert!(
+        rows.windows(2).all(|w| w[1][0] > w[0][0]),
+        "sweep up goes up in Ω"
+    );
+    for args in [
+        vec!["--at", "9.0"],
+        vec!["--sweep", "sideways"],
+        vec![],
+        vec!["--at", "1.0", "--sweep", "up"],
+    ] {
+        let bad = dir.join("bad");
+        let mut a = vec!["verify", &format!("{ROOT}/examples/duffing.toml")[..]]
+            .into_iter()
+            .map(String::from)
+            .collect::<Vec<_>>();
+        a.extend(args.iter().map(|s| s.to_string()));
+        a.extend([
+            "--out".to_string(),
+            bad.to_str().unwrap().to_string(),
+            "--quiet".into(),
+        ]);
+        let refs: Vec<&str> = a.iter().map(|s| s.as_str()).collect();
+        let (code, _, err) = run(&refs);
+        assert_eq!(code, 1, "{args:?}: {err}");
+        assert!(err.contains("railvib: error"), "{err}");
+        assert!(!bad.exists());
+    }
+}
