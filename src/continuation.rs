@@ -536,6 +536,18 @@ struct Corrected {
 }
 
 impl<'a, P: HbProblem> Tracer<'a, P> {
+    fn new(problem: &'a mut P, settings: &'a ContinuationSettings, scaling: Scaling) -> Self {
+        let n = problem.unknowns();
+        Self {
+            problem,
+            settings,
+            scaling,
+            ws: NewtonWorkspace::new(n + 1),
+            stats: ContinuationStats::default(),
+            n,
+        }
+    }
+
     fn unscale(&self, y: &[f64]) -> (Vec<f64>, f64) {
         let x = y[..self.n]
             .iter()
@@ -798,15 +810,7 @@ pub fn trace_within<P: HbProblem>(
     scaling: Scaling,
     observer: &mut dyn ContinuationObserver,
 ) -> Result<Branch, ContinuationError> {
-    let n = problem.unknowns();
-    let mut tr = Tracer {
-        problem,
-        settings,
-        scaling,
-        ws: NewtonWorkspace::new(n + 1),
-        stats: ContinuationStats::default(),
-        n,
-    };
+    let mut tr = Tracer::new(problem, settings, scaling);
     let dir_sign = if direction > 0.0 { 1.0 } else { -1.0 };
     // First point.
     let y_guess: Vec<f64> = guess.iter().map(|v| v / scaling.unknowns).collect();
@@ -843,14 +847,7 @@ pub fn trace_along<P: HbProblem>(
     observer: &mut dyn ContinuationObserver,
 ) -> Result<Branch, ContinuationError> {
     let n = problem.unknowns();
-    let mut tr = Tracer {
-        problem,
-        settings,
-        scaling,
-        ws: NewtonWorkspace::new(n + 1),
-        stats: ContinuationStats::default(),
-        n,
-    };
+    let mut tr = Tracer::new(problem, settings, scaling);
     let nd = norm2(direction);
     let d: Vec<f64> = direction.iter().map(|v| v / nd).collect();
     let mut y0: Vec<f64> = origin.iter().map(|v| v / scaling.unknowns).collect();
@@ -1174,14 +1171,7 @@ pub fn point_between<P: HbProblem>(
     let n = problem.unknowns();
     let mut settings = ContinuationSettings::new(1.0, 2.0);
     settings.newton = *newton_settings;
-    let mut tr = Tracer {
-        problem,
-        settings: &settings,
-        scaling,
-        ws: NewtonWorkspace::new(n + 1),
-        stats: ContinuationStats::default(),
-        n,
-    };
+    let mut tr = Tracer::new(problem, &settings, scaling);
     let ya: Vec<f64> = a
         .unknowns
         .iter()

@@ -301,15 +301,7 @@ pub fn frc_figure(result: &FrcResult, title: &str) -> Figure {
         x_label: "excitation frequency Ω (rad/s)".into(),
         y_label: "amplitude of harmonic 1 (m)".into(),
         series,
-        markers: vec![Markers {
-            label: if fold_pts.is_empty() {
-                String::new()
-            } else {
-                "fold".into()
-            },
-            points: fold_pts,
-            cross: false,
-        }],
+        markers: vec![Markers::folds(fold_pts)],
         x_range: None,
         y_range: None,
         log_y: false,

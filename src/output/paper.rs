@@ -44,15 +44,7 @@ pub fn figure(f: &PaperFigure) -> Figure {
         x_label: "ω / ω_c3".into(),
         y_label: ylabel.into(),
         series,
-        markers: vec![Markers {
-            label: if folds.is_empty() {
-                String::new()
-            } else {
-                "fold".into()
-            },
-            points: folds,
-            cross: false,
-        }],
+        markers: vec![Markers::folds(folds)],
         x_range: Some(f.spec.range),
         y_range: None,
         log_y: f.spec.log_y,

@@ -46,6 +46,21 @@ pub struct Markers {
     pub cross: bool,
 }
 
+impl Markers {
+    /// Red circles at the folds, labelled `fold` when there are any.
+    pub fn folds(points: Vec<(f64, f64)>) -> Self {
+        Self {
+            label: if points.is_empty() {
+                String::new()
+            } else {
+                "fold".into()
+            },
+            points,
+            cross: false,
+        }
+    }
+}
+
 /// A two-dimensional line plot.
 #[derive(Debug, Clone)]
 pub struct Figure {

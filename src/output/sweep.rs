@@ -74,15 +74,7 @@ pub fn files(
             },
             y_label: ylabel.to_string(),
             series,
-            markers: vec![Markers {
-                label: if folds.is_empty() {
-                    String::new()
-                } else {
-                    "fold".into()
-                },
-                points: folds,
-                cross: false,
-            }],
+            markers: vec![Markers::folds(folds)],
             x_range: None,
             y_range: None,
             log_y: false,

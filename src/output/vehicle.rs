@@ -86,15 +86,7 @@ pub fn figures(result: &FrcResult, vehicle: &Vehicle, title: &str) -> Vec<Figure
             x_label: "ω / ω_c3".into(),
             y_label: ylabel.to_string(),
             series,
-            markers: vec![Markers {
-                label: if folds.is_empty() {
-                    String::new()
-                } else {
-                    "fold".into()
-                },
-                points: folds,
-                cross: false,
-            }],
+            markers: vec![Markers::folds(folds)],
             x_range: None,
             y_range: None,
             log_y: false,
