@@ -1168,7 +1168,6 @@ pub fn point_between<P: HbProblem>(
 ) -> Option<BranchPoint> {
     let (a, b) = (&branch.points[i], &branch.points[i + 1]);
     let scaling = branch.scaling;
-    let n = problem.unknowns();
     let mut settings = ContinuationSettings::new(1.0, 2.0);
     settings.newton = *newton_settings;
     let mut tr = Tracer::new(problem, &settings, scaling);
