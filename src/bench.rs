@@ -706,7 +706,7 @@ pub fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
         markers: vec![Markers {
             label: String::new(),
             points: vec![],
-            cross: false,
+            shape: crate::output::plot::MarkerShape::Circle,
         }],
         x_range: None,
         y_range: None,

@@ -766,7 +766,7 @@ fn run_verify(c: &Common, a: &VerifyArgs) -> Result<Finish> {
                     .iter()
                     .map(|s| (s.omega / xs, s.amplitudes[0] / ys))
                     .collect(),
-                cross: true,
+                shape: railvib::output::plot::MarkerShape::Cross,
             });
             frc_out::add_plots(&mut files, "verify_sweep", &[fig])?;
             eprintln!(

@@ -90,6 +90,40 @@ pub fn branch_series(
     (series, folds)
 }
 
+/// Markers (purple triangles) at the bifurcations other than folds — branch points, period
+/// doublings, Neimark–Sacker points — of every branch; `map` turns a row into a plotted point
+/// and is interpolated to the crossing.
+pub fn bifurcation_markers(
+    result: &FrcResult,
+    map: impl Fn(&crate::frc::FrcRow) -> (f64, f64),
+) -> Vec<Markers> {
+    let mut by_label: Vec<(&'static str, Vec<(f64, f64)>)> = Vec::new();
+    for b in &result.branches {
+        for x in b.bifurcations.iter().filter(|x| x.label != "fold") {
+            let (ra, rb) = (&b.rows[x.after], &b.rows[x.after + 1]);
+            let f = if rb.omega != ra.omega {
+                ((x.omega - ra.omega) / (rb.omega - ra.omega)).clamp(0.0, 1.0)
+            } else {
+                0.5
+            };
+            let (pa, pb) = (map(ra), map(rb));
+            let p = (pa.0 + f * (pb.0 - pa.0), pa.1 + f * (pb.1 - pa.1));
+            match by_label.iter_mut().find(|(l, _)| *l == x.label) {
+                Some((_, v)) => v.push(p),
+                None => by_label.push((x.label, vec![p])),
+            }
+        }
+    }
+    by_label
+        .into_iter()
+        .map(|(label, points)| Markers {
+            label: label.replace('_', " "),
+            points,
+            shape: plot::MarkerShape::Triangle,
+        })
+        .collect()
+}
+
 /// `frc.csv`: `omega`, the extra columns, `<name>_a1` and `<name>_max` per output, then `fold`,
 /// `newton_iterations`, `residual` and `branch` (0-based; see `frc.json` for how each branch
 /// was found); with stability also `stable` (0/1), `max_multiplier` (largest |μ|),
@@ -301,7 +335,15 @@ pub fn frc_figure(result: &FrcResult, title: &str) -> Figure {
         x_label: "excitation frequency Ω (rad/s)".into(),
         y_label: "amplitude of harmonic 1 (m)".into(),
         series,
-        markers: vec![Markers::folds(fold_pts)],
+        markers: {
+            let mut m = vec![Markers::folds(fold_pts)];
+            for i in 0..no {
+                m.extend(bifurcation_markers(result, |r| {
+                    (r.omega, r.outputs[i].amplitude(1))
+                }));
+            }
+            m
+        },
         x_range: None,
         y_range: None,
         log_y: false,

@@ -41,9 +41,17 @@ pub struct Series {
 pub struct Markers {
     pub label: String,
     pub points: Vec<(f64, f64)>,
-    /// Red circles (false, for folds) or green crosses (true, for samples such as a
-    /// time-domain sweep).
-    pub cross: bool,
+    /// How the points are drawn.
+    pub shape: MarkerShape,
+}
+
+/// Marker glyphs: red circles for folds, purple triangles for other bifurcations, green
+/// crosses for samples such as a time-domain sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MarkerShape {
+    Circle,
+    Triangle,
+    Cross,
 }
 
 impl Markers {
@@ -56,7 +64,7 @@ impl Markers {
                 "fold".into()
             },
             points,
-            cross: false,
+            shape: MarkerShape::Circle,
         }
     }
 }
@@ -304,36 +312,25 @@ where
         if pts.is_empty() {
             continue;
         }
-        let (color, cross) = if m.cross {
-            (RGBColor(0, 130, 60), true)
-        } else {
-            (RGBColor(200, 0, 0), false)
+        let (color, shape) = match m.shape {
+            MarkerShape::Circle => (RGBColor(200, 0, 0), MarkerShape::Circle),
+            MarkerShape::Cross => (RGBColor(0, 130, 60), MarkerShape::Cross),
+            MarkerShape::Triangle => (RGBColor(120, 0, 160), MarkerShape::Triangle),
         };
         let style = ShapeStyle::from(&color).stroke_width(2);
-        let ann = if cross {
-            chart
-                .draw_series(
-                    pts.into_iter()
-                        .map(|p| EmptyElement::at(p) + Cross::new((0, 0), 5, style)),
-                )
-                .map_err(draw_err)?
-        } else {
-            chart
-                .draw_series(
-                    pts.into_iter()
-                        .map(|p| EmptyElement::at(p) + Circle::new((0, 0), 6, style)),
-                )
-                .map_err(draw_err)?
+        let glyph = move |c: (i32, i32)| -> DynElement<'static, _, _> {
+            match shape {
+                MarkerShape::Circle => Circle::new(c, 6, style).into_dyn(),
+                MarkerShape::Cross => Cross::new(c, 5, style).into_dyn(),
+                MarkerShape::Triangle => TriangleMarker::new(c, 7, style).into_dyn(),
+            }
         };
+        let ann = chart
+            .draw_series(pts.into_iter().map(|p| EmptyElement::at(p) + glyph((0, 0))))
+            .map_err(draw_err)?;
         if !m.label.is_empty() {
             ann.label(m.label.clone())
-                .legend(move |(x, y)| -> DynElement<'static, _, _> {
-                    if cross {
-                        Cross::new((x + 12, y), 5, style).into_dyn()
-                    } else {
-                        Circle::new((x + 12, y), 6, style).into_dyn()
-                    }
-                });
+                .legend(move |(x, y)| glyph((x + 12, y)));
             labelled.push(m.label.clone());
         }
     }

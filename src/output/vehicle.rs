@@ -81,12 +81,18 @@ pub fn figures(result: &FrcResult, vehicle: &Vehicle, title: &str) -> Vec<Figure
     .iter()
     .map(|(out, ylabel, what)| {
         let (series, folds) = gamma_series(result, vehicle, out, what, 1);
+        let oi = output_index(result, out);
+        let (w, x0) = (vehicle.derived.omega_c3, vehicle.derived.x0);
+        let mut markers = vec![Markers::folds(folds)];
+        markers.extend(super::frc::bifurcation_markers(result, |r| {
+            (r.omega / w, r.outputs[oi].amplitude(1) / x0)
+        }));
         Figure {
             title: format!("{title}: {what}"),
             x_label: "ω / ω_c3".into(),
             y_label: ylabel.to_string(),
             series,
-            markers: vec![Markers::folds(folds)],
+            markers,
             x_range: None,
             y_range: None,
             log_y: false,
