@@ -223,3 +223,28 @@ fn vehicle_floquet_point(b: divan::Bencher) {
     let st = railvib::stability::StabilitySettings::default();
     b.bench_local(|| divan::black_box(fp.floquet(&x, w, &st).max_abs));
 }
+
+/// The same point, its monodromy split into the invariant subsystems of the vehicle's symmetry
+/// (the orbit is symmetric).
+#[divan::bench(sample_count = 20)]
+fn vehicle_floquet_point_by_symmetry(b: divan::Bencher) {
+    let v =
+        railvib::model::vehicle::Vehicle::build(&railvib::model::vehicle::VehicleParams::default())
+            .unwrap();
+    let mut s = HbSettings::new(5);
+    s.modes = railvib::modal::ModeSelection::Count(53);
+    let (mut p, modes) = build_condensed(&v.model, &s).unwrap();
+    let fp = railvib::stability::FloquetProblem::new(
+        &modes,
+        &v.model.attachments(),
+        &v.model.elements,
+        5,
+        true,
+    )
+    .with_symmetry(&v.symmetry_blocks());
+    assert!(fp.subsystems().is_some(), "the vehicle splits by symmetry");
+    let w = v.derived.omega_c3;
+    let x = p.linear_solution(w).unwrap();
+    let st = railvib::stability::StabilitySettings::default();
+    b.bench_local(|| divan::black_box(fp.floquet(&x, w, &st).max_abs));
+}

@@ -239,7 +239,8 @@ pub fn run(
                 &job.model.elements,
                 job.hb.harmonics,
                 info.residual_correction,
-            ),
+            )
+            .with_symmetry(&job.symmetry),
             s.clone(),
         )
     });

@@ -22,6 +22,7 @@ pub struct EigenError {
 /// place (the similarity is not accumulated).
 fn hessenberg(a: &mut [f64], n: usize) {
     let mut v = vec![0.0; n];
+    let mut w = vec![0.0; n];
     for k in 0..n.saturating_sub(2) {
         let alpha: f64 = (k + 1..n)
             .map(|i| a[i * n + k] * a[i * n + k])
@@ -40,17 +41,30 @@ fn hessenberg(a: &mut [f64], n: usize) {
         if vnorm2 == 0.0 {
             continue;
         }
-        // A ← (I − 2vvᵀ/vᵀv) A (I − 2vvᵀ/vᵀv)
-        for j in 0..n {
-            let s: f64 = (k + 1..n).map(|i| v[i] * a[i * n + j]).sum::<f64>() * 2.0 / vnorm2;
-            for i in k + 1..n {
-                a[i * n + j] -= s * v[i];
+        let beta = 2.0 / vnorm2;
+        // A ← (I − βvvᵀ) A: rows k+1.., and only columns k.. (the columns before k are
+        // already zero below the subdiagonal). Row-wise, so that every access is contiguous.
+        let wk = &mut w[k..n];
+        wk.fill(0.0);
+        for i in k + 1..n {
+            let vi = v[i];
+            for (wj, aij) in wk.iter_mut().zip(&a[i * n + k..(i + 1) * n]) {
+                *wj += vi * aij;
             }
         }
+        for i in k + 1..n {
+            let f = beta * v[i];
+            for (aij, wj) in a[i * n + k..(i + 1) * n].iter_mut().zip(wk.iter()) {
+                *aij -= f * wj;
+            }
+        }
+        // A ← A (I − βvvᵀ): every row, columns k+1...
+        let vk = &v[k + 1..n];
         for i in 0..n {
-            let s: f64 = (k + 1..n).map(|j| a[i * n + j] * v[j]).sum::<f64>() * 2.0 / vnorm2;
-            for j in k + 1..n {
-                a[i * n + j] -= s * v[j];
+            let row = &mut a[i * n + k + 1..(i + 1) * n];
+            let s = beta * row.iter().zip(vk).map(|(x, y)| x * y).sum::<f64>();
+            for (aij, vj) in row.iter_mut().zip(vk) {
+                *aij -= s * vj;
             }
         }
         for i in k + 2..n {

@@ -18,8 +18,9 @@
 //! `|μ| ≤ 1`; a real multiplier leaving through +1 marks a fold or a branch point, one through
 //! −1 a period doubling, a complex pair a Neimark–Sacker bifurcation.
 
-use crate::aft::{coefficient_count, derivative_coefficients, evaluate_at};
+use crate::aft::{coefficient_count, derivative_coefficients};
 use crate::modal::ModalBasis;
+use crate::model::SymmetryBlock;
 use crate::nonlinear::NonlinearElement;
 use crate::receptance::Attachments;
 use faer::linalg::matmul::matmul;
@@ -83,6 +84,9 @@ pub struct Floquet {
     pub real_below_minus_one: usize,
     /// Complex multipliers with |μ| > 1 + margin (counted singly, so pairs count 2).
     pub complex_outside: usize,
+    /// True when the orbit is symmetric and the monodromy was split into the invariant
+    /// subsystems of the model's symmetry ([`FloquetProblem::with_symmetry`]).
+    pub by_symmetry: bool,
 }
 
 impl Floquet {
@@ -125,6 +129,295 @@ pub struct FloquetProblem {
     residual: Option<Mat<f64>>,
     elements: Vec<NonlinearElement>,
     harmonics: usize,
+    /// The split into invariant subsystems on symmetric orbits, if the model has one.
+    reduction: Option<SymmetryReduction>,
+}
+
+/// The linearised element laws along one period, at the midpoint of each step.
+struct OrbitLaws {
+    /// `k̃_n = k_n (I + G_res k_n)⁻¹` (N_e × N_e) at step n; `diag(k_n)` without residual
+    /// correction.
+    stiffness: Vec<Mat<f64>>,
+    /// `c_l = ∂f_l/∂q̇` at step n, element l: `damping[n·N_e + l]`.
+    damping: Vec<f64>,
+    has_damper: bool,
+}
+
+/// Size below which a mode's component in a symmetry block counts as zero, relative to the
+/// largest mode's element coordinates.
+const BLOCK_TOLERANCE: f64 = 1e-5;
+/// Relative size of the cross-subsystem coupling along an orbit below which the orbit counts
+/// as symmetric. Computed symmetric branches are symmetric only to the accuracy of the modal
+/// basis, whose nearly degenerate symmetric/antisymmetric pairs the eigensolver separates to
+/// about 1e-4: the paper vehicle's symmetric branch departs from symmetry by up to 4e-6 of its
+/// scale beside its branch points. Neglecting a coupling this small moves the multipliers by
+/// less than 3e-9 there (test `symmetry_split_multipliers_equal_the_whole_monodromy`), far
+/// below the integration error; a symmetry-breaking branch is asymmetric at O(1) except at its
+/// own branch point.
+const ORBIT_TOLERANCE: f64 = 1e-5;
+
+/// The monodromy of a symmetric orbit of a symmetric model, split into invariant subsystems.
+///
+/// Let the symmetry blocks `S_b` (orthonormal, N_e × d_b, mutually orthogonal and spanning the
+/// element space) be invariant under the linearised element laws on a symmetric orbit. A mode
+/// whose element coordinates `Bφ e_j` lie in a union of blocks `A` couples through the
+/// kick `Bφᵀ k̃ Bφ` only to modes whose coordinates lie in `A`, because `k̃` maps `span S_A`
+/// to itself and the other blocks are orthogonal to it. Grouping the blocks that share a mode
+/// (union–find) makes the monodromy block-diagonal over the groups, each group integrated on
+/// its own modes; modes with `Bφ e_j = 0` keep their linear multipliers `exp(λ_j T)`. The
+/// split is used only where it holds: at each step the coupling `Qᵀ k̃ Q` between different
+/// groups (Q the block bases) must vanish to a relative [`ORBIT_TOLERANCE`], so a
+/// symmetry-breaking orbit gets the whole monodromy.
+#[derive(Debug, Clone)]
+struct SymmetryReduction {
+    /// Each group that has modes.
+    parts: Vec<Part>,
+    /// True when the parts work in block coordinates (no dampers).
+    projected: bool,
+    /// `(ω_j, c_j)` of the modes that no element touches.
+    uncoupled: Vec<(f64, f64)>,
+    /// The block bases of every group side by side (N_e × N_e, orthogonal).
+    basis: Mat<f64>,
+    /// The group of each column of `basis`.
+    column_group: Vec<usize>,
+}
+
+/// One invariant subsystem.
+#[derive(Debug, Clone)]
+struct Part {
+    /// The Floquet problem on the group's modes; its `bphi` is in the group's block
+    /// coordinates when the reduction is projected.
+    problem: FloquetProblem,
+    /// The columns of the reduction's basis that belong to the group.
+    columns: Vec<usize>,
+}
+
+impl SymmetryReduction {
+    fn new(fp: &FloquetProblem, blocks: &[SymmetryBlock]) -> Option<Self> {
+        let ne = fp.bphi.nrows();
+        let nb = blocks.len();
+        if nb < 2
+            || blocks.iter().any(|b| b.basis.nrows() != ne)
+            || blocks.iter().map(|b| b.basis.ncols()).sum::<usize>() != ne
+        {
+            return None;
+        }
+        let basis = Mat::from_fn(ne, ne, |r, c| {
+            let (mut b, mut c) = (0, c);
+            while c >= blocks[b].basis.ncols() {
+                c -= blocks[b].basis.ncols();
+                b += 1;
+            }
+            blocks[b].basis[(r, c)]
+        });
+        let block_of_column: Vec<usize> = blocks
+            .iter()
+            .enumerate()
+            .flat_map(|(b, bl)| std::iter::repeat_n(b, bl.basis.ncols()))
+            .collect();
+        // The blocks must be orthonormal and mutually orthogonal.
+        let qtq = basis.transpose() * &basis;
+        for i in 0..ne {
+            for j in 0..ne {
+                let target = if i == j { 1.0 } else { 0.0 };
+                if (qtq[(i, j)] - target).abs() > 1e-10 {
+                    return None;
+                }
+            }
+        }
+        // Each mode's components in the blocks, after symmetry-adapting the clusters of
+        // degenerate modes.
+        let mut omega = fp.omega.clone();
+        let mut damping = fp.damping.clone();
+        let mut bphi = fp.bphi.clone();
+        let mut coords = basis.transpose() * &bphi; // N_e × h
+        adapt_clusters(
+            &mut omega,
+            &mut damping,
+            &mut bphi,
+            &mut coords,
+            &block_of_column,
+            nb,
+        );
+        let norms: Vec<f64> = (0..fp.modes())
+            .map(|j| (0..ne).map(|r| coords[(r, j)].powi(2)).sum::<f64>().sqrt())
+            .collect();
+        let largest = norms.iter().fold(0.0f64, |a, &b| a.max(b));
+        let mut parent: Vec<usize> = (0..nb).collect();
+        fn root(p: &mut [usize], mut i: usize) -> usize {
+            while p[i] != i {
+                p[i] = p[p[i]];
+                i = p[i];
+            }
+            i
+        }
+        let mut touched_of_mode: Vec<Option<usize>> = Vec::with_capacity(fp.modes());
+        for (j, &total) in norms.iter().enumerate() {
+            if total <= BLOCK_TOLERANCE * largest {
+                touched_of_mode.push(None);
+                continue;
+            }
+            let mut in_block = vec![0.0f64; nb];
+            for r in 0..ne {
+                in_block[block_of_column[r]] += coords[(r, j)].powi(2);
+            }
+            let touched: Vec<usize> = (0..nb)
+                .filter(|&b| in_block[b].sqrt() > BLOCK_TOLERANCE * largest)
+                .collect();
+            for w in touched.windows(2) {
+                let (a, b) = (root(&mut parent, w[0]), root(&mut parent, w[1]));
+                parent[a] = b;
+            }
+            touched_of_mode.push(touched.first().copied());
+        }
+        // The residual flexibility must not couple blocks of different groups either.
+        if let Some(g) = &fp.residual {
+            let w = basis.transpose() * g * &basis;
+            let gmax = (0..ne * ne).fold(0.0f64, |a, i| a.max(w[(i / ne, i % ne)].abs()));
+            for r in 0..ne {
+                for c in 0..ne {
+                    let (a, b) = (block_of_column[r], block_of_column[c]);
+                    if a != b && w[(r, c)].abs() > BLOCK_TOLERANCE * gmax {
+                        let (a, b) = (root(&mut parent, a), root(&mut parent, b));
+                        parent[a] = b;
+                    }
+                }
+            }
+        }
+        let roots: Vec<usize> = (0..nb).map(|b| root(&mut parent, b)).collect();
+        let mut groups: Vec<usize> = roots.clone();
+        groups.sort_unstable();
+        groups.dedup();
+        if groups.len() < 2 {
+            return None;
+        }
+        let group_index = |b: usize| groups.iter().position(|&g| g == roots[b]).expect("root");
+        let mut parts = Vec::new();
+        let mut uncoupled = Vec::new();
+        let projected = !fp.elements.iter().any(|e| e.kind.depends_on_velocity());
+        for g in 0..groups.len() {
+            let modes: Vec<usize> = touched_of_mode
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| t.is_some_and(|b| group_index(b) == g))
+                .map(|(j, _)| j)
+                .collect();
+            if modes.is_empty() {
+                continue;
+            }
+            // Without dampers each part lives in its own block coordinates (d_g of them):
+            // `Q_gᵀ Bφ` and `Q_gᵀ k̃ Q_g`. Dampers keep the element coordinates, where their
+            // rates are diagonal.
+            let columns: Vec<usize> = (0..ne)
+                .filter(|&c| group_index(block_of_column[c]) == g)
+                .collect();
+            let sub = if projected {
+                Mat::from_fn(columns.len(), modes.len(), |r, j| {
+                    coords[(columns[r], modes[j])]
+                })
+            } else {
+                Mat::from_fn(ne, modes.len(), |l, j| bphi[(l, modes[j])])
+            };
+            parts.push(Part {
+                problem: FloquetProblem {
+                    omega: modes.iter().map(|&j| omega[j]).collect(),
+                    damping: modes.iter().map(|&j| damping[j]).collect(),
+                    bphi_t: sub.transpose().to_owned(),
+                    gram: &sub * sub.transpose(),
+                    bphi: sub,
+                    residual: fp.residual.clone(),
+                    elements: fp.elements.clone(),
+                    harmonics: fp.harmonics,
+                    reduction: None,
+                },
+                columns,
+            });
+        }
+        for (j, t) in touched_of_mode.iter().enumerate() {
+            if t.is_none() {
+                uncoupled.push((omega[j], damping[j]));
+            }
+        }
+        Some(Self {
+            parts,
+            projected,
+            uncoupled,
+            column_group: block_of_column.iter().map(|&b| group_index(b)).collect(),
+            basis,
+        })
+    }
+
+    /// The laws of each part along the orbit, or `None` when the orbit couples different
+    /// groups (it is not symmetric): at every step, `W = Qᵀ k̃ Q` (and `Qᵀ c Q` for dampers)
+    /// must vanish between groups to a relative [`ORBIT_TOLERANCE`].
+    fn split(&self, laws: &OrbitLaws) -> Option<Vec<OrbitLaws>> {
+        let ne = self.basis.nrows();
+        let steps = laws.stiffness.len();
+        let mut tmp = Mat::<f64>::zeros(ne, ne);
+        let mut w = Mat::<f64>::zeros(ne, ne);
+        let mut transformed = |m: &Mat<f64>, w: &mut Mat<f64>| -> bool {
+            matmul(
+                tmp.as_mut(),
+                Accum::Replace,
+                m.as_ref(),
+                self.basis.as_ref(),
+                1.0,
+                Par::Seq,
+            );
+            matmul(
+                w.as_mut(),
+                Accum::Replace,
+                self.basis.transpose(),
+                tmp.as_ref(),
+                1.0,
+                Par::Seq,
+            );
+            let scale = (0..ne).fold(0.0f64, |a, c| {
+                w.col(c).iter().fold(a, |a, v| a.max(v.abs()))
+            });
+            (0..ne).all(|c| {
+                (0..ne).all(|r| {
+                    self.column_group[r] == self.column_group[c]
+                        || w[(r, c)].abs() <= ORBIT_TOLERANCE * scale
+                })
+            })
+        };
+        let mut out: Vec<OrbitLaws> = self
+            .parts
+            .iter()
+            .map(|_| OrbitLaws {
+                stiffness: Vec::with_capacity(steps),
+                damping: if laws.has_damper {
+                    laws.damping.clone()
+                } else {
+                    Vec::new()
+                },
+                has_damper: laws.has_damper,
+            })
+            .collect();
+        for k in &laws.stiffness {
+            if !transformed(k, &mut w) {
+                return None;
+            }
+            for (part, o) in self.parts.iter().zip(out.iter_mut()) {
+                o.stiffness.push(if self.projected {
+                    let c = &part.columns;
+                    Mat::from_fn(c.len(), c.len(), |i, j| w[(c[i], c[j])])
+                } else {
+                    k.clone()
+                });
+            }
+        }
+        if laws.has_damper {
+            for c in laws.damping.chunks(ne) {
+                let d = Mat::from_fn(ne, ne, |l, m| if l == m { c[l] } else { 0.0 });
+                if !transformed(&d, &mut w) {
+                    return None;
+                }
+            }
+        }
+        Some(out)
+    }
 }
 
 impl FloquetProblem {
@@ -174,7 +467,28 @@ impl FloquetProblem {
             bphi,
             elements: elements.to_vec(),
             harmonics,
+            reduction: None,
         }
+    }
+
+    /// The same problem, split into invariant subsystems on symmetric orbits by the model's
+    /// symmetry blocks (the convention of [`crate::branching`]). Where the modes or the
+    /// residual flexibility do not respect the blocks, the groups merge; when a single group
+    /// remains, nothing changes.
+    pub fn with_symmetry(mut self, blocks: &[SymmetryBlock]) -> Self {
+        self.reduction = SymmetryReduction::new(&self, blocks);
+        self
+    }
+
+    /// The state sizes (2 × modes) of the invariant subsystems, with the count of uncoupled
+    /// modes, when the problem is split by symmetry.
+    pub fn subsystems(&self) -> Option<(Vec<usize>, usize)> {
+        self.reduction.as_ref().map(|r| {
+            (
+                r.parts.iter().map(|p| 2 * p.problem.modes()).collect(),
+                r.uncoupled.len(),
+            )
+        })
     }
 
     /// Number of modes h (the state has 2h entries).
@@ -193,21 +507,13 @@ impl FloquetProblem {
         s.min_steps.max(by_phase).max(by_harmonics).max(by_budget)
     }
 
-    /// The monodromy matrix `Z(T)` for the orbit whose element coefficients are `unknowns`
-    /// (element-major, crate ordering) at `omega`, with `steps` steps.
-    pub fn monodromy(&self, unknowns: &[f64], omega: f64, steps: usize) -> Mat<f64> {
-        let h = self.modes();
+    /// The linearised element laws at the midpoints of `steps` steps over one period of the
+    /// orbit whose element coefficients are `unknowns` (element-major, crate ordering).
+    fn orbit_laws(&self, unknowns: &[f64], omega: f64, steps: usize) -> OrbitLaws {
         let ne = self.elements.len();
         let nc = coefficient_count(self.harmonics);
-        let period = 2.0 * PI / omega;
-        let dt = period / steps as f64;
-        // Exact half-step propagators of each mode: [[a, b], [c, d]] on (η, η̇).
-        let half: Vec<[f64; 4]> = (0..h)
-            .map(|j| oscillator_propagator(self.omega[j], self.damping[j], 0.5 * dt))
-            .collect();
-        let mut z = Mat::<f64>::identity(2 * h, 2 * h);
-        let mut p = Mat::<f64>::zeros(ne, 2 * h);
-        let mut pv = Mat::<f64>::zeros(ne, 2 * h);
+        let nh = self.harmonics;
+        let dt = 2.0 * PI / omega / steps as f64;
         let mut dq = vec![0.0; nc];
         let derivs: Vec<Vec<f64>> = (0..ne)
             .map(|l| {
@@ -215,44 +521,94 @@ impl FloquetProblem {
                 dq.clone()
             })
             .collect();
-        let has_damper = self.elements.iter().any(|e| e.kind.depends_on_velocity());
-        let mut kk = vec![0.0; ne];
-        let mut cc = vec![0.0; ne];
+        let mut cos_k = vec![0.0; nh + 1];
+        let mut sin_k = vec![0.0; nh + 1];
+        let mut k = vec![0.0; ne];
+        let mut laws = OrbitLaws {
+            stiffness: Vec::with_capacity(steps),
+            damping: Vec::with_capacity(steps * ne),
+            has_damper: self.elements.iter().any(|e| e.kind.depends_on_velocity()),
+        };
         for n in 0..steps {
-            apply_propagators(&mut z, &half, h);
-            // Coefficients at the midpoint.
+            // cos kτ and sin kτ once for every element, by the angle-addition recurrence.
             let tau = omega * (n as f64 + 0.5) * dt;
-            for l in 0..ne {
-                let q = evaluate_at(&unknowns[l * nc..(l + 1) * nc], tau);
-                let qd = omega * evaluate_at(&derivs[l], tau);
-                let (_, k, c) = self.elements[l].kind.evaluate(q, qd);
-                kk[l] = k;
-                cc[l] = c;
+            let (s1, c1) = tau.sin_cos();
+            (cos_k[0], sin_k[0]) = (1.0, 0.0);
+            for j in 1..=nh {
+                cos_k[j] = cos_k[j - 1] * c1 - sin_k[j - 1] * s1;
+                sin_k[j] = sin_k[j - 1] * c1 + cos_k[j - 1] * s1;
             }
-            // Stiffness kick: η̇ −= Δt Bφᵀ k̃ Bφ η, with k̃ = k (I + G_res k)⁻¹ = (I + k G_res)⁻¹ k.
+            let at = |c: &[f64]| {
+                (1..=nh).fold(c[0], |v, j| {
+                    v + c[2 * j - 1] * cos_k[j] + c[2 * j] * sin_k[j]
+                })
+            };
+            for l in 0..ne {
+                let q = at(&unknowns[l * nc..(l + 1) * nc]);
+                let qd = omega * at(&derivs[l]);
+                let (_, kl, cl) = self.elements[l].kind.evaluate(q, qd);
+                k[l] = kl;
+                laws.damping.push(cl);
+            }
+            // k̃ = k (I + G_res k)⁻¹, the element stiffness seen through the residual
+            // flexibility of the truncated modes.
+            let mut kt = Mat::<f64>::from_fn(ne, ne, |l, m| if l == m { 1.0 } else { 0.0 });
+            if let Some(g) = &self.residual {
+                let a = Mat::from_fn(ne, ne, |l, m| f64::from(l == m) + g[(l, m)] * k[m]);
+                crate::newton::lu_solve_in_place(&a, &mut kt);
+            }
+            for m in 0..ne {
+                for (v, kl) in kt.col_as_slice_mut(m).iter_mut().zip(&k) {
+                    *v *= kl;
+                }
+            }
+            laws.stiffness.push(kt);
+        }
+        laws
+    }
+
+    /// The monodromy matrix `Z(T)` for the orbit whose element coefficients are `unknowns`
+    /// (element-major, crate ordering) at `omega`, with `steps` steps.
+    pub fn monodromy(&self, unknowns: &[f64], omega: f64, steps: usize) -> Mat<f64> {
+        self.monodromy_along(&self.orbit_laws(unknowns, omega, steps), omega)
+    }
+
+    /// The monodromy matrix along precomputed element laws (one entry per step).
+    fn monodromy_along(&self, laws: &OrbitLaws, omega: f64) -> Mat<f64> {
+        let h = self.modes();
+        // Element coordinates, or block coordinates in a projected part.
+        let ne = self.bphi.nrows();
+        let steps = laws.stiffness.len();
+        let dt = 2.0 * PI / omega / steps as f64;
+        // Exact propagators of each mode on (η, η̇); between two kicks the half steps combine
+        // into one full step.
+        let half = Propagators::new(&self.omega, &self.damping, 0.5 * dt);
+        let full = Propagators::new(&self.omega, &self.damping, dt);
+        let mut z = Mat::<f64>::identity(2 * h, 2 * h);
+        let mut bz = Mat::<f64>::zeros(ne, 2 * h);
+        let mut p = Mat::<f64>::zeros(ne, 2 * h);
+        let mut pv = Mat::<f64>::zeros(ne, 2 * h);
+        for n in 0..steps {
+            apply_propagators(&mut z, if n == 0 { &half } else { &full }, h);
+            // Stiffness kick: η̇ −= Δt Bφᵀ k̃ Bφ η.
             matmul(
-                p.as_mut(),
+                bz.as_mut(),
                 Accum::Replace,
                 self.bphi.as_ref(),
                 z.subrows(0, h),
                 1.0,
                 Par::Seq,
             );
-            if let Some(g) = &self.residual {
-                // p ← (I + G_res k)⁻¹ p, then p ← k p.
-                let a = Mat::from_fn(
-                    ne,
-                    ne,
-                    |l, m| if l == m { 1.0 } else { 0.0 } + g[(l, m)] * kk[m],
-                );
-                crate::newton::lu_solve_in_place(&a, &mut p);
-            }
-            for l in 0..ne {
-                for col in 0..2 * h {
-                    p[(l, col)] *= -dt * kk[l];
-                }
-            }
-            if has_damper {
+            matmul(
+                p.as_mut(),
+                Accum::Replace,
+                laws.stiffness[n].as_ref(),
+                bz.as_ref(),
+                -dt,
+                Par::Seq,
+            );
+            if laws.has_damper {
+                let cc = &laws.damping[n * ne..(n + 1) * ne];
                 // Implicit midpoint in the velocity: (I + Δt/2 W) η̇⁺ = (I − Δt/2 W) η̇ + kick,
                 // W = Bφᵀ c Bφ, solved by the Woodbury form on the N_e × N_e system.
                 matmul(
@@ -298,9 +654,35 @@ impl FloquetProblem {
                 1.0,
                 Par::Seq,
             );
-            apply_propagators(&mut z, &half, h);
         }
+        apply_propagators(&mut z, &half, h);
         z
+    }
+
+    /// The multipliers of the orbit at `steps` steps: of the whole monodromy matrix, or, when
+    /// the orbit is symmetric and the model has been split by [`Self::with_symmetry`], of each
+    /// invariant subsystem, with the uncoupled modes' `exp(λT)` added in closed form.
+    fn multipliers_at(&self, unknowns: &[f64], omega: f64, steps: usize) -> (Vec<Complex64>, bool) {
+        let laws = self.orbit_laws(unknowns, omega, steps);
+        match self
+            .reduction
+            .as_ref()
+            .and_then(|r| Some((r, r.split(&laws)?)))
+        {
+            Some((r, part_laws)) => {
+                let mut out = Vec::with_capacity(2 * self.modes());
+                for (part, laws) in r.parts.iter().zip(&part_laws) {
+                    let p = &part.problem;
+                    out.extend(p.multipliers(&p.monodromy_along(laws, omega)));
+                }
+                let period = 2.0 * PI / omega;
+                for &(w, c) in &r.uncoupled {
+                    out.extend(free_multipliers(w, c, period));
+                }
+                (out, true)
+            }
+            None => (self.multipliers(&self.monodromy_along(&laws, omega)), false),
+        }
     }
 
     /// The Floquet multipliers at an orbit, with an error estimate from a second integration
@@ -308,8 +690,8 @@ impl FloquetProblem {
     /// about a third of the difference (Richardson).
     pub fn floquet(&self, unknowns: &[f64], omega: f64, s: &StabilitySettings) -> Floquet {
         let n = self.steps(omega, s);
-        let coarse = self.multipliers(&self.monodromy(unknowns, omega, n.div_ceil(2)));
-        let fine = self.multipliers(&self.monodromy(unknowns, omega, n));
+        let (coarse, coarse_split) = self.multipliers_at(unknowns, omega, n.div_ceil(2));
+        let (fine, fine_split) = self.multipliers_at(unknowns, omega, n);
         let max_of = |v: &[Complex64]| v.iter().map(|m| m.norm()).fold(0.0, f64::max);
         let max_abs = max_of(&fine);
         let error = (max_abs - max_of(&coarse)).abs() / 3.0;
@@ -323,6 +705,7 @@ impl FloquetProblem {
             max_abs,
             error,
             steps: n,
+            by_symmetry: coarse_split && fine_split,
         }
     }
 }
@@ -404,6 +787,123 @@ impl FloquetProblem {
     }
 }
 
+/// Relative frequency gap below which neighbouring modes are candidates for one cluster.
+const CLUSTER_GAP: f64 = 1e-3;
+/// Largest modal coupling `|(Rᵀ Λ R)_ij| / max λ` (and the same for the damping) that a
+/// cluster rotation may leave off the diagonal.
+const ROTATION_TOLERANCE: f64 = 1e-9;
+
+/// Symmetry-adapts each cluster of nearly degenerate modes.
+///
+/// Modes whose frequencies nearly agree (a front and a rear spring's surge modes, the two
+/// bogies' pitch) come out of the eigensolver mixed within their cluster: exactly degenerate
+/// ones arbitrarily, nearly degenerate ones by the solver's error, which grows as the gap
+/// shrinks. An orthogonal rotation `R` of the cluster, the eigenvectors of `Σ_b w_b C_bᵀ C_b`
+/// (`C_b` the cluster's coordinates in block b, distinct weights `w_b`), makes every mode's
+/// element coordinates lie in one block. It is kept only if it does, and if the modal
+/// stiffness and damping stay diagonal: the rotated modes take `ω_i² = (RᵀΛR)_ii` and
+/// `c_i = (Rᵀ diag(c) R)_ii`, and the off-diagonal terms dropped (the rotation angle times the
+/// gap) must stay below [`ROTATION_TOLERANCE`].
+fn adapt_clusters(
+    omega: &mut [f64],
+    damping: &mut [f64],
+    bphi: &mut Mat<f64>,
+    coords: &mut Mat<f64>,
+    block_of_row: &[usize],
+    blocks: usize,
+) {
+    let h = omega.len();
+    let ne = coords.nrows();
+    let scale = (0..h)
+        .map(|j| coords.col(j).norm_l2())
+        .fold(0.0f64, f64::max);
+    let mut start = 0;
+    while start < h {
+        let mut end = start + 1;
+        while end < h && (omega[end] - omega[end - 1]).abs() <= CLUSTER_GAP * omega[end] {
+            end += 1;
+        }
+        let m = end - start;
+        if m > 1 {
+            let weight = |b: usize| 1.0 + 0.754_877_666_246_692_7 * b as f64;
+            let a = Mat::from_fn(m, m, |i, j| {
+                (0..ne)
+                    .map(|r| {
+                        weight(block_of_row[r]) * coords[(r, start + i)] * coords[(r, start + j)]
+                    })
+                    .sum::<f64>()
+            });
+            if let Ok(evd) = a.self_adjoint_eigen(faer::Side::Lower) {
+                let rot = evd.U().to_owned();
+                let c = coords.subcols(start, m) * &rot;
+                let congruence = |d: &dyn Fn(usize) -> f64| {
+                    Mat::from_fn(m, m, |i, j| {
+                        (0..m)
+                            .map(|k| rot[(k, i)] * rot[(k, j)] * d(start + k))
+                            .sum::<f64>()
+                    })
+                };
+                let stiffness = congruence(&|k| omega[k] * omega[k]);
+                let rates = congruence(&|k| damping[k]);
+                let diagonal = |x: &Mat<f64>| {
+                    let top = (0..m).fold(0.0f64, |t, i| t.max(x[(i, i)].abs()));
+                    (0..m).all(|i| {
+                        (0..m).all(|j| i == j || x[(i, j)].abs() <= ROTATION_TOLERANCE * top)
+                    })
+                };
+                let clean = (0..m).all(|j| is_in_one_block(c.col(j), block_of_row, blocks, scale));
+                if clean && diagonal(&stiffness) && diagonal(&rates) {
+                    let b = bphi.subcols(start, m) * &rot;
+                    for i in 0..m {
+                        omega[start + i] = stiffness[(i, i)].sqrt();
+                        damping[start + i] = rates[(i, i)];
+                        for r in 0..ne {
+                            coords[(r, start + i)] = c[(r, i)];
+                            bphi[(r, start + i)] = b[(r, i)];
+                        }
+                    }
+                }
+            }
+        }
+        start = end;
+    }
+}
+
+/// True when the element coordinates `c` (in the block basis) lie in a single block: every
+/// other block's part is below [`BLOCK_TOLERANCE`] times `scale` (the largest mode's).
+fn is_in_one_block(
+    c: faer::ColRef<'_, f64>,
+    block_of_row: &[usize],
+    blocks: usize,
+    scale: f64,
+) -> bool {
+    let mut in_block = vec![0.0f64; blocks];
+    for (r, v) in c.iter().enumerate() {
+        in_block[block_of_row[r]] += v * v;
+    }
+    in_block
+        .iter()
+        .filter(|v| v.sqrt() > BLOCK_TOLERANCE * scale)
+        .count()
+        <= 1
+}
+
+/// The two multipliers `exp(λ T)` of an uncoupled mode `η̈ + c η̇ + ω² η = 0`.
+fn free_multipliers(omega: f64, c: f64, period: f64) -> [Complex64; 2] {
+    let disc = omega * omega - 0.25 * c * c;
+    let decay = -0.5 * c * period;
+    if disc > 0.0 {
+        let z = Complex64::from_polar(decay.exp(), disc.sqrt() * period);
+        [z, z.conj()]
+    } else {
+        let r = (-disc).sqrt() * period;
+        [
+            Complex64::new((decay + r).exp(), 0.0),
+            Complex64::new((decay - r).exp(), 0.0),
+        ]
+    }
+}
+
 /// `exp(τ [[0, 1], [−ω², −c]])` as `[a, b, c, d]` (row-major).
 fn oscillator_propagator(omega: f64, c: f64, tau: f64) -> [f64; 4] {
     let s = -0.5 * c;
@@ -428,13 +928,32 @@ fn oscillator_propagator(omega: f64, c: f64, tau: f64) -> [f64; 4] {
     ]
 }
 
-fn apply_propagators(z: &mut Mat<f64>, props: &[[f64; 4]], h: usize) {
-    let cols = z.ncols();
-    for (j, p) in props.iter().enumerate() {
-        for col in 0..cols {
-            let (x, v) = (z[(j, col)], z[(h + j, col)]);
-            z[(j, col)] = p[0] * x + p[1] * v;
-            z[(h + j, col)] = p[2] * x + p[3] * v;
+/// The propagators of every mode as four columns `[a], [b], [c], [d]` (structure of arrays,
+/// so that applying them vectorises).
+struct Propagators([Vec<f64>; 4]);
+
+impl Propagators {
+    fn new(omega: &[f64], damping: &[f64], tau: f64) -> Self {
+        let p: Vec<[f64; 4]> = omega
+            .iter()
+            .zip(damping)
+            .map(|(&w, &c)| oscillator_propagator(w, c, tau))
+            .collect();
+        Self(std::array::from_fn(|k| p.iter().map(|e| e[k]).collect()))
+    }
+}
+
+/// `(η, η̇) ← P (η, η̇)` mode by mode, for every column of `z` (2h × cols).
+fn apply_propagators(z: &mut Mat<f64>, props: &Propagators, h: usize) {
+    let [a, b, c, d] = &props.0;
+    for col in 0..z.ncols() {
+        let (x, v) = z.col_as_slice_mut(col).split_at_mut(h);
+        let (x, v) = (&mut x[..h], &mut v[..h]);
+        let (a, b, c, d) = (&a[..h], &b[..h], &c[..h], &d[..h]);
+        for j in 0..h {
+            let (xj, vj) = (x[j], v[j]);
+            x[j] = a[j] * xj + b[j] * vj;
+            v[j] = c[j] * xj + d[j] * vj;
         }
     }
 }

@@ -272,3 +272,79 @@ fn vehicle_branches_against_time_integration() {
         }
     }
 }
+
+/// The symmetry split of the monodromy (`FloquetProblem::with_symmetry`) is the same
+/// computation as the whole monodromy, only block-diagonalised: on the paper vehicle's
+/// symmetric branch (through its folds) every multiplier agrees with the whole 106-state
+/// monodromy's, and on the symmetry-breaking branch the split is not used at all.
+#[test]
+fn symmetry_split_multipliers_equal_the_whole_monodromy() {
+    let v = Vehicle::build(&VehicleParams::paper()).unwrap();
+    let mut hb = HbSettings::new(5);
+    hb.modes = ModeSelection::Count(53);
+    let w = v.derived.omega_c3;
+    let blocks = v.symmetry_blocks();
+    let (mut p, modes) = build_condensed(&v.model, &hb).unwrap();
+    let c = ContinuationSettings::new(0.95 * w, 1.12 * w);
+    let traced = frc::trace_branches(&mut p, &c, BranchSearch::All, &mut Silent).unwrap();
+    let switched = frc::switch_branches(&mut p, &c, &traced, &blocks, &mut Silent).unwrap();
+    assert!(!switched.is_empty(), "no symmetry-breaking branch");
+    let att = v.model.attachments();
+    let whole = FloquetProblem::new(&modes, &att, &v.model.elements, 5, true);
+    let split = whole.clone().with_symmetry(&blocks);
+    let (sizes, uncoupled) = split.subsystems().expect("the vehicle splits");
+    assert_eq!(
+        sizes.iter().sum::<usize>() + 2 * uncoupled,
+        2 * whole.modes()
+    );
+    assert!(sizes.len() >= 4, "subsystems {sizes:?}");
+    let s = StabilitySettings::default();
+    let sym = &traced[0].1;
+    let folds: Vec<usize> = sym
+        .points
+        .iter()
+        .enumerate()
+        .filter(|(_, q)| q.kind == PointKind::Fold)
+        .map(|(i, _)| i)
+        .collect();
+    assert!(folds.len() >= 2, "the symmetric branch has folds");
+    let mut picks: Vec<usize> = (0..sym.points.len()).step_by(40).collect();
+    for &f in &folds {
+        picks.extend([f.saturating_sub(1), (f + 1).min(sym.points.len() - 1)]);
+    }
+    let mut worst: f64 = 0.0;
+    let mut unstable = 0;
+    for i in picks {
+        let q = &sym.points[i];
+        let a = whole.floquet(&q.unknowns, q.omega, &s);
+        let b = split.floquet(&q.unknowns, q.omega, &s);
+        assert!(b.by_symmetry && !a.by_symmetry, "point {i} not split");
+        assert_eq!(a.multipliers.len(), b.multipliers.len());
+        for m in &b.multipliers {
+            let d = a
+                .multipliers
+                .iter()
+                .map(|n| (m - n).norm())
+                .fold(f64::INFINITY, f64::min);
+            worst = worst.max(d);
+        }
+        assert!(
+            (a.max_abs - b.max_abs).abs() <= 1e-8,
+            "point {i}: {} against {}",
+            b.max_abs,
+            a.max_abs
+        );
+        assert_eq!(a.is_stable(), b.is_stable(), "point {i}");
+        unstable += usize::from(!a.is_stable());
+    }
+    eprintln!("worst multiplier difference {worst:e}, {unstable} unstable points");
+    assert!(worst <= 1e-7, "worst multiplier difference {worst:e}");
+    assert!(unstable > 0, "the picks include the unstable stretch");
+    let asym = &switched[0].1;
+    for q in asym.points.iter().step_by(100) {
+        let a = whole.floquet(&q.unknowns, q.omega, &s);
+        let b = split.floquet(&q.unknowns, q.omega, &s);
+        assert!(!b.by_symmetry);
+        assert_eq!(a, b);
+    }
+}

@@ -268,11 +268,12 @@ pub fn frc_json(
         serde_json::Value::Null
     } else {
         json!({
-            "method": "monodromy of the retained elastic modes (Strang splitting, exact modal propagation), error from N/2 against N steps",
+            "method": "monodromy of the retained elastic modes (Strang splitting, exact modal propagation), error from N/2 against N steps; on symmetric orbits of a symmetric model, split into the invariant subsystems of the symmetry",
             "unstable_points": floquets.iter().filter(|f| !f.is_stable()).count(),
             "unconfident_points": floquets.iter().filter(|f| !f.is_confident()).count(),
             "largest_error": floquets.iter().map(|f| f.error).fold(0.0, f64::max),
             "steps_per_period": floquets.iter().map(|f| f.steps).max(),
+            "points_split_by_symmetry": floquets.iter().filter(|f| f.by_symmetry).count(),
             "bifurcations": result.branches.iter().enumerate().flat_map(|(i, b)| b.bifurcations.iter().map(move |x| json!({"branch": i, "label": x.label, "kind": x.kind, "omega": x.omega, "multipliers": x.multipliers}))).collect::<Vec<_>>(),
         })
     };
