@@ -246,6 +246,50 @@ pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
     Ok(out)
 }
 
+/// Inverts the n × n matrix `a` (column-major, `a[j·n + i]`, destroyed) into `inv` by
+/// Gauss–Jordan elimination with partial pivoting, without allocating. Returns false when `a`
+/// is singular; `inv` is then unspecified.
+pub fn invert_in_place(a: &mut [f64], n: usize, inv: &mut Mat<f64>) -> bool {
+    assert!(a.len() == n * n && inv.nrows() == n && inv.ncols() == n);
+    for j in 0..n {
+        for i in 0..n {
+            inv[(i, j)] = f64::from(i == j);
+        }
+    }
+    for k in 0..n {
+        let p = (k..n)
+            .max_by(|&i, &j| a[k * n + i].abs().total_cmp(&a[k * n + j].abs()))
+            .expect("non-empty range");
+        let pivot = a[k * n + p];
+        if pivot == 0.0 || !pivot.is_finite() {
+            return false;
+        }
+        if p != k {
+            for j in 0..n {
+                a.swap(j * n + k, j * n + p);
+                let t = inv[(k, j)];
+                inv[(k, j)] = inv[(p, j)];
+                inv[(p, j)] = t;
+            }
+        }
+        for j in 0..n {
+            a[j * n + k] /= pivot;
+            inv[(k, j)] /= pivot;
+        }
+        for i in 0..n {
+            let f = a[k * n + i];
+            if i == k || f == 0.0 {
+                continue;
+            }
+            for j in 0..n {
+                a[j * n + i] -= f * a[j * n + k];
+                inv[(i, j)] -= f * inv[(k, j)];
+            }
+        }
+    }
+    true
+}
+
 /// The determinant of a square matrix by LU with partial pivoting (own elimination, so that the
 /// sign is exact: faer does not expose its pivot parity).
 pub fn determinant(m: &Mat<f64>) -> f64 {
@@ -304,6 +348,31 @@ pub fn null_vector(m: &Mat<f64>) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The Gauss–Jordan inverse times the matrix is the identity, on a matrix that needs
+    /// pivoting (zero leading entry).
+    #[test]
+    fn gauss_jordan_inverse() {
+        let n = 4;
+        let m = Mat::<f64>::from_fn(n, n, |i, j| {
+            if i == 0 && j == 0 {
+                0.0
+            } else {
+                1.0 / (1.0 + i as f64 + 2.0 * j as f64) + f64::from(i == j)
+            }
+        });
+        let mut a: Vec<f64> = (0..n * n).map(|idx| m[(idx % n, idx / n)]).collect();
+        let mut inv = Mat::<f64>::zeros(n, n);
+        assert!(invert_in_place(&mut a, n, &mut inv));
+        let p = &m * &inv;
+        for i in 0..n {
+            for j in 0..n {
+                assert!((p[(i, j)] - f64::from(i == j)).abs() < 1e-13, "{i} {j}");
+            }
+        }
+        let mut singular = vec![1.0, 2.0, 2.0, 4.0];
+        assert!(!invert_in_place(&mut singular, 2, &mut Mat::zeros(2, 2)));
+    }
     use faer::linalg::solvers::Solve;
 
     fn sorted(mut v: Vec<Complex64>) -> Vec<Complex64> {

@@ -524,6 +524,7 @@ impl FloquetProblem {
         let mut cos_k = vec![0.0; nh + 1];
         let mut sin_k = vec![0.0; nh + 1];
         let mut k = vec![0.0; ne];
+        let mut work = vec![0.0; ne * ne];
         let mut laws = OrbitLaws {
             stiffness: Vec::with_capacity(steps),
             damping: Vec::with_capacity(steps * ne),
@@ -552,10 +553,16 @@ impl FloquetProblem {
             }
             // k̃ = k (I + G_res k)⁻¹, the element stiffness seen through the residual
             // flexibility of the truncated modes.
-            let mut kt = Mat::<f64>::from_fn(ne, ne, |l, m| if l == m { 1.0 } else { 0.0 });
+            let mut kt = Mat::<f64>::identity(ne, ne);
             if let Some(g) = &self.residual {
-                let a = Mat::from_fn(ne, ne, |l, m| f64::from(l == m) + g[(l, m)] * k[m]);
-                crate::newton::lu_solve_in_place(&a, &mut kt);
+                for m in 0..ne {
+                    for l in 0..ne {
+                        work[m * ne + l] = f64::from(l == m) + g[(l, m)] * k[m];
+                    }
+                }
+                if !crate::linalg::invert_in_place(&mut work, ne, &mut kt) {
+                    kt.fill(f64::NAN);
+                }
             }
             for m in 0..ne {
                 for (v, kl) in kt.col_as_slice_mut(m).iter_mut().zip(&k) {
@@ -945,16 +952,21 @@ impl Propagators {
 
 /// `(η, η̇) ← P (η, η̇)` mode by mode, for every column of `z` (2h × cols).
 fn apply_propagators(z: &mut Mat<f64>, props: &Propagators, h: usize) {
-    let [a, b, c, d] = &props.0;
     for col in 0..z.ncols() {
         let (x, v) = z.col_as_slice_mut(col).split_at_mut(h);
-        let (x, v) = (&mut x[..h], &mut v[..h]);
-        let (a, b, c, d) = (&a[..h], &b[..h], &c[..h], &d[..h]);
-        for j in 0..h {
-            let (xj, vj) = (x[j], v[j]);
-            x[j] = a[j] * xj + b[j] * vj;
-            v[j] = c[j] * xj + d[j] * vj;
-        }
+        propagate(x, v, props);
+    }
+}
+
+/// `(η, η̇) ← P (η, η̇)` mode by mode for one state.
+fn propagate(x: &mut [f64], v: &mut [f64], props: &Propagators) {
+    let h = x.len();
+    let [a, b, c, d] = &props.0;
+    let (v, a, b, c, d) = (&mut v[..h], &a[..h], &b[..h], &c[..h], &d[..h]);
+    for j in 0..h {
+        let (xj, vj) = (x[j], v[j]);
+        x[j] = a[j] * xj + b[j] * vj;
+        v[j] = c[j] * xj + d[j] * vj;
     }
 }
 

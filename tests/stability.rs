@@ -348,3 +348,41 @@ fn symmetry_split_multipliers_equal_the_whole_monodromy() {
         assert_eq!(a, b);
     }
 }
+
+/// The same on the default CRH3-like vehicle around its resonance, where some modes barely
+/// touch the springs and are kept with their linear multipliers.
+#[test]
+fn symmetry_split_on_the_default_vehicle() {
+    let v = Vehicle::build(&VehicleParams::default()).unwrap();
+    let mut hb = HbSettings::new(5);
+    hb.modes = ModeSelection::Count(53);
+    let w = v.derived.omega_c3;
+    let (mut p, modes) = build_condensed(&v.model, &hb).unwrap();
+    let b = trace(
+        &mut p,
+        &ContinuationSettings::new(0.98 * w, 1.0 * w),
+        &mut Silent,
+    )
+    .unwrap();
+    let att = v.model.attachments();
+    let whole = FloquetProblem::new(&modes, &att, &v.model.elements, 5, true);
+    let split = whole.clone().with_symmetry(&v.symmetry_blocks());
+    let s = StabilitySettings::default();
+    let mut worst: f64 = 0.0;
+    for q in b.points.iter().step_by(b.points.len() / 6) {
+        let a = whole.floquet(&q.unknowns, q.omega, &s);
+        let c = split.floquet(&q.unknowns, q.omega, &s);
+        assert!(c.by_symmetry);
+        for m in &c.multipliers {
+            let d = a
+                .multipliers
+                .iter()
+                .map(|n| (m - n).norm())
+                .fold(f64::INFINITY, f64::min);
+            worst = worst.max(d);
+        }
+        assert_eq!(a.is_stable(), c.is_stable());
+    }
+    eprintln!("default vehicle: worst multiplier difference {worst:e}");
+    assert!(worst <= 1e-7, "worst multiplier difference {worst:e}");
+}
