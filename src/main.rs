@@ -38,7 +38,8 @@ struct Common {
     /// Output directory (created if needed).
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// Override a configuration key: --set section.key=value (repeatable).
+    /// Override a configuration key: --set section.key=value (repeatable); a vehicle key may
+    /// omit the leading `vehicle.` (--set primary.beta=7).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
     /// No progress bar.
@@ -396,23 +397,10 @@ fn sweep_values(param: &str, vehicle: bool) -> Result<(String, Vec<String>)> {
     let Some((key, values)) = param.split_once('=') else {
         bail!("--param must have the form KEY=v1,v2,… (got `{param}`)");
     };
-    let key = key.trim();
-    let top = [
-        "vehicle",
-        "modal",
-        "harmonic_balance",
-        "continuation",
-        "system",
-        "force",
-        "nonlinear",
-        "output",
-        "preset",
-    ];
-    let first = key.split('.').next().unwrap_or("");
-    let key = if vehicle && !top.contains(&first) {
-        format!("vehicle.{key}")
+    let key = if vehicle {
+        config::vehicle_key(key)
     } else {
-        key.to_string()
+        key.trim().to_string()
     };
     let values: Vec<String> = values
         .split(',')

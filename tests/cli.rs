@@ -417,6 +417,17 @@ fn modes_table_with_labels_and_table1() {
     // ω_c3 is the static-spring vehicle's B3; the spring mass moves B3 of this dispersed
     // vehicle by less than 0.1 %.
     assert!((t1[2]["omega_norm"].as_f64().unwrap() - 1.0).abs() < 1e-3);
+    // `--set primary.omega_s=…` is `--set vehicle.primary.omega_s=…`: the spring mass, and so
+    // the surge modes, change alike.
+    let table = |set: &str| {
+        let o = dir.join(set.replace(['.', '='], "_"));
+        let (code, _, err) = run(&["modes", "--out", o.to_str().unwrap(), "--set", set]);
+        assert_eq!(code, 0, "{err}");
+        std::fs::read_to_string(o.join("modes.csv")).unwrap()
+    };
+    let short = table("primary.omega_s=1.2");
+    assert_eq!(short, table("vehicle.primary.omega_s=1.2"));
+    assert_ne!(short, text);
 }
 
 #[test]
@@ -499,6 +510,11 @@ fn bad_vehicle_config() {
     check(&["vehicle.primary.blocks=0"], &["vehicle.primary.blocks"]);
     check(&["preset=\"nope\""], &["preset", "nope", "crh3, paper"]);
     check(&["vehicle.primary.stifness=1"], &["stifness"]);
+    // The shorthand without `vehicle.` names the full key.
+    check(
+        &["primary.beta=-1"],
+        &["vehicle.primary.beta", "≥ 0, got -1"],
+    );
 }
 
 /// `railvib paper` regenerates Figs 3–10 and the summary.

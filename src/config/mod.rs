@@ -266,6 +266,42 @@ pub struct FrcJob {
     pub source: String,
 }
 
+/// The top-level keys of a configuration file.
+pub const TOP_LEVEL_KEYS: [&str; 9] = [
+    "vehicle",
+    "modal",
+    "harmonic_balance",
+    "continuation",
+    "system",
+    "force",
+    "nonlinear",
+    "output",
+    "preset",
+];
+
+/// A vehicle key may omit its leading `vehicle.`: `primary.beta` is `vehicle.primary.beta`.
+/// Returns `key` with the prefix added where its first segment is not a top-level key.
+pub fn vehicle_key(key: &str) -> String {
+    let key = key.trim();
+    let first = key.split('.').next().unwrap_or("");
+    if TOP_LEVEL_KEYS.contains(&first) {
+        key.to_string()
+    } else {
+        format!("vehicle.{key}")
+    }
+}
+
+/// [`vehicle_key`] applied to the key of every `key=value` override.
+pub fn vehicle_overrides(overrides: &[String]) -> Vec<String> {
+    overrides
+        .iter()
+        .map(|o| match o.split_once('=') {
+            Some((k, v)) => format!("{}={v}", vehicle_key(k)),
+            None => o.clone(),
+        })
+        .collect()
+}
+
 /// Applies `section.key=value` overrides to a parsed table. `value` is read as a TOML value
 /// (`0.5`, `[1, 2]`, `"text"`, `true`); a bare word that is not valid TOML is taken as a string.
 /// Array-of-table entries are addressed by index: `force.0.amplitude=2`.
@@ -854,9 +890,17 @@ impl Loaded {
 /// `preset` is a vehicle; anything else is a general system.
 pub fn load(path: Option<&Path>, overrides: &[String]) -> Result<Loaded, ConfigError> {
     let Some(path) = path else {
-        return vehicle::load_vehicle_job(None, overrides).map(|v| Loaded::Vehicle(Box::new(v)));
+        return vehicle::load_vehicle_job(None, &vehicle_overrides(overrides))
+            .map(|v| Loaded::Vehicle(Box::new(v)));
     };
     let file = path.display().to_string();
+    let (raw, _) = load_table(path, &[])?;
+    let overrides = if vehicle::is_vehicle(&raw) {
+        vehicle_overrides(overrides)
+    } else {
+        overrides.to_vec()
+    };
+    let overrides = overrides.as_slice();
     let (table, text) = load_table(path, overrides)?;
     if vehicle::is_vehicle(&table) {
         return vehicle::vehicle_job(&table, &file).map(|v| Loaded::Vehicle(Box::new(v)));

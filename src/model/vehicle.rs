@@ -288,7 +288,7 @@ fn positive(key: &str, v: f64, unit: &str) -> Result<(), VehicleError> {
     } else {
         Err(VehicleError {
             key: key.into(),
-            message: format!("must be a finite value > 0 {unit}, got {v}"),
+            message: format!("must be a finite value > 0{}, got {v}", with_unit(unit)),
         })
     }
 }
@@ -299,7 +299,7 @@ fn non_negative(key: &str, v: f64, unit: &str) -> Result<(), VehicleError> {
     } else {
         Err(VehicleError {
             key: key.into(),
-            message: format!("must be a finite value ≥ 0 {unit}, got {v}"),
+            message: format!("must be a finite value ≥ 0{}, got {v}", with_unit(unit)),
         })
     }
 }
@@ -1030,4 +1030,13 @@ fn static_omega_c3(params: &VehicleParams) -> Result<f64, VehicleError> {
     }
     let (j, _) = v.bending_mode(&modes, 3).expect("the vehicle has modes");
     Ok(modes.omega[j])
+}
+
+/// ` unit`, or nothing for a dimensionless value.
+fn with_unit(unit: &str) -> String {
+    if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    }
 }
