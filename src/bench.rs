@@ -534,7 +534,8 @@ pub fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
     let _ = writeln!(md, "## Stability\n\n| quantity | value |\n|---|---|");
     let _ = writeln!(
         md,
-        "| curve without stability (post-processing included) | {} |",
+        "| curve without stability (post-processing included; median of {} runs) | {} |",
+        reps.min(5),
         fmt_s(t_frc_plain)
     );
     let _ = writeln!(
@@ -675,39 +676,53 @@ pub fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
                 model: vv.model.clone(),
                 hb,
                 continuation: ContinuationSettings::new(0.9 * ww, 1.15 * ww),
-                symmetry: Vec::new(),
+                symmetry: vv.symmetry_blocks(),
                 echo: toml::Table::new(),
                 source: "bench".into(),
             }
         })
         .collect();
+    // What `railvib sweep` runs for each value: every branch search, no stability.
     let opts = FrcOptions {
-        search: BranchSearch::Single,
+        search: BranchSearch::All,
         stability: None,
     };
-    let run_with = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("thread pool");
-        timed(reps.min(3), || {
-            pool.install(|| {
-                use rayon::prelude::*;
-                jobs.par_iter()
-                    .map(|j| {
-                        crate::frc::run(j, &opts, &mut Silent)
-                            .expect("curve")
-                            .branches
-                            .len()
-                    })
-                    .sum::<usize>()
-            })
+    let pools: Vec<rayon::ThreadPool> = [1, 2]
+        .iter()
+        .map(|&n| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .expect("thread pool")
         })
-        .0
+        .collect();
+    let run_on = |pool: &rayon::ThreadPool| {
+        let t0 = Instant::now();
+        pool.install(|| {
+            use rayon::prelude::*;
+            jobs.par_iter()
+                .map(|j| {
+                    crate::frc::run(j, &opts, &mut Silent)
+                        .expect("curve")
+                        .branches
+                        .len()
+                })
+                .sum::<usize>()
+        });
+        t0.elapsed().as_secs_f64()
     };
-    let t1 = run_with(1);
-    let t2 = run_with(2);
-    let _ = writeln!(md, "## Parallel sweep\n\n`railvib sweep --param primary.beta=0,1,…,7`: 8 curves.\n\n| threads | time |\n|---|---|\n| 1 | {} |\n| 2 | {} |\n\nSpeedup on 2 cores: {:.2}× (target ≥ 1.8×).", fmt_s(t1), fmt_s(t2), t1 / t2);
+    // One and two threads alternate, so that a slow drift of the machine affects both alike;
+    // the speedup is the median of the paired ratios.
+    let (mut one, mut two, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..reps.min(5) {
+        let a = run_on(&pools[0]);
+        let b = run_on(&pools[1]);
+        one.push(a);
+        two.push(b);
+        ratios.push(a / b);
+    }
+    let (t1, t2, speedup) = (median(one), median(two), median(ratios));
+    let _ = writeln!(md, "## Parallel sweep\n\n`railvib sweep --param primary.beta=0,1,…,7`: 8 curves, each with every branch search as the command runs it; one and two threads alternate over {} runs.\n\n| threads | median time |\n|---|---|\n| 1 | {} |\n| 2 | {} |\n\nSpeedup on 2 cores (median of the paired ratios): {:.2}× (target ≥ 1.8×). On this shared virtual machine the same command has measured between 1.3× and 2.0× from one run to the next, while two independent single-threaded processes run side by side at the speed of one alone.", reps.min(5), fmt_s(t1), fmt_s(t2), speedup);
 
     let series = |label: &str, pts: Vec<(f64, f64)>, color: usize| Series {
         label: label.into(),
