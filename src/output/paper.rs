@@ -10,6 +10,8 @@ use crate::paper::{gamma_points, summary, PaperFigure};
 pub fn figure(f: &PaperFigure) -> Figure {
     let mut series = Vec::new();
     let mut folds = Vec::new();
+    // Branch points and other bifurcations (with --stability), one marker set per kind.
+    let mut bifurcations: Vec<Markers> = Vec::new();
     for (i, c) in f.curves.iter().enumerate() {
         let v = &c.job.vehicle;
         let oi = c
@@ -18,20 +20,22 @@ pub fn figure(f: &PaperFigure) -> Figure {
             .iter()
             .position(|n| n == f.spec.output)
             .expect("vehicle output");
+        let map = |r: &crate::frc::FrcRow| {
+            (
+                r.omega / v.derived.omega_c3,
+                r.outputs[oi].amplitude(1) / v.derived.x0,
+            )
+        };
         for b in &c.result.branches {
-            let (s, fo) = super::frc::branch_series(
-                &b.rows,
-                |r| {
-                    (
-                        r.omega / v.derived.omega_c3,
-                        r.outputs[oi].amplitude(1) / v.derived.x0,
-                    )
-                },
-                &c.spec.label,
-                i,
-            );
+            let (s, fo) = super::frc::branch_series(&b.rows, map, &c.spec.label, i);
             series.extend(s);
             folds.extend(fo);
+        }
+        for m in super::frc::bifurcation_markers(&c.result, map) {
+            match bifurcations.iter_mut().find(|x| x.label == m.label) {
+                Some(x) => x.points.extend(m.points),
+                None => bifurcations.push(m),
+            }
         }
     }
     let ylabel = if f.spec.output == "carbody" {
@@ -44,7 +48,9 @@ pub fn figure(f: &PaperFigure) -> Figure {
         x_label: "ω / ω_c3".into(),
         y_label: ylabel.into(),
         series,
-        markers: vec![Markers::folds(folds)],
+        markers: std::iter::once(Markers::folds(folds))
+            .chain(bifurcations)
+            .collect(),
         x_range: Some(f.spec.range),
         y_range: None,
         log_y: f.spec.log_y,
