@@ -508,34 +508,38 @@ pub fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
         echo: toml::Table::new(),
         source: "bench".into(),
     };
-    let (t_frc_plain, _) = timed(reps.min(5), || {
+    // The curve without and with stability alternate, so that a drift of the machine affects
+    // both alike; the ratio is the median of the paired ratios.
+    let run_frc = |stability: bool| {
         crate::frc::run(
             &frc_job,
             &FrcOptions {
                 search: BranchSearch::Single,
-                stability: None,
+                stability: stability.then(Default::default),
             },
             &mut Silent,
         )
         .expect("curve")
-    });
-    let (t_frc_stab, stab) = timed(reps.min(5), || {
-        crate::frc::run(
-            &frc_job,
-            &FrcOptions {
-                search: BranchSearch::Single,
-                stability: Some(Default::default()),
-            },
-            &mut Silent,
-        )
-        .expect("curve")
-    });
+    };
+    let (mut plain_times, mut stab_times, mut stab_ratios) = (Vec::new(), Vec::new(), Vec::new());
+    let mut stab = None;
+    for _ in 0..reps {
+        let (tp, _) = timed(1, || run_frc(false));
+        let (ts, r) = timed(1, || run_frc(true));
+        plain_times.push(tp);
+        stab_times.push(ts);
+        stab_ratios.push(ts / tp);
+        stab = Some(r);
+    }
+    let stab = stab.expect("at least one repetition");
+    let (t_frc_plain, t_frc_stab) = (median(plain_times), median(stab_times));
+    let stab_ratio = median(stab_ratios);
     let threads = rayon::current_num_threads();
     let _ = writeln!(md, "## Stability\n\n| quantity | value |\n|---|---|");
     let _ = writeln!(
         md,
         "| curve without stability (post-processing included; median of {} runs) | {} |",
-        reps.min(5),
+        reps,
         fmt_s(t_frc_plain)
     );
     let _ = writeln!(
@@ -546,8 +550,8 @@ pub fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
     );
     let _ = writeln!(
         md,
-        "| ratio (target < 5×) | {:.1}× |",
-        t_frc_stab / t_frc_plain
+        "| ratio, median of the paired runs (target < 5×) | {:.1}× |",
+        stab_ratio
     );
     let split_points = stab.branches[0]
         .rows
@@ -714,7 +718,7 @@ pub fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
     // One and two threads alternate, so that a slow drift of the machine affects both alike;
     // the speedup is the median of the paired ratios.
     let (mut one, mut two, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
-    for _ in 0..reps.min(5) {
+    for _ in 0..reps {
         let a = run_on(&pools[0]);
         let b = run_on(&pools[1]);
         one.push(a);
@@ -722,7 +726,7 @@ pub fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
         ratios.push(a / b);
     }
     let (t1, t2, speedup) = (median(one), median(two), median(ratios));
-    let _ = writeln!(md, "## Parallel sweep\n\n`railvib sweep --param primary.beta=0,1,…,7`: 8 curves, each with every branch search as the command runs it; one and two threads alternate over {} runs.\n\n| threads | median time |\n|---|---|\n| 1 | {} |\n| 2 | {} |\n\nSpeedup on 2 cores (median of the paired ratios): {:.2}× (target ≥ 1.8×). On this shared virtual machine the same command has measured between 1.3× and 2.0× from one run to the next, while two independent single-threaded processes run side by side at the speed of one alone.", reps.min(5), fmt_s(t1), fmt_s(t2), speedup);
+    let _ = writeln!(md, "## Parallel sweep\n\n`railvib sweep --param primary.beta=0,1,…,7`: 8 curves, each with every branch search as the command runs it; one and two threads alternate over {} runs.\n\n| threads | median time |\n|---|---|\n| 1 | {} |\n| 2 | {} |\n\nSpeedup on 2 cores (median of the paired ratios): {:.2}× (target ≥ 1.8×). On this shared virtual machine the same command has measured between 1.3× and 2.0× from one run to the next (the eight curves cost alike, 0.17–0.24 s each), so the median of many pairs is the figure to trust.", reps, fmt_s(t1), fmt_s(t2), speedup);
 
     let series = |label: &str, pts: Vec<(f64, f64)>, color: usize| Series {
         label: label.into(),

@@ -246,15 +246,13 @@ pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
     Ok(out)
 }
 
-/// Inverts the n × n matrix `a` (column-major, `a[j·n + i]`, destroyed) into `inv` by
-/// Gauss–Jordan elimination with partial pivoting, without allocating. Returns false when `a`
-/// is singular; `inv` is then unspecified.
-pub fn invert_in_place(a: &mut [f64], n: usize, inv: &mut Mat<f64>) -> bool {
-    assert!(a.len() == n * n && inv.nrows() == n && inv.ncols() == n);
-    for j in 0..n {
-        for i in 0..n {
-            inv[(i, j)] = f64::from(i == j);
-        }
+/// Inverts the n × n matrix `a` (column-major, `a[j·n + i]`, destroyed) into `inv` (also
+/// column-major) by Gauss–Jordan elimination with partial pivoting, without allocating.
+/// Returns false when `a` is singular; `inv` is then unspecified.
+pub fn invert_in_place(a: &mut [f64], n: usize, inv: &mut [f64]) -> bool {
+    assert!(a.len() == n * n && inv.len() == n * n);
+    for (i, v) in inv.iter_mut().enumerate() {
+        *v = f64::from(i % n == i / n);
     }
     for k in 0..n {
         let p = (k..n)
@@ -267,24 +265,30 @@ pub fn invert_in_place(a: &mut [f64], n: usize, inv: &mut Mat<f64>) -> bool {
         if p != k {
             for j in 0..n {
                 a.swap(j * n + k, j * n + p);
-                let t = inv[(k, j)];
-                inv[(k, j)] = inv[(p, j)];
-                inv[(p, j)] = t;
+                inv.swap(j * n + k, j * n + p);
             }
         }
+        let r = 1.0 / pivot;
         for j in 0..n {
-            a[j * n + k] /= pivot;
-            inv[(k, j)] /= pivot;
+            a[j * n + k] *= r;
+            inv[j * n + k] *= r;
+        }
+        // Row i −= a_ik · row k, for every column but k (whose factors a_ik are needed
+        // throughout), then column k becomes e_k.
+        for j in 0..n {
+            let (ak, ik) = (a[j * n + k], inv[j * n + k]);
+            for i in 0..n {
+                if i != k {
+                    let f = a[k * n + i];
+                    if j != k {
+                        a[j * n + i] -= f * ak;
+                    }
+                    inv[j * n + i] -= f * ik;
+                }
+            }
         }
         for i in 0..n {
-            let f = a[k * n + i];
-            if i == k || f == 0.0 {
-                continue;
-            }
-            for j in 0..n {
-                a[j * n + i] -= f * a[j * n + k];
-                inv[(i, j)] -= f * inv[(k, j)];
-            }
+            a[k * n + i] = f64::from(i == k);
         }
     }
     true
@@ -362,8 +366,9 @@ mod tests {
             }
         });
         let mut a: Vec<f64> = (0..n * n).map(|idx| m[(idx % n, idx / n)]).collect();
-        let mut inv = Mat::<f64>::zeros(n, n);
-        assert!(invert_in_place(&mut a, n, &mut inv));
+        let mut flat = vec![0.0; n * n];
+        assert!(invert_in_place(&mut a, n, &mut flat));
+        let inv = Mat::<f64>::from_fn(n, n, |i, j| flat[j * n + i]);
         let p = &m * &inv;
         for i in 0..n {
             for j in 0..n {
@@ -371,7 +376,7 @@ mod tests {
             }
         }
         let mut singular = vec![1.0, 2.0, 2.0, 4.0];
-        assert!(!invert_in_place(&mut singular, 2, &mut Mat::zeros(2, 2)));
+        assert!(!invert_in_place(&mut singular, 2, &mut [0.0; 4]));
     }
     use faer::linalg::solvers::Solve;
 

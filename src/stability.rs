@@ -134,11 +134,23 @@ pub struct FloquetProblem {
 }
 
 /// The linearised element laws along one period, at the midpoint of each step.
+#[derive(Clone)]
 struct OrbitLaws {
-    /// `k̃_n = k_n (I + G_res k_n)⁻¹` (N_e × N_e) at step n; `diag(k_n)` without residual
-    /// correction.
-    stiffness: Vec<Mat<f64>>,
+    /// Rows (and columns) of each stiffness matrix: N_e, or d_g in a projected part.
+    dim: usize,
+    /// `k̃_n = k_n (I + G_res k_n)⁻¹` (dim × dim, column-major) at step n, one after the
+    /// other; `diag(k_n)` without residual correction.
+    stiffness: Vec<f64>,
     /// `c_l = ∂f_l/∂q̇` at step n, element l: `damping[n·N_e + l]`.
+    damping: Vec<f64>,
+    has_damper: bool,
+}
+
+/// The derivatives of the element laws along one period, at the midpoint of each step.
+struct ElementRates {
+    /// `k_l = ∂f_l/∂q` at step n, element l: `stiffness[n·N_e + l]`.
+    stiffness: Vec<f64>,
+    /// `c_l = ∂f_l/∂q̇`, the same layout.
     damping: Vec<f64>,
     has_damper: bool,
 }
@@ -190,6 +202,25 @@ struct Part {
     problem: FloquetProblem,
     /// The columns of the reduction's basis that belong to the group.
     columns: Vec<usize>,
+    /// `Q_gᵀ G_res Q_g`, the residual flexibility in the group's block coordinates (column-
+    /// major), when the reduction is projected and has a residual.
+    residual: Option<Vec<f64>>,
+}
+
+impl OrbitLaws {
+    fn steps(&self) -> usize {
+        self.stiffness.len() / (self.dim * self.dim).max(1)
+    }
+
+    /// `k̃_n`.
+    fn stiffness_at(&self, n: usize) -> faer::MatRef<'_, f64> {
+        let d2 = self.dim * self.dim;
+        faer::MatRef::from_column_major_slice(
+            &self.stiffness[n * d2..(n + 1) * d2],
+            self.dim,
+            self.dim,
+        )
+    }
 }
 
 impl SymmetryReduction {
@@ -330,6 +361,14 @@ impl SymmetryReduction {
                     harmonics: fp.harmonics,
                     reduction: None,
                 },
+                residual: fp.residual.as_ref().filter(|_| projected).map(|g| {
+                    let gq = basis.transpose() * g * &basis;
+                    let mut v = Vec::with_capacity(columns.len() * columns.len());
+                    for &j in &columns {
+                        v.extend(columns.iter().map(|&i| gq[(i, j)]));
+                    }
+                    v
+                }),
                 columns,
             });
         }
@@ -348,72 +387,95 @@ impl SymmetryReduction {
     }
 
     /// The laws of each part along the orbit, or `None` when the orbit couples different
-    /// groups (it is not symmetric): at every step, `W = Qᵀ k̃ Q` (and `Qᵀ c Q` for dampers)
-    /// must vanish between groups to a relative [`ORBIT_TOLERANCE`].
-    fn split(&self, laws: &OrbitLaws) -> Option<Vec<OrbitLaws>> {
+    /// groups (it is not symmetric): at every step, `W = Qᵀ diag(k) Q` (and `Qᵀ diag(c) Q`
+    /// for dampers) must vanish between groups to a relative [`ORBIT_TOLERANCE`]. In a
+    /// projected part, `k̃_g = K_g (I + G_g K_g)⁻¹` with `K_g`, `G_g` the group's blocks of `W`
+    /// and of the residual flexibility (both block-diagonal, so this is the group's block of
+    /// the whole `k̃`); otherwise every part takes the whole `k̃` of `whole`.
+    fn split(&self, rates: &ElementRates, whole: &FloquetProblem) -> Option<Vec<OrbitLaws>> {
         let ne = self.basis.nrows();
-        let steps = laws.stiffness.len();
-        let mut tmp = Mat::<f64>::zeros(ne, ne);
-        let mut w = Mat::<f64>::zeros(ne, ne);
-        let mut transformed = |m: &Mat<f64>, w: &mut Mat<f64>| -> bool {
-            matmul(
-                tmp.as_mut(),
-                Accum::Replace,
-                m.as_ref(),
-                self.basis.as_ref(),
-                1.0,
-                Par::Seq,
-            );
-            matmul(
-                w.as_mut(),
-                Accum::Replace,
-                self.basis.transpose(),
-                tmp.as_ref(),
-                1.0,
-                Par::Seq,
-            );
-            let scale = (0..ne).fold(0.0f64, |a, c| {
-                w.col(c).iter().fold(a, |a, v| a.max(v.abs()))
-            });
+        let steps = rates.stiffness.len() / ne;
+        let q: Vec<f64> = (0..ne * ne).map(|i| self.basis[(i % ne, i / ne)]).collect();
+        // w = Qᵀ diag(d) Q (column-major), and whether it keeps the groups apart.
+        let transformed = |d: &[f64], w: &mut [f64]| -> bool {
+            for c in 0..ne {
+                let qc = &q[c * ne..(c + 1) * ne];
+                for r in 0..ne {
+                    let qr = &q[r * ne..(r + 1) * ne];
+                    w[c * ne + r] = (0..ne).map(|l| qr[l] * d[l] * qc[l]).sum();
+                }
+            }
+            let scale = w.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             (0..ne).all(|c| {
                 (0..ne).all(|r| {
                     self.column_group[r] == self.column_group[c]
-                        || w[(r, c)].abs() <= ORBIT_TOLERANCE * scale
+                        || w[c * ne + r].abs() <= ORBIT_TOLERANCE * scale
                 })
             })
         };
-        let mut out: Vec<OrbitLaws> = self
-            .parts
-            .iter()
-            .map(|_| OrbitLaws {
-                stiffness: Vec::with_capacity(steps),
-                damping: if laws.has_damper {
-                    laws.damping.clone()
-                } else {
-                    Vec::new()
-                },
-                has_damper: laws.has_damper,
-            })
-            .collect();
-        for k in &laws.stiffness {
+        let mut w = vec![0.0; ne * ne];
+        if rates.has_damper && !rates.damping.chunks(ne).all(|c| transformed(c, &mut w)) {
+            return None;
+        }
+        let mut out: Vec<OrbitLaws> = Vec::with_capacity(self.parts.len());
+        if !self.projected {
+            for k in rates.stiffness.chunks(ne) {
+                if !transformed(k, &mut w) {
+                    return None;
+                }
+            }
+            let laws = whole.kick_laws(rates);
+            out.extend(self.parts.iter().map(|_| laws.clone()));
+            return Some(out);
+        }
+        for part in &self.parts {
+            let d = part.columns.len();
+            out.push(OrbitLaws {
+                dim: d,
+                stiffness: Vec::with_capacity(steps * d * d),
+                damping: Vec::new(),
+                has_damper: false,
+            });
+        }
+        let mut a = vec![0.0; ne * ne];
+        let mut inv = vec![0.0; ne * ne];
+        for k in rates.stiffness.chunks(ne) {
             if !transformed(k, &mut w) {
                 return None;
             }
             for (part, o) in self.parts.iter().zip(out.iter_mut()) {
-                o.stiffness.push(if self.projected {
-                    let c = &part.columns;
-                    Mat::from_fn(c.len(), c.len(), |i, j| w[(c[i], c[j])])
-                } else {
-                    k.clone()
-                });
-            }
-        }
-        if laws.has_damper {
-            for c in laws.damping.chunks(ne) {
-                let d = Mat::from_fn(ne, ne, |l, m| if l == m { c[l] } else { 0.0 });
-                if !transformed(&d, &mut w) {
-                    return None;
+                let c = &part.columns;
+                let d = c.len();
+                let kg = |i: usize, j: usize| w[c[j] * ne + c[i]];
+                let start = o.stiffness.len();
+                match &part.residual {
+                    Some(g) => {
+                        // A = I + G_g K_g; k̃_g = K_g A⁻¹.
+                        for j in 0..d {
+                            for i in 0..d {
+                                a[j * d + i] = f64::from(i == j)
+                                    + (0..d).map(|m| g[m * d + i] * kg(m, j)).sum::<f64>();
+                            }
+                        }
+                        if !crate::linalg::invert_in_place(&mut a[..d * d], d, &mut inv[..d * d]) {
+                            inv[..d * d].fill(f64::NAN);
+                        }
+                        for j in 0..d {
+                            for i in 0..d {
+                                o.stiffness
+                                    .push((0..d).map(|m| kg(i, m) * inv[j * d + m]).sum());
+                            }
+                        }
+                    }
+                    None => {
+                        for j in 0..d {
+                            for i in 0..d {
+                                o.stiffness.push(kg(i, j));
+                            }
+                        }
+                    }
                 }
+                debug_assert_eq!(o.stiffness.len(), start + d * d);
             }
         }
         Some(out)
@@ -507,9 +569,9 @@ impl FloquetProblem {
         s.min_steps.max(by_phase).max(by_harmonics).max(by_budget)
     }
 
-    /// The linearised element laws at the midpoints of `steps` steps over one period of the
-    /// orbit whose element coefficients are `unknowns` (element-major, crate ordering).
-    fn orbit_laws(&self, unknowns: &[f64], omega: f64, steps: usize) -> OrbitLaws {
+    /// The element rates `k_l`, `c_l` at the midpoints of `steps` steps over one period of
+    /// the orbit whose element coefficients are `unknowns` (element-major, crate ordering).
+    fn element_rates(&self, unknowns: &[f64], omega: f64, steps: usize) -> ElementRates {
         let ne = self.elements.len();
         let nc = coefficient_count(self.harmonics);
         let nh = self.harmonics;
@@ -523,10 +585,8 @@ impl FloquetProblem {
             .collect();
         let mut cos_k = vec![0.0; nh + 1];
         let mut sin_k = vec![0.0; nh + 1];
-        let mut k = vec![0.0; ne];
-        let mut work = vec![0.0; ne * ne];
-        let mut laws = OrbitLaws {
-            stiffness: Vec::with_capacity(steps),
+        let mut rates = ElementRates {
+            stiffness: Vec::with_capacity(steps * ne),
             damping: Vec::with_capacity(steps * ne),
             has_damper: self.elements.iter().any(|e| e.kind.depends_on_velocity()),
         };
@@ -548,12 +608,27 @@ impl FloquetProblem {
                 let q = at(&unknowns[l * nc..(l + 1) * nc]);
                 let qd = omega * at(&derivs[l]);
                 let (_, kl, cl) = self.elements[l].kind.evaluate(q, qd);
-                k[l] = kl;
-                laws.damping.push(cl);
+                rates.stiffness.push(kl);
+                rates.damping.push(cl);
             }
-            // k̃ = k (I + G_res k)⁻¹, the element stiffness seen through the residual
-            // flexibility of the truncated modes.
-            let mut kt = Mat::<f64>::identity(ne, ne);
+        }
+        rates
+    }
+
+    /// The kicks `k̃_n = k_n (I + G_res k_n)⁻¹` (the element stiffness seen through the
+    /// residual flexibility of the truncated modes) along the rates, for the whole problem.
+    fn kick_laws(&self, rates: &ElementRates) -> OrbitLaws {
+        let ne = self.elements.len();
+        let steps = rates.stiffness.len() / ne.max(1);
+        let mut work = vec![0.0; ne * ne];
+        let mut kt = vec![0.0; ne * ne];
+        let mut laws = OrbitLaws {
+            dim: ne,
+            stiffness: Vec::with_capacity(steps * ne * ne),
+            damping: rates.damping.clone(),
+            has_damper: rates.has_damper,
+        };
+        for k in rates.stiffness.chunks(ne) {
             if let Some(g) = &self.residual {
                 for m in 0..ne {
                     for l in 0..ne {
@@ -563,13 +638,17 @@ impl FloquetProblem {
                 if !crate::linalg::invert_in_place(&mut work, ne, &mut kt) {
                     kt.fill(f64::NAN);
                 }
+            } else {
+                for (i, v) in kt.iter_mut().enumerate() {
+                    *v = f64::from(i % ne == i / ne);
+                }
             }
             for m in 0..ne {
-                for (v, kl) in kt.col_as_slice_mut(m).iter_mut().zip(&k) {
+                for (v, kl) in kt[m * ne..(m + 1) * ne].iter_mut().zip(k) {
                     *v *= kl;
                 }
             }
-            laws.stiffness.push(kt);
+            laws.stiffness.extend_from_slice(&kt);
         }
         laws
     }
@@ -577,7 +656,10 @@ impl FloquetProblem {
     /// The monodromy matrix `Z(T)` for the orbit whose element coefficients are `unknowns`
     /// (element-major, crate ordering) at `omega`, with `steps` steps.
     pub fn monodromy(&self, unknowns: &[f64], omega: f64, steps: usize) -> Mat<f64> {
-        self.monodromy_along(&self.orbit_laws(unknowns, omega, steps), omega)
+        self.monodromy_along(
+            &self.kick_laws(&self.element_rates(unknowns, omega, steps)),
+            omega,
+        )
     }
 
     /// The monodromy matrix along precomputed element laws (one entry per step).
@@ -585,7 +667,7 @@ impl FloquetProblem {
         let h = self.modes();
         // Element coordinates, or block coordinates in a projected part.
         let ne = self.bphi.nrows();
-        let steps = laws.stiffness.len();
+        let steps = laws.steps();
         let dt = 2.0 * PI / omega / steps as f64;
         // Exact propagators of each mode on (η, η̇); between two kicks the half steps combine
         // into one full step.
@@ -609,7 +691,7 @@ impl FloquetProblem {
             matmul(
                 p.as_mut(),
                 Accum::Replace,
-                laws.stiffness[n].as_ref(),
+                laws.stiffness_at(n),
                 bz.as_ref(),
                 -dt,
                 Par::Seq,
@@ -670,11 +752,11 @@ impl FloquetProblem {
     /// the orbit is symmetric and the model has been split by [`Self::with_symmetry`], of each
     /// invariant subsystem, with the uncoupled modes' `exp(λT)` added in closed form.
     fn multipliers_at(&self, unknowns: &[f64], omega: f64, steps: usize) -> (Vec<Complex64>, bool) {
-        let laws = self.orbit_laws(unknowns, omega, steps);
+        let rates = self.element_rates(unknowns, omega, steps);
         match self
             .reduction
             .as_ref()
-            .and_then(|r| Some((r, r.split(&laws)?)))
+            .and_then(|r| Some((r, r.split(&rates, self)?)))
         {
             Some((r, part_laws)) => {
                 let mut out = Vec::with_capacity(2 * self.modes());
@@ -688,7 +770,10 @@ impl FloquetProblem {
                 }
                 (out, true)
             }
-            None => (self.multipliers(&self.monodromy_along(&laws, omega)), false),
+            None => {
+                let laws = self.kick_laws(&rates);
+                (self.multipliers(&self.monodromy_along(&laws, omega)), false)
+            }
         }
     }
 
