@@ -14,6 +14,11 @@
 //! kick at each step's midpoint (implicit midpoint in the velocity for dampers). The scheme is
 //! second-order; its error is reported by repeating the integration with half the step.
 //!
+//! On a symmetric orbit of a symmetric model (the vehicle with in-phase excitation), `Z(T)` is
+//! block-diagonal over the invariant subsystems of the symmetry; [`FloquetProblem::with_symmetry`]
+//! integrates and solves each block on its own, which is the same result at a fraction of the
+//! cost.
+//!
 //! The multipliers are the eigenvalues of `Z(T)`. A point is stable when every multiplier has
 //! `|μ| ≤ 1`; a real multiplier leaving through +1 marks a fold or a branch point, one through
 //! −1 a period doubling, a complex pair a Neimark–Sacker bifurcation.
