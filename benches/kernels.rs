@@ -201,10 +201,14 @@ fn vehicle_newton_step(b: divan::Bencher) {
     });
 }
 
-/// Floquet multipliers of one vehicle point (monodromy with N/2 and N steps, two QR
-/// eigenvalue solves of 98 × 98).
-#[divan::bench(sample_count = 20)]
-fn vehicle_floquet_point(b: divan::Bencher) {
+/// The default vehicle's Floquet problem (53 modes, H = 5), with its linear solution at
+/// Ω = ω_c3.
+fn vehicle_floquet_problem() -> (
+    railvib::model::vehicle::Vehicle,
+    railvib::stability::FloquetProblem,
+    Vec<f64>,
+    f64,
+) {
     let v =
         railvib::model::vehicle::Vehicle::build(&railvib::model::vehicle::VehicleParams::default())
             .unwrap();
@@ -220,6 +224,14 @@ fn vehicle_floquet_point(b: divan::Bencher) {
     );
     let w = v.derived.omega_c3;
     let x = p.linear_solution(w).unwrap();
+    (v, fp, x, w)
+}
+
+/// Floquet multipliers of one vehicle point (monodromy with N/2 and N steps, two QR
+/// eigenvalue solves of 106 × 106).
+#[divan::bench(sample_count = 20)]
+fn vehicle_floquet_point(b: divan::Bencher) {
+    let (_, fp, x, w) = vehicle_floquet_problem();
     let st = railvib::stability::StabilitySettings::default();
     b.bench_local(|| divan::black_box(fp.floquet(&x, w, &st).max_abs));
 }
@@ -228,23 +240,9 @@ fn vehicle_floquet_point(b: divan::Bencher) {
 /// (the orbit is symmetric).
 #[divan::bench(sample_count = 20)]
 fn vehicle_floquet_point_by_symmetry(b: divan::Bencher) {
-    let v =
-        railvib::model::vehicle::Vehicle::build(&railvib::model::vehicle::VehicleParams::default())
-            .unwrap();
-    let mut s = HbSettings::new(5);
-    s.modes = railvib::modal::ModeSelection::Count(53);
-    let (mut p, modes) = build_condensed(&v.model, &s).unwrap();
-    let fp = railvib::stability::FloquetProblem::new(
-        &modes,
-        &v.model.attachments(),
-        &v.model.elements,
-        5,
-        true,
-    )
-    .with_symmetry(&v.symmetry_blocks());
+    let (v, fp, x, w) = vehicle_floquet_problem();
+    let fp = fp.with_symmetry(&v.symmetry_blocks());
     assert!(fp.subsystems().is_some(), "the vehicle splits by symmetry");
-    let w = v.derived.omega_c3;
-    let x = p.linear_solution(w).unwrap();
     let st = railvib::stability::StabilitySettings::default();
     b.bench_local(|| divan::black_box(fp.floquet(&x, w, &st).max_abs));
 }

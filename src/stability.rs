@@ -293,22 +293,17 @@ impl SymmetryReduction {
                 touched_of_mode.push(None);
                 continue;
             }
-            let mut in_block = vec![0.0f64; nb];
-            for r in 0..ne {
-                in_block[block_of_column[r]] += coords[(r, j)].powi(2);
-            }
-            let touched: Vec<usize> = (0..nb)
-                .filter(|&b| in_block[b].sqrt() > BLOCK_TOLERANCE * largest)
-                .collect();
+            let touched = blocks_touched(coords.col(j), &block_of_column, nb, largest);
             for w in touched.windows(2) {
                 let (a, b) = (root(&mut parent, w[0]), root(&mut parent, w[1]));
                 parent[a] = b;
             }
             touched_of_mode.push(touched.first().copied());
         }
-        // The residual flexibility must not couple blocks of different groups either.
-        if let Some(g) = &fp.residual {
-            let w = basis.transpose() * g * &basis;
+        // The residual flexibility in block coordinates, `Qᵀ G_res Q`; it must not couple
+        // blocks of different groups either.
+        let residual_q = fp.residual.as_ref().map(|g| basis.transpose() * g * &basis);
+        if let Some(w) = &residual_q {
             let gmax = (0..ne * ne).fold(0.0f64, |a, i| a.max(w[(i / ne, i % ne)].abs()));
             for r in 0..ne {
                 for c in 0..ne {
@@ -366,8 +361,7 @@ impl SymmetryReduction {
                     harmonics: fp.harmonics,
                     reduction: None,
                 },
-                residual: fp.residual.as_ref().filter(|_| projected).map(|g| {
-                    let gq = basis.transpose() * g * &basis;
+                residual: residual_q.as_ref().filter(|_| projected).map(|gq| {
                     let mut v = Vec::with_capacity(columns.len() * columns.len());
                     for &j in &columns {
                         v.extend(columns.iter().map(|&i| gq[(i, j)]));
@@ -948,7 +942,8 @@ fn adapt_clusters(
                         (0..m).all(|j| i == j || x[(i, j)].abs() <= ROTATION_TOLERANCE * top)
                     })
                 };
-                let clean = (0..m).all(|j| is_in_one_block(c.col(j), block_of_row, blocks, scale));
+                let clean = (0..m)
+                    .all(|j| blocks_touched(c.col(j), block_of_row, blocks, scale).len() <= 1);
                 if clean && diagonal(&stiffness) && diagonal(&rates) {
                     let b = bphi.subcols(start, m) * &rot;
                     for i in 0..m {
@@ -966,23 +961,21 @@ fn adapt_clusters(
     }
 }
 
-/// True when the element coordinates `c` (in the block basis) lie in a single block: every
-/// other block's part is below [`BLOCK_TOLERANCE`] times `scale` (the largest mode's).
-fn is_in_one_block(
+/// The blocks in which the element coordinates `c` (in the block basis) have a part above
+/// [`BLOCK_TOLERANCE`] times `scale` (the largest mode's), in increasing order.
+fn blocks_touched(
     c: faer::ColRef<'_, f64>,
     block_of_row: &[usize],
     blocks: usize,
     scale: f64,
-) -> bool {
+) -> Vec<usize> {
     let mut in_block = vec![0.0f64; blocks];
     for (r, v) in c.iter().enumerate() {
         in_block[block_of_row[r]] += v * v;
     }
-    in_block
-        .iter()
-        .filter(|v| v.sqrt() > BLOCK_TOLERANCE * scale)
-        .count()
-        <= 1
+    (0..blocks)
+        .filter(|&b| in_block[b].sqrt() > BLOCK_TOLERANCE * scale)
+        .collect()
 }
 
 /// The two multipliers `exp(λ T)` of an uncoupled mode `η̈ + c η̇ + ω² η = 0`.

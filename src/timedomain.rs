@@ -172,13 +172,7 @@ impl<'a> Integrator<'a> {
     }
 
     fn load(&self, t: f64, out: &mut [f64]) {
-        out.fill(0.0);
-        for (k, v) in &self.loads {
-            let ph = num_complex::Complex64::from_polar(1.0, *k as f64 * self.omega * t);
-            for (o, c) in out.iter_mut().zip(v) {
-                *o += (c * ph).re;
-            }
-        }
+        harmonic_load(&self.loads, self.omega, t, out);
     }
 
     /// Internal force `C v + K x + Σ b f(bᵀx, bᵀv)` into `out`, and the elements' tangents.
@@ -600,13 +594,7 @@ impl<'a> ModalIntegrator<'a> {
     }
 
     fn modal_load(&self, t: f64, out: &mut [f64]) {
-        out.fill(0.0);
-        for (k, v) in &self.loads {
-            let ph = num_complex::Complex64::from_polar(1.0, *k as f64 * self.omega * t);
-            for (o, c) in out.iter_mut().zip(v) {
-                *o += (c * ph).re;
-            }
-        }
+        harmonic_load(&self.loads, self.omega, t, out);
     }
 
     /// Element coordinates, forces and tangents at a modal state.
@@ -766,5 +754,21 @@ pub fn steady_state_modal(
     SteadyState {
         state: integ.to_physical(&state),
         ..run
+    }
+}
+
+/// `Σ_k Re(v_k e^{ikΩt})` into `out`, for loads given per harmonic k as complex amplitudes.
+fn harmonic_load(
+    loads: &[(usize, Vec<num_complex::Complex64>)],
+    omega: f64,
+    t: f64,
+    out: &mut [f64],
+) {
+    out.fill(0.0);
+    for (k, v) in loads {
+        let ph = num_complex::Complex64::from_polar(1.0, *k as f64 * omega * t);
+        for (o, c) in out.iter_mut().zip(v) {
+            *o += (c * ph).re;
+        }
     }
 }

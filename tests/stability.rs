@@ -273,6 +273,19 @@ fn vehicle_branches_against_time_integration() {
     }
 }
 
+/// The largest distance from a multiplier of `a` to the nearest multiplier of `b`.
+fn farthest_multiplier(a: &railvib::stability::Floquet, b: &railvib::stability::Floquet) -> f64 {
+    a.multipliers
+        .iter()
+        .map(|m| {
+            b.multipliers
+                .iter()
+                .map(|n| (m - n).norm())
+                .fold(f64::INFINITY, f64::min)
+        })
+        .fold(0.0, f64::max)
+}
+
 /// The symmetry split of the monodromy (`FloquetProblem::with_symmetry`) is the same
 /// computation as the whole monodromy, only block-diagonalised: on the paper vehicle's
 /// symmetric branch (through its folds) every multiplier agrees with the whole 106-state
@@ -320,14 +333,7 @@ fn symmetry_split_multipliers_equal_the_whole_monodromy() {
         let b = split.floquet(&q.unknowns, q.omega, &s);
         assert!(b.by_symmetry && !a.by_symmetry, "point {i} not split");
         assert_eq!(a.multipliers.len(), b.multipliers.len());
-        for m in &b.multipliers {
-            let d = a
-                .multipliers
-                .iter()
-                .map(|n| (m - n).norm())
-                .fold(f64::INFINITY, f64::min);
-            worst = worst.max(d);
-        }
+        worst = worst.max(farthest_multiplier(&b, &a));
         assert!(
             (a.max_abs - b.max_abs).abs() <= 1e-8,
             "point {i}: {} against {}",
@@ -373,14 +379,7 @@ fn symmetry_split_on_the_default_vehicle() {
         let a = whole.floquet(&q.unknowns, q.omega, &s);
         let c = split.floquet(&q.unknowns, q.omega, &s);
         assert!(c.by_symmetry);
-        for m in &c.multipliers {
-            let d = a
-                .multipliers
-                .iter()
-                .map(|n| (m - n).norm())
-                .fold(f64::INFINITY, f64::min);
-            worst = worst.max(d);
-        }
+        worst = worst.max(farthest_multiplier(&c, &a));
         assert_eq!(a.is_stable(), c.is_stable());
     }
     eprintln!("default vehicle: worst multiplier difference {worst:e}");
