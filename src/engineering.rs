@@ -73,8 +73,21 @@ impl SpringForce {
             .fold(0.0, f64::max)
     }
     /// Largest `|F(t)|` over the chain and the period (N).
+    ///
+    /// Links are taken in decreasing order of [`PeriodicResponse::peak_bound`], and a link whose
+    /// bound cannot beat the best peak so far is not sampled: the result is the same maximum.
     pub fn max(&self) -> f64 {
-        self.links.iter().map(|l| l.max_abs()).fold(0.0, f64::max)
+        let mut order: Vec<(f64, &PeriodicResponse)> =
+            self.links.iter().map(|l| (l.peak_bound(), l)).collect();
+        order.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let mut best = 0.0f64;
+        for (bound, link) in order {
+            if bound.is_finite() && bound <= best {
+                break;
+            }
+            best = best.max(link.max_abs());
+        }
+        best
     }
 }
 

@@ -345,38 +345,37 @@ impl HbProblem for CondensedHb {
         self.resonances.clone()
     }
 
-    /// `X_{o,k} = Oᵀ H(kΩ) P_k − [Oᵀ H(kΩ) B] F_k`.
+    /// `X_{o,k} = Oᵀ H(kΩ) P_k − [Oᵀ H(kΩ) B] F_k` ([`Receptance::output_response`]).
     fn outputs(&mut self, x: &[f64], omega: f64) -> Result<Vec<Vec<f64>>, HbError> {
         self.element_forces(x, omega, false)?;
-        self.receptance.output_blocks(omega, &mut self.out_blocks)?;
         let ne = self.elements.len();
         let no = self.receptance.outputs();
         let nc = coefficient_count(self.h);
+        let forces: Vec<Vec<Complex64>> = (0..=self.h)
+            .map(|k| {
+                (0..ne)
+                    .map(|l| {
+                        if k == 0 {
+                            Complex64::new(self.forces[l * nc], 0.0)
+                        } else {
+                            Complex64::new(
+                                self.forces[l * nc + 2 * k - 1],
+                                -self.forces[l * nc + 2 * k],
+                            )
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut xk = vec![vec![Complex64::new(0.0, 0.0); no]; self.h + 1];
+        self.receptance
+            .output_response(omega, &forces, &mut self.out_blocks, &mut xk)?;
         let mut out = vec![vec![0.0; nc]; no];
         for (o, coeffs) in out.iter_mut().enumerate() {
-            for k in 0..=self.h {
-                let mut v = self.out_blocks.op[k][o];
-                for l in 0..ne {
-                    let fk = if k == 0 {
-                        Complex64::new(self.forces[l * nc], 0.0)
-                    } else {
-                        Complex64::new(
-                            self.forces[l * nc + 2 * k - 1],
-                            -self.forces[l * nc + 2 * k],
-                        )
-                    };
-                    // An exactly zero force harmonic adds nothing, even through an infinite
-                    // receptance (an undamped mode at that harmonic).
-                    if fk != Complex64::new(0.0, 0.0) {
-                        v -= self.out_blocks.ob[k][o * ne + l] * fk;
-                    }
-                }
-                if k == 0 {
-                    coeffs[0] = v.re;
-                } else {
-                    coeffs[2 * k - 1] = v.re;
-                    coeffs[2 * k] = -v.im;
-                }
+            coeffs[0] = xk[0][o].re;
+            for k in 1..=self.h {
+                coeffs[2 * k - 1] = xk[k][o].re;
+                coeffs[2 * k] = -xk[k][o].im;
             }
         }
         Ok(out)

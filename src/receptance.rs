@@ -455,6 +455,94 @@ impl Receptance {
         }
     }
 
+    /// The outputs' harmonics for the element forces `forces[k][l]` (complex harmonic k of
+    /// element l), `X_{o,k} = Oᵀ H(kΩ) P_k − Oᵀ H(kΩ) B F_k`, written to `out[k][o]`.
+    ///
+    /// With a modal receptance this goes through the modal coordinates,
+    /// `q_{j,k} = (φ_jᵀP_k − Σ_l b_lᵀφ_j F_{l,k}) / (ω_j² − (kΩ)² + i kΩ c_j)` and
+    /// `X_{o,k} = Σ_j o_oᵀφ_j q_{j,k}` plus the residual flexibility, so it costs
+    /// O(modes·(n_e + n_o)) per harmonic instead of the O(modes·n_e·n_o) of
+    /// [`Self::output_blocks`]; it equals the blocks' product to rounding. A term whose
+    /// numerator is exactly zero adds nothing, even through an infinite receptance (an
+    /// undamped mode at a harmonic of Ω that nothing excites). The direct receptance falls back
+    /// to the blocks, evaluated into `blocks`.
+    pub fn output_response(
+        &self,
+        omega: f64,
+        forces: &[Vec<Complex64>],
+        blocks: &mut OutputBlocks,
+        out: &mut [Vec<Complex64>],
+    ) -> Result<(), ReceptanceError> {
+        let (ne, no) = (self.ne, self.no);
+        let z = Complex64::new(0.0, 0.0);
+        let m = match &self.inner {
+            Inner::Modal(m) => m,
+            Inner::Direct(_) => {
+                self.output_blocks(omega, blocks)?;
+                for k in 0..=self.harmonics {
+                    for o in 0..no {
+                        let mut v = blocks.op[k][o];
+                        for l in 0..ne {
+                            let fk = forces[k][l];
+                            if fk != z {
+                                v -= blocks.ob[k][o * ne + l] * fk;
+                            }
+                        }
+                        out[k][o] = v;
+                    }
+                }
+                return Ok(());
+            }
+        };
+        let h = m.omega.len();
+        for k in 0..=self.harmonics {
+            let w = k as f64 * omega;
+            let load = self.load_index[k];
+            let fk = &forces[k];
+            let xk = &mut out[k];
+            // Residual flexibility: OᵀG_resP_k − OᵀG_resB F_k.
+            for (o, x) in xk.iter_mut().enumerate() {
+                let mut v = match load {
+                    Some(c) => m.res_op[c][o],
+                    None => z,
+                };
+                for (l, f) in fk.iter().enumerate() {
+                    if *f != z {
+                        v -= m.res_ob[o * ne + l] * f;
+                    }
+                }
+                *x = v;
+            }
+            let first = if k == 0 { m.rigid } else { 0 };
+            for j in first..h {
+                let mut g = match load {
+                    Some(c) => m.pphi[c][j],
+                    None => z,
+                };
+                for (l, f) in fk.iter().enumerate() {
+                    let bl = m.bphi[l * h + j];
+                    if bl != 0.0 && *f != z {
+                        g -= f * bl;
+                    }
+                }
+                if g == z {
+                    continue;
+                }
+                let q = g * recip(Complex64::new(
+                    m.omega[j] * m.omega[j] - w * w,
+                    w * m.damping[j],
+                ));
+                for (o, x) in xk.iter_mut().enumerate() {
+                    let oj = m.ophi[o * h + j];
+                    if oj != 0.0 {
+                        *x += q * oj;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     fn modal_condensed(&self, m: &ModalReceptance, omega: f64, out: &mut CondensedBlocks) {
         let ne = self.ne;
         let h = m.omega.len();

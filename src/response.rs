@@ -41,6 +41,13 @@ impl PeriodicResponse {
         }
     }
 
+    /// `|x₀| + Σ_k a_k`, an upper bound of `max_t |x(t)|` that costs no trigonometry: a
+    /// caller that wants the largest peak of many responses refines only those whose bound
+    /// exceeds the best peak found so far.
+    pub fn peak_bound(&self) -> f64 {
+        (0..=self.harmonics()).map(|k| self.amplitude(k)).sum()
+    }
+
     /// `x` at time `t` (s).
     pub fn value_at(&self, t: f64) -> f64 {
         evaluate_at(&self.coefficients, self.omega * t)
@@ -63,7 +70,7 @@ impl PeriodicResponse {
         let (mut best_tau, mut best) = (0.0, -1.0);
         for i in 0..samples {
             let tau = i as f64 * dtau;
-            let v = evaluate_at(&self.coefficients, tau).abs();
+            let v = evaluate_by_rotation(&self.coefficients, tau).abs();
             if v > best {
                 best = v;
                 best_tau = tau;
@@ -104,6 +111,21 @@ impl PeriodicResponse {
     }
 }
 
+/// The signal at phase `τ`, with `cos kτ` and `sin kτ` from the angle-addition recurrence on
+/// one `sin_cos(τ)`: the same sum as [`evaluate_at`] (to a few ulps per harmonic) for the cost
+/// of one trigonometric call instead of H.
+fn evaluate_by_rotation(q: &[f64], tau: f64) -> f64 {
+    let h = (q.len() - 1) / 2;
+    let (s1, c1) = tau.sin_cos();
+    let (mut c, mut s) = (1.0, 0.0);
+    let mut v = q[0];
+    for k in 1..=h {
+        (c, s) = (c * c1 - s * s1, s * c1 + c * s1);
+        v += q[2 * k - 1] * c + q[2 * k] * s;
+    }
+    v
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -126,5 +148,22 @@ mod tests {
             .fold(0.0f64, f64::max);
         assert!(r.max_abs() >= brute - 1e-12);
         assert!(r.max_abs() - brute < 1e-8);
+        // |x₀| + Σ a_k bounds the peak: 0.1 + 3 + 0.5.
+        assert!((r.peak_bound() - 3.6).abs() < 1e-15);
+        assert!(r.peak_bound() >= r.max_abs());
+    }
+
+    #[test]
+    fn rotation_recurrence_matches_the_direct_sum() {
+        // Twelve harmonics of pseudo-random coefficients: the recurrence and the direct sum of
+        // `sin_cos(kτ)` agree to round-off at every phase.
+        let c: Vec<f64> = (0..25)
+            .map(|i| ((i * 37 % 11) as f64 - 5.0) * 0.3)
+            .collect();
+        for i in 0..1000 {
+            let tau = 2.0 * PI * i as f64 / 1000.0;
+            let (a, b) = (evaluate_at(&c, tau), evaluate_by_rotation(&c, tau));
+            assert!((a - b).abs() < 1e-13, "τ = {tau}: {a} vs {b}");
+        }
     }
 }
