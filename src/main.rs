@@ -9,7 +9,7 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use railvib::config::{self, Loaded};
 use railvib::continuation::{BranchPoint, ContinuationObserver};
-use railvib::frc::{BranchSearch, FrcResult};
+use railvib::frc::BranchSearch;
 use railvib::modal::ModalBasis;
 use railvib::output::{engineering as eng_out, frc as frc_out, vehicle as veh_out, FileSet};
 use std::path::{Path, PathBuf};
@@ -289,46 +289,6 @@ fn title_of(config: &Option<PathBuf>, loaded: &Loaded) -> String {
     }
 }
 
-fn frc_files(loaded: &Loaded, result: &FrcResult, title: &str) -> Result<FileSet> {
-    let job = loaded.job();
-    let mut files = FileSet::new();
-    match loaded.vehicle() {
-        Some(v) => {
-            files.add(
-                "frc.csv",
-                frc_out::frc_csv(
-                    result,
-                    &[veh_out::columns(result, v), eng_out::columns(result, v)].concat(),
-                ),
-            );
-            files.add(
-                "frc.json",
-                frc_out::frc_json(
-                    result,
-                    &job.echo,
-                    &job.source,
-                    serde_json::json!({"vehicle": veh_out::json(v), "engineering": eng_out::json(result, v)}),
-                ),
-            );
-            frc_out::add_plots(&mut files, "frc", &veh_out::figures(result, v, title))?;
-            let w = v.derived.omega_c3;
-            let panels = eng_out::figures(result, v, title, &|r| r.omega / w, "ω / ω_c3");
-            frc_out::add_plots(&mut files, "frc_engineering", &panels)?;
-        }
-        None => {
-            files.add("frc.csv", frc_out::frc_csv(result, &[]));
-            files.add(
-                "frc.json",
-                frc_out::frc_json(result, &job.echo, &job.source, serde_json::Value::Null),
-            );
-            let t = format!("{title} — H = {}", result.info.harmonics);
-            frc_out::add_plots(&mut files, "frc", &[frc_out::frc_figure(result, &t)])?;
-        }
-    }
-    files.add("frc_harmonics.csv", frc_out::harmonics_csv(result));
-    Ok(files)
-}
-
 fn report_vehicle(v: &railvib::model::vehicle::Vehicle) {
     let d = &v.derived;
     eprintln!(
@@ -372,7 +332,7 @@ fn run_frc(c: &Common, single: bool, stability: bool) -> Result<Finish> {
     let mut progress = Progress::new(c.quiet);
     let result = railvib::frc::run(loaded.job(), &options(single, stability), &mut progress)?;
     progress.bar.finish_and_clear();
-    let files = frc_files(&loaded, &result, &title_of(&c.config, &loaded))?;
+    let files = railvib::output::frc_job::files(&loaded, &result, &title_of(&c.config, &loaded))?;
     commit(files, &c.out)?;
     let points: usize = result.branches.iter().map(|b| b.rows.len()).sum();
     let folds: usize = result.branches.iter().map(|b| b.branch.stats.folds).sum();

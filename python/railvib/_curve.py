@@ -127,7 +127,7 @@ class Curve:
         """A DataFrame with the columns of ``frc.csv``: ``omega``, (vehicle) ``omega_norm``,
         ``gamma_c``, ``gamma_b``, ``<name>_a1`` and ``<name>_max`` per output, ``fold``,
         ``newton_iterations``, ``residual``, ``branch`` and, with stability, ``stable``,
-        ``max_multiplier``, ``multiplier_error``, ``confident``."""
+        ``max_multiplier``, ``multiplier_error``, ``truncation_error``, ``confident``."""
         import pandas as pd
 
         d = self._d
@@ -144,6 +144,7 @@ class Curve:
             cols["stable"] = d["stable"]
             cols["max_multiplier"] = d["max_multiplier"]
             cols["multiplier_error"] = d["multiplier_error"]
+            cols["truncation_error"] = d["truncation_error"]
             cols["confident"] = d["confident"]
         return pd.DataFrame(cols)
 

@@ -18,9 +18,9 @@ use railvib::continuation::{
 };
 use railvib::frc::{BranchSearch, FrcError, FrcOptions, FrcResult};
 use railvib::modal::ModalBasis;
-use railvib::output::frc as frc_out;
 use railvib::output::plot::{Figure, LineStyle, MarkerShape};
 use railvib::output::vehicle as veh_out;
+use railvib::output::{frc as frc_out, frc_job};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -379,7 +379,14 @@ fn curve_dict<'py>(
     let amplitude = PyDict::new(py);
     let maximum = PyDict::new(py);
     let harmonics = PyDict::new(py);
-    for (i, n) in result.output_names.iter().enumerate() {
+    // The internal outputs (the vehicle's spring-link coordinates) are not results: the CSV
+    // leaves them out, and so does the curve.
+    for (i, n) in result
+        .output_names
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| !railvib::model::Output::is_internal(n))
+    {
         names.append(n)?;
         amplitude.set_item(n, arr(py, col(&|r| r.outputs[i].amplitude(1))))?;
         maximum.set_item(n, arr(py, col(&|r| r.outputs[i].max_abs())))?;
@@ -412,6 +419,7 @@ fn curve_dict<'py>(
         )?;
         d.set_item("max_multiplier", arr(py, fl(&|f| f.max_abs)))?;
         d.set_item("multiplier_error", arr(py, fl(&|f| f.error)))?;
+        d.set_item("truncation_error", arr(py, fl(&|f| f.truncation)))?;
         d.set_item(
             "confident",
             PyArray1::from_vec(
@@ -425,24 +433,18 @@ fn curve_dict<'py>(
         d.set_item("stable", py.None())?;
     }
     let extra = PyDict::new(py);
-    let (figures, vehicle_json) = match loaded.vehicle() {
+    for c in frc_job::extra_columns(result, loaded.vehicle()) {
+        extra.set_item(c.header, arr(py, c.values))?;
+    }
+    let figures = match loaded.vehicle() {
         Some(v) => {
-            for c in veh_out::columns(result, v) {
-                extra.set_item(c.header, arr(py, c.values))?;
-            }
             d.set_item("omega_c3", v.derived.omega_c3)?;
             d.set_item("x0", v.derived.x0)?;
-            (
-                veh_out::figures(result, v, title),
-                serde_json::json!({"vehicle": veh_out::json(v)}),
-            )
+            veh_out::figures(result, v, title)
         }
         None => {
             let t = format!("{title} — H = {}", result.info.harmonics);
-            (
-                vec![frc_out::frc_figure(result, &t)],
-                serde_json::Value::Null,
-            )
+            vec![frc_out::frc_figure(result, &t)]
         }
     };
     d.set_item("columns", extra)?;
@@ -451,8 +453,7 @@ fn curve_dict<'py>(
         figs.append(figure_dict(py, f)?)?;
     }
     d.set_item("figures", figs)?;
-    let job = loaded.job();
-    let record = frc_out::frc_json(result, &job.echo, &job.source, vehicle_json);
+    let record = frc_job::record(loaded, result);
     d.set_item(
         "record",
         std::str::from_utf8(&record).expect("serde_json writes UTF-8"),
@@ -772,10 +773,7 @@ fn frc_csv(
     let result = py
         .detach(|| railvib::frc::run(job, &options, &mut railvib::continuation::Silent))
         .map_err(frc_err)?;
-    let extra = match problem.loaded.vehicle() {
-        Some(v) => veh_out::columns(&result, v),
-        None => Vec::new(),
-    };
+    let extra = frc_job::extra_columns(&result, problem.loaded.vehicle());
     Ok((
         frc_out::frc_csv(&result, &extra),
         frc_out::harmonics_csv(&result),

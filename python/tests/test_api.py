@@ -85,12 +85,14 @@ def test_progress_tqdm_bar_runs():
 
 
 def test_the_interpreter_runs_during_a_curve():
-    p = railvib.load(DUFFING)
+    # The default vehicle's curve (about a second): long enough for a ticker that runs every
+    # 10 ms to tick many times, whatever the machine.
+    p = railvib.load(None)
     done = threading.Event()
     ticks = 0
 
     def work():
-        p.frc(stability=True)
+        p.frc(stability=False)
         done.set()
 
     t = threading.Thread(target=work)

@@ -95,11 +95,14 @@ def test_build_error_message_equals_cli(tmp_path):
 
 
 def test_continuation_error_when_no_branch_starts():
-    code, lines = cli_error(DUFFING, "--set", "continuation.newton.max_iterations=1")
+    # A Newton tolerance below the residual's rounding floor (about 1e-18 here) cannot be met,
+    # not even by the robust start's extra iterations and homotopy: no branch starts.
+    code, lines = cli_error(DUFFING, "--set", "continuation.newton.tolerance=1e-300")
     assert code == 1
     with pytest.raises(railvib.ContinuationError) as e:
-        railvib.load(DUFFING, set={"continuation.newton.max_iterations": 1}).frc()
+        railvib.load(DUFFING, set={"continuation.newton.tolerance": 1e-300}).frc()
     assert lines == [f"railvib: error: {e.value}"]
+    assert "the first point at 0.5 did not converge" in str(e.value)
 
 
 def test_stopped_early_keeps_the_points_and_the_message():

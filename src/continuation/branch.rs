@@ -78,14 +78,15 @@ impl std::fmt::Display for CorrectorFailure {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ContinuationError {
     #[error(
-        "the first point at {omega} did not converge: {source} (after more Newton iterations \
+        "the first point at {omega} did not converge: {failure} (after more Newton iterations \
          and a homotopy from the linear response); try a start where the response is closer \
          to linear — a smaller load or nonlinear coefficient, or `railvib continue` in that \
          key from a small value — or more harmonics and time samples"
     )]
     StartNotConverged {
         omega: f64,
-        source: NewtonError<HbError>,
+        /// The last Newton failure (its text is part of this message, not a separate cause).
+        failure: NewtonError<HbError>,
     },
     #[error(
         "the step fell below min_step = {min_step:e} at Ω = {omega} rad/s (last corrector: {last})"
@@ -96,12 +97,13 @@ pub enum ContinuationError {
         last: CorrectorFailure,
     },
     #[error(
-        "the end point at the range's boundary {omega} did not converge: {source}; the branch \
+        "the end point at the range's boundary {omega} did not converge: {failure}; the branch \
          stops at its last converged point"
     )]
     EndNotConverged {
         omega: f64,
-        source: NewtonError<HbError>,
+        /// The last Newton failure (its text is part of this message, not a separate cause).
+        failure: NewtonError<HbError>,
     },
     #[error("the tangent could not be computed at Ω = {omega} rad/s (singular bordered Jacobian)")]
     SingularTangent { omega: f64 },

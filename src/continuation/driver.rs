@@ -284,12 +284,12 @@ impl<'s, L: ContinuationProblem> Driver<'s, L> {
                 .collect();
             let (end_y, its) = match self.method.solve_fixed(&guess, boundary) {
                 Ok(v) => v,
-                Err(source) => {
+                Err(failure) => {
                     // Never write the overshooting point as if it were on the boundary.
                     return Ok(Step::Stop(Outcome::Failed(
                         ContinuationError::EndNotConverged {
                             omega: boundary,
-                            source,
+                            failure,
                         },
                     )));
                 }

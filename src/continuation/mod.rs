@@ -155,9 +155,9 @@ pub fn within<L: ContinuationProblem>(
     let y_guess: Vec<f64> = guess.iter().map(|v| v / scaling.unknowns).collect();
     let (mut y0, it0) =
         m.solve_start(&y_guess, start)
-            .map_err(|source| ContinuationError::StartNotConverged {
+            .map_err(|failure| ContinuationError::StartNotConverged {
                 omega: start,
-                source,
+                failure,
             })?;
     y0.push(start / scaling.omega);
     let t0 = m.tangent_at(&y0, dir_sign)?;
@@ -194,10 +194,10 @@ pub fn trace_along<P: HbProblem>(
         let guess: Vec<f64> = y0.iter().zip(&d).map(|(a, b)| a + step * b).collect();
         match m.correct(&y0, &d, step, &guess) {
             Ok(c) => break c,
-            Err(source) => {
+            Err(failure) => {
                 step *= 0.5;
                 if step < settings.min_step {
-                    return Err(ContinuationError::StartNotConverged { omega, source });
+                    return Err(ContinuationError::StartNotConverged { omega, failure });
                 }
             }
         }

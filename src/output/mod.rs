@@ -2,6 +2,7 @@
 
 pub mod engineering;
 pub mod frc;
+pub mod frc_job;
 pub mod heatmap;
 pub mod map;
 pub mod paper;
