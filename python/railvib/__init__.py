@@ -11,12 +11,13 @@ Floquet stability — the library behind the ``railvib`` command, from Python.
 
 Make a problem with :func:`load` (a TOML file, a dict, or the default vehicle),
 :func:`Vehicle` or :func:`System` (numpy or scipy.sparse matrices); run it with
-:meth:`Problem.frc`, :meth:`Problem.modes` and :meth:`Problem.verify`. Conventions (SI
+:meth:`Problem.frc`, :meth:`Problem.speed`, :meth:`Problem.continuation`,
+:meth:`Problem.map`, :meth:`Problem.modes` and :meth:`Problem.verify`. Conventions (SI
 units, Fourier order ``[x₀, x_c1, x_s1, …]``, no ½ on the mean) are the library's.
 """
 
 from ._railvib import __version__
-from ._curve import Curve
+from ._curve import Curve, ParamCurve
 from ._errors import (
     BuildError,
     ConfigError,
@@ -35,6 +36,7 @@ __all__ = [
     "System",
     "Problem",
     "Curve",
+    "ParamCurve",
     "RailvibError",
     "ConfigError",
     "BuildError",

@@ -43,27 +43,49 @@ class Curve:
     confident : ndarray of bool or None
         False where the label lies within three error estimates of the unit circle.
     columns : dict of ndarray
-        For a vehicle: ``omega_norm`` (ω/ω_c3), ``gamma_c`` and ``gamma_b`` (|first
-        harmonic| / x0 of the car-body centroid and the front bogie).
+        The extra columns of the CSV. For a vehicle: ``omega_norm`` (ω/ω_c3), ``gamma_c``
+        and ``gamma_b`` (|first harmonic| / x0 of the car-body centroid and the front
+        bogie), then the engineering quantities (spring forces in N, coil stresses in Pa,
+        accelerations in m/s², Wz, Wb-weighted rms); a speed curve starts with
+        ``speed_kmh``.
+    crossings : list of dict
+        (Speed curves) where a harmonic of the base frequency meets B1–B5 or a surge mode.
     failure : str or None
         Why a continuation stopped early, when it did.
     """
 
+    # Derived from the direct results, computed natively on first use: a curve that is only
+    # read for its harmonics or amplitudes does not pay for them.
+    _LAZY = ("max", "columns", "figures", "record", "crossings")
+
     def __init__(self, columns: Dict[str, Any]):
         self._d = dict(columns)
+        self._native = self._d.pop("native", None)
         self.failure: Optional[str] = None
+
+    def _full(self) -> Dict[str, Any]:
+        """The columns, with the derived ones computed (once)."""
+        if self._native is not None:
+            self._d.update(self._native.extras())
+            self._native = None
+        return self._d
 
     # -- pickling: plain data ----------------------------------------------------------------
     def __getstate__(self):
-        return {"d": self._d, "failure": self.failure}
+        return {"d": self._full(), "failure": self.failure}
 
     def __setstate__(self, s):
         self._d = s["d"]
+        self._native = None
         self.failure = s["failure"]
 
     def __getattr__(self, name):
         d = self.__dict__.get("_d")
-        if d is not None and name in d and name not in ("record", "figures"):
+        if d is None:
+            raise AttributeError(name)
+        if name in Curve._LAZY and name not in d:
+            d = self._full()
+        if name in d and name not in ("record", "figures"):
             return d[name]
         raise AttributeError(name)
 
@@ -82,7 +104,7 @@ class Curve:
         found and why it stopped, the folds, the stability summary and the statistics."""
         r = self.__dict__.get("_record")
         if r is None:
-            r = json.loads(self._d["record"])
+            r = json.loads(self._full()["record"])
             self.__dict__["_record"] = r
         return r
 
@@ -130,7 +152,7 @@ class Curve:
         ``max_multiplier``, ``multiplier_error``, ``truncation_error``, ``confident``."""
         import pandas as pd
 
-        d = self._d
+        d = self._full()
         cols: Dict[str, Any] = {"omega": d["omega"]}
         cols.update(d["columns"])
         for n in d["outputs"]:
@@ -168,7 +190,7 @@ class Curve:
     def figures(self) -> List[dict]:
         """The panels of ``frc.png`` as data: title, axis labels and the series (solid or
         dashed stretches with their colour) and markers (folds, bifurcations)."""
-        return self._d["figures"]
+        return self._full()["figures"]
 
     def plot(
         self,
@@ -187,41 +209,139 @@ class Curve:
         ``color`` replace the series' own (to overlay several curves on one axes).
         Returns the axes.
         """
-        import matplotlib.pyplot as plt
+        return plot_figure(self._full()["figures"][panel], ax, label=label, color=color, legend=legend)
 
-        if ax is None:
-            _, ax = plt.subplots(figsize=(8, 5))
-        fig = self._d["figures"][panel]
-        seen = set()
-        for s in fig["series"]:
-            lab = label if label is not None else s["label"]
-            c = color if color is not None else tuple(v / 255 for v in s["color"])
-            ax.plot(
-                s["x"],
-                s["y"],
-                linestyle="--" if s["dashed"] else "-",
-                color=c,
-                linewidth=1.5,
-                label=None if lab in seen else lab,
-            )
-            seen.add(lab)
-        styles = {
-            "circle": dict(marker="o", facecolors="none", edgecolors="red", s=40, zorder=3),
-            "triangle": dict(marker="^", color="purple", s=40, zorder=3),
-            "cross": dict(marker="x", color="green", s=30, zorder=3),
-        }
-        for m in fig["markers"]:
-            if len(m["x"]) == 0:
-                continue
-            lab = m["label"] if m["label"] not in seen else None
-            ax.scatter(m["x"], m["y"], label=lab, **styles[m["shape"]])
-            seen.add(m["label"])
-        ax.set_title(fig["title"])
-        ax.set_xlabel(fig["x_label"])
-        ax.set_ylabel(fig["y_label"])
-        if fig["log_y"]:
-            ax.set_yscale("log")
-        ax.grid(True, alpha=0.3)
-        if legend:
-            ax.legend()
-        return ax
+
+def plot_figure(fig: dict, ax=None, *, label=None, color=None, legend: bool = True):
+    """Draw one figure of the library's plots (a dict of series and markers, as
+    ``Curve.figures`` holds them) on matplotlib axes, as the PNG draws it. Returns the
+    axes."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 5))
+    seen = set()
+    for s in fig["series"]:
+        lab = label if label is not None else s["label"]
+        c = color if color is not None else tuple(v / 255 for v in s["color"])
+        ax.plot(
+            s["x"],
+            s["y"],
+            linestyle="--" if s["dashed"] else "-",
+            color=c,
+            linewidth=1.5,
+            label=None if lab in seen else lab,
+        )
+        seen.add(lab)
+    styles = {
+        "circle": dict(marker="o", facecolors="none", edgecolors="red", s=40, zorder=3),
+        "triangle": dict(marker="^", color="purple", s=40, zorder=3),
+        "cross": dict(marker="x", color="green", s=30, zorder=3),
+    }
+    for m in fig["markers"]:
+        if len(m["x"]) == 0:
+            continue
+        lab = m["label"] if m["label"] not in seen else None
+        ax.scatter(m["x"], m["y"], label=lab, **styles[m["shape"]])
+        seen.add(m["label"])
+    ax.set_title(fig["title"])
+    ax.set_xlabel(fig["x_label"])
+    ax.set_ylabel(fig["y_label"])
+    if fig["log_y"]:
+        ax.set_yscale("log")
+    ax.grid(True, alpha=0.3)
+    if legend:
+        ax.legend()
+    return ax
+
+
+class ParamCurve:
+    """The response at a fixed frequency against one configuration key, through its folds
+    (``railvib continue``).
+
+    Attributes
+    ----------
+    key : str
+        The configuration key continued in (``primary.beta``, ``damping.xi0``, …).
+    omega : float
+        The fixed frequency Ω (rad/s).
+    value : ndarray
+        The key's value at each point, in the order traced.
+    fold : ndarray of bool
+        The point is a fold (a turning point in the key).
+    outputs : list of str
+        The outputs' names.
+    amplitude, max : dict of ndarray
+        |first harmonic| and max |x(t)| of each output (``<name>_a1``, ``<name>_max``).
+    stable : ndarray of bool or None
+        Floquet stability of each point (None without stability).
+    failure : str or None
+        Why the continuation stopped early, when it did.
+    """
+
+    def __init__(self, columns: Dict[str, Any]):
+        self._d = dict(columns)
+        self.failure: Optional[str] = None
+
+    def __getstate__(self):
+        return {"d": self._d, "failure": self.failure}
+
+    def __setstate__(self, s):
+        self._d = s["d"]
+        self.failure = s["failure"]
+
+    def __getattr__(self, name):
+        d = self.__dict__.get("_d")
+        if d is not None and name in d and name not in ("record", "figures", "csv"):
+            return d[name]
+        raise AttributeError(name)
+
+    def __len__(self) -> int:
+        return len(self._d["value"])
+
+    def __repr__(self) -> str:
+        return (
+            f"<railvib.ParamCurve: {len(self)} points in {self.key} at Ω = {self.omega:.6g} "
+            f"rad/s, {int(np.sum(self.fold))} folds>"
+        )
+
+    @property
+    def record(self) -> dict:
+        """The content of ``continue.json``."""
+        return json.loads(self._d["record"])
+
+    @property
+    def folds(self) -> List[dict]:
+        """The folds in the key, as ``continue.json`` lists them."""
+        return self.record.get("folds", [])
+
+    def to_pandas(self):
+        """A DataFrame of ``continue.csv``: the library's own table, read back exactly
+        (shortest round-trip decimals)."""
+        return _csv_frame(self._d["csv"])
+
+    def plot(self, ax=None, *, label=None, color=None, legend: bool = True):
+        """Draw the curve as ``continue.png`` draws it: unstable stretches dashed, folds
+        marked. Returns the axes."""
+        return plot_figure(self._d["figures"][0], ax, label=label, color=color, legend=legend)
+
+
+def _csv_frame(data: bytes):
+    """A DataFrame of one of the library's CSV tables. Numeric cells go through ``float()``,
+    which inverts the writer's shortest round-trip representation exactly (empty cells are
+    NaN); a column with any other text stays text."""
+    import csv
+    import io
+
+    import pandas as pd
+
+    rows = list(csv.reader(io.StringIO(data.decode("utf-8"))))
+    header, body = rows[0], rows[1:]
+    cols: Dict[str, Any] = {}
+    for j, h in enumerate(header):
+        cells = [r[j] for r in body]
+        try:
+            cols[h] = np.array([float(c) if c != "" else np.nan for c in cells])
+        except ValueError:
+            cols[h] = cells
+    return pd.DataFrame(cols)

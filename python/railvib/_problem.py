@@ -10,7 +10,7 @@ from typing import Any, Callable, Mapping, Optional, Sequence, Union
 import numpy as np
 
 from . import _railvib
-from ._curve import Curve
+from ._curve import Curve, ParamCurve
 from ._errors import ContinuationStopped, Interrupted
 
 ProgressCallback = Callable[[float, float, int], Any]
@@ -185,27 +185,81 @@ class Problem:
 
         The interpreter lock is released while the curve is traced.
         """
-        callback = _progress_callback(progress)
         if title is None:
             title = _title_of(self._native.source(), self.is_vehicle)
-        try:
-            columns, failure = self._native.frc(single, stability, callback, title)
-        finally:
-            if hasattr(callback, "close"):
-                callback.close()
-        curve = Curve(columns)
-        if failure is not None:
-            kind, message, exc = failure
-            curve.failure = message
-            if kind == "interrupted":
-                raise Interrupted(f"a continuation was interrupted: {message}", curve) from None
-            if kind == "callback" and exc is not None:
-                raise exc
-            if not allow_partial:
-                raise ContinuationStopped(
-                    f"a continuation stopped early: {message}", curve
-                )
-        return curve
+        return _run(
+            lambda cb: self._native.frc(single, stability, cb, title),
+            Curve,
+            progress,
+            allow_partial,
+        )
+
+    def speed(
+        self,
+        from_kmh: float,
+        to_kmh: float,
+        *,
+        single: bool = False,
+        stability: bool = True,
+        progress: Union[None, bool, ProgressCallback] = None,
+        allow_partial: bool = False,
+        title: Optional[str] = None,
+    ) -> Curve:
+        """The response over running speed, with every branch and stability
+        (``railvib speed --from FROM --to TO``); vehicles only.
+
+        The base frequency is Ω = c·v, with c from ``[vehicle.excitation]`` (2π/λ for a
+        track profile of wavelength λ, 1/R for a wheel defect, the force's own frequency
+        per speed otherwise). Returns a :class:`Curve` whose ``columns`` hold ``speed_kmh``
+        beside ``omega_norm`` and γ, whose ``to_pandas()`` is ``speed.csv``, whose plot has
+        km/h on the x axis, and whose ``crossings`` list the speeds where a harmonic of the
+        base frequency meets B1–B5 or a surge mode (``speed_kmh``, ``harmonic``, ``mode``,
+        ``frequency_hz``, ``excited``). Parameters, errors and interruption as
+        :meth:`frc`; a bad speed range raises :class:`railvib.ConfigError`.
+        """
+        if title is None:
+            title = _title_of(self._native.source(), self.is_vehicle)
+        return _run(
+            lambda cb: self._native.speed(
+                float(from_kmh), float(to_kmh), single, stability, cb, title
+            ),
+            Curve,
+            progress,
+            allow_partial,
+        )
+
+    def continuation(
+        self,
+        key: str,
+        start: float,
+        end: float,
+        *,
+        at: float,
+        rad_s: bool = False,
+        stability: bool = True,
+        progress: Union[None, bool, ProgressCallback] = None,
+        allow_partial: bool = False,
+        title: Optional[str] = None,
+    ) -> ParamCurve:
+        """The response at a fixed frequency against any numeric configuration key, from
+        ``start`` to ``end``, through its folds, with stability
+        (``railvib continue --param KEY=START:END --at AT``).
+
+        ``at`` is ω/ω_c3 for a vehicle (rad/s with ``rad_s=True``) and rad/s for a general
+        system. ``key`` is any numeric key (``primary.beta``, ``damping.xi0``, a force
+        amplitude, an element coefficient). Returns a :class:`ParamCurve`, whose
+        ``to_pandas()`` is ``continue.csv``. Errors and interruption as :meth:`frc`.
+        """
+        if title is None:
+            title = _title_of(self._native.source(), self.is_vehicle)
+        return _run(
+            lambda cb: self._native.continuation(
+                key, float(start), float(end), float(at), rad_s, stability, False, cb, title
+            ),
+            ParamCurve,
+            progress,
+            allow_partial,
+        )
 
     def modes(self) -> dict:
         """Natural frequencies and mode shapes (``railvib modes``).
@@ -238,6 +292,28 @@ class Problem:
         harmonic: HB and time-domain amplitude and phase).
         """
         return json.loads(self._native.verify(omega, rad_s, from_rest, steps, periods))
+
+
+def _run(call, make, progress, allow_partial):
+    """Runs a native job with a progress callback and turns its failure into the right
+    exception (or, with ``allow_partial``, into ``result.failure``)."""
+    callback = _progress_callback(progress)
+    try:
+        columns, failure = call(callback)
+    finally:
+        if hasattr(callback, "close"):
+            callback.close()
+    result = make(columns)
+    if failure is not None:
+        kind, message, exc = failure
+        result.failure = message
+        if kind == "interrupted":
+            raise Interrupted(f"a continuation was interrupted: {message}", result) from None
+        if kind == "callback" and exc is not None:
+            raise exc
+        if not allow_partial:
+            raise ContinuationStopped(f"a continuation stopped early: {message}", result)
+    return result
 
 
 def _title_of(source: str, vehicle: bool) -> str:

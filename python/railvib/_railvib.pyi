@@ -38,6 +38,27 @@ class NativeProblem:
         callback: Optional[Callable[[float, float, int], Any]] = None,
         title: str = "",
     ) -> Tuple[Dict[str, Any], Optional[Failure]]: ...
+    def speed(
+        self,
+        from_kmh: float,
+        to_kmh: float,
+        single: bool,
+        stability: bool,
+        callback: Optional[Callable[[float, float, int], Any]] = None,
+        title: str = "",
+    ) -> Tuple[Dict[str, Any], Optional[Failure]]: ...
+    def continuation(
+        self,
+        key: str,
+        start: float,
+        end: float,
+        at: float,
+        rad_s: bool,
+        stability: bool,
+        rebuild: bool = False,
+        callback: Optional[Callable[[float, float, int], Any]] = None,
+        title: str = "",
+    ) -> Tuple[Dict[str, Any], Optional[Failure]]: ...
     def modes(self) -> Dict[str, Any]: ...
     def verify(
         self,

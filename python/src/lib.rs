@@ -11,7 +11,7 @@ use numpy::PyArray1;
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use railvib::config::{self, Loaded};
 use railvib::continuation::{
     BranchPoint, ContinuationError as LibContinuationError, ContinuationObserver, PointKind,
@@ -20,7 +20,7 @@ use railvib::frc::{BranchSearch, FrcError, FrcOptions, FrcResult};
 use railvib::modal::ModalBasis;
 use railvib::output::plot::{Figure, LineStyle, MarkerShape};
 use railvib::output::vehicle as veh_out;
-use railvib::output::{frc as frc_out, frc_job};
+use railvib::output::{frc as frc_out, frc_job, speed as speed_out};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -229,6 +229,17 @@ fn load_state(
     Ok(NativeProblem::new(loaded, file, base))
 }
 
+/// [`load_state`] as a library result, for the rebuilds of a `continue` job.
+fn load_state_table(
+    text: &str,
+    file: &str,
+    base: &str,
+    overrides: Vec<String>,
+) -> Result<Loaded, config::ConfigError> {
+    let (table, _) = config::parse_table(text, file, &[])?;
+    resolve(table, file, Path::new(base), &overrides)
+}
+
 /// The observer of a run from Python: progress callback, signal checks, and the flag that
 /// stops the run once a signal handler raised.
 struct PyObserver {
@@ -331,12 +342,38 @@ fn figure_dict<'py>(py: Python<'py>, f: &Figure) -> PyResult<Bound<'py, PyDict>>
     Ok(d)
 }
 
-/// Every column of a result as numpy arrays, in `FrcResult::rows` order (that of `frc.csv`).
+/// What a job adds to a traced curve: the CSV's extra columns, the figures of its PNG and its
+/// JSON record.
+struct CurveExtras {
+    columns: Vec<frc_out::Column>,
+    figures: Vec<Figure>,
+    record: Vec<u8>,
+}
+
+/// The extras of `railvib frc` (the same functions write its files).
+fn frc_extras(loaded: &Loaded, result: &FrcResult, title: &str) -> CurveExtras {
+    CurveExtras {
+        columns: frc_job::extra_columns(result, loaded.vehicle()),
+        figures: match loaded.vehicle() {
+            Some(v) => veh_out::figures(result, v, title),
+            None => {
+                let t = format!("{title} — H = {}", result.info.harmonics);
+                vec![frc_out::frc_figure(result, &t)]
+            }
+        },
+        record: frc_job::record(loaded, result),
+    }
+}
+
+/// The direct results of a curve as numpy arrays, in `FrcResult::rows` order (that of
+/// `frc.csv`): Ω, branches, point kinds, every output's harmonics and first-harmonic
+/// amplitude, and the multipliers. What is derived from them (the peaks over a period, the
+/// engineering columns, figures and record) is left to [`NativeCurve::extras`], computed when
+/// first asked for.
 fn curve_dict<'py>(
     py: Python<'py>,
     loaded: &Loaded,
     result: &FrcResult,
-    title: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let rows: Vec<(usize, &railvib::frc::FrcRow)> = result.rows().collect();
@@ -377,7 +414,6 @@ fn curve_dict<'py>(
     let width = 2 * h + 1;
     let names = PyList::empty(py);
     let amplitude = PyDict::new(py);
-    let maximum = PyDict::new(py);
     let harmonics = PyDict::new(py);
     // The internal outputs (the vehicle's spring-link coordinates) are not results: the CSV
     // leaves them out, and so does the curve.
@@ -389,7 +425,6 @@ fn curve_dict<'py>(
     {
         names.append(n)?;
         amplitude.set_item(n, arr(py, col(&|r| r.outputs[i].amplitude(1))))?;
-        maximum.set_item(n, arr(py, col(&|r| r.outputs[i].max_abs())))?;
         let mut flat = Vec::with_capacity(rows.len() * width);
         for (_, r) in &rows {
             flat.extend_from_slice(&r.outputs[i].coefficients);
@@ -399,7 +434,6 @@ fn curve_dict<'py>(
     }
     d.set_item("outputs", names)?;
     d.set_item("amplitude", amplitude)?;
-    d.set_item("max", maximum)?;
     d.set_item("harmonics", harmonics)?;
     d.set_item("harmonic_count", h)?;
     if frc_out::has_stability(result) {
@@ -432,33 +466,172 @@ fn curve_dict<'py>(
     } else {
         d.set_item("stable", py.None())?;
     }
-    let extra = PyDict::new(py);
-    for c in frc_job::extra_columns(result, loaded.vehicle()) {
-        extra.set_item(c.header, arr(py, c.values))?;
+    if let Some(v) = loaded.vehicle() {
+        d.set_item("omega_c3", v.derived.omega_c3)?;
+        d.set_item("x0", v.derived.x0)?;
     }
-    let figures = match loaded.vehicle() {
-        Some(v) => {
-            d.set_item("omega_c3", v.derived.omega_c3)?;
-            d.set_item("x0", v.derived.x0)?;
-            veh_out::figures(result, v, title)
-        }
-        None => {
-            let t = format!("{title} — H = {}", result.info.harmonics);
-            vec![frc_out::frc_figure(result, &t)]
-        }
-    };
-    d.set_item("columns", extra)?;
-    let figs = PyList::empty(py);
-    for f in &figures {
-        figs.append(figure_dict(py, f)?)?;
-    }
-    d.set_item("figures", figs)?;
-    let record = frc_job::record(loaded, result);
-    d.set_item(
-        "record",
-        std::str::from_utf8(&record).expect("serde_json writes UTF-8"),
-    )?;
     Ok(d)
+}
+
+/// The curve's derived results, kept native until Python asks for them.
+enum CurveJob {
+    Frc(FrcResult),
+    Speed(Box<railvib::speed::SpeedResult>),
+}
+
+/// A traced curve held natively: [`Self::extras`] computes what `Curve` shows lazily.
+#[pyclass(module = "railvib._railvib", frozen)]
+struct NativeCurve {
+    loaded: Loaded,
+    job: CurveJob,
+    title: String,
+}
+
+#[pymethods]
+impl NativeCurve {
+    /// `max` (every output's max |x(t)| over a period), `columns` (the CSV's extra columns),
+    /// `figures`, `record` (the JSON file) and, for a speed curve, `crossings`.
+    fn extras<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let (result, extras) = match &self.job {
+            CurveJob::Frc(r) => (r, frc_extras(&self.loaded, r, &self.title)),
+            CurveJob::Speed(r) => {
+                let Loaded::Vehicle(vjob) = &self.loaded else {
+                    unreachable!("a speed curve is made from a vehicle")
+                };
+                (
+                    &r.frc,
+                    CurveExtras {
+                        columns: speed_out::extra_columns(vjob, r),
+                        figures: speed_out::figures(r, &self.title),
+                        record: speed_out::record(vjob, r),
+                    },
+                )
+            }
+        };
+        let d = PyDict::new(py);
+        let maximum = PyDict::new(py);
+        for (i, n) in result
+            .output_names
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| !railvib::model::Output::is_internal(n))
+        {
+            let m: Vec<f64> =
+                py.detach(|| result.rows().map(|(_, r)| r.outputs[i].max_abs()).collect());
+            maximum.set_item(n, arr(py, m))?;
+        }
+        d.set_item("max", maximum)?;
+        let extra = PyDict::new(py);
+        for c in extras.columns {
+            extra.set_item(c.header, arr(py, c.values))?;
+        }
+        d.set_item("columns", extra)?;
+        let figs = PyList::empty(py);
+        for f in &extras.figures {
+            figs.append(figure_dict(py, f)?)?;
+        }
+        d.set_item("figures", figs)?;
+        d.set_item(
+            "record",
+            std::str::from_utf8(&extras.record).expect("serde_json writes UTF-8"),
+        )?;
+        if let CurveJob::Speed(r) = &self.job {
+            d.set_item(
+                "crossings",
+                json_value(py, &serde_json::to_value(&r.crossings).expect("plain data"))?,
+            )?;
+        }
+        Ok(d)
+    }
+}
+
+/// How a run observed from Python ended, beside the library's own stop reason: Ctrl-C, an
+/// exception in the progress callback, or a continuation that stopped early.
+fn failure_of(
+    py: Python<'_>,
+    observer: &mut PyObserver,
+    stopped: Option<&LibContinuationError>,
+) -> Option<Failure> {
+    if let Some(err) = observer.interrupted.take() {
+        Some((
+            "interrupted".to_string(),
+            stopped
+                .map(|e| e.to_string())
+                .unwrap_or_else(|| "interrupted".into()),
+            Some(err.into_value(py)),
+        ))
+    } else if let Some(err) = observer.callback_error.take() {
+        Some((
+            "callback".to_string(),
+            "the progress callback raised".to_string(),
+            Some(err.into_value(py)),
+        ))
+    } else {
+        stopped.map(|e| {
+            let kind = match e {
+                LibContinuationError::Interrupted { .. } => "interrupted",
+                _ => "stopped",
+            };
+            (kind.to_string(), e.to_string(), None)
+        })
+    }
+}
+
+/// Runs `work` without the interpreter lock, observed by a [`PyObserver`] on `callback`; an
+/// interrupt or a callback error that made the run fail is raised instead of the run's error.
+fn observed<T, E>(
+    py: Python<'_>,
+    callback: Option<Py<PyAny>>,
+    work: impl FnOnce(&mut PyObserver) -> Result<T, E> + Send,
+    to_err: impl FnOnce(E) -> PyErr,
+) -> PyResult<(T, PyObserver)>
+where
+    T: Send,
+    E: Send,
+{
+    let mut observer = PyObserver::new(callback);
+    let result = py.detach(|| work(&mut observer));
+    if observer.callback.is_some() && observer.interrupted.is_none() {
+        observer.poll(f64::NAN, 1.0, true);
+    }
+    match result {
+        Ok(r) => Ok((r, observer)),
+        Err(e) => Err(observer
+            .interrupted
+            .take()
+            .or(observer.callback_error.take())
+            .unwrap_or_else(|| to_err(e))),
+    }
+}
+
+fn frc_options(single: bool, stability: bool) -> FrcOptions {
+    FrcOptions {
+        search: if single {
+            BranchSearch::Single
+        } else {
+            BranchSearch::All
+        },
+        stability: stability.then(railvib::stability::StabilitySettings::default),
+    }
+}
+
+fn speed_err(e: railvib::speed::SpeedError) -> PyErr {
+    match e {
+        railvib::speed::SpeedError::Frc(f) => frc_err(f),
+        railvib::speed::SpeedError::Range { .. } => ConfigError::new_err(e.to_string()),
+        railvib::speed::SpeedError::Modes(_) => BuildError::new_err(e.to_string()),
+    }
+}
+
+fn continue_err(e: railvib::parameter::ContinueError) -> PyErr {
+    use railvib::parameter::ContinueError as E;
+    let m = chain(&e);
+    match e {
+        E::Setup { .. } => ConfigError::new_err(m),
+        E::Build(_) => BuildError::new_err(m),
+        E::Start { .. } | E::Continuation(_) => ContinuationError::new_err(m),
+        E::Post(_) => PostProcessingError::new_err(m),
+    }
 }
 
 #[pymethods]
@@ -513,58 +686,192 @@ impl NativeProblem {
         callback: Option<Py<PyAny>>,
         title: String,
     ) -> PyResult<(Bound<'py, PyDict>, Option<Failure>)> {
-        let options = FrcOptions {
-            search: if single {
-                BranchSearch::Single
-            } else {
-                BranchSearch::All
-            },
+        let options = frc_options(single, stability);
+        let job = self.loaded.job();
+        let (result, mut observer) = observed(
+            py,
+            callback,
+            |o| railvib::frc::run(job, &options, o),
+            frc_err,
+        )?;
+        let failure = failure_of(py, &mut observer, result.failure());
+        let d = curve_dict(py, &self.loaded, &result)?;
+        let native = NativeCurve {
+            loaded: self.loaded.clone(),
+            job: CurveJob::Frc(result),
+            title,
+        };
+        d.set_item("native", Py::new(py, native)?)?;
+        Ok((d, failure))
+    }
+
+    /// The response over running speed (km/h); returns `(columns, failure)` as [`Self::frc`],
+    /// with `speed.csv`'s columns, `speed.json` as the record and `crossings`.
+    #[pyo3(signature = (from_kmh, to_kmh, single, stability, callback=None, title=String::new()))]
+    #[allow(clippy::too_many_arguments)]
+    fn speed<'py>(
+        &self,
+        py: Python<'py>,
+        from_kmh: f64,
+        to_kmh: f64,
+        single: bool,
+        stability: bool,
+        callback: Option<Py<PyAny>>,
+        title: String,
+    ) -> PyResult<(Bound<'py, PyDict>, Option<Failure>)> {
+        let Loaded::Vehicle(vjob) = &self.loaded else {
+            return Err(ConfigError::new_err(
+                "speed needs a vehicle configuration (a general system has no running speed)",
+            ));
+        };
+        let options = frc_options(single, stability);
+        let (result, mut observer) = observed(
+            py,
+            callback,
+            |o| railvib::speed::run(vjob, from_kmh, to_kmh, &options, o),
+            speed_err,
+        )?;
+        let failure = failure_of(py, &mut observer, result.frc.failure());
+        let d = curve_dict(py, &self.loaded, &result.frc)?;
+        let native = NativeCurve {
+            loaded: self.loaded.clone(),
+            job: CurveJob::Speed(Box::new(result)),
+            title,
+        };
+        d.set_item("native", Py::new(py, native)?)?;
+        Ok((d, failure))
+    }
+
+    /// The response at a fixed Ω against the configuration key `key` from `start` to `end`
+    /// (`railvib continue`); returns `(record, csv, figure, failure)`.
+    #[pyo3(signature = (key, start, end, at, rad_s, stability, rebuild=false, callback=None, title=String::new()))]
+    #[allow(clippy::too_many_arguments)]
+    fn continuation<'py>(
+        &self,
+        py: Python<'py>,
+        key: String,
+        start: f64,
+        end: f64,
+        at: f64,
+        rad_s: bool,
+        stability: bool,
+        rebuild: bool,
+        callback: Option<Py<PyAny>>,
+        title: String,
+    ) -> PyResult<(Bound<'py, PyDict>, Option<Failure>)> {
+        let scale = self
+            .loaded
+            .vehicle()
+            .map(|v| v.derived.omega_c3)
+            .filter(|_| !rad_s)
+            .unwrap_or(1.0);
+        let omega = at * scale;
+        if !(omega.is_finite() && omega > 0.0) {
+            return Err(ConfigError::new_err(format!(
+                "at must give a finite frequency > 0, got {at}"
+            )));
+        }
+        let range: railvib::parameter::ParamRange = format!("{key}={start:?}:{end:?}")
+            .parse()
+            .map_err(ConfigError::new_err)?;
+        let (text, file, base) = self.state();
+        let build = |p: f64| {
+            load_state_table(&text, &file, &base, vec![format!("{key}={p:?}")])
+                .map(|l| l.job().clone())
+                .map_err(|e| e.to_string())
+        };
+        let job = railvib::parameter::ContinueJob {
+            range,
+            omega,
+            build: &build,
+            force_rebuild: rebuild,
             stability: stability.then(railvib::stability::StabilitySettings::default),
         };
-        let job = self.loaded.job();
-        let mut observer = PyObserver::new(callback);
-        let result = py.detach(|| railvib::frc::run(job, &options, &mut observer));
-        if observer.callback.is_some() && observer.interrupted.is_none() {
-            observer.poll(f64::NAN, 1.0, true);
-        }
-        let result = match result {
-            Ok(r) => r,
-            Err(e) => {
-                if let Some(err) = observer
-                    .interrupted
-                    .take()
-                    .or(observer.callback_error.take())
-                {
-                    return Err(err);
-                }
-                return Err(frc_err(e));
-            }
-        };
-        let failure = if let Some(err) = observer.interrupted.take() {
-            Some((
-                "interrupted".to_string(),
+        let (result, mut observer) = observed(
+            py,
+            callback,
+            |o| railvib::parameter::run(&job, o),
+            continue_err,
+        )?;
+        let stopped = result.failure();
+        let failure = failure_of(py, &mut observer, stopped);
+        let d = PyDict::new(py);
+        d.set_item("key", &result.key)?;
+        d.set_item("omega", result.omega)?;
+        d.set_item(
+            "value",
+            arr(py, result.rows.iter().map(|r| r.value).collect()),
+        )?;
+        d.set_item(
+            "fold",
+            PyArray1::from_vec(
+                py,
                 result
-                    .failure()
-                    .map(|e| e.to_string())
-                    .unwrap_or_else(|| "interrupted".into()),
-                Some(err.into_value(py)),
-            ))
-        } else if let Some(err) = observer.callback_error.take() {
-            Some((
-                "callback".to_string(),
-                "the progress callback raised".to_string(),
-                Some(err.into_value(py)),
-            ))
+                    .rows
+                    .iter()
+                    .map(|r| r.kind == PointKind::Fold)
+                    .collect(),
+            ),
+        )?;
+        let amplitude = PyDict::new(py);
+        let maximum = PyDict::new(py);
+        let names = PyList::empty(py);
+        for (i, n) in result
+            .output_names
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| !railvib::model::Output::is_internal(n))
+        {
+            names.append(n)?;
+            amplitude.set_item(
+                n,
+                arr(
+                    py,
+                    result
+                        .rows
+                        .iter()
+                        .map(|r| r.outputs[i].amplitude(1))
+                        .collect(),
+                ),
+            )?;
+            maximum.set_item(
+                n,
+                arr(
+                    py,
+                    result.rows.iter().map(|r| r.outputs[i].max_abs()).collect(),
+                ),
+            )?;
+        }
+        d.set_item("outputs", names)?;
+        d.set_item("amplitude", amplitude)?;
+        d.set_item("max", maximum)?;
+        if result.rows.iter().any(|r| r.floquet.is_some()) {
+            d.set_item(
+                "stable",
+                PyArray1::from_vec(
+                    py,
+                    result
+                        .rows
+                        .iter()
+                        .map(|r| r.floquet.as_ref().is_some_and(|f| f.is_stable()))
+                        .collect(),
+                ),
+            )?;
         } else {
-            result.failure().map(|e| {
-                let kind = match e {
-                    LibContinuationError::Interrupted { .. } => "interrupted",
-                    _ => "stopped",
-                };
-                (kind.to_string(), e.to_string(), None)
-            })
-        };
-        Ok((curve_dict(py, &self.loaded, &result, &title)?, failure))
+            d.set_item("stable", py.None())?;
+        }
+        d.set_item(
+            "csv",
+            PyBytes::new(py, &railvib::output::param::continue_csv(&result)),
+        )?;
+        let record = railvib::output::param::continue_json(&result, &title);
+        d.set_item(
+            "record",
+            std::str::from_utf8(&record).expect("serde_json writes UTF-8"),
+        )?;
+        let fig = railvib::output::param::continue_figure(&result, &title);
+        d.set_item("figures", vec![figure_dict(py, &fig)?])?;
+        Ok((d, failure))
     }
 
     /// Natural frequencies and mode shapes (what `railvib modes` prints).
@@ -796,6 +1103,7 @@ fn _railvib(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ContinuationError", py.get_type::<ContinuationError>())?;
     m.add("PostProcessingError", py.get_type::<PostProcessingError>())?;
     m.add_class::<NativeProblem>()?;
+    m.add_class::<NativeCurve>()?;
     m.add_function(wrap_pyfunction!(load_path, m)?)?;
     m.add_function(wrap_pyfunction!(load_default, m)?)?;
     m.add_function(wrap_pyfunction!(load_dict, m)?)?;

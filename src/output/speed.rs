@@ -94,13 +94,9 @@ pub fn figures(result: &SpeedResult, title: &str) -> Vec<Figure> {
         .collect()
 }
 
-/// Every file of a speed curve.
-pub fn files(
-    vjob: &VehicleJob,
-    result: &SpeedResult,
-    title: &str,
-) -> Result<FileSet, super::plot::PlotError> {
-    let mut files = FileSet::new();
+/// The columns of `speed.csv` between `omega` and the outputs: `speed_kmh`, then the vehicle's
+/// columns ([`super::vehicle::columns`]).
+pub fn extra_columns(vjob: &VehicleJob, result: &SpeedResult) -> Vec<Column> {
     let mut extra = vec![Column {
         header: "speed_kmh".into(),
         values: result
@@ -110,30 +106,46 @@ pub fn files(
             .collect(),
     }];
     extra.extend(super::vehicle::columns(&result.frc, &vjob.vehicle));
-    files.add("speed.csv", frc_out::frc_csv(&result.frc, &extra));
-    files.add("speed_harmonics.csv", frc_out::harmonics_csv(&result.frc));
+    extra
+}
+
+/// `speed.json`: `frc.json` with the vehicle and a `speed` section (range, excitation, the
+/// natural frequencies and the crossings of their harmonics).
+pub fn record(vjob: &VehicleJob, result: &SpeedResult) -> Vec<u8> {
     let e = &vjob.vehicle.params.excitation;
+    frc_out::frc_json(
+        &result.frc,
+        &vjob.job.echo,
+        &vjob.job.source,
+        json!({
+            "vehicle": super::vehicle::json(&vjob.vehicle),
+            "speed": {
+                "from_kmh": result.from_kmh,
+                "to_kmh": result.to_kmh,
+                "omega_per_speed_rad_per_m": result.omega_per_speed,
+                "excitation": e,
+                "symmetry_split": !vjob.job.symmetry.is_empty(),
+                "natural_frequencies": result.natural.iter().map(|n| json!({"name": n.name, "omega_rad_s": n.omega, "frequency_hz": n.omega / (2.0 * std::f64::consts::PI)})).collect::<Vec<_>>(),
+                "crossings": result.crossings,
+                "warnings": vjob.warnings,
+            },
+        }),
+    )
+}
+
+/// Every file of a speed curve.
+pub fn files(
+    vjob: &VehicleJob,
+    result: &SpeedResult,
+    title: &str,
+) -> Result<FileSet, super::plot::PlotError> {
+    let mut files = FileSet::new();
     files.add(
-        "speed.json",
-        frc_out::frc_json(
-            &result.frc,
-            &vjob.job.echo,
-            &vjob.job.source,
-            json!({
-                "vehicle": super::vehicle::json(&vjob.vehicle),
-                "speed": {
-                    "from_kmh": result.from_kmh,
-                    "to_kmh": result.to_kmh,
-                    "omega_per_speed_rad_per_m": result.omega_per_speed,
-                    "excitation": e,
-                    "symmetry_split": !vjob.job.symmetry.is_empty(),
-                    "natural_frequencies": result.natural.iter().map(|n| json!({"name": n.name, "omega_rad_s": n.omega, "frequency_hz": n.omega / (2.0 * std::f64::consts::PI)})).collect::<Vec<_>>(),
-                    "crossings": result.crossings,
-                    "warnings": vjob.warnings,
-                },
-            }),
-        ),
+        "speed.csv",
+        frc_out::frc_csv(&result.frc, &extra_columns(vjob, result)),
     );
+    files.add("speed_harmonics.csv", frc_out::harmonics_csv(&result.frc));
+    files.add("speed.json", record(vjob, result));
     frc_out::add_plots(&mut files, "speed", &figures(result, title))?;
     Ok(files)
 }
