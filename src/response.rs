@@ -68,9 +68,17 @@ impl PeriodicResponse {
         let samples = 16 * h + 64;
         let dtau = 2.0 * PI / samples as f64;
         let (mut best_tau, mut best) = (0.0, -1.0);
+        // (cos τ_i, sin τ_i) by rotating through dtau from τ_0 = 0, renormalised every step
+        // so that the error stays at rounding over the period.
+        let (sd, cd) = dtau.sin_cos();
+        let (mut c1, mut s1) = (1.0f64, 0.0f64);
         for i in 0..samples {
             let tau = i as f64 * dtau;
-            let v = evaluate_by_rotation(&self.coefficients, tau).abs();
+            let v = evaluate_rotated(&self.coefficients, c1, s1).abs();
+            (c1, s1) = (c1 * cd - s1 * sd, s1 * cd + c1 * sd);
+            // One Newton step towards 1/|(c, s)|: enough, as |(c, s)| stays 1 ± ε.
+            let f = 1.5 - 0.5 * (c1 * c1 + s1 * s1);
+            (c1, s1) = (c1 * f, s1 * f);
             if v > best {
                 best = v;
                 best_tau = tau;
@@ -82,8 +90,8 @@ impl PeriodicResponse {
         derivative_coefficients(&d1, &mut d2);
         let mut tau = best_tau;
         for _ in 0..8 {
-            let g = evaluate_at(&d1, tau);
-            let gp = evaluate_at(&d2, tau);
+            let g = evaluate_by_rotation(&d1, tau);
+            let gp = evaluate_by_rotation(&d2, tau);
             if gp == 0.0 {
                 break;
             }
@@ -115,8 +123,13 @@ impl PeriodicResponse {
 /// one `sin_cos(τ)`: the same sum as [`evaluate_at`] (to a few ulps per harmonic) for the cost
 /// of one trigonometric call instead of H.
 fn evaluate_by_rotation(q: &[f64], tau: f64) -> f64 {
-    let h = (q.len() - 1) / 2;
     let (s1, c1) = tau.sin_cos();
+    evaluate_rotated(q, c1, s1)
+}
+
+/// [`evaluate_by_rotation`] given `(cos τ, sin τ)`.
+fn evaluate_rotated(q: &[f64], c1: f64, s1: f64) -> f64 {
+    let h = (q.len() - 1) / 2;
     let (mut c, mut s) = (1.0, 0.0);
     let mut v = q[0];
     for k in 1..=h {
