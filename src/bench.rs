@@ -919,14 +919,16 @@ pub fn speed_cases(quick: bool) -> String {
                 .map(|i| 1.0 + 6.0 * i as f64 / (rows - 1) as f64)
                 .collect(),
         ),
-        output: v
-            .job
-            .model
-            .outputs
-            .iter()
-            .position(|o| o.name == "spring1_mid")
-            .unwrap_or(0),
-        measure: crate::map::Measure::Max,
+        quantity: crate::map::MapQuantity::Output {
+            index: v
+                .job
+                .model
+                .outputs
+                .iter()
+                .position(|o| o.name == "spring1_mid")
+                .unwrap_or(0),
+            measure: crate::map::Measure::Max,
+        },
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)

@@ -198,7 +198,8 @@ enum Command {
         /// Wheel orders FROM:TO, for kind = "wheel".
         #[arg(long)]
         order: Option<String>,
-        /// The output mapped (default spring1_mid, or spring1 for the static spring).
+        /// The output mapped (default spring1_mid, or spring1 for the static spring), or an
+        /// engineering quantity: coil_stress, spring1_force_max, carbody_acc_max, carbody_wz, …
         #[arg(long)]
         output: Option<String>,
         /// `max` (max |x(t)|, default) or `a1` (|first harmonic|).
@@ -1077,7 +1078,7 @@ fn run_map(
     measure: &str,
     jobs: Option<usize>,
 ) -> Result<Finish> {
-    use railvib::map::{parse_orders, parse_range, MapRows, MapSpec, Measure};
+    use railvib::map::{parse_orders, parse_range, MapQuantity, MapRows, MapSpec, Measure};
     let v = vehicle_of(c)?;
     let rows = match (wavelength, order) {
         (Some(w), None) => MapRows::Wavelength(parse_range(w, "--wavelength")?),
@@ -1096,22 +1097,32 @@ fn run_map(
     } else {
         "spring1"
     });
-    let Some(oi) = names.iter().position(|n| *n == wanted) else {
-        bail!(
-            "--output `{wanted}` is not an output; allowed: {}",
-            names.join(", ")
-        );
-    };
     let measure = match measure {
         "max" => Measure::Max,
         "a1" => Measure::A1,
         other => bail!("--measure must be `max` or `a1`, got `{other}`"),
     };
+    let engineering = railvib::map::engineering_quantities(&v);
+    let quantity = match names.iter().position(|n| *n == wanted) {
+        Some(index) if !railvib::model::Output::is_internal(wanted) => {
+            MapQuantity::Output { index, measure }
+        }
+        _ if engineering.iter().any(|e| e == wanted) => MapQuantity::Engineering(wanted.into()),
+        _ => bail!(
+            "--output `{wanted}` is neither an output nor an engineering quantity; allowed: {}, {}",
+            names
+                .iter()
+                .filter(|n| !railvib::model::Output::is_internal(n))
+                .cloned()
+                .collect::<Vec<_>>()
+                .join(", "),
+            engineering.join(", ")
+        ),
+    };
     let spec = MapSpec {
         speeds_kmh: parse_range(speed, "--speed")?,
         rows,
-        output: oi,
-        measure,
+        quantity,
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs.unwrap_or(0))

@@ -13,9 +13,13 @@
 //! each is labelled stable or not by the Floquet multipliers of the nearer bracketing
 //! continuation point, and a cell with more than one stable solution is *bistable*. Cells with
 //! one solution need no label, so the Floquet cost is paid only in the multi-valued stretches.
+//!
+//! A cell holds an output's amplitude (m) or any engineering quantity of the vehicle
+//! ([`MapQuantity::Engineering`]: coil stress, spring forces, accelerations, Wz, Wb rms),
+//! computed from the same post-processed points.
 
 use crate::config::vehicle::VehicleJob;
-use crate::continuation::{Branch, Silent};
+use crate::continuation::Silent;
 use crate::frc::{post_process, switch_branches, trace_branches, BranchSearch, FrcRow};
 use crate::hb::build_condensed;
 use crate::model::excitation::{wheelset_positions, ExcitationKind, ProfileHarmonic};
@@ -74,15 +78,24 @@ pub enum Measure {
     Max,
 }
 
+/// What a cell holds.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MapQuantity {
+    /// An output of the model (its index among the model's outputs), measured in metres.
+    Output { index: usize, measure: Measure },
+    /// An engineering quantity of the vehicle, named by its column header in `frc.csv` and
+    /// `speed.csv` ([`crate::output::engineering::headers`]): `coil_stress` (Pa),
+    /// `spring1_force_max` (N), `carbody_acc_max` (m/s²), `carbody_wz`, … in SI units.
+    Engineering(String),
+}
+
 /// What to map.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MapSpec {
     /// The speeds of the cells (km/h), ascending.
     pub speeds_kmh: Vec<f64>,
     pub rows: MapRows,
-    /// Index of the output among the model's outputs.
-    pub output: usize,
-    pub measure: Measure,
+    pub quantity: MapQuantity,
 }
 
 /// One cell.
@@ -119,8 +132,9 @@ pub struct MapResult {
     pub speeds_kmh: Vec<f64>,
     pub rows: Vec<MapRow>,
     pub row_header: &'static str,
+    /// The output's name, or the engineering quantity's header.
     pub output_name: String,
-    pub measure: Measure,
+    pub quantity: MapQuantity,
     pub wall_time: f64,
 }
 
@@ -168,6 +182,31 @@ pub fn check(vjob: &VehicleJob, spec: &MapSpec) -> Result<(), MapError> {
             "needs at least one row".into(),
         ));
     }
+    match &spec.quantity {
+        MapQuantity::Output { index, .. } => {
+            if *index >= vjob.job.model.outputs.len() {
+                return Err(input(
+                    "--output",
+                    format!(
+                        "output {index} does not exist: the model has {}",
+                        vjob.job.model.outputs.len()
+                    ),
+                ));
+            }
+        }
+        MapQuantity::Engineering(name) => {
+            let allowed = engineering_quantities(vjob);
+            if !allowed.contains(name) {
+                return Err(input(
+                    "--output",
+                    format!(
+                        "`{name}` is not an engineering quantity of this vehicle; allowed: {}",
+                        allowed.join(", ")
+                    ),
+                ));
+            }
+        }
+    }
     let kind = vjob.vehicle.params.excitation.kind;
     match &spec.rows {
         MapRows::Wavelength(l) => {
@@ -206,6 +245,15 @@ pub fn check(vjob: &VehicleJob, spec: &MapSpec) -> Result<(), MapError> {
         }
     }
     Ok(())
+}
+
+/// The engineering quantities a map can show for a vehicle job: every column header of
+/// [`crate::output::engineering::headers`] except the 0/1 flag `coil_over_limit`.
+pub fn engineering_quantities(vjob: &VehicleJob) -> Vec<String> {
+    crate::output::engineering::headers(&vjob.vehicle, vjob.job.hb.harmonics)
+        .into_iter()
+        .filter(|h| h != "coil_over_limit")
+        .collect()
 }
 
 /// The vehicle job of one row: the excitation changed to the row's wavelength or order, the
@@ -266,17 +314,14 @@ pub fn row_job(vjob: &VehicleJob, rows: &MapRows, i: usize) -> Result<VehicleJob
     })
 }
 
-/// The solutions of every branch at Ω: (branch, nearer point index, interpolated value).
-fn solutions_at(
-    branches: &[(Branch, Vec<FrcRow>)],
-    omega: f64,
-    value: &dyn Fn(&FrcRow) -> f64,
-) -> Vec<(usize, usize, f64)> {
+/// The solutions of every branch at Ω: (branch, nearer point index, interpolated value), from
+/// each branch's points `(Ω, value)`.
+fn solutions_at(branches: &[Vec<(f64, f64)>], omega: f64) -> Vec<(usize, usize, f64)> {
     let mut out = Vec::new();
-    for (b, (_, rows)) in branches.iter().enumerate() {
+    for (b, rows) in branches.iter().enumerate() {
         let n = rows.len();
         for i in 0..n.saturating_sub(1) {
-            let (wa, wb) = (rows[i].omega, rows[i + 1].omega);
+            let (wa, wb) = (rows[i].0, rows[i + 1].0);
             let inside = (wa <= omega && omega < wb)
                 || (wb <= omega && omega < wa)
                 || (i + 2 == n && omega == wb);
@@ -288,11 +333,45 @@ fn solutions_at(
             } else {
                 0.0
             };
-            let v = value(&rows[i]) + f * (value(&rows[i + 1]) - value(&rows[i]));
+            let v = rows[i].1 + f * (rows[i + 1].1 - rows[i].1);
             out.push((b, if f < 0.5 { i } else { i + 1 }, v));
         }
     }
     out
+}
+
+/// A cell's value at a post-processed point.
+type CellValue<'a> = Box<dyn Fn(&FrcRow) -> f64 + 'a>;
+
+/// The value of a cell's solution at a post-processed point, for the quantity mapped; `names`
+/// are the outputs of the row's model.
+fn cell_value<'a>(
+    rj: &'a VehicleJob,
+    quantity: &'a MapQuantity,
+    names: &[String],
+) -> Result<CellValue<'a>, String> {
+    match quantity {
+        MapQuantity::Output { measure, .. } => Ok(match measure {
+            Measure::A1 => Box::new(|r: &FrcRow| r.outputs[0].amplitude(1)),
+            Measure::Max => Box::new(|r: &FrcRow| r.outputs[0].max_abs()),
+        }),
+        MapQuantity::Engineering(name) => {
+            let v = &rj.vehicle;
+            let layout = crate::engineering::Layout::new(v, names)
+                .ok_or_else(|| "the vehicle's engineering outputs are missing".to_string())?;
+            let sf = crate::output::engineering::static_force(v);
+            Ok(Box::new(move |r: &FrcRow| {
+                let q = layout.quantities(r);
+                let coil = v
+                    .derived
+                    .coil
+                    .as_ref()
+                    .map(|c| crate::output::engineering::coil_row(&q, c, sf));
+                crate::output::engineering::quantity(name, &q, coil.as_ref())
+                    .expect("checked against the vehicle's quantities")
+            }))
+        }
+    }
 }
 
 /// Computes one row.
@@ -302,7 +381,12 @@ pub fn run_row(
     i: usize,
     stability: &StabilitySettings,
 ) -> Result<MapRow, MapError> {
-    let rj = row_job(vjob, &spec.rows, i)?;
+    let mut rj = row_job(vjob, &spec.rows, i)?;
+    // A map of one output needs that output alone: the others (the spring chain's 204 link
+    // coordinates among them) would cost post-processing at every continuation point.
+    if let MapQuantity::Output { index, .. } = spec.quantity {
+        rj.job.model.outputs = vec![rj.job.model.outputs[index].clone()];
+    }
     let job = &rj.job;
     let c = rj.vehicle.params.excitation.omega_per_speed();
     let (lo, hi) = (
@@ -324,16 +408,15 @@ pub fn run_row(
     let switched = switch_branches(&mut problem, &settings, &traced, &job.symmetry, &mut Silent)
         .map_err(|e| fail(e.to_string()))?;
     traced.extend(switched);
+    let names: Vec<String> = job.model.outputs.iter().map(|o| o.name.clone()).collect();
+    let value = cell_value(&rj, &spec.quantity, &names).map_err(fail)?;
     let mut branches = Vec::new();
+    let mut curves = Vec::new();
     for (_, b) in traced {
         let rows = post_process(&mut problem, &b).map_err(|e| fail(e.to_string()))?;
-        branches.push((b, rows));
+        curves.push(rows.iter().map(|r| (r.omega, value(r))).collect::<Vec<_>>());
+        branches.push(b);
     }
-    let o = spec.output;
-    let value = move |r: &FrcRow| match spec.measure {
-        Measure::A1 => r.outputs[o].amplitude(1),
-        Measure::Max => r.outputs[o].max_abs(),
-    };
     let att = job.model.attachments();
     let fp = FloquetProblem::new(
         &modes,
@@ -347,12 +430,12 @@ pub fn run_row(
     let mut cells = Vec::with_capacity(spec.speeds_kmh.len());
     for &v in &spec.speeds_kmh {
         let omega = c * v / KMH;
-        let sols = solutions_at(&branches, omega, &value);
+        let sols = solutions_at(&curves, omega);
         let mut stable = 0;
         if sols.len() >= 2 {
             for &(b, p, _) in &sols {
                 let st = *cache.entry((b, p)).or_insert_with(|| {
-                    let pt = &branches[b].0.points[p];
+                    let pt = &branches[b].points[p];
                     fp.floquet(&pt.unknowns, pt.omega, stability).is_stable()
                 });
                 stable += usize::from(st);
@@ -375,9 +458,9 @@ pub fn run_row(
         value: spec.rows.values()[i],
         cells,
         branches: branches.len(),
-        points: branches.iter().map(|(b, _)| b.points.len()).sum(),
-        folds: branches.iter().map(|(b, _)| b.stats.folds).sum(),
-        failure: branches.iter().find_map(|(b, _)| match &b.outcome {
+        points: branches.iter().map(|b| b.points.len()).sum(),
+        folds: branches.iter().map(|b| b.stats.folds).sum(),
+        failure: branches.iter().find_map(|b| match &b.outcome {
             crate::continuation::Outcome::Failed(e) => Some(e.to_string()),
             _ => None,
         }),
@@ -409,8 +492,11 @@ pub fn run(
         speeds_kmh: spec.speeds_kmh.clone(),
         rows,
         row_header: spec.rows.header(),
-        output_name: vjob.job.model.outputs[spec.output].name.clone(),
-        measure: spec.measure,
+        output_name: match &spec.quantity {
+            MapQuantity::Output { index, .. } => vjob.job.model.outputs[*index].name.clone(),
+            MapQuantity::Engineering(name) => name.clone(),
+        },
+        quantity: spec.quantity.clone(),
         wall_time: t0.elapsed().as_secs_f64(),
     })
 }

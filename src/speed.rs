@@ -73,8 +73,10 @@ pub struct NaturalFrequency {
 }
 
 /// Surge groups: surge-labelled modes within this relative distance of the group's first
-/// are one group (the four springs' near-degenerate modes).
-const SURGE_GROUP: f64 = 0.03;
+/// are one group (a pair of the four springs' near-degenerate modes: 53.589 Hz twice on the
+/// default vehicle). The next pair (54.954 Hz, 2.5 % above) is a group of its own: under
+/// axle delays the coil stress can peak at its crossing rather than at the first one.
+const SURGE_GROUP: f64 = 0.01;
 
 /// B1–B5 and the first `surge_groups` surge groups (lowest frequency of each) of the vehicle,
 /// from the modes of its full model.
@@ -191,7 +193,7 @@ pub fn run(
     let job = speed_job(vjob, from_kmh, to_kmh)?;
     let frc = crate::frc::run(&job, options, observer)?;
     let c = vjob.vehicle.params.excitation.omega_per_speed();
-    let natural = natural_frequencies(&vjob.vehicle, 2)?;
+    let natural = natural_frequencies(&vjob.vehicle, 3)?;
     let mut excited: Vec<usize> = job.model.loads.iter().map(|l| l.harmonic).collect();
     excited.dedup();
     let crossings = crossings(&natural, c, job.hb.harmonics, &excited, from_kmh, to_kmh);

@@ -117,25 +117,26 @@ fn delayed_loads(v: &VehicleJob, speed_ms: f64, harmonics: usize) -> Vec<Harmoni
         .collect()
 }
 
-/// The axle delays against a time integration of the full model driven by the delayed
-/// profile itself (`delayed_loads`): a two-harmonic 6.5 m profile at 300 km/h, where the 2nd
-/// harmonic (25.6 Hz) lies near B2, on the static-spring vehicle. The HB solution (loads from
-/// the excitation's phases) and the integration agree to the integrator's error: HHT-α with
-/// 256 steps per period has a relative phase error of about (2πk/256)²/12 = 2e-4 at the 2nd
-/// harmonic, and the run stops when a period changes the outputs by less than 1e-6; 2e-3 is
-/// ten times the larger. The same integration with every wheelset driven in phase (no
-/// delays) misses by far more, so the check can fail.
-#[test]
-#[ignore = "fails: the time integration does not settle to 1e-6 per period within its periods; not yet resolved"]
-fn delays_agree_with_time_integration_of_the_delayed_profile() {
-    let v = job(&[
+/// The static-spring vehicle on a two-harmonic 6.5 m profile at 300 km/h, where the 2nd
+/// harmonic (25.6 Hz) lies near B2 (27.6 Hz): the job, Ω, the HB problem and its branch.
+fn delayed_case(
+    extra: &[&str],
+) -> (
+    VehicleJob,
+    f64,
+    railvib::hb::CondensedHb,
+    railvib::modal::ModalBasis,
+    Vec<railvib::continuation::Branch>,
+) {
+    let mut set = vec![
         "primary.model=\"static\"",
         "excitation.kind=\"track\"",
-        "excitation.harmonics=[{order = 1, amplitude = 1.0}, {order = 2, amplitude = 0.5, phase = 0.4}]",
-    ]);
+        "excitation.harmonics=[{order = 1, amplitude = 0.02}, {order = 2, amplitude = 0.01, phase = 0.4}]",
+    ];
+    set.extend_from_slice(extra);
+    let v = job(&set);
     assert!(v.job.symmetry.is_empty(), "delays break the symmetry");
-    let speed_ms = 300.0 / KMH;
-    let omega = 2.0 * PI * speed_ms / 6.5;
+    let omega = 2.0 * PI * (300.0 / KMH) / 6.5;
     let mut j = v.job.clone();
     j.continuation.omega_start = omega * 0.999;
     j.continuation.omega_end = omega * 1.001;
@@ -147,37 +148,139 @@ fn delays_agree_with_time_integration_of_the_delayed_profile() {
         &mut Silent,
     )
     .unwrap();
-    let branches: Vec<_> = traced.into_iter().map(|(_, b)| b).collect();
-    let ts = railvib::timedomain::TimeSettings::default();
-    let check = |loads: Vec<HarmonicLoad>, problem: &mut railvib::hb::CondensedHb| {
-        let mut model = j.model.clone();
-        model.loads = loads;
-        railvib::verify::verify_at(
-            &model, &j.hb, problem, &modes, &branches, omega, &ts, false, false,
-        )
-        .unwrap()
+    let branches = traced.into_iter().map(|(_, b)| b).collect();
+    (v, omega, problem, modes, branches)
+}
+
+/// The axle delays against a time integration of the full model driven by the delayed
+/// profile itself (`delayed_loads`, a DFT of k_H z_r(vt − s_k) that never uses the
+/// excitation's phase formula): `verify`'s HHT-α integration (every mode, every DOF) started
+/// on the full model's orbit and run until a period repeats the last to 1e-6.
+///
+/// With the default ξ0 = 0.001 that run cannot settle: the start differs from the discrete
+/// scheme's own orbit by its phase error, and that transient decays as exp(−ξ0 ω_n t), so the
+/// car-body bounce (0.84 Hz) keeps 88 % of it after the 300 periods `verify` allows
+/// (exp(−0.001 · 5.25 rad/s · 23.4 s)). Here ξ0 = 0.05 (the delays do not depend on the
+/// damping), which damps it by e⁻⁶ in 300 periods, and 1024 steps per period.
+///
+/// The tolerance is the scheme's error: HHT-α shifts a frequency by about (ωΔt)²/12, which at
+/// harmonic 1 (ΩΔt = 2π/1024) is 3.1e-6; a lightly damped structure turns a frequency shift δ
+/// into an amplitude error of at most δ/(2ξ0) = 3.1e-5; 3e-4 allows ten times that. Driven in
+/// phase (every wheelset given wheelset 1's load) the integration misses by far more, so the
+/// check can fail.
+#[test]
+fn delays_agree_with_time_integration_of_the_delayed_profile() {
+    let (v, omega, mut problem, modes, branches) = delayed_case(&["damping.xi0=0.05"]);
+    let ts = railvib::timedomain::TimeSettings {
+        steps_per_period: 1024,
+        ..Default::default()
     };
-    let good = check(delayed_loads(&v, speed_ms, j.hb.harmonics), &mut problem);
-    assert_eq!(good.len(), 1);
-    assert!(good[0].converged);
+    let mut check = |loads: Vec<HarmonicLoad>| {
+        let mut model = v.job.model.clone();
+        model.loads = loads;
+        let r = railvib::verify::verify_at(
+            &model,
+            &v.job.hb,
+            &mut problem,
+            &modes,
+            &branches,
+            omega,
+            &ts,
+            false,
+            false,
+        )
+        .unwrap();
+        assert_eq!(r.len(), 1, "one solution at 300 km/h");
+        r.into_iter().next().unwrap()
+    };
+    let speed_ms = 300.0 / KMH;
+    let good = check(delayed_loads(&v, speed_ms, v.job.hb.harmonics));
+    eprintln!(
+        "delayed: {} periods, change {:.1e}, first-harmonic error {:.3e}",
+        good.periods, good.change, good.first_harmonic_error
+    );
+    assert!(good.converged, "change per period {:e}", good.change);
     assert!(
-        good[0].first_harmonic_error <= 2e-3,
+        good.first_harmonic_error <= 3e-4,
         "HB against the delayed time integration: {:e}",
-        good[0].first_harmonic_error
+        good.first_harmonic_error
     );
     // Every wheelset in phase: the loads of wheelset 1 on all four.
-    let mut same = delayed_loads(&v, speed_ms, j.hb.harmonics);
+    let mut same = delayed_loads(&v, speed_ms, v.job.hb.harmonics);
     for l in &mut same {
         let c = l.vector[0].1;
         for e in &mut l.vector {
             e.1 = c;
         }
     }
-    let bad = check(same, &mut problem);
+    let bad = check(same);
+    eprintln!(
+        "in phase: first-harmonic error {:.3e}",
+        bad.first_harmonic_error
+    );
     assert!(
-        bad[0].first_harmonic_error > 0.1,
+        bad.first_harmonic_error > 0.1,
         "undelayed loads should not match: {:e}",
-        bad[0].first_harmonic_error
+        bad.first_harmonic_error
+    );
+}
+
+/// The same check at the default ξ0 = 0.001 against the exact periodic orbit (`verify
+/// --shooting`: Radau IIA over one period of every DOF, Newton on the period map), which
+/// needs no transient to decay. The car body has 4 elements here (18 DOFs, exact monodromy).
+/// The HB (loads from the excitation's phases) and the exact orbit of the delayed profile
+/// differ by the HB's truncation at H, bounded by what the orbit holds above H
+/// (`neglected_harmonics`), plus the shooting's error, its last residual amplified by
+/// 1/min|1 − μ|; the bound is ten times their sum. Measured: HB error 5.7e-10, neglected
+/// 1.5e-9, residual 2.2e-12, min|1 − μ| 0.41, bound 1.5e-8, in 847 s (200 422 Radau steps).
+#[test]
+#[ignore = "about 15 minutes: Radau IIA takes 2e5 steps over the period at tolerance 1e-12; cargo test --release --test speed delays_agree_with_shooting -- --ignored --nocapture"]
+fn delays_agree_with_shooting_of_the_delayed_profile() {
+    use railvib::shooting::{shoot_at, ShootingSettings};
+    let (v, omega, mut problem, modes, branches) = delayed_case(&["body.elements=4"]);
+    assert_eq!(
+        modes.omega.len(),
+        v.job.model.system.dofs(),
+        "every mode retained"
+    );
+    let mut model = v.job.model.clone();
+    model.loads = delayed_loads(&v, 300.0 / KMH, v.job.hb.harmonics);
+    let c = shoot_at(
+        &model,
+        &v.job.hb,
+        &mut problem,
+        &modes,
+        &branches,
+        omega,
+        &ShootingSettings::default(),
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!(c.len(), 1, "one solution at 300 km/h");
+    let good = &c[0];
+    let o = &good.orbit;
+    assert!(o.converged, "shooting residuals {:?}", o.residuals);
+    let gap = good
+        .multipliers
+        .iter()
+        .map(|m| (1.0 - m).norm())
+        .fold(f64::INFINITY, f64::min);
+    let bound = 10.0 * (o.neglected_harmonics + o.residuals.last().unwrap() / gap);
+    eprintln!(
+        "delayed: HB error {:.3e}, neglected {:.1e}, residual {:.1e}, min|1 − μ| {:.2e}, bound {:.1e}, {:.0} s, {} steps",
+        good.hb_error,
+        o.neglected_harmonics,
+        o.residuals.last().unwrap(),
+        gap,
+        bound,
+        o.time_s,
+        o.stats.steps
+    );
+    assert!(
+        good.hb_error <= bound,
+        "HB against the exact orbit of the delayed profile: {:e} > {:e}",
+        good.hb_error,
+        bound
     );
 }
 
@@ -186,15 +289,14 @@ fn delays_agree_with_time_integration_of_the_delayed_profile() {
 /// springs are odd, so the pitch-only orbit stays pitch-only and the bogie's bounce is zero to
 /// rounding, while at λ = 6.5 m it is not.
 #[test]
-#[ignore = "fails: the bounce ratio assertion does not hold as written; not yet resolved"]
 fn bogie_bounce_cancels_at_twice_the_wheelbase() {
     let ratio = |wl: &str| {
         let v = job(&[
             "excitation.kind=\"track\"",
             &format!("excitation.wavelength={wl}"),
-            "excitation.harmonics=[{order = 1, amplitude = 1.0}]",
+            "excitation.harmonics=[{order = 1, amplitude = 0.01}]",
         ]);
-        let r = speed::run(&v, 250.0, 252.0, &quick(), &mut Silent).unwrap();
+        let r = speed::run(&v, 300.0, 302.0, &quick(), &mut Silent).unwrap();
         let names = &r.frc.output_names;
         let bo = names.iter().position(|n| n == "bogie1").unwrap();
         let wo = names.iter().position(|n| n == "wheelset1").unwrap();
@@ -205,11 +307,12 @@ fn bogie_bounce_cancels_at_twice_the_wheelbase() {
             .fold(0.0, f64::max)
     };
     let cancelled = ratio("5.0");
+    let open = ratio("6.5");
+    eprintln!("bounce/wheelset: λ = 5 m {cancelled:e}, λ = 6.5 m {open:e}");
     assert!(
         cancelled <= 1e-9,
         "bounce/wheelset at λ = 5 m: {cancelled:e}"
     );
-    let open = ratio("6.5");
     assert!(open > 1e-3, "bounce/wheelset at λ = 6.5 m: {open:e}");
 }
 
@@ -308,7 +411,7 @@ fn too_few_harmonics_warn() {
 fn wheel_order_map_cells_match_direct_solves() {
     use railvib::continuation::solve_at;
     use railvib::hb::HbProblem;
-    use railvib::map::{MapRows, MapSpec, Measure};
+    use railvib::map::{MapQuantity, MapRows, MapSpec, Measure};
     let v = job(&[
         "excitation.kind=\"wheel\"",
         "excitation.harmonics=[{order = 2, amplitude = 0.05}]",
@@ -327,8 +430,10 @@ fn wheel_order_map_cells_match_direct_solves() {
     let spec = MapSpec {
         speeds_kmh: speeds.clone(),
         rows: MapRows::Order(vec![1, 2]),
-        output: out,
-        measure: Measure::A1,
+        quantity: MapQuantity::Output {
+            index: out,
+            measure: Measure::A1,
+        },
     };
     let r = railvib::map::run(&v, &spec, &|_| {}).unwrap();
     assert_eq!(r.rows.len(), 2);
@@ -367,4 +472,265 @@ fn wheel_order_map_cells_match_direct_solves() {
             );
         }
     }
+}
+
+const COIL: [&str; 4] = [
+    "primary.coil.wire_diameter=0.04",
+    "primary.coil.mean_diameter=0.2",
+    "primary.coil.active_coils=5.3",
+    "primary.coil.count=4",
+];
+
+/// The Wahl-corrected shear stress τ = K_W·8FD/(πd³) of one of the 4 coils (d = 40 mm,
+/// D = 200 mm) carrying a quarter of the wheelset's spring force F, with
+/// K_W = (4C − 1)/(4C − 4) + 0.615/C, C = D/d (Wahl 1963), written out here apart from the
+/// library's coil code.
+fn coil_stress_of(wheelset_force: f64) -> f64 {
+    let (d, dm) = (0.04, 0.2);
+    let c = dm / d;
+    let kw = (4.0 * c - 1.0) / (4.0 * c - 4.0) + 0.615 / c;
+    kw * 8.0 * (wheelset_force / 4.0) * dm / (PI * d * d * d)
+}
+
+fn csv_of(path: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let headers = r.headers().unwrap().iter().map(String::from).collect();
+    let rows = r
+        .records()
+        .map(|x| {
+            x.unwrap()
+                .iter()
+                .map(|v| v.parse::<f64>().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    (headers, rows)
+}
+
+/// The engineering outputs ride along the speed curve: `speed.csv` carries the coil stress,
+/// the spring forces, the accelerations and Wz; the stress is the Wahl stress of the largest
+/// spring force (to the CSV's printed digits, 1e-12 relative here is well above the 17
+/// significant digits written); `speed.json` gives each refined peak its speed, and the
+/// panel figure is written.
+#[test]
+fn speed_files_carry_the_engineering_outputs() {
+    let mut set = vec![
+        "excitation.kind=\"track\"",
+        "excitation.harmonics=[{order = 4, amplitude = 0.002}]",
+        "harmonic_balance.harmonics=6",
+    ];
+    set.extend(COIL);
+    let v = job(&set);
+    let r = speed::run(&v, 300.0, 330.0, &quick(), &mut Silent).unwrap();
+    let dir = std::env::temp_dir().join(format!("railvib-speed-eng-{}", std::process::id()));
+    railvib::output::speed::files(&v, &r, "test")
+        .unwrap()
+        .commit(&dir)
+        .unwrap();
+    let (h, rows) = csv_of(&dir.join("speed.csv"));
+    let col = |name: &str| {
+        h.iter()
+            .position(|x| x == name)
+            .unwrap_or_else(|| panic!("speed.csv lacks {name}"))
+    };
+    let (stress, kmh) = (col("coil_stress"), col("speed_kmh"));
+    let forces: Vec<usize> = (1..=4)
+        .map(|s| col(&format!("spring{s}_force_max")))
+        .collect();
+    for name in [
+        "carbody_acc_max",
+        "carbody_wz",
+        "carbody_pivot1_wz",
+        "bogie1_acc_a4",
+    ] {
+        col(name);
+    }
+    assert!(!h.iter().any(|x| x.starts_with('_')), "no internal outputs");
+    assert_eq!(rows.len(), r.frc.branches[0].rows.len());
+    for (row, fr) in rows.iter().zip(&r.frc.branches[0].rows) {
+        assert!((row[kmh] - r.speed_kmh(fr.omega)).abs() <= 1e-9 * row[kmh]);
+        let f = forces.iter().map(|&c| row[c]).fold(0.0, f64::max);
+        let want = coil_stress_of(f);
+        assert!(
+            (row[stress] - want).abs() <= 1e-12 * want,
+            "{} against {want}",
+            row[stress]
+        );
+    }
+    let j: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("speed.json")).unwrap()).unwrap();
+    let p = &j["extra"]["engineering"]["peaks"]["coil_stress"];
+    let (w, s) = (
+        p["omega"].as_f64().unwrap(),
+        p["speed_kmh"].as_f64().unwrap(),
+    );
+    assert!((s - r.speed_kmh(w)).abs() <= 1e-9 * s, "{p}");
+    assert!((300.0..=330.0).contains(&s));
+    assert!(dir.join("speed_engineering.png").exists());
+    assert!(dir.join("speed_engineering.svg").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A map coloured by engineering quantities: each single-solution cell's coil stress, car-body
+/// peak acceleration and Wz equal those of a fresh Newton solve at that speed (the same
+/// quantities of the solve's outputs), to within the interpolation between continuation
+/// points (1 %, as for the amplitude map); and an unknown name is refused, naming `--output`.
+#[test]
+fn engineering_map_cells_match_direct_solves() {
+    use railvib::continuation::solve_at;
+    use railvib::hb::HbProblem;
+    use railvib::map::{MapQuantity, MapRows, MapSpec};
+    let mut set = vec![
+        "excitation.kind=\"wheel\"",
+        "excitation.harmonics=[{order = 2, amplitude = 0.05}]",
+        "excitation.wheelsets=[1]",
+    ];
+    set.extend(COIL);
+    let v = job(&set);
+    let speeds: Vec<f64> = (0..9).map(|i| 160.0 + 10.0 * i as f64).collect();
+    let rows = MapRows::Order(vec![2]);
+    let rj = railvib::map::row_job(&v, &rows, 0).unwrap();
+    let (mut p, _) = railvib::hb::build_condensed(&rj.job.model, &rj.job.hb).unwrap();
+    let names: Vec<String> = rj
+        .job
+        .model
+        .outputs
+        .iter()
+        .map(|o| o.name.clone())
+        .collect();
+    let layout = railvib::engineering::Layout::new(&rj.vehicle, &names).unwrap();
+    let c = rj.vehicle.params.excitation.omega_per_speed();
+    let direct: Vec<railvib::engineering::RowQuantities> = speeds
+        .iter()
+        .map(|&s| {
+            let omega = c * s / KMH;
+            let guess = p.linear_solution(omega).unwrap();
+            let sx = guess.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-12);
+            let scaling = railvib::continuation::Scaling {
+                unknowns: sx,
+                omega,
+                residual: sx * p.residual_scale(),
+            };
+            let (x, _) = solve_at(
+                &mut p,
+                omega,
+                &guess,
+                scaling,
+                &railvib::newton::NewtonSettings::default(),
+            )
+            .unwrap();
+            let row = railvib::frc::FrcRow {
+                omega,
+                kind: railvib::continuation::PointKind::Regular,
+                iterations: 0,
+                residual: 0.0,
+                outputs: p
+                    .outputs(&x, omega)
+                    .unwrap()
+                    .into_iter()
+                    .map(|coefficients| railvib::response::PeriodicResponse {
+                        coefficients,
+                        omega,
+                    })
+                    .collect(),
+                floquet: None,
+            };
+            layout.quantities(&row)
+        })
+        .collect();
+    for (name, want) in [
+        (
+            "coil_stress",
+            direct
+                .iter()
+                .map(|q| coil_stress_of(q.springs.iter().map(|f| f.max()).fold(0.0, f64::max)))
+                .collect::<Vec<_>>(),
+        ),
+        (
+            "carbody_acc_max",
+            direct
+                .iter()
+                .map(|q| q.accelerations[0].max_abs())
+                .collect(),
+        ),
+        ("carbody_wz", direct.iter().map(|q| q.wz[0]).collect()),
+    ] {
+        let spec = MapSpec {
+            speeds_kmh: speeds.clone(),
+            rows: rows.clone(),
+            quantity: MapQuantity::Engineering(name.into()),
+        };
+        let r = railvib::map::run(&v, &spec, &|_| {}).unwrap();
+        assert_eq!(r.output_name, name);
+        for ((cell, &s), w) in r.rows[0].cells.iter().zip(&speeds).zip(&want) {
+            assert_eq!(cell.solutions, 1, "{name} at {s} km/h");
+            assert!(
+                (cell.value - w).abs() <= 1e-2 * w,
+                "{name} at {s} km/h: map {} against {w}",
+                cell.value
+            );
+        }
+    }
+    let bad = MapSpec {
+        speeds_kmh: speeds.clone(),
+        rows,
+        quantity: MapQuantity::Engineering("coil_strain".into()),
+    };
+    let e = railvib::map::run(&v, &bad, &|_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("--output") && e.contains("coil_stress"),
+        "{e}"
+    );
+}
+
+/// The bad input of a map and of the profile not covered above: a speed ≤ 0 on `--speed`, a
+/// wavelength ≤ 0 on `--wavelength`, a negative λ and a negative order in the configuration.
+#[test]
+fn map_and_profile_bad_input_names_the_key() {
+    use railvib::map::{MapQuantity, MapRows, MapSpec, Measure};
+    let v = job(&[
+        "excitation.kind=\"track\"",
+        "excitation.harmonics=[{order = 1, amplitude = 0.01}]",
+    ]);
+    let spec = |speeds: Vec<f64>, rows: Vec<f64>| MapSpec {
+        speeds_kmh: speeds,
+        rows: MapRows::Wavelength(rows),
+        quantity: MapQuantity::Output {
+            index: 0,
+            measure: Measure::Max,
+        },
+    };
+    let e = railvib::map::check(&v, &spec(vec![0.0, 100.0], vec![6.5]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("--speed") && e.contains("> 0 km/h"), "{e}");
+    let e = railvib::map::check(&v, &spec(vec![-10.0, 100.0], vec![6.5]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("--speed") && e.contains("> 0 km/h"), "{e}");
+    let e = railvib::map::check(&v, &spec(vec![100.0, 200.0], vec![-1.0, 6.5]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("--wavelength") && e.contains("> 0 m"), "{e}");
+    let e = railvib::map::check(&v, &spec(vec![100.0, 200.0], vec![0.0]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("--wavelength") && e.contains("> 0 m"), "{e}");
+    let e = err(&[
+        "excitation.kind=\"track\"",
+        "excitation.wavelength=-6.5",
+        "excitation.harmonics=[{order = 1, amplitude = 1.0}]",
+    ]);
+    assert_eq!(e.key, "vehicle.excitation.wavelength");
+    assert!(e.message.contains("> 0 m"), "{}", e.message);
+    let e = err(&[
+        "excitation.kind=\"track\"",
+        "excitation.harmonics=[{order = -2, amplitude = 1.0}]",
+    ]);
+    assert_eq!(e.key, "vehicle.excitation.harmonics[0].order");
+    assert!(e.message.contains("1..=200"), "{}", e.message);
+    let e = speed::check_range(f64::NAN, 100.0).unwrap_err().to_string();
+    assert!(e.starts_with("--from") && e.contains("> 0 km/h"), "{e}");
 }

@@ -87,78 +87,136 @@ pub fn columns(result: &FrcResult, v: &Vehicle) -> Vec<Column> {
     let Some(q) = row_quantities(result, v) else {
         return Vec::new();
     };
-    let mut cols = Vec::new();
-    let mut col = |header: String, values: Vec<f64>| cols.push(Column { header, values });
-    for s in 0..4 {
-        let n = s + 1;
-        col(
-            format!("spring{n}_force_end_a1"),
-            q.iter().map(|r| r.springs[s].end_a1()).collect(),
-        );
-        col(
-            format!("spring{n}_force_a1"),
-            q.iter().map(|r| r.springs[s].a1()).collect(),
-        );
-        col(
-            format!("spring{n}_force_max"),
-            q.iter().map(|r| r.springs[s].max()).collect(),
-        );
+    let sf = static_force(v);
+    let cr: Option<Vec<CoilRow>> = v
+        .derived
+        .coil
+        .as_ref()
+        .map(|c| q.iter().map(|r| coil_row(r, c, sf)).collect());
+    headers(v, result.info.harmonics)
+        .into_iter()
+        .map(|header| {
+            let values = q
+                .iter()
+                .enumerate()
+                .map(|(i, r)| {
+                    quantity(&header, r, cr.as_ref().map(|c| &c[i])).expect("a header of `headers`")
+                })
+                .collect();
+            Column { header, values }
+        })
+        .collect()
+}
+
+/// The headers of [`columns`], in order, for a vehicle and H harmonics.
+pub fn headers(v: &Vehicle, harmonics: usize) -> Vec<String> {
+    let mut out = Vec::new();
+    for n in 1..=4 {
+        for k in ["force_end_a1", "force_a1", "force_max"] {
+            out.push(format!("spring{n}_{k}"));
+        }
     }
     if let Some(coils) = &v.derived.coil {
-        let sf = static_force(v);
-        let cr: Vec<CoilRow> = q.iter().map(|r| coil_row(r, coils, sf)).collect();
-        for s in 0..4 {
-            for i in 0..coils.kinds.len() {
-                col(
-                    format!("spring{}_coil{}_force_max", s + 1, i + 1),
-                    cr.iter().map(|c| c.coil_force[s][i]).collect(),
-                );
-                col(
-                    format!("spring{}_coil{}_stress", s + 1, i + 1),
-                    cr.iter().map(|c| c.stress[s][i]).collect(),
-                );
+        for s in 1..=4 {
+            for i in 1..=coils.kinds.len() {
+                out.push(format!("spring{s}_coil{i}_force_max"));
+                out.push(format!("spring{s}_coil{i}_stress"));
             }
         }
-        col(
-            "coil_stress".into(),
-            cr.iter().map(|c| c.max_stress).collect(),
-        );
+        out.push("coil_stress".into());
         if coils.allowable_stress.is_some() {
-            col(
-                "coil_stress_ratio".into(),
-                cr.iter().map(|c| c.ratio.unwrap_or(f64::NAN)).collect(),
-            );
+            out.push("coil_stress_ratio".into());
         }
         if coils.stress_limit.is_some() {
-            col(
-                "coil_over_limit".into(),
-                cr.iter()
-                    .map(|c| f64::from(u8::from(c.over_limit == Some(true))))
-                    .collect(),
-            );
+            out.push("coil_over_limit".into());
         }
     }
-    let h = result.info.harmonics;
-    for (p, name) in ACCELERATION_POINTS.iter().enumerate() {
-        for k in 1..=h {
-            col(
-                format!("{name}_acc_a{k}"),
-                q.iter().map(|r| r.accelerations[p].amplitude(k)).collect(),
-            );
+    for name in ACCELERATION_POINTS {
+        for k in 1..=harmonics {
+            out.push(format!("{name}_acc_a{k}"));
         }
-        col(
-            format!("{name}_acc_max"),
-            q.iter().map(|r| r.accelerations[p].max_abs()).collect(),
-        );
+        out.push(format!("{name}_acc_max"));
+    }
+    for name in COMFORT_POINTS {
+        out.push(format!("{name}_wz"));
+        out.push(format!("{name}_awb_rms"));
+    }
+    out
+}
+
+/// The value of the column `header` (see [`columns`]) at one row, from the row's quantities
+/// and, with the coil geometry, its coil quantities; `None` for a header that is not a
+/// column (or a coil column without the geometry).
+pub fn quantity(header: &str, q: &RowQuantities, coil: Option<&CoilRow>) -> Option<f64> {
+    let spring = || -> Option<(usize, &str)> {
+        let (n, tail) = header.strip_prefix("spring")?.split_once('_')?;
+        let s: usize = n.parse().ok()?;
+        (1..=q.springs.len()).contains(&s).then_some((s - 1, tail))
+    };
+    if let Some((s, tail)) = spring() {
+        let f = &q.springs[s];
+        return match tail {
+            "force_end_a1" => Some(f.end_a1()),
+            "force_a1" => Some(f.a1()),
+            "force_max" => Some(f.max()),
+            t => {
+                let (i, what) = t.strip_prefix("coil")?.split_once('_')?;
+                let i: usize = i.parse().ok()?;
+                let c = coil?;
+                let i = i.checked_sub(1).filter(|&i| i < c.stress[s].len())?;
+                match what {
+                    "force_max" => Some(c.coil_force[s][i]),
+                    "stress" => Some(c.stress[s][i]),
+                    _ => None,
+                }
+            }
+        };
+    }
+    match header {
+        "coil_stress" => return coil.map(|c| c.max_stress),
+        "coil_stress_ratio" => return coil.and_then(|c| c.ratio),
+        "coil_over_limit" => {
+            return coil
+                .and_then(|c| c.over_limit)
+                .map(|o| f64::from(u8::from(o)))
+        }
+        _ => {}
+    }
+    for (p, name) in ACCELERATION_POINTS.iter().enumerate() {
+        if let Some(t) = header
+            .strip_prefix(name)
+            .and_then(|t| t.strip_prefix("_acc_"))
+        {
+            let a = &q.accelerations[p];
+            if t == "max" {
+                return Some(a.max_abs());
+            }
+            let k: usize = t.strip_prefix('a')?.parse().ok()?;
+            return (1..=a.harmonics()).contains(&k).then(|| a.amplitude(k));
+        }
     }
     for (p, name) in COMFORT_POINTS.iter().enumerate() {
-        col(format!("{name}_wz"), q.iter().map(|r| r.wz[p]).collect());
-        col(
-            format!("{name}_awb_rms"),
-            q.iter().map(|r| r.wb_rms[p]).collect(),
-        );
+        match header.strip_prefix(name) {
+            Some("_wz") => return Some(q.wz[p]),
+            Some("_awb_rms") => return Some(q.wb_rms[p]),
+            _ => {}
+        }
     }
-    cols
+    None
+}
+
+/// The scale and unit in which a quantity is shown on a plot: MPa for stresses, kN for forces,
+/// m/s² for accelerations, none for Wz and ratios.
+pub fn display_unit(header: &str) -> (f64, &'static str) {
+    if header.ends_with("_stress") || header == "coil_stress" {
+        (1e-6, "MPa")
+    } else if header.contains("force") {
+        (1e-3, "kN")
+    } else if header.contains("_acc_") || header.ends_with("_awb_rms") {
+        (1.0, "m/s²")
+    } else {
+        (1.0, "")
+    }
 }
 
 /// The refined peak of a quantity over every branch of a result (the largest of the

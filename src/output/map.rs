@@ -5,38 +5,69 @@ use super::frc::num;
 use super::heatmap::{self, HeatMap};
 use super::plot::PlotError;
 use super::FileSet;
-use crate::map::{MapResult, Measure};
+use crate::map::{MapQuantity, MapResult, Measure};
 use serde_json::json;
 
-/// The heat map of a result: rows up the y axis, speed along x, amplitude in mm.
-pub fn heat_map(result: &MapResult, title: &str) -> HeatMap {
-    let what = match result.measure {
-        Measure::A1 => "|harmonic 1|",
-        Measure::Max => "max |x(t)|",
-    };
-    HeatMap {
-        title: format!(
-            "{title}: {what} of {} (white rings: bistable)",
-            result.output_name
+/// What a map shows, the scale from SI to the unit shown, and that unit.
+pub fn shown(result: &MapResult) -> (String, f64, &'static str) {
+    match &result.quantity {
+        MapQuantity::Output { measure, .. } => (
+            format!(
+                "{} of {}",
+                match measure {
+                    Measure::A1 => "|harmonic 1|",
+                    Measure::Max => "max |x(t)|",
+                },
+                result.output_name
+            ),
+            1e3,
+            "mm",
         ),
+        MapQuantity::Engineering(name) => {
+            let (scale, unit) = super::engineering::display_unit(name);
+            (name.clone(), scale, unit)
+        }
+    }
+}
+
+/// The heat map of a result: rows up the y axis, speed along x, the value in the unit of
+/// [`shown`] (mm for an output's amplitude, MPa for a stress, …).
+pub fn heat_map(result: &MapResult, title: &str) -> HeatMap {
+    let (what, scale, unit) = shown(result);
+    HeatMap {
+        title: format!("{title}: {what} (white rings: bistable)"),
         x_label: "running speed (km/h)".into(),
         y_label: match result.row_header {
             "order" => "wheel out-of-roundness order n".into(),
             _ => "wavelength λ (m)".into(),
         },
-        value_label: format!("{what} (mm)"),
+        value_label: if unit.is_empty() {
+            what.clone()
+        } else {
+            format!("{what} ({unit})")
+        },
         x: result.speeds_kmh.clone(),
         y: result.rows.iter().map(|r| r.value).collect(),
         values: result
             .rows
             .iter()
-            .map(|r| r.cells.iter().map(|c| c.value * 1e3).collect())
+            .map(|r| r.cells.iter().map(|c| c.value * scale).collect())
             .collect(),
         marked: result
             .rows
             .iter()
             .map(|r| r.cells.iter().map(|c| c.bistable).collect())
             .collect(),
+    }
+}
+
+/// The SI unit of an engineering quantity's column.
+fn si_unit(header: &str) -> &'static str {
+    match super::engineering::display_unit(header).1 {
+        "MPa" => "Pa",
+        "kN" => "N",
+        "m/s²" => "m/s²",
+        _ => "1",
     }
 }
 
@@ -79,8 +110,14 @@ pub fn files(
         "config_file": source,
         "config": echo,
         "output": result.output_name,
-        "measure": result.measure,
-        "units": {"speed_kmh": "km/h", "value": "m", "wavelength_m": "m"},
+        "measure": match &result.quantity {
+            MapQuantity::Output { measure, .. } => json!(measure),
+            MapQuantity::Engineering(_) => json!("engineering"),
+        },
+        "units": {"speed_kmh": "km/h", "value": match &result.quantity {
+            MapQuantity::Output { .. } => "m",
+            MapQuantity::Engineering(name) => si_unit(name),
+        }, "wavelength_m": "m"},
         "value": "the largest amplitude among the solutions at the cell's speed; min_value the smallest",
         "stability": "cells with two or more solutions: each labelled by the Floquet multipliers of the nearer continuation point; bistable = more than one stable",
         "rows": result.rows.iter().map(|r| json!({

@@ -1,6 +1,9 @@
 //! Files of a speed curve: `speed.csv` (`frc.csv` with `speed_kmh` beside `omega`),
 //! `speed_harmonics.csv`, `speed.json` (with the crossings of the harmonics and the natural
-//! frequencies), and `speed.svg` / `speed.png` with km/h on the x axis.
+//! frequencies), `speed.svg` / `speed.png` with km/h on the x axis, and the engineering
+//! outputs of [`super::engineering`]: their columns in `speed.csv`, their refined peaks (with
+//! the speed) in `speed.json` and the panel figure `speed_engineering.svg` / `.png` (coil
+//! stress, car-body acceleration and Wz against km/h, unstable stretches dashed).
 
 use super::frc::{self as frc_out, Column};
 use super::plot::{Figure, Markers, Series};
@@ -110,6 +113,7 @@ pub fn files(
             .collect(),
     }];
     extra.extend(super::vehicle::columns(&result.frc, &vjob.vehicle));
+    extra.extend(super::engineering::columns(&result.frc, &vjob.vehicle));
     files.add("speed.csv", frc_out::frc_csv(&result.frc, &extra));
     files.add("speed_harmonics.csv", frc_out::harmonics_csv(&result.frc));
     let e = &vjob.vehicle.params.excitation;
@@ -121,6 +125,7 @@ pub fn files(
             &vjob.job.source,
             json!({
                 "vehicle": super::vehicle::json(&vjob.vehicle),
+                "engineering": engineering_json(result, &vjob.vehicle),
                 "speed": {
                     "from_kmh": result.from_kmh,
                     "to_kmh": result.to_kmh,
@@ -135,5 +140,29 @@ pub fn files(
         ),
     );
     frc_out::add_plots(&mut files, "speed", &figures(result, title))?;
+    let panels = super::engineering::figures(
+        &result.frc,
+        &vjob.vehicle,
+        title,
+        &|r| result.speed_kmh(r.omega),
+        "running speed (km/h)",
+    );
+    if !panels.is_empty() {
+        frc_out::add_plots(&mut files, "speed_engineering", &panels)?;
+    }
     Ok(files)
+}
+
+/// `engineering` of `speed.json`: that of `frc.json`, with the running speed (km/h) of every
+/// refined peak beside its Ω.
+fn engineering_json(result: &SpeedResult, v: &crate::model::vehicle::Vehicle) -> serde_json::Value {
+    let mut e = super::engineering::json(&result.frc, v);
+    if let Some(peaks) = e.get_mut("peaks").and_then(|p| p.as_object_mut()) {
+        for p in peaks.values_mut() {
+            if let Some(w) = p.get("omega").and_then(|w| w.as_f64()) {
+                p["speed_kmh"] = json!(result.speed_kmh(w));
+            }
+        }
+    }
+    e
 }
