@@ -163,11 +163,13 @@ fn delayed_case(
 /// (exp(−0.001 · 5.25 rad/s · 23.4 s)). Here ξ0 = 0.05 (the delays do not depend on the
 /// damping), which damps it by e⁻⁶ in 300 periods, and 1024 steps per period.
 ///
-/// The tolerance is the scheme's error: HHT-α shifts a frequency by about (ωΔt)²/12, which at
-/// harmonic 1 (ΩΔt = 2π/1024) is 3.1e-6; a lightly damped structure turns a frequency shift δ
-/// into an amplitude error of at most δ/(2ξ0) = 3.1e-5; 3e-4 allows ten times that. Driven in
-/// phase (every wheelset given wheelset 1's load) the integration misses by far more, so the
-/// check can fail.
+/// The tolerance is the integration's error: HHT-α shifts a frequency by about (ωΔt)²/12,
+/// which at harmonic 1 (ΩΔt = 2π/1024) is 3.1e-6, and a lightly damped structure turns a
+/// frequency shift δ into an amplitude error of the order of δ/(2ξ0) = 3.1e-5; the run stops
+/// with what is left of the transient (a change below 1e-6 of the peak per period) on top.
+/// 3e-4 is ten times the first; measured 5.2e-5 after 12 periods. Driven in phase (every
+/// wheelset given wheelset 1's load) the integration differs by 4.5 (450 %), so the check
+/// can fail.
 #[test]
 fn delays_agree_with_time_integration_of_the_delayed_profile() {
     let (v, omega, mut problem, modes, branches) = delayed_case(&["damping.xi0=0.05"]);
