@@ -1,6 +1,9 @@
 //! Files of a speed curve: `speed.csv` (`frc.csv` with `speed_kmh` beside `omega`),
 //! `speed_harmonics.csv`, `speed.json` (with the crossings of the harmonics and the natural
-//! frequencies), and `speed.svg` / `speed.png` with km/h on the x axis.
+//! frequencies), `speed.svg` / `speed.png` with km/h on the x axis, and the engineering
+//! outputs of [`super::engineering`]: their columns in `speed.csv`, their refined peaks (with
+//! the speed) in `speed.json` and the panel figure `speed_engineering.svg` / `.png` (coil
+//! stress, car-body acceleration and Wz against km/h, unstable stretches dashed).
 
 use super::frc::{self as frc_out, Column};
 use super::plot::{Figure, Markers, Series};
@@ -95,7 +98,8 @@ pub fn figures(result: &SpeedResult, title: &str) -> Vec<Figure> {
 }
 
 /// The columns of `speed.csv` between `omega` and the outputs: `speed_kmh`, then the vehicle's
-/// columns ([`super::vehicle::columns`]).
+/// columns ([`super::vehicle::columns`]), then the engineering ones
+/// ([`super::engineering::columns`]).
 pub fn extra_columns(vjob: &VehicleJob, result: &SpeedResult) -> Vec<Column> {
     let mut extra = vec![Column {
         header: "speed_kmh".into(),
@@ -106,11 +110,13 @@ pub fn extra_columns(vjob: &VehicleJob, result: &SpeedResult) -> Vec<Column> {
             .collect(),
     }];
     extra.extend(super::vehicle::columns(&result.frc, &vjob.vehicle));
+    extra.extend(super::engineering::columns(&result.frc, &vjob.vehicle));
     extra
 }
 
-/// `speed.json`: `frc.json` with the vehicle and a `speed` section (range, excitation, the
-/// natural frequencies and the crossings of their harmonics).
+/// `speed.json`: `frc.json` with the vehicle, the engineering peaks (each with its running
+/// speed) and a `speed` section (range, excitation, the natural frequencies and the crossings
+/// of their harmonics).
 pub fn record(vjob: &VehicleJob, result: &SpeedResult) -> Vec<u8> {
     let e = &vjob.vehicle.params.excitation;
     frc_out::frc_json(
@@ -119,6 +125,7 @@ pub fn record(vjob: &VehicleJob, result: &SpeedResult) -> Vec<u8> {
         &vjob.job.source,
         json!({
             "vehicle": super::vehicle::json(&vjob.vehicle),
+            "engineering": engineering_json(result, &vjob.vehicle),
             "speed": {
                 "from_kmh": result.from_kmh,
                 "to_kmh": result.to_kmh,
@@ -147,5 +154,29 @@ pub fn files(
     files.add("speed_harmonics.csv", frc_out::harmonics_csv(&result.frc));
     files.add("speed.json", record(vjob, result));
     frc_out::add_plots(&mut files, "speed", &figures(result, title))?;
+    let panels = super::engineering::figures(
+        &result.frc,
+        &vjob.vehicle,
+        title,
+        &|r| result.speed_kmh(r.omega),
+        "running speed (km/h)",
+    );
+    if !panels.is_empty() {
+        frc_out::add_plots(&mut files, "speed_engineering", &panels)?;
+    }
     Ok(files)
+}
+
+/// `engineering` of `speed.json`: that of `frc.json`, with the running speed (km/h) of every
+/// refined peak beside its Ω.
+fn engineering_json(result: &SpeedResult, v: &crate::model::vehicle::Vehicle) -> serde_json::Value {
+    let mut e = super::engineering::json(&result.frc, v);
+    if let Some(peaks) = e.get_mut("peaks").and_then(|p| p.as_object_mut()) {
+        for p in peaks.values_mut() {
+            if let Some(w) = p.get("omega").and_then(|w| w.as_f64()) {
+                p["speed_kmh"] = json!(result.speed_kmh(w));
+            }
+        }
+    }
+    e
 }
