@@ -1038,47 +1038,14 @@ fn run_map(
     measure: &str,
     jobs: Option<usize>,
 ) -> Result<Finish> {
-    use railvib::map::{parse_orders, parse_range, MapQuantity, MapRows, MapSpec, Measure};
+    use railvib::map::{parse_orders, parse_range, MapRows, MapSpec};
     let v = vehicle_of(c)?;
     let rows = match (wavelength, order) {
         (Some(w), None) => MapRows::Wavelength(parse_range(w, "--wavelength")?),
         (None, Some(o)) => MapRows::Order(parse_orders(o)?),
         _ => bail!("give exactly one of --wavelength FROM:TO:M or --order FROM:TO"),
     };
-    let names: Vec<&str> = v
-        .job
-        .model
-        .outputs
-        .iter()
-        .map(|o| o.name.as_str())
-        .collect();
-    let wanted = output.unwrap_or(if names.contains(&"spring1_mid") {
-        "spring1_mid"
-    } else {
-        "spring1"
-    });
-    let measure = match measure {
-        "max" => Measure::Max,
-        "a1" => Measure::A1,
-        other => bail!("--measure must be `max` or `a1`, got `{other}`"),
-    };
-    let engineering = railvib::map::engineering_quantities(&v);
-    let quantity = match names.iter().position(|n| *n == wanted) {
-        Some(index) if !railvib::model::Output::is_internal(wanted) => {
-            MapQuantity::Output { index, measure }
-        }
-        _ if engineering.iter().any(|e| e == wanted) => MapQuantity::Engineering(wanted.into()),
-        _ => bail!(
-            "--output `{wanted}` is neither an output nor an engineering quantity; allowed: {}, {}",
-            names
-                .iter()
-                .filter(|n| !railvib::model::Output::is_internal(n))
-                .cloned()
-                .collect::<Vec<_>>()
-                .join(", "),
-            engineering.join(", ")
-        ),
-    };
+    let quantity = railvib::map::quantity(&v, output, measure, "--output", "--measure")?;
     let spec = MapSpec {
         speeds_kmh: parse_range(speed, "--speed")?,
         rows,

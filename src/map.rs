@@ -256,6 +256,61 @@ pub fn engineering_quantities(vjob: &VehicleJob) -> Vec<String> {
         .collect()
 }
 
+/// The quantity named `output` (by default `spring1_mid`, else `spring1`): a plain output of
+/// the model measured by `measure` (`max` for max |x(t)|, `a1` for the first harmonic's
+/// amplitude), or an engineering quantity of [`engineering_quantities`]. `key` and
+/// `measure_key` name the options in errors (`--output`, `--measure` for the CLI).
+pub fn quantity(
+    vjob: &VehicleJob,
+    output: Option<&str>,
+    measure: &str,
+    key: &str,
+    measure_key: &str,
+) -> Result<MapQuantity, MapError> {
+    let names: Vec<&str> = vjob
+        .job
+        .model
+        .outputs
+        .iter()
+        .map(|o| o.name.as_str())
+        .collect();
+    let wanted = output.unwrap_or(if names.contains(&"spring1_mid") {
+        "spring1_mid"
+    } else {
+        "spring1"
+    });
+    let measure = match measure {
+        "max" => Measure::Max,
+        "a1" => Measure::A1,
+        other => {
+            return Err(input(
+                measure_key,
+                format!("must be `max` or `a1`, got `{other}`"),
+            ))
+        }
+    };
+    let engineering = engineering_quantities(vjob);
+    match names.iter().position(|n| *n == wanted) {
+        Some(index) if !crate::model::Output::is_internal(wanted) => {
+            Ok(MapQuantity::Output { index, measure })
+        }
+        _ if engineering.iter().any(|e| e == wanted) => Ok(MapQuantity::Engineering(wanted.into())),
+        _ => Err(input(
+            key,
+            format!(
+                "`{wanted}` is neither an output nor an engineering quantity; allowed: {}, {}",
+                names
+                    .iter()
+                    .filter(|n| !crate::model::Output::is_internal(n))
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                engineering.join(", ")
+            ),
+        )),
+    }
+}
+
 /// The vehicle job of one row: the excitation changed to the row's wavelength or order, the
 /// loads rebuilt, and the symmetry blocks re-derived from them.
 pub fn row_job(vjob: &VehicleJob, rows: &MapRows, i: usize) -> Result<VehicleJob, MapError> {
@@ -315,8 +370,11 @@ pub fn row_job(vjob: &VehicleJob, rows: &MapRows, i: usize) -> Result<VehicleJob
 }
 
 /// The solutions of every branch at Ω: (branch, nearer point index, interpolated value), from
-/// each branch's points `(Ω, value)`.
+/// each branch's points `(Ω, value)`. Each segment holds its first end; a branch's own two
+/// ends count within [`END_TOLERANCE`]·|Ω|, since a continuation's first and last points
+/// land on the range's ends only to rounding (the first speed of a map is a cell, too).
 fn solutions_at(branches: &[Vec<(f64, f64)>], omega: f64) -> Vec<(usize, usize, f64)> {
+    let tol = END_TOLERANCE * omega.abs();
     let mut out = Vec::new();
     for (b, rows) in branches.iter().enumerate() {
         let n = rows.len();
@@ -324,7 +382,8 @@ fn solutions_at(branches: &[Vec<(f64, f64)>], omega: f64) -> Vec<(usize, usize, 
             let (wa, wb) = (rows[i].0, rows[i + 1].0);
             let inside = (wa <= omega && omega < wb)
                 || (wb <= omega && omega < wa)
-                || (i + 2 == n && omega == wb);
+                || (i == 0 && (omega - wa).abs() <= tol)
+                || (i + 2 == n && (omega - wb).abs() <= tol);
             if !inside {
                 continue;
             }
@@ -339,6 +398,10 @@ fn solutions_at(branches: &[Vec<(f64, f64)>], omega: f64) -> Vec<(usize, usize, 
     }
     out
 }
+
+/// How near (relative to Ω) a cell's frequency must be to a branch's first or last point to
+/// count as on the branch.
+const END_TOLERANCE: f64 = 1e-12;
 
 /// A cell's value at a post-processed point.
 type CellValue<'a> = Box<dyn Fn(&FrcRow) -> f64 + 'a>;
@@ -542,4 +605,29 @@ pub fn parse_orders(text: &str) -> Result<Vec<i64>, MapError> {
         return Err(bad());
     }
     Ok((a..=b).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A branch from 1 to 3 whose ends are one ulp inside the cells at 1 and 3: both cells
+    /// hold its solution, and an interior point equal to a node counts once.
+    #[test]
+    fn a_branch_end_one_ulp_off_a_cell_still_counts() {
+        let up = |x: f64| f64::from_bits(x.to_bits() + 1);
+        let down = |x: f64| f64::from_bits(x.to_bits() - 1);
+        let branch = vec![(up(1.0), 10.0), (2.0, 20.0), (down(3.0), 30.0)];
+        let at = |w| solutions_at(std::slice::from_ref(&branch), w);
+        assert_eq!(at(1.0).len(), 1);
+        assert_eq!(at(3.0).len(), 1);
+        assert_eq!(at(2.0), vec![(0, 1, 20.0)]);
+        assert!(at(0.5).is_empty() && at(3.5).is_empty());
+        // Traced downwards, the same.
+        let reversed: Vec<_> = branch.iter().rev().cloned().collect();
+        let at = |w| solutions_at(std::slice::from_ref(&reversed), w);
+        assert_eq!(at(1.0).len(), 1);
+        assert_eq!(at(3.0).len(), 1);
+        assert_eq!(at(2.0).len(), 1);
+    }
 }

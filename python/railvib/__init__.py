@@ -17,7 +17,7 @@ units, Fourier order ``[x₀, x_c1, x_s1, …]``, no ½ on the mean) are the lib
 """
 
 from ._railvib import __version__
-from ._curve import Curve, ParamCurve
+from ._curve import Curve, ParamCurve, SpeedMap
 from ._errors import (
     BuildError,
     ConfigError,
@@ -37,6 +37,7 @@ __all__ = [
     "Problem",
     "Curve",
     "ParamCurve",
+    "SpeedMap",
     "RailvibError",
     "ConfigError",
     "BuildError",

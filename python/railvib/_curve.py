@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -324,6 +324,98 @@ class ParamCurve:
         """Draw the curve as ``continue.png`` draws it: unstable stretches dashed, folds
         marked. Returns the axes."""
         return plot_figure(self._d["figures"][0], ax, label=label, color=color, legend=legend)
+
+
+class SpeedMap:
+    """An output's amplitude over running speed × wavelength (or × wheel order), with the
+    bistable cells marked (``railvib map``).
+
+    Attributes
+    ----------
+    speed_kmh : ndarray
+        The speeds of the columns (km/h).
+    rows : ndarray
+        The rows' wavelengths (m) or wheel orders.
+    row_header : str
+        ``wavelength_m`` or ``order``.
+    output : str
+        The quantity mapped.
+    value, min_value : ndarray, shape (rows, speeds)
+        The largest and smallest amplitude among the solutions in each cell (m for an
+        output, SI units for an engineering quantity).
+    solutions, stable_solutions : ndarray, shape (rows, speeds)
+        How many solutions each cell has, and of those how many are stable (counted where
+        there are two or more).
+    bistable : ndarray of bool, shape (rows, speeds)
+        More than one stable solution.
+    failures : list of (str or None)
+        Per row, why its continuation stopped early, when it did.
+    wall_time : float
+        Seconds for the whole map.
+    """
+
+    def __init__(self, d: Dict[str, Any]):
+        self._d = dict(d)
+
+    def __getstate__(self):
+        return {"d": self._d}
+
+    def __setstate__(self, s):
+        self._d = s["d"]
+
+    def __getattr__(self, name):
+        d = self.__dict__.get("_d")
+        if d is not None and name in d and name != "csv":
+            return d[name]
+        raise AttributeError(name)
+
+    @property
+    def shape(self) -> Tuple[int, int]:
+        """(rows, speeds)."""
+        return tuple(self._d["value"].shape)
+
+    def __repr__(self) -> str:
+        r, n = self.shape
+        return (
+            f"<railvib.SpeedMap: {self.output} over {r} {self.row_header} × {n} speeds, "
+            f"{int(np.sum(self.bistable))} bistable cells>"
+        )
+
+    def to_pandas(self):
+        """A DataFrame of ``map.csv`` (one line per cell), read back exactly."""
+        return _csv_frame(self._d["csv"])
+
+    def plot(self, ax=None, *, log: bool = True, cmap: str = "viridis"):
+        """Draw the map as ``map.png`` draws it: the value in colour (log scale by
+        default), bistable cells marked with a white ×. Returns the axes."""
+        import matplotlib.colors as mcolors
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        v = np.asarray(self.value, dtype=float)
+        positive = v[v > 0]
+        norm = None
+        if log and positive.size:
+            norm = mcolors.LogNorm(vmin=positive.min(), vmax=positive.max())
+            v = np.where(v > 0, v, np.nan)
+        mesh = ax.pcolormesh(
+            self.speed_kmh, self.rows, v, shading="nearest", cmap=cmap, norm=norm
+        )
+        ax.figure.colorbar(mesh, ax=ax, label=self.output)
+        i, j = np.nonzero(self.bistable)
+        if i.size:
+            ax.plot(
+                np.asarray(self.speed_kmh)[j],
+                np.asarray(self.rows)[i],
+                "x",
+                color="white",
+                label="bistable",
+            )
+            ax.legend(loc="upper right")
+        ax.set_xlabel("running speed (km/h)")
+        ax.set_ylabel("wavelength (m)" if self.row_header == "wavelength_m" else "wheel order")
+        return ax
 
 
 def _csv_frame(data: bytes):

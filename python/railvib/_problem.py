@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 import math
 import os
-from typing import Any, Callable, Mapping, Optional, Sequence, Union
+from typing import Any, Callable, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from . import _railvib
-from ._curve import Curve, ParamCurve
+from ._curve import Curve, ParamCurve, SpeedMap
 from ._errors import ContinuationStopped, Interrupted
 
 ProgressCallback = Callable[[float, float, int], Any]
@@ -260,6 +260,40 @@ class Problem:
             progress,
             allow_partial,
         )
+
+    def map(
+        self,
+        speed: Tuple[float, float, int],
+        *,
+        wavelength: Optional[Tuple[float, float, int]] = None,
+        order: Optional[Tuple[int, int]] = None,
+        output: Optional[str] = None,
+        measure: str = "max",
+        jobs: Optional[int] = None,
+    ) -> "SpeedMap":
+        """An output's amplitude over running speed × wavelength, or × wheel order, with
+        the bistable cells marked (``railvib map --speed FROM:TO:N --wavelength FROM:TO:M``
+        or ``--order FROM:TO``); vehicles only.
+
+        ``speed`` is ``(from_kmh, to_kmh, n)``; give exactly one of ``wavelength``
+        ``(from_m, to_m, m)`` or ``order`` ``(from, to)``. Each row is continued in speed
+        with stability, rows in parallel on ``jobs`` threads (all cores by default).
+        ``output`` is an output's name (default ``spring1_mid``, else ``spring1``) measured
+        by ``measure`` (``max`` for max |x(t)|, ``a1`` for the first harmonic), or an
+        engineering quantity in SI units (``coil_stress`` in Pa, ``spring1_force_max`` in
+        N, ``carbody_acc_max`` in m/s², ``carbody_wz``, …). Returns a :class:`SpeedMap`
+        whose ``to_pandas()`` is ``map.csv``. Bad ranges or names raise
+        :class:`railvib.ConfigError`.
+        """
+
+        def triple(name, t):
+            a, b, n = t
+            return f"{float(a)!r}:{float(b)!r}:{int(n)}"
+
+        w = triple("wavelength", wavelength) if wavelength is not None else None
+        o = f"{int(order[0])}:{int(order[1])}" if order is not None else None
+        d = self._native.map(triple("speed", speed), w, o, output, measure, jobs)
+        return SpeedMap(d)
 
     def modes(self) -> dict:
         """Natural frequencies and mode shapes (``railvib modes``).

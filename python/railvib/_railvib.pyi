@@ -59,6 +59,15 @@ class NativeProblem:
         callback: Optional[Callable[[float, float, int], Any]] = None,
         title: str = "",
     ) -> Tuple[Dict[str, Any], Optional[Failure]]: ...
+    def map(
+        self,
+        speed: str,
+        wavelength: Optional[str] = None,
+        order: Optional[str] = None,
+        output: Optional[str] = None,
+        measure: str = "max",
+        jobs: Optional[int] = None,
+    ) -> Dict[str, Any]: ...
     def modes(self) -> Dict[str, Any]: ...
     def verify(
         self,

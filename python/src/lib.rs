@@ -742,6 +742,83 @@ impl NativeProblem {
         Ok((d, failure))
     }
 
+    /// A map of an output's amplitude over speed × wavelength (or × wheel order), every row
+    /// continued in speed in parallel (`railvib map`); ranges as the CLI's `FROM:TO:N`.
+    #[pyo3(signature = (speed, wavelength=None, order=None, output=None, measure="max".to_string(), jobs=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn map<'py>(
+        &self,
+        py: Python<'py>,
+        speed: String,
+        wavelength: Option<String>,
+        order: Option<String>,
+        output: Option<String>,
+        measure: String,
+        jobs: Option<usize>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        use railvib::map::{parse_orders, parse_range, MapRows, MapSpec};
+        let map_err = |e: railvib::map::MapError| ConfigError::new_err(e.to_string());
+        let Loaded::Vehicle(vjob) = &self.loaded else {
+            return Err(ConfigError::new_err(
+                "map needs a vehicle configuration (a general system has no running speed)",
+            ));
+        };
+        let rows = match (wavelength, order) {
+            (Some(w), None) => MapRows::Wavelength(parse_range(&w, "wavelength").map_err(map_err)?),
+            (None, Some(o)) => MapRows::Order(parse_orders(&o).map_err(map_err)?),
+            _ => {
+                return Err(ConfigError::new_err(
+                    "give exactly one of wavelength=(FROM, TO, M) or order=(FROM, TO)",
+                ))
+            }
+        };
+        let quantity =
+            railvib::map::quantity(vjob, output.as_deref(), &measure, "output", "measure")
+                .map_err(map_err)?;
+        let spec = MapSpec {
+            speeds_kmh: parse_range(&speed, "speed").map_err(map_err)?,
+            rows,
+            quantity,
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(jobs.unwrap_or(0))
+            .build()
+            .map_err(|e| BuildError::new_err(format!("cannot start the thread pool: {e}")))?;
+        let r = py
+            .detach(|| pool.install(|| railvib::map::run(vjob, &spec, &|_| {})))
+            .map_err(map_err)?;
+        let d = PyDict::new(py);
+        let (nr, ns) = (r.rows.len(), r.speeds_kmh.len());
+        d.set_item("speed_kmh", arr(py, r.speeds_kmh.clone()))?;
+        d.set_item("row_header", r.row_header)?;
+        d.set_item("rows", arr(py, r.rows.iter().map(|x| x.value).collect()))?;
+        d.set_item("output", &r.output_name)?;
+        let grid = |f: &dyn Fn(&railvib::map::MapCell) -> f64| -> PyResult<Bound<'py, PyAny>> {
+            let flat: Vec<f64> = r.rows.iter().flat_map(|x| x.cells.iter().map(f)).collect();
+            Ok(PyArray1::from_vec(py, flat).reshape([nr, ns])?.into_any())
+        };
+        d.set_item("value", grid(&|c| c.value)?)?;
+        d.set_item("min_value", grid(&|c| c.min_value)?)?;
+        d.set_item("solutions", grid(&|c| c.solutions as f64)?)?;
+        d.set_item("stable_solutions", grid(&|c| c.stable as f64)?)?;
+        let bistable: Vec<bool> = r
+            .rows
+            .iter()
+            .flat_map(|x| x.cells.iter().map(|c| c.bistable))
+            .collect();
+        d.set_item(
+            "bistable",
+            PyArray1::from_vec(py, bistable).reshape([nr, ns])?,
+        )?;
+        d.set_item(
+            "failures",
+            r.rows.iter().map(|x| x.failure.clone()).collect::<Vec<_>>(),
+        )?;
+        d.set_item("wall_time", r.wall_time)?;
+        d.set_item("csv", PyBytes::new(py, &railvib::output::map::map_csv(&r)))?;
+        Ok(d)
+    }
+
     /// The response at a fixed Ω against the configuration key `key` from `start` to `end`
     /// (`railvib continue`); returns `(record, csv, figure, failure)`.
     #[pyo3(signature = (key, start, end, at, rad_s, stability, rebuild=false, callback=None, title=String::new()))]

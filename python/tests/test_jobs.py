@@ -69,3 +69,41 @@ def test_param_curve_pickles():
     d = pickle.loads(pickle.dumps(c))
     assert_identical(d.value, c.value, "value")
     assert list(d.to_pandas().columns) == list(c.to_pandas().columns)
+
+
+def test_map_matches_cli(tmp_path):
+    out = tmp_path / "out"
+    args = ("--speed", "200:320:7", "--wavelength", "2.0:3.0:2", "--output", "spring1_force_max")
+    code, _, err = run_cli("map", *args, "--out", out, "--quiet")
+    assert code == 0, err
+    header, cols = read_csv(out / "map.csv")
+    m = railvib.load(None).map(
+        (200, 320, 7), wavelength=(2.0, 3.0, 2), output="spring1_force_max", jobs=2
+    )
+    df = m.to_pandas()
+    assert list(df.columns) == header
+    for h in header:
+        assert_identical(df[h].to_numpy(dtype=np.float64), cols[h], h)
+    # The 2-D arrays are map.csv's cells, row by row.
+    assert m.shape == (2, 7) and m.row_header == "wavelength_m"
+    assert_identical(m.value.ravel(), cols["value"], "value")
+    assert_identical(m.rows, np.array([2.0, 3.0]), "rows")
+    assert m.output == "spring1_force_max" and all(f is None for f in m.failures)
+    # The dynamic spring force (N) in every cell of a track-excited vehicle is finite and > 0.
+    assert np.isfinite(m.value).all() and (m.value > 0).all()
+
+
+def test_map_errors():
+    p = railvib.load(None)
+    with pytest.raises(railvib.ConfigError) as e:
+        p.map((200, 300, 5), wavelength=(2.0, 3.0, 2), output="no_such_output")
+    assert "no_such_output" in str(e.value) and "spring1_force_max" in str(e.value)
+    with pytest.raises(railvib.ConfigError) as e:
+        p.map((200, 300, 5))
+    assert "wavelength" in str(e.value)
+    with pytest.raises(railvib.ConfigError) as e:
+        p.map((200, 300, 5), order=(1, 3), measure="rms")
+    assert "measure" in str(e.value)
+    with pytest.raises(railvib.ConfigError) as e:
+        railvib.load(DUFFING).map((200, 300, 5), order=(1, 3))
+    assert "vehicle" in str(e.value)

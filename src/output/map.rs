@@ -71,13 +71,10 @@ fn si_unit(header: &str) -> &'static str {
     }
 }
 
-/// Every file of a map.
-pub fn files(
-    result: &MapResult,
-    echo: &toml::Table,
-    source: &str,
-    title: &str,
-) -> Result<FileSet, PlotError> {
+/// `map.csv`: one line per cell, the row's value (wavelength or order), the speed, the
+/// largest and smallest amplitude among the solutions there, their count, the stable ones and
+/// whether the cell is bistable.
+pub fn map_csv(result: &MapResult) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([
         result.row_header,
@@ -103,8 +100,18 @@ pub fn files(
             .expect("writing to memory");
         }
     }
+    w.into_inner().expect("flushing to memory")
+}
+
+/// Every file of a map.
+pub fn files(
+    result: &MapResult,
+    echo: &toml::Table,
+    source: &str,
+    title: &str,
+) -> Result<FileSet, PlotError> {
     let mut files = FileSet::new();
-    files.add("map.csv", w.into_inner().expect("flushing to memory"));
+    files.add("map.csv", map_csv(result));
     let doc = json!({
         "railvib_version": env!("CARGO_PKG_VERSION"),
         "config_file": source,
