@@ -481,6 +481,86 @@ fn sweep_overlays_curves() {
     assert!(rows.iter().any(|r| r[0] == 0.0) && rows.iter().any(|r| r[0] == 5.0));
 }
 
+/// Reads a CSV as text cells: (header, rows).
+fn csv_text(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let header = r.headers().unwrap().iter().map(String::from).collect();
+    let rows = r
+        .records()
+        .map(|x| x.unwrap().iter().map(String::from).collect())
+        .collect();
+    (header, rows)
+}
+
+/// `sweep.csv` carries a vehicle's engineering columns, each point's cells those of its own
+/// `frc.csv`, character for character. Points at H = 3 and H = 5 differ in columns (the
+/// accelerations of harmonics 4 and 5 exist only at H = 5): the H = 3 point leaves those
+/// cells empty.
+#[test]
+fn sweep_carries_each_points_engineering_columns() {
+    let dir = tmpdir("sweep-engineering");
+    let range = [
+        "--set",
+        "continuation.omega_norm_start=0.97",
+        "--set",
+        "continuation.omega_norm_end=1.02",
+        "--quiet",
+    ];
+    let out = dir.join("sweep");
+    let mut a = vec![
+        "sweep",
+        "--param",
+        "harmonic_balance.harmonics=3,5",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    a.extend(range);
+    let (code, _, err) = run(&a);
+    assert_eq!(code, 0, "{err}");
+    let (sh, srows) = csv_text(&out.join("sweep.csv"));
+    let col = |h: &str| {
+        sh.iter()
+            .position(|x| x == h)
+            .unwrap_or_else(|| panic!("{h}"))
+    };
+    for h in [
+        "spring1_force_max",
+        "carbody_acc_a5",
+        "carbody_wz",
+        "carbody_awb_rms",
+    ] {
+        col(h);
+    }
+    for harmonics in ["3", "5"] {
+        let one = dir.join(format!("frc{harmonics}"));
+        let set = format!("harmonic_balance.harmonics={harmonics}");
+        let mut a = vec!["frc", "--out", one.to_str().unwrap(), "--set", &set];
+        a.extend(range);
+        let (code, _, err) = run(&a);
+        assert_eq!(code, 0, "{err}");
+        let (fh, frows) = csv_text(&one.join("frc.csv"));
+        let mine: Vec<&Vec<String>> = srows.iter().filter(|r| r[0] == harmonics).collect();
+        assert_eq!(mine.len(), frows.len(), "H = {harmonics}");
+        let engineering: Vec<&String> = fh
+            .iter()
+            .filter(|h| h.contains("_force_") || h.contains("_acc_") || h.ends_with("_wz"))
+            .collect();
+        assert!(engineering.len() > 10);
+        for h in engineering {
+            let (i, j) = (fh.iter().position(|x| x == h).unwrap(), col(h));
+            for (f, s) in frows.iter().zip(&mine) {
+                assert_eq!(f[i], s[j], "H = {harmonics}, {h}");
+            }
+        }
+        if harmonics == "3" {
+            assert!(mine.iter().all(|r| r[col("carbody_acc_a5")].is_empty()));
+        }
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    assert!(json["curves"][1]["engineering"]["peaks"].is_object());
+}
+
 /// A two-key grid: Cartesian, sharded and merged to the bytes of one process; zipped axes and a
 /// CSV point file give the same points; an incomplete merge lists what is missing.
 #[test]

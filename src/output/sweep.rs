@@ -47,6 +47,16 @@ pub struct Curve {
     pub branches: serde_json::Value,
     /// The folds of every branch.
     pub folds: serde_json::Value,
+    /// A vehicle's engineering columns ([`super::engineering::columns`], SI units): their
+    /// headers, and per row its cells, written after `gamma_b` (empty for a general system).
+    #[serde(default)]
+    pub engineering_headers: Vec<String>,
+    #[serde(default)]
+    pub engineering_cells: Vec<Vec<String>>,
+    /// The engineering summary of `frc.json` (refined peaks of force, stress, acceleration and
+    /// Wz); null for a general system.
+    #[serde(default)]
+    pub engineering: serde_json::Value,
 }
 
 /// The panels of a sweep plot: (output, y label, what).
@@ -131,11 +141,24 @@ pub fn curve(loaded: &Loaded, result: &FrcResult) -> Curve {
                 .collect()
         })
         .collect();
+    let (mut engineering_headers, mut engineering_cells) = (Vec::new(), Vec::new());
+    let mut engineering = serde_json::Value::Null;
+    if let Some(v) = vehicle {
+        let cols = super::engineering::columns(result, v);
+        engineering_headers = cols.iter().map(|c| c.header.clone()).collect();
+        engineering_cells = (0..rows.len())
+            .map(|i| cols.iter().map(|c| num(c.values[i])).collect())
+            .collect();
+        engineering = super::engineering::json(result, v);
+    }
     Curve {
         vehicle: vehicle.is_some(),
         output_names: names.clone(),
         rows,
         panels,
+        engineering_headers,
+        engineering_cells,
+        engineering,
         branches: json!(result.branches.iter().map(|b| json!({"found_by": b.origin.describe(), "stop": outcome_json(&b.branch.outcome), "points": b.rows.len()})).collect::<Vec<_>>()),
         folds: json!(folds_json(result)),
     }
@@ -149,8 +172,9 @@ pub struct SweepPoint<'a> {
 }
 
 /// The combined files of a sweep over `keys`: `sweep.csv` (the parameter columns, then the
-/// [`Curve::rows`] cells; the header of the first curve), `sweep.json` (the parameters, each
-/// curve's values, branches and folds, and `config`, the first point's configuration) and the
+/// [`Curve::rows`] cells with, for a vehicle, the engineering columns of every point after
+/// `gamma_b`), `sweep.json` (the parameters, each curve's values, branches, folds and
+/// engineering peaks, and `config`, the first point's configuration) and the
 /// overlaid plot `sweep.svg`/`sweep.png`, one colour per point. For vehicles the panels are
 /// γ_c and γ_b against ω/ω_c3; for a general system, the first output's first-harmonic
 /// amplitude against Ω.
@@ -172,6 +196,18 @@ pub fn files(
     if vehicle {
         header.extend(["omega_norm", "gamma_c", "gamma_b"].map(String::from));
     }
+    // The engineering columns of every point, in order of first appearance: points that differ
+    // in harmonics or coil geometry differ in columns, and a cell a point lacks is left empty.
+    let mut engineering: Vec<&str> = Vec::new();
+    for p in points {
+        for h in &p.curve.engineering_headers {
+            if !engineering.contains(&h.as_str()) {
+                engineering.push(h);
+            }
+        }
+    }
+    let prefix = header.len() - keys.len();
+    header.extend(engineering.iter().map(|h| h.to_string()));
     for n in super::frc::listed(names) {
         header.push(format!("{n}_a1"));
         header.push(format!("{n}_max"));
@@ -179,9 +215,24 @@ pub fn files(
     header.push("fold".into());
     w.write_record(&header).expect("writing to memory");
     for p in points {
-        for row in &p.curve.rows {
-            w.write_record(p.values.iter().chain(row))
-                .expect("writing to memory");
+        let c = p.curve;
+        let at: Vec<Option<usize>> = engineering
+            .iter()
+            .map(|h| c.engineering_headers.iter().position(|x| x == h))
+            .collect();
+        for (i, row) in c.rows.iter().enumerate() {
+            let eng = at.iter().map(|j| match (j, c.engineering_cells.get(i)) {
+                (Some(j), Some(cells)) => cells[*j].as_str(),
+                _ => "",
+            });
+            let record = p
+                .values
+                .iter()
+                .map(String::as_str)
+                .chain(row[..prefix].iter().map(String::as_str))
+                .chain(eng)
+                .chain(row[prefix..].iter().map(String::as_str));
+            w.write_record(record).expect("writing to memory");
         }
     }
     let mut panels = Vec::new();
@@ -229,6 +280,9 @@ pub fn files(
             c.insert("values".into(), json!(p.values));
             c.insert("branches".into(), p.curve.branches.clone());
             c.insert("folds".into(), p.curve.folds.clone());
+            if !p.curve.engineering.is_null() {
+                c.insert("engineering".into(), p.curve.engineering.clone());
+            }
             serde_json::Value::Object(c)
         })
         .collect();
