@@ -27,8 +27,10 @@ pub struct NewtonSettings {
     /// Most updates before giving up. Default 12: from a tangent predictor the corrector
     /// needs 2–4; more than a dozen means the step is too long.
     pub max_iterations: usize,
-    /// Converged when `‖f‖∞ ≤ tolerance` after at least one update. The systems that the
-    /// continuation builds are scaled to order one, so 1e-10 is a relative accuracy.
+    /// Converged when `‖f‖∞ ≤ tolerance` after at least one update. The continuation divides
+    /// each residual `R(x; p)` by its point's own scale `σ = ρ‖x‖∞ + ‖R(0; p)‖∞` (the solution's
+    /// term plus the load, in residual units), so 1e-10 is an accuracy relative to the point's
+    /// own solution and load.
     pub tolerance: f64,
 }
 

@@ -145,7 +145,9 @@ pub struct Scaling {
     pub unknowns: f64,
     /// `s_p`, the parameter's span (rad/s for Ω).
     pub omega: f64,
-    /// Residual divisor: `s_x` times the problem's residual scale.
+    /// Residual divisor of the tangent and branch-point matrices: `s_x` times the problem's
+    /// residual scale. (The correctors' convergence test divides by each point's own scale
+    /// instead: `crate::continuation::method`.)
     pub residual: f64,
 }
 

@@ -35,6 +35,11 @@ struct Buffers {
     border: Vec<f64>,
     bordered: Mat<f64>,
     rhs: Mat<f64>,
+    /// Zero unknowns, and the residual there (the load, see [`point_scale`]).
+    zero: Vec<f64>,
+    r0: Vec<f64>,
+    /// The reference scale σ of the last evaluation (residual units).
+    sigma: f64,
 }
 
 impl Buffers {
@@ -49,8 +54,39 @@ impl Buffers {
             border: vec![0.0; n + 1],
             bordered: Mat::zeros(n + 1, n + 1),
             rhs: Mat::zeros(n + 1, 1),
+            zero: vec![0.0; n],
+            r0: vec![0.0; n],
+            sigma: 1.0,
         }
     }
+}
+
+/// The point's own scale of the residual, `σ(x, p) = ρ‖x‖∞ + ‖R(0; p)‖∞` (residual units;
+/// `ρ` the problem's residual scale): the size of the solution's own term plus the size of the
+/// load, which is the residual at zero response. The correctors converge when
+/// `‖R(x; p)‖∞ ≤ tolerance·σ(x, p)`, so each point is accurate relative to its own solution
+/// and load — not to the largest response over the range (the global `s_R`, which for a lightly
+/// damped structure is its resonance peak and would accept far-off points elsewhere).
+///
+/// Writes `R(0; p)` into `b.r0`; call it before evaluating at `x`, so that any state the
+/// problem keeps (its receptance at `p`) ends at the point.
+fn point_scale<L: ContinuationProblem>(
+    lens: &mut L,
+    b: &mut Buffers,
+    p: f64,
+) -> Result<f64, HbError> {
+    lens.residual(&b.zero, p, &mut b.r0)?;
+    let load = b.r0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let own = b.x.iter().fold(0.0f64, |m, v| m.max(v.abs())) * lens.residual_scale();
+    let sigma = own + load;
+    // A zero solution of a zero load: any finite scale will do (the residual is zero there).
+    Ok(if sigma.is_finite() && sigma > 0.0 {
+        sigma
+    } else if sigma.is_finite() {
+        1.0
+    } else {
+        f64::MAX
+    })
 }
 
 /// `R(x; p) = 0` at fixed `p`, in scaled unknowns.
@@ -71,18 +107,24 @@ impl<L: ContinuationProblem> NewtonSystem for Fixed<'_, L> {
         for (xi, yi) in b.x.iter_mut().zip(y) {
             *xi = yi * self.scaling.unknowns;
         }
+        b.sigma = point_scale(self.lens, b, self.p)?;
         self.lens
             .residual_and_jacobian(&b.x, self.p, f, &mut b.jx, &mut b.jp)?;
-        let rs = 1.0 / self.scaling.residual;
+        let rs = 1.0 / b.sigma;
         for v in f.iter_mut() {
             *v *= rs;
         }
-        bordered::fill(jac, &b.jx, None, None, &self.scaling);
+        let local = Scaling {
+            residual: b.sigma,
+            ..self.scaling
+        };
+        bordered::fill(jac, &b.jx, None, None, &local);
         Ok(())
     }
 }
 
-/// `R(y) − c·R(y₀) = 0` at fixed `p`: a Newton homotopy step (`c = 1 − λ`).
+/// `R(y) − c·R(y₀) = 0` at fixed `p`: a Newton homotopy step (`c = 1 − λ`); `offset` is
+/// `R(y₀)` in residual units, divided like `R` by the point's scale.
 struct Homotopy<'b, 'o, L> {
     inner: Fixed<'b, L>,
     offset: &'o [f64],
@@ -96,8 +138,9 @@ impl<L: ContinuationProblem> NewtonSystem for Homotopy<'_, '_, L> {
     }
     fn evaluate(&mut self, y: &[f64], f: &mut [f64], jac: &mut Mat<f64>) -> Result<(), HbError> {
         self.inner.evaluate(y, f, jac)?;
+        let c = self.factor / self.inner.buf.sigma;
         for (fi, oi) in f.iter_mut().zip(self.offset) {
-            *fi -= self.factor * oi;
+            *fi -= c * oi;
         }
         Ok(())
     }
@@ -123,13 +166,20 @@ impl<L: ContinuationProblem> NewtonSystem for Arclength<'_, L> {
             b.x[i] = y[i] * self.scaling.unknowns;
         }
         let p = y[n] * self.scaling.omega;
+        b.sigma = point_scale(self.lens, b, p)?;
         self.lens
             .residual_and_jacobian(&b.x, p, &mut f[..n], &mut b.jx, &mut b.jp)?;
-        let rs = 1.0 / self.scaling.residual;
+        let rs = 1.0 / b.sigma;
         for v in f[..n].iter_mut() {
             *v *= rs;
         }
-        bordered::fill(jac, &b.jx, Some(&b.jp), Some(&b.direction), &self.scaling);
+        // Rows scaled by the point's own σ: the Newton update and the tangent are unchanged by
+        // a row scaling; only the convergence test becomes relative to the point.
+        let local = Scaling {
+            residual: b.sigma,
+            ..self.scaling
+        };
+        bordered::fill(jac, &b.jx, Some(&b.jp), Some(&b.direction), &local);
         let mut c = -self.length;
         for j in 0..=n {
             c += b.direction[j] * (y[j] - b.origin[j]);
@@ -291,8 +341,6 @@ impl<'s, L: ContinuationProblem> PseudoArclength<'s, L> {
         let (x0, _) = self.unscale(&guess.iter().copied().chain([0.0]).collect::<Vec<_>>());
         let mut offset = vec![0.0; n];
         self.lens.residual(&x0, p, &mut offset).ok()?;
-        let rs = 1.0 / self.scaling.residual;
-        offset.iter_mut().for_each(|v| *v *= rs);
         let mut y = guess.to_vec();
         let (mut lambda, mut dl) = (0.0f64, 0.05f64);
         let mut total = 0;
@@ -390,7 +438,7 @@ impl<'s, L: ContinuationProblem> PseudoArclength<'s, L> {
                 .ok_or(NewtonError::Singular {
                     iteration: r.iterations,
                 })?;
-                let residual = norm2(&self.ws.residual[..n]) * self.scaling.residual;
+                let residual = norm2(&self.ws.residual[..n]) * self.buf.sigma;
                 Ok(Corrected {
                     y,
                     tangent,
