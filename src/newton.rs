@@ -29,8 +29,8 @@ pub struct NewtonSettings {
     pub max_iterations: usize,
     /// Converged when `‖f‖∞ ≤ tolerance` after at least one update. The continuation divides
     /// each residual `R(x; p)` by its point's own scale `σ = ρ‖x‖∞ + ‖R(0; p)‖∞` (the solution's
-    /// term plus the load, in residual units), so 1e-10 is an accuracy relative to the point's
-    /// own solution and load.
+    /// term plus the load, in residual units; plus the residual's own rounding), so 1e-10 is
+    /// an accuracy relative to the point's own solution and load.
     pub tolerance: f64,
 }
 

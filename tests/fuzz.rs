@@ -27,11 +27,11 @@
 //! `continuation.max_points` at [`MAX_POINTS`] (a cap that ends in a typed stop) and only loads
 //! (without running) problems of more than [`MAX_UNKNOWNS`] unknowns.
 //!
-//! The CI subset (`fuzz_ci_subset`, [`CI_CASES`] cases) leaves out the mutations that reach
-//! known open failures of the continuation and the stability (the Ω range, the continuation
-//! settings, the damping: issue 16 items 1, 2, 7, 8, 9) and runs without stability; the
-//! campaign (`cargo test --release -- --ignored fuzz`) mutates everything, computes the
-//! stability of a quarter of its cases and runs for `RAILVIB_FUZZ_SECONDS` (600 by default).
+//! The CI subset (`fuzz_ci_subset`, [`CI_CASES`] cases) mutates every key, the Ω range and
+//! every continuation setting included (a seed spells each of them out), and runs without
+//! stability; the campaign (`cargo test --release -- --ignored fuzz`) also runs the stop seed,
+//! computes the stability of a quarter of its cases and runs for `RAILVIB_FUZZ_SECONDS` (600
+//! by default).
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config as PtConfig, TestCaseError, TestRunner};
@@ -52,11 +52,17 @@ const MAX_UNKNOWNS: usize = 160;
 const CI_MAX_UNKNOWNS: usize = 60;
 /// Largest structure that gets the full-order residual check.
 const FULL_CHECK_DOFS: usize = 40;
-/// The residual check's tolerance, relative to the point's own scale: the corrector stops at
-/// 1e-10 of the largest linear response over the range, and the full-order residual is that
-/// error times the dynamic stiffness, whose condition grows as 1/(2ξ) near a resonance (up to
-/// 1e4 for the seeds' lightest damping ξ = 5e-5 in its scaled form): 1e-10 × 1e4 = 1e-6.
-const RESIDUAL_TOLERANCE: f64 = 1e-6;
+/// The full-order residual check's tolerance, in units of the corrector's tolerance τ and
+/// relative to the point's own scale: the corrector stops at τ of the point's own condensed
+/// scale, and the full-order residual is that error times the dynamic stiffness, whose
+/// condition grows as 1/(2ξ) near a resonance (up to 1e4 for the seeds' lightest damping
+/// ξ = 5e-5 in its scaled form): 1e4·τ (1e-6 at the default τ = 1e-10).
+const FULL_RESIDUAL_FACTOR: f64 = 1e4;
+/// The condensed residual check's tolerance, in units of τ: the corrector accepts a point when
+/// its condensed residual is at most τ·(‖x‖∞ + ‖R(0)‖∞) + 64ε(‖J‖∞‖x‖∞ + ‖∂R/∂Ω‖∞Ω), the check's
+/// bound, and the check evaluates the same residual on a freshly built problem; twice that
+/// leaves room for nothing else.
+const CONDENSED_RESIDUAL_FACTOR: f64 = 2.0;
 
 /// The seed configurations: name, text, and whether the CI subset uses it.
 fn seeds() -> Vec<(&'static str, String, bool)> {
@@ -67,10 +73,32 @@ fn seeds() -> Vec<(&'static str, String, bool)> {
         ("presets/paper.toml", read("presets/paper.toml"), true),
         ("chain3.toml", CHAIN3.into(), true),
         ("damped2.toml", DAMPED2.into(), true),
-        // The stop element reaches issue 16 item 8 (an unconverged end point): campaign only.
+        // Every continuation setting spelt out, so that each is mutated.
+        (
+            "duffing-settings.toml",
+            read("examples/duffing.toml") + SETTINGS,
+            true,
+        ),
+        // The stop element's unmutated run already stops early near the contact: campaign only.
         ("stop2.toml", STOP2.into(), false),
     ]
 }
+
+/// Every `[continuation]` setting at its default (appended to the Duffing example, whose last
+/// table is `[continuation]`).
+const SETTINGS: &str = r#"
+step = 0.01
+min_step = 1e-7
+max_step = 0.02
+max_points = 20000
+predictor = "tangent"
+target_iterations = 4
+max_angle = 0.15
+resonance_resolution = 0.25
+[continuation.newton]
+max_iterations = 12
+tolerance = 1e-10
+"#;
 
 /// Three masses in a chain with a polynomial spring and a cubic damper, modal damping.
 const CHAIN3: &str = r#"
@@ -231,25 +259,14 @@ fn slot<'a>(root: &'a mut toml::Value, p: &[Seg]) -> Option<&'a mut toml::Value>
     Some(cur)
 }
 
-/// Keys whose mutation reaches open failures of the continuation or the stability.
-fn reaches_others(path: &str) -> bool {
-    ["omega", "continuation", "damping", "xi0", "newton", "step"]
-        .iter()
-        .any(|k| path.contains(k))
-}
-
 /// Applies `count` mutations to the seed text; returns the mutated text and what was done.
-fn mutate(text: &str, rng: &mut Rng, count: usize, ci: bool) -> (String, Vec<String>) {
+fn mutate(text: &str, rng: &mut Rng, count: usize) -> (String, Vec<String>) {
     let mut root = toml::Value::Table(toml::from_str(text).expect("seeds parse"));
     let mut done = Vec::new();
     let mut dup_line = false;
     for _ in 0..count {
         let mut all = Vec::new();
         paths(&root, &mut Vec::new(), &mut all);
-        let all: Vec<Vec<Seg>> = all
-            .into_iter()
-            .filter(|p| !ci || !reaches_others(&path_text(p)))
-            .collect();
         if all.is_empty() {
             break;
         }
@@ -451,6 +468,7 @@ fn run_case(text: &str, file: &str, stability: bool, max_unknowns: usize) -> Res
 /// The independent residual check of every point (see the module docs).
 fn residual_check(job: &config::FrcJob, result: &railvib::frc::FrcResult) -> Result<(), String> {
     let model = &job.model;
+    let tau = job.continuation.newton.tolerance;
     let n = model.system.dofs();
     let (mut cond, modes) =
         build_condensed(model, &job.hb).map_err(|e| format!("rebuild failed: {e}"))?;
@@ -478,7 +496,7 @@ fn residual_check(job: &config::FrcJob, result: &railvib::frc::FrcResult) -> Res
                     .map_err(|e| format!("full residual at Ω = {}: {e}", p.omega))?;
                 let scale = full.residual_scale() * inf_norm(&xf) + inf_norm(&r0);
                 let res = inf_norm(&r);
-                if res.is_nan() || res > RESIDUAL_TOLERANCE * scale {
+                if res.is_nan() || res > FULL_RESIDUAL_FACTOR * tau * scale {
                     return Err(format!(
                         "point at Ω = {} fails the full-order residual check: {res:e} against a \
                          scale of {scale:e}",
@@ -491,18 +509,26 @@ fn residual_check(job: &config::FrcJob, result: &railvib::frc::FrcResult) -> Res
         let nu = cond.unknowns();
         let mut r0 = vec![0.0; nu];
         let mut r = vec![0.0; nu];
+        let mut jx = faer::Mat::<f64>::zeros(nu, nu);
+        let mut jw = vec![0.0; nu];
         for b in &result.branches {
             for p in &b.branch.points {
                 cond.residual(&vec![0.0; nu], p.omega, &mut r0)
                     .map_err(|e| e.to_string())?;
-                cond.residual(&p.unknowns, p.omega, &mut r)
+                cond.residual_and_jacobian(&p.unknowns, p.omega, &mut r, &mut jx, &mut jw)
                     .map_err(|e| format!("residual at Ω = {}: {e}", p.omega))?;
-                let scale = inf_norm(&p.unknowns) + inf_norm(&r0);
+                let jnorm = (0..nu)
+                    .map(|i| (0..nu).map(|j| jx[(i, j)].abs()).sum::<f64>())
+                    .fold(0.0, f64::max);
+                let xn = inf_norm(&p.unknowns);
+                let scale = xn + inf_norm(&r0);
                 let res = inf_norm(&r);
-                if res.is_nan() || res > RESIDUAL_TOLERANCE * scale {
+                let bound = CONDENSED_RESIDUAL_FACTOR
+                    * (tau * scale + 64.0 * f64::EPSILON * (jnorm * xn + inf_norm(&jw) * p.omega));
+                if res.is_nan() || res > bound {
                     return Err(format!(
                         "point at Ω = {} fails the condensed residual check: {res:e} against a \
-                         scale of {scale:e}",
+                         bound of {bound:e} (scale {scale:e})",
                         p.omega
                     ));
                 }
@@ -518,7 +544,7 @@ fn build_case(seed: u64, ci: bool) -> (&'static str, String, Vec<String>) {
     let mut rng = Rng(seed);
     let (file, text, _) = &seeds[rng.below(seeds.len())];
     let count = 1 + rng.below(4);
-    let (mutated, done) = mutate(text, &mut rng, count, ci);
+    let (mutated, done) = mutate(text, &mut rng, count);
     (file, mutated, done)
 }
 

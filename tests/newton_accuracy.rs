@@ -1,7 +1,8 @@
 //! Every traced point is accurate relative to its own solution and load (issue 16 item 9).
 //!
-//! The corrector stops when `‖R(x; Ω)‖∞ ≤ τ·σ(x, Ω)`, `σ = ρ‖x‖∞ + ‖R(0; Ω)‖∞` (the point's
-//! solution term plus its load; ρ = 1 for the condensed residual, in metres). Each point of a
+//! The corrector stops when `‖R(x; Ω)‖∞ ≤ τ(ρ‖x‖∞ + ‖R(0; Ω)‖∞) + 64ε(‖J‖∞‖x‖∞ + ‖∂R/∂Ω‖∞Ω)`
+//! (the point's solution term plus its load, and the residual's rounding; ρ = 1 for the
+//! condensed residual, in metres; `J = ∂R/∂x`). Each point of a
 //! curve is re-solved here at its own Ω by a fixed-Ω Newton at a tight tolerance τ_t = τ/100,
 //! from the point itself, and the two solutions are compared. (τ_t is not taken nearer to ε:
 //! where a harmonic kΩ meets the lightly damped mode, the round-off of the element forces in
@@ -9,16 +10,15 @@
 //!
 //! **The bound asserted.** Near a solution `x*`, `x − x* = J⁻¹R(x) + O(‖x − x*‖²)` with `J` the
 //! Jacobian `∂R/∂x`, so a point that met the criterion lies within `‖J⁻¹‖∞·τ·σ` of `x*`, and
-//! the tight re-solve within `‖J⁻¹‖∞·τ_t·σ`. Their difference is therefore at most
-//! `‖J⁻¹‖∞·(τ + τ_t)·σ`; the test allows twice that for the second-order term, plus the
-//! rounding of the residual itself (`64 ε σ`, a few terms of size σ summed per row, amplified by
-//! `‖J⁻¹‖∞`). `‖J⁻¹‖∞` is computed at each point. A point that met only the former criterion
+//! the tight re-solve within `‖J⁻¹‖∞·τ_t·σ` (each plus its rounding floor). Their difference is therefore at most
+//! `‖J⁻¹‖∞·((τ + τ_t)·σ + 2·64ε(‖J‖∞‖x‖∞ + ‖∂R/∂Ω‖∞Ω))`, with σ = ρ‖x‖∞ + ‖R(0)‖∞; the test allows twice that
+//! for the second-order term. `‖J⁻¹‖∞` is computed at each point. A point that met only the former criterion
 //! (τ times the largest linear response over the range, `s_x`) is off by up to `‖J⁻¹‖∞·τ·s_x`,
 //! which for the lightly damped oscillator (`s_x` ≈ 1.8e7 at the resonance, σ ≈ 1 away from
 //! it) is seven orders of magnitude above this bound.
 
 use faer::Mat;
-use railvib::config::load_system_job;
+use railvib::config::{load_str, load_system_job, FrcJob};
 use railvib::continuation::{solve_at, trace, Silent};
 use railvib::hb::{build_condensed, HbProblem};
 use railvib::newton::NewtonSettings;
@@ -54,10 +54,14 @@ struct Figures {
     worst_ratio: f64,
 }
 
-/// Traces the Duffing example with `overrides` and re-solves every point (module docs).
-fn resolve_every_point(overrides: &[&str]) -> Figures {
+/// The Duffing example with `overrides`.
+fn duffing(overrides: &[&str]) -> FrcJob {
     let set: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    let job = load_system_job(&Path::new(ROOT).join("examples/duffing.toml"), &set).unwrap();
+    load_system_job(&Path::new(ROOT).join("examples/duffing.toml"), &set).unwrap()
+}
+
+/// Traces `job` and re-solves every point (module docs).
+fn resolve_every_point(job: FrcJob, label: &str) -> Figures {
     let (mut problem, _) = build_condensed(&job.model, &job.hb).unwrap();
     let branch = trace(&mut problem, &job.continuation, &mut Silent).unwrap();
     assert!(branch.outcome.is_complete(), "{:?}", branch.outcome);
@@ -81,7 +85,13 @@ fn resolve_every_point(overrides: &[&str]) -> Figures {
         problem
             .residual_and_jacobian(&p.unknowns, p.omega, &mut r, &mut jx, &mut jw)
             .unwrap();
+        let jnorm = (0..n)
+            .map(|i| (0..n).map(|j| jx[(i, j)].abs()).sum::<f64>())
+            .fold(0.0, f64::max);
         let sigma = problem.residual_scale() * inf_norm(&p.unknowns) + inf_norm(&r0);
+        // Rounding floor of each solve's criterion (`continuation::method::ROUNDING_TERMS`).
+        let rounding =
+            64.0 * f64::EPSILON * (jnorm * inf_norm(&p.unknowns) + inf_norm(&jw) * p.omega);
         let kappa = inverse_norm(&jx);
         // At a fold J is singular and the bound is void: a fixed-Ω solve is not defined there.
         // (`kappa` may be infinite or NaN for an exactly singular Jacobian.)
@@ -96,7 +106,7 @@ fn resolve_every_point(overrides: &[&str]) -> Figures {
             .iter()
             .zip(&exact)
             .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        let bound = 2.0 * kappa * (tau + tight.tolerance + 64.0 * f64::EPSILON) * sigma;
+        let bound = 2.0 * kappa * ((tau + tight.tolerance) * sigma + 2.0 * rounding);
         assert!(
             diff <= bound,
             "Ω = {}: ‖x − x*‖∞ = {diff:e} above the bound {bound:e} (‖J⁻¹‖∞ = {kappa:e}, σ = \
@@ -109,7 +119,7 @@ fn resolve_every_point(overrides: &[&str]) -> Figures {
         let rel = (a1(&p.unknowns) - a1(&exact)).abs() / a1(&exact);
         f.worst_first_harmonic = f.worst_first_harmonic.max(rel);
     }
-    eprintln!("{overrides:?}: {f:?}");
+    eprintln!("{label}: {f:?}");
     f
 }
 
@@ -117,7 +127,7 @@ fn resolve_every_point(overrides: &[&str]) -> Figures {
 /// 1.8e7 at Ω = 1, the traced curve is of order one): every point within its own bound.
 #[test]
 fn every_point_of_a_lightly_damped_curve_is_accurate_to_its_own_scale() {
-    let f = resolve_every_point(&["system.damping=[[1e-8]]"]);
+    let f = resolve_every_point(duffing(&["system.damping=[[1e-8]]"]), "ζ = 1e-8");
     // Lightly damped: no fold in the range, so every point is re-solved.
     assert_eq!(f.singular, 0, "{f:?}");
     assert!(f.points > 100, "{f:?}");
@@ -126,7 +136,15 @@ fn every_point_of_a_lightly_damped_curve_is_accurate_to_its_own_scale() {
 /// The example itself (two folds): the same bound at every regular point.
 #[test]
 fn every_regular_point_of_the_duffing_example_is_accurate_to_its_own_scale() {
-    let f = resolve_every_point(&[]);
+    let f = resolve_every_point(duffing(&[]), "Duffing example");
     // Only the points next to the two folds have a numerically singular fixed-Ω Jacobian.
     assert!(f.singular <= 6, "{f:?}");
+}
+
+/// The default vehicle (88 unknowns, 53 modes, ξ0 = 1e-3): the same bound at every point.
+#[test]
+fn every_point_of_the_default_vehicle_is_accurate_to_its_own_scale() {
+    let loaded = load_str("[vehicle]\n", "vehicle.toml", Path::new(ROOT)).unwrap();
+    let f = resolve_every_point(loaded.job().clone(), "default vehicle");
+    assert!(f.points > 100, "{f:?}");
 }

@@ -454,3 +454,20 @@ fn a_very_stiff_oscillator_keeps_its_tiny_response() {
         );
     }
 }
+
+// ---- item 5: continuation settings that could only loop ---------------------------------
+
+/// A billion Newton updates with a tolerance that round-off cannot meet was a loop without
+/// end on every step; both are refused at load with the key and the reason.
+#[test]
+fn newton_settings_beyond_what_round_off_allows_are_refused() {
+    let with = |newton: &str| format!("{}[continuation.newton]\n{newton}\n", duffing(OUTPUT, ""));
+    let e = load_err(&with("max_iterations = 1000000000"));
+    assert_eq!(e.key, "continuation.newton.max_iterations", "{e}");
+    assert!(e.message.contains("1..=100"), "{e}");
+    let e = load_err(&with("tolerance = 1e-300"));
+    assert_eq!(e.key, "continuation.newton.tolerance", "{e}");
+    assert!(e.message.contains("round-off"), "{e}");
+    // The bounds themselves are accepted.
+    assert!(load(&with("max_iterations = 100\ntolerance = 1e-15")).is_ok());
+}

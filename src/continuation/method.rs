@@ -61,32 +61,57 @@ impl Buffers {
     }
 }
 
-/// The point's own scale of the residual, `σ(x, p) = ρ‖x‖∞ + ‖R(0; p)‖∞` (residual units;
-/// `ρ` the problem's residual scale): the size of the solution's own term plus the size of the
-/// load, which is the residual at zero response. The correctors converge when
-/// `‖R(x; p)‖∞ ≤ tolerance·σ(x, p)`, so each point is accurate relative to its own solution
-/// and load — not to the largest response over the range (the global `s_R`, which for a lightly
-/// damped structure is its resonance peak and would accept far-off points elsewhere).
-///
-/// Writes `R(0; p)` into `b.r0`; call it before evaluating at `x`, so that any state the
-/// problem keeps (its receptance at `p`) ends at the point.
-fn point_scale<L: ContinuationProblem>(
+/// The residual at zero response, `‖R(0; p)‖∞` (residual units): the size of the load.
+/// Call it before evaluating at `x`, so that any state the problem keeps (its receptance at
+/// `p`) ends at the point.
+fn load_norm<L: ContinuationProblem>(
     lens: &mut L,
     b: &mut Buffers,
     p: f64,
 ) -> Result<f64, HbError> {
     lens.residual(&b.zero, p, &mut b.r0)?;
-    let load = b.r0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let own = b.x.iter().fold(0.0f64, |m, v| m.max(v.abs())) * lens.residual_scale();
-    let sigma = own + load;
+    Ok(b.r0.iter().fold(0.0f64, |m, v| m.max(v.abs())))
+}
+
+/// Rounding of a residual evaluation, in units of `ε·‖∂R/∂x‖∞‖x‖∞`: a residual row sums the
+/// operator's terms (a few per element and harmonic, and the time-sample sums of the
+/// alternating frequency–time transform), each rounded to ε of its size; 64 covers element
+/// counts and transform lengths well beyond the vehicle's.
+pub const ROUNDING_TERMS: f64 = 64.0;
+
+/// The point's own scale of the residual,
+/// `σ(x, p) = ρ‖x‖∞ + ‖R(0; p)‖∞ + (64 ε / τ)·(‖∂R/∂x‖∞‖x‖∞ + ‖∂R/∂p‖∞|p|)` (residual units;
+/// `ρ` the problem's residual scale, τ the Newton tolerance), from the load `load` and the
+/// Jacobian just evaluated at `x` (in `b`). The correctors converge when `‖R(x; p)‖∞ ≤ τ·σ`: relative to the point's own
+/// solution (`ρ‖x‖∞`) and load (the residual at zero response), so its error is at most
+/// `‖J⁻¹‖∞·τ·σ` — not relative to the largest linear response over the range, which for a
+/// lightly damped structure is its resonance peak and accepted far-off points elsewhere. The
+/// last term is the rounding of the residual itself, which no tolerance can go below: where a
+/// harmonic `kΩ` meets a lightly damped mode, the round-off of the element forces is amplified
+/// by `1/(2ξ)`, and the rounding of Ω itself (ε|p|) by `∂R/∂p ∝ 1/ξ` (ξ = 1e-7 on the vehicle at
+/// its third bending mode: a floor of 1.2e-10 of `ρ‖x‖∞ + ‖R(0)‖∞`). Elsewhere it is
+/// 64 ε/τ ≈ 1.4e-4 of the first two terms times `‖J‖/ρ`, and negligible.
+fn point_scale(b: &Buffers, p: f64, residual_scale: f64, load: f64, floor: f64) -> f64 {
+    let jx = &b.jx;
+    let jnorm = (0..jx.nrows())
+        .map(|i| (0..jx.ncols()).map(|j| jx[(i, j)].abs()).sum::<f64>())
+        .fold(0.0f64, f64::max);
+    let inf = |v: &[f64]| v.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let xn = inf(&b.x);
+    let sigma = residual_scale * xn + load + floor * (jnorm * xn + inf(&b.jp) * p.abs());
     // A zero solution of a zero load: any finite scale will do (the residual is zero there).
-    Ok(if sigma.is_finite() && sigma > 0.0 {
+    if sigma.is_finite() && sigma > 0.0 {
         sigma
     } else if sigma.is_finite() {
         1.0
     } else {
         f64::MAX
-    })
+    }
+}
+
+/// `64 ε / τ`: the rounding term's weight in [`point_scale`].
+fn rounding_floor(newton: &NewtonSettings) -> f64 {
+    ROUNDING_TERMS * f64::EPSILON / newton.tolerance
 }
 
 /// `R(x; p) = 0` at fixed `p`, in scaled unknowns.
@@ -95,6 +120,8 @@ struct Fixed<'b, L> {
     buf: &'b mut Buffers,
     scaling: Scaling,
     p: f64,
+    /// [`rounding_floor`] of the solve's tolerance.
+    floor: f64,
 }
 
 impl<L: ContinuationProblem> NewtonSystem for Fixed<'_, L> {
@@ -107,9 +134,10 @@ impl<L: ContinuationProblem> NewtonSystem for Fixed<'_, L> {
         for (xi, yi) in b.x.iter_mut().zip(y) {
             *xi = yi * self.scaling.unknowns;
         }
-        b.sigma = point_scale(self.lens, b, self.p)?;
+        let load = load_norm(self.lens, b, self.p)?;
         self.lens
             .residual_and_jacobian(&b.x, self.p, f, &mut b.jx, &mut b.jp)?;
+        b.sigma = point_scale(b, self.p, self.lens.residual_scale(), load, self.floor);
         let rs = 1.0 / b.sigma;
         for v in f.iter_mut() {
             *v *= rs;
@@ -152,6 +180,8 @@ struct Arclength<'b, L> {
     buf: &'b mut Buffers,
     scaling: Scaling,
     length: f64,
+    /// [`rounding_floor`] of the solve's tolerance.
+    floor: f64,
 }
 
 impl<L: ContinuationProblem> NewtonSystem for Arclength<'_, L> {
@@ -166,9 +196,10 @@ impl<L: ContinuationProblem> NewtonSystem for Arclength<'_, L> {
             b.x[i] = y[i] * self.scaling.unknowns;
         }
         let p = y[n] * self.scaling.omega;
-        b.sigma = point_scale(self.lens, b, p)?;
+        let load = load_norm(self.lens, b, p)?;
         self.lens
             .residual_and_jacobian(&b.x, p, &mut f[..n], &mut b.jx, &mut b.jp)?;
+        b.sigma = point_scale(b, p, self.lens.residual_scale(), load, self.floor);
         let rs = 1.0 / b.sigma;
         for v in f[..n].iter_mut() {
             *v *= rs;
@@ -296,6 +327,7 @@ impl<'s, L: ContinuationProblem> PseudoArclength<'s, L> {
             buf: &mut self.buf,
             scaling: self.scaling,
             p,
+            floor: rounding_floor(&self.newton),
         };
         let mut y = guess.to_vec();
         let res = newton::solve(&mut sys, &mut y, &self.newton, &mut self.ws_fixed);
@@ -352,6 +384,7 @@ impl<'s, L: ContinuationProblem> PseudoArclength<'s, L> {
                     buf: &mut self.buf,
                     scaling: self.scaling,
                     p,
+                    floor: rounding_floor(&self.newton),
                 },
                 offset: &offset,
                 factor: 1.0 - target,
@@ -418,6 +451,7 @@ impl<'s, L: ContinuationProblem> PseudoArclength<'s, L> {
             buf: &mut self.buf,
             scaling: self.scaling,
             length,
+            floor: rounding_floor(&self.newton),
         };
         let mut y = guess.to_vec();
         let res = newton::solve(&mut sys, &mut y, &self.newton, &mut self.ws);

@@ -19,7 +19,7 @@
 //!
 //! Each step predicts along the unit tangent (or the secant), corrects by Newton on
 //! `R(y) = 0, dᵀ(y − y_i) = Δs` (converged when `‖R‖∞` is below the tolerance times the point's
-//! own scale `ρ‖x‖∞ + ‖R(0; p)‖∞`: its solution plus its load), and takes the new tangent from the bordered system
+//! own scale `ρ‖x‖∞ + ‖R(0; p)‖∞`: its solution plus its load, and the residual's rounding), and takes the new tangent from the bordered system
 //! `[∂R/∂y; dᵀ] t = e_{n+1}`, which keeps the orientation through folds. A fold is a sign change
 //! of the tangent's parameter component (not of det J, which stays put when two eigenvalues
 //! cross together, as in symmetric structures); it is then located by a bracketing root search

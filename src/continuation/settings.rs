@@ -166,18 +166,43 @@ impl ContinuationSettings {
                 format!("must lie in (0, 1], got {}", self.resonance_resolution),
             );
         }
-        if self.newton.max_iterations == 0 {
-            return err("newton.max_iterations", "must be at least 1".into());
+        if !(1..=MAX_NEWTON_ITERATIONS).contains(&self.newton.max_iterations) {
+            return err(
+                "newton.max_iterations",
+                format!(
+                    "must lie in 1..={MAX_NEWTON_ITERATIONS}, got {}: Newton at its slowest \
+                     (linear convergence at a singular root, the error halved per update) \
+                     reaches round-off from an error of order one in 53 updates, so more \
+                     only repeat a stalled iteration",
+                    self.newton.max_iterations
+                ),
+            );
         }
-        if !(self.newton.tolerance > 0.0 && self.newton.tolerance < 1e-2) {
+        if !(self.newton.tolerance >= MIN_NEWTON_TOLERANCE && self.newton.tolerance < 1e-2) {
             return err(
                 "newton.tolerance",
-                format!("must lie in (0, 1e-2), got {}", self.newton.tolerance),
+                format!(
+                    "must lie in [{MIN_NEWTON_TOLERANCE:e}, 1e-2), got {}: the residual is \
+                     relative to the point's own solution and load, and its round-off alone \
+                     (a few ε = 2.2e-16 per term) is about 1e-15 of that",
+                    self.newton.tolerance
+                ),
             );
         }
         Ok(())
     }
 }
+
+/// Most Newton updates per solve: twice the 53 updates in which an iteration that only halves
+/// its error (linear convergence, the slowest Newton converges, at a singular root) goes from
+/// an error of order one to the round-off 2⁻⁵³. A tolerance that cannot be met then costs at
+/// most a hundred updates per step, not an unbounded loop.
+pub const MAX_NEWTON_ITERATIONS: usize = 100;
+
+/// Smallest Newton tolerance: the corrector's residual is relative to the point's own scale,
+/// and summing a row of terms of that size in f64 leaves a few ε (2.2e-16) of it; a tolerance
+/// below that can never be met, and each step would fail down to the minimum step.
+pub const MIN_NEWTON_TOLERANCE: f64 = 1e-15;
 
 /// An invalid continuation setting.
 #[derive(Debug, Error, Clone, PartialEq)]
