@@ -19,9 +19,11 @@
 //! receptance keeps every mode (or is direct), every point's response of every DOF is rebuilt
 //! ([`railvib::hb::full_response`]) and put into the full-order harmonic balance
 //! (`(K − k²Ω²M + ikΩC) X_k + B F_k − P_k`, NLvib's formulation, from M, C and K directly):
-//! its residual must be below [`RESIDUAL_TOLERANCE`] of the point's own scale
-//! `max_i |K_ii|·‖X‖∞ + ‖P‖∞`. Otherwise (the truncated vehicle) the condensed residual is
-//! re-evaluated on a freshly built problem against `‖x‖∞ + ‖R(0)‖∞`.
+//! its residual must be below [`FULL_RESIDUAL_FACTOR`]·τ of the point's own scale
+//! `max_i |K_ii|·‖X‖∞ + ‖P‖∞` (τ the case's Newton tolerance). Otherwise (the truncated
+//! vehicle) the condensed residual is re-evaluated on a freshly built problem against
+//! [`CONDENSED_RESIDUAL_FACTOR`] times the corrector's own bound
+//! `τ(‖x‖∞ + ‖R(0)‖∞) + 64ε(‖J‖∞‖x‖∞ + ‖∂R/∂Ω‖∞Ω)`.
 //!
 //! **Own bounds.** So that a case cannot run the suite for minutes, the harness caps
 //! `continuation.max_points` at [`MAX_POINTS`] (a cap that ends in a typed stop) and only loads
@@ -600,7 +602,7 @@ proptest! {
         rng_seed: proptest::test_runner::RngSeed::Fixed(16),
         ..PtConfig::default()
     })]
-    /// The CI subset: mutations that stay clear of the open continuation and stability items.
+    /// The CI subset: every seed but the stop element, every key mutated, no stability.
     #[test]
     fn fuzz_ci_subset(seed in any::<u64>()) {
         case(seed, true, false).map_err(TestCaseError::fail)?;

@@ -55,6 +55,56 @@ fn duffing(output: &str, extra: &str) -> String {
 
 const OUTPUT: &str = "[[output]]\nname = \"q\"\ndof = 0\n";
 
+// ---- item 1: a linear structure ----------------------------------------------------------
+
+/// The Duffing structure without its `[[nonlinear]]` element.
+fn linear_duffing() -> String {
+    duffing(OUTPUT, "").replace(
+        "[[nonlinear]]\nkind = \"cubic\"\ndofs = [0]\ncoefficient = 0.1\n",
+        "",
+    )
+}
+
+/// A structure without `[[nonlinear]]` panicked in the stability (`chunk size must be
+/// non-zero`) in `frc`, `verify --at` and `sweep`. Each now answers the FRF: at Ω = 1 the
+/// closed form |q₁| = P/|κ − Ω² + iζΩ| = 0.18/0.05 = 3.6 (μ = κ = 1, ζ = 0.05, P = 0.18).
+#[test]
+fn a_linear_structure_runs_through_frc_verify_and_sweep() {
+    let text = linear_duffing();
+    assert!(!text.contains("nonlinear"), "{text}");
+    let dir = tmpdir("linear");
+    let cfg = dir.join("lin.toml");
+    std::fs::write(&cfg, &text).unwrap();
+    let cfg = cfg.to_str().unwrap();
+    for (args, file) in [
+        (vec!["frc", cfg], "frc.csv"),
+        (vec!["verify", cfg, "--at", "1.0"], "verify.csv"),
+        (
+            vec!["sweep", cfg, "--param", "force.0.amplitude=0.1,0.2"],
+            "sweep.csv",
+        ),
+    ] {
+        let out = dir.join(args[0]);
+        let mut a = args.clone();
+        a.extend(["--out", out.to_str().unwrap(), "--quiet"]);
+        let (code, err) = run(&a);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        assert!(out.join(file).is_file(), "{args:?}: no {file}");
+    }
+    // verify's HB amplitude of the first harmonic at Ω = 1 is the closed form.
+    let csv = std::fs::read_to_string(dir.join("verify/verify.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let (k, hb) = (col("harmonic"), col("hb_amplitude"));
+    let row: Vec<&str> = lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .find(|r| r[k] == "1")
+        .unwrap();
+    let a1: f64 = row[hb].parse().unwrap();
+    assert!((a1 / 3.6 - 1.0).abs() < 1e-12, "|q1| = {a1}");
+}
+
 // ---- item 3: derived vehicle quantities -------------------------------------------------
 
 #[test]
@@ -403,6 +453,88 @@ fn an_invalid_toml_value_for_a_matrix_is_reported_not_read_as_a_path() {
     assert_eq!(t["system"]["mass"].as_str(), Some("m.txt"));
 }
 
+// ---- item 14: strongly nonlinear first points ---------------------------------------------
+
+/// ‖R(x; Ω)‖∞ of a traced point against the corrector's own bound at τ:
+/// `τ(‖x‖∞ + ‖R(0; Ω)‖∞) + 64ε(‖∂R/∂x‖∞‖x‖∞ + ‖∂R/∂Ω‖∞Ω)` (condensed residual, ρ = 1).
+fn residual_within_own_bound(
+    p: &mut railvib::hb::CondensedHb,
+    x: &[f64],
+    omega: f64,
+    tau: f64,
+) -> (f64, f64) {
+    use railvib::hb::HbProblem;
+    let n = p.unknowns();
+    let inf = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let (mut r0, mut r, mut jw) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut jx = Mat::<f64>::zeros(n, n);
+    p.residual(&vec![0.0; n], omega, &mut r0).unwrap();
+    p.residual_and_jacobian(x, omega, &mut r, &mut jx, &mut jw)
+        .unwrap();
+    let jnorm = (0..n)
+        .map(|i| (0..n).map(|j| jx[(i, j)].abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let bound =
+        tau * (inf(x) + inf(&r0)) + 64.0 * f64::EPSILON * (jnorm * inf(x) + inf(&jw) * omega.abs());
+    (inf(&r), bound)
+}
+
+/// The softening Duffing oscillator (γ = −1 on examples/duffing.toml), one of the three
+/// first points that failed as bad input: it starts, and its first point meets the corrector's
+/// own bound (tests/continuation.rs covers the other two, γ = 1e6 and P = 1e3).
+#[test]
+fn a_softening_first_point_starts() {
+    let text = duffing(OUTPUT, "").replace("coefficient = 0.1", "coefficient = -1.0");
+    let loaded = load(&text).unwrap();
+    let job = loaded.job();
+    let (mut p, _) = railvib::hb::build_condensed(&job.model, &job.hb).unwrap();
+    let settings = railvib::continuation::ContinuationSettings {
+        max_points: 5,
+        ..job.continuation.clone()
+    };
+    let b = railvib::continuation::trace(&mut p, &settings, &mut railvib::continuation::Silent)
+        .unwrap();
+    let first = &b.points[0];
+    assert_eq!(first.omega, 0.5);
+    let (res, bound) = residual_within_own_bound(
+        &mut p,
+        &first.unknowns,
+        first.omega,
+        job.continuation.newton.tolerance,
+    );
+    assert!(res <= bound, "‖R‖∞ = {res:e} above {bound:e}");
+}
+
+/// When even the robust start fails (a load of 1e20 on the Duffing example, from 1e16 up: the
+/// linear response is ten orders of magnitude from the cubic one) the error is the start's,
+/// not bad input, and it says what to try.
+#[test]
+fn a_first_point_that_cannot_start_says_what_to_try() {
+    let text = duffing(OUTPUT, "").replace("amplitude = 0.18", "amplitude = 1e20");
+    let loaded = load(&text).unwrap();
+    let opts = FrcOptions {
+        search: BranchSearch::All,
+        stability: None,
+    };
+    let e = railvib::frc::run(loaded.job(), &opts, &mut railvib::continuation::Silent)
+        .err()
+        .expect("no branch starts");
+    assert!(
+        matches!(
+            e,
+            railvib::frc::FrcError::Continuation(
+                railvib::continuation::ContinuationError::StartNotConverged { .. }
+            )
+        ),
+        "{e}"
+    );
+    let msg = e.to_string();
+    assert!(
+        msg.contains("try a start where the response is closer"),
+        "{msg}"
+    );
+}
+
 // ---- item 15: elements that do nothing -------------------------------------------------------
 
 #[test]
@@ -468,6 +600,10 @@ fn newton_settings_beyond_what_round_off_allows_are_refused() {
     let e = load_err(&with("tolerance = 1e-300"));
     assert_eq!(e.key, "continuation.newton.tolerance", "{e}");
     assert!(e.message.contains("round-off"), "{e}");
+    assert!(
+        e.message.contains("got 1e-300"),
+        "the value as written: {e}"
+    );
     // The bounds themselves are accepted.
     assert!(load(&with("max_iterations = 100\ntolerance = 1e-15")).is_ok());
 }

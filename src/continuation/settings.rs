@@ -182,7 +182,7 @@ impl ContinuationSettings {
             return err(
                 "newton.tolerance",
                 format!(
-                    "must lie in [{MIN_NEWTON_TOLERANCE:e}, 1e-2), got {}: the residual is \
+                    "must lie in [{MIN_NEWTON_TOLERANCE:e}, 1e-2), got {:e}: the residual is \
                      relative to the point's own solution and load, and its round-off alone \
                      (a few ε = 2.2e-16 per term) is about 1e-15 of that",
                     self.newton.tolerance
@@ -200,8 +200,9 @@ impl ContinuationSettings {
 pub const MAX_NEWTON_ITERATIONS: usize = 100;
 
 /// Smallest Newton tolerance: the corrector's residual is relative to the point's own scale,
-/// and summing a row of terms of that size in f64 leaves a few ε (2.2e-16) of it; a tolerance
-/// below that can never be met, and each step would fail down to the minimum step.
+/// and summing a row of terms of that size in f64 leaves a few ε (2.2e-16) of it; below that
+/// the tolerance asks for digits that the residual does not have (the criterion's rounding
+/// term, `64ε(‖∂R/∂x‖‖x‖ + ‖∂R/∂p‖|p|)`, covers the element forces and Ω, not the load).
 pub const MIN_NEWTON_TOLERANCE: f64 = 1e-15;
 
 /// An invalid continuation setting.
