@@ -45,6 +45,14 @@ pub enum ModalError {
          which is not a rigid-body mode (Kφ does not vanish); a structure needs K ≥ 0"
     )]
     NegativeStiffness { mode: usize, value: f64 },
+    /// ω² of a mode is not a finite f64 (above 1.8e308 (rad/s)², or NaN from such a term):
+    /// the stiffness and mass matrices' units are too far apart to be represented.
+    #[error(
+        "mode {mode} has ω² = {value:e} (rad/s)², beyond the range of f64 (1.8e308): the \
+         stiffness and mass matrices are in units too far apart (K/M); express them in other \
+         units"
+    )]
+    FrequencyOverflow { mode: usize, value: f64 },
     #[error("{requested} modes requested, but the system has only {available} DOFs")]
     TooManyModes { requested: usize, available: usize },
     #[error("no mode lies below the cut-off of {cutoff} rad/s")]
@@ -157,6 +165,14 @@ impl ModalBasis {
         let mut omega = Vec::with_capacity(n);
         let mut rigid = 0;
         for (j, &lam) in lambda.iter().enumerate() {
+            // An infinite ω² (K = 1e300 on M = 1e-300) would pass the rigid test below as
+            // inf ≤ inf, and a NaN would be written as a frequency.
+            if !lam.is_finite() {
+                return Err(ModalError::FrequencyOverflow {
+                    mode: j,
+                    value: lam,
+                });
+            }
             let candidate = lam <= 1e-6 * lambda_max;
             let is_rigid = candidate
                 && rigid == j

@@ -271,6 +271,41 @@ fn indefinite_stiffness_is_rejected_not_taken_as_rigid() {
     assert!(matches!(e, ModalError::NegativeStiffness { .. }), "{e}");
 }
 
+/// `mass = [[1e-300]]` with `stiffness = [[1e300]]` (issue 16 item 2's reproducer): ω² = 1e600
+/// overflows f64, and the infinite ω² passed the rigid test as inf ≤ inf, so the load was
+/// refused as "not orthogonal to a rigid-body mode". Now the modal analysis refuses it, and
+/// the loader's set-up error names the key.
+#[test]
+fn an_overflowing_natural_frequency_is_an_error_not_a_rigid_mode() {
+    let s = LinearSystem::new(
+        Mat::from_fn(1, 1, |_, _| 1e-300),
+        Mat::from_fn(1, 1, |_, _| 1e300),
+        Damping::None,
+    )
+    .unwrap();
+    let e = ModalBasis::new(&s, ModeSelection::All).unwrap_err();
+    assert!(
+        matches!(e, ModalError::FrequencyOverflow { mode: 0, .. }),
+        "{e}"
+    );
+    let text = duffing(OUTPUT, "")
+        .replace("mass = [[1.0]]", "mass = [[1e-300]]")
+        .replace("stiffness = [[1.0]]", "stiffness = [[1e300]]");
+    let loaded = load(&text).unwrap();
+    let opts = FrcOptions {
+        search: BranchSearch::Single,
+        stability: None,
+    };
+    let e = railvib::frc::run(loaded.job(), &opts, &mut railvib::continuation::Silent)
+        .err()
+        .expect("refused");
+    let railvib::frc::FrcError::Setup(e) = e else {
+        panic!("{e}")
+    };
+    assert_eq!(e.key, "system.stiffness", "{e}");
+    assert!(e.message.contains("beyond the range of f64"), "{e}");
+}
+
 /// Modes at 1 and 1e6 rad/s: both elastic (ω² = 1 and 1e12 exactly, a diagonal model).
 #[test]
 fn widely_spaced_elastic_modes_are_not_rigid() {

@@ -1016,7 +1016,9 @@ impl FrcJob {
         let key = match e {
             B::Modal(M::TooManyModes { .. }) | B::Modal(M::NoModes) => "modal.modes",
             B::Modal(M::NoModesBelowCutoff { .. }) => "modal.cutoff",
-            B::Modal(M::EigenFailed) | B::Modal(M::NegativeStiffness { .. }) => {
+            B::Modal(M::EigenFailed)
+            | B::Modal(M::NegativeStiffness { .. })
+            | B::Modal(M::FrequencyOverflow { .. }) => {
                 if vehicle {
                     "vehicle"
                 } else {
