@@ -611,7 +611,8 @@ proptest! {
 
 /// The long campaign: every mutation, stability on a quarter of the cases, for
 /// `RAILVIB_FUZZ_SECONDS` seconds (600 by default); prints its figures and, on failure, the
-/// seed of the failing case (`RAILVIB_FUZZ_SEED` restarts from a given base seed).
+/// seed of the failing case, which it also appends to [`FAILURES`] (`RAILVIB_FUZZ_SEED`
+/// restarts from a given base seed; `fuzz_replay` replays one case).
 #[test]
 #[ignore]
 fn fuzz_campaign() {
@@ -650,6 +651,7 @@ fn fuzz_campaign() {
             Ok(e) => *ends.entry(format!("{e:?}")).or_insert(0usize) += 1,
             Err(msg) => {
                 eprintln!("{msg}\n");
+                leave_seed(&msg);
                 failures.push(seed);
             }
         }
@@ -665,6 +667,24 @@ fn fuzz_campaign() {
     );
     assert!(failures.is_empty(), "failing seeds: {failures:x?}");
 }
+
+/// Appends a failing case (its seed, mutations and configuration) to [`FAILURES`], so that a
+/// campaign's failures outlive its terminal.
+fn leave_seed(msg: &str) {
+    use std::io::Write;
+    let path = Path::new(FAILURES);
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+    {
+        let _ = writeln!(f, "{msg}\n");
+        eprintln!("fuzz campaign: failing case appended to {}", path.display());
+    }
+}
+
+/// Where the campaign leaves its failing cases (in Cargo's scratch directory for tests).
+const FAILURES: &str = concat!(env!("CARGO_TARGET_TMPDIR"), "/fuzz-failures.txt");
 
 /// Runs a given list of cases through proptest's runner (the runner the CI subset uses), for
 /// replaying a failing seed: `RAILVIB_FUZZ_REPLAY=0x… cargo test --release --test fuzz -- --ignored replay`.
