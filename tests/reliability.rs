@@ -297,8 +297,7 @@ fn an_overflowing_natural_frequency_is_an_error_not_a_rigid_mode() {
         stability: None,
     };
     let e = railvib::frc::run(loaded.job(), &opts, &mut railvib::continuation::Silent)
-        .err()
-        .expect("refused");
+        .expect_err("refused");
     let railvib::frc::FrcError::Setup(e) = e else {
         panic!("{e}")
     };
@@ -552,8 +551,7 @@ fn a_first_point_that_cannot_start_says_what_to_try() {
         stability: None,
     };
     let e = railvib::frc::run(loaded.job(), &opts, &mut railvib::continuation::Silent)
-        .err()
-        .expect("no branch starts");
+        .expect_err("no branch starts");
     assert!(
         matches!(
             e,
