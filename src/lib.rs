@@ -61,6 +61,7 @@ pub mod comfort;
 pub mod config;
 pub mod continuation;
 pub mod engineering;
+pub mod folds;
 pub mod frc;
 pub mod hb;
 pub mod limits;

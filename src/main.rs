@@ -133,6 +133,26 @@ enum Command {
         #[arg(long)]
         rebuild: bool,
     },
+    /// Trace the folds of the frequency response over any numeric configuration key
+    /// (--param KEY=START:END) in the (key, Ω) plane, with the cusps where a pair of folds is
+    /// born; write folds.csv, folds.json, folds.svg and folds.png.
+    Folds {
+        #[command(flatten)]
+        common: Common,
+        /// The key and its range, e.g. primary.beta=2:12.
+        #[arg(long, value_name = "KEY=START:END")]
+        param: railvib::parameter::ParamRange,
+        /// Values of the key where the frequency response is searched for folds: the two
+        /// ends and evenly spaced values between.
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u16).range(2..=64))]
+        seeds: u16,
+        /// Multiplies the fold curves' continuation steps (0.5 halves them).
+        #[arg(long, default_value_t = 1.0)]
+        step_factor: f64,
+        /// Rebuild the model at every value even where an exact family applies.
+        #[arg(long)]
+        rebuild: bool,
+    },
     /// Check harmonic-balance solutions against direct time integration of the full model:
     /// at one frequency (--at) every solution there, or a stepped-frequency sweep (--sweep).
     Verify {
@@ -470,6 +490,67 @@ fn run_continue(
         }
         Some(e) => {
             eprintln!("railvib: the continuation stopped early: {e}");
+            eprintln!("railvib: every point computed before is written");
+            Ok(Finish::Partial)
+        }
+    }
+}
+
+fn run_folds(
+    c: &Common,
+    param: &railvib::parameter::ParamRange,
+    seeds: usize,
+    step_factor: f64,
+    rebuild: bool,
+) -> Result<Finish> {
+    if !(step_factor.is_finite() && step_factor > 0.0 && step_factor <= 1.0) {
+        bail!("--step-factor must lie in (0, 1], got {step_factor}");
+    }
+    let loaded = config::load(c.config.as_deref(), &c.set)?;
+    let omega_c3 = loaded.vehicle().map(|v| v.derived.omega_c3);
+    let build = |p: f64| {
+        let mut set = c.set.clone();
+        set.push(format!("{}={p:?}", param.key));
+        config::load(c.config.as_deref(), &set)
+            .map(|l| l.job().clone())
+            .map_err(|e| e.to_string())
+    };
+    let job = railvib::folds::FoldsJob {
+        range: param.clone(),
+        build: &build,
+        seeds,
+        force_rebuild: rebuild,
+        step_factor,
+    };
+    let mut progress = Progress::new(c.quiet);
+    let result = railvib::folds::run(&job, &mut progress)?;
+    progress.bar.finish_and_clear();
+    let title = title_of(&c.config, &loaded);
+    let files = railvib::output::folds::folds_files(&result, &title, omega_c3)?;
+    commit(files, &c.out)?;
+    let points: usize = result.curves.iter().map(|k| k.points.len()).sum();
+    eprintln!(
+        "{} fold curve(s), {points} points, {} cusp(s), {} turning point(s) in {:.3} s ({} family; fold curves {:.3} s)",
+        result.curves.len(),
+        result.cusps.iter().filter(|k| k.kind == railvib::folds::TurnKind::Cusp).count(),
+        result.cusps.iter().filter(|k| k.kind == railvib::folds::TurnKind::Turning).count(),
+        result.wall_time,
+        serde_json::to_value(result.family)?.as_str().unwrap_or("?"),
+        result.trace_time
+    );
+    for k in &result.cusps {
+        let norm = omega_c3
+            .map(|s| format!(", ω/ω_c3 = {:.6}", k.omega / s))
+            .unwrap_or_default();
+        eprintln!(
+            "  {:?} at {} = {:.9}, Ω = {:.6} rad/s{norm}",
+            k.kind, result.key, k.value, k.omega
+        );
+    }
+    match result.first_problem() {
+        None => Ok(Finish::Complete),
+        Some(e) => {
+            eprintln!("railvib: the fold continuation stopped early: {e}");
             eprintln!("railvib: every point computed before is written");
             Ok(Finish::Partial)
         }
@@ -1248,6 +1329,13 @@ fn main() -> ExitCode {
             no_stability,
             rebuild,
         } => run_continue(common, param, *at, *rad_s, !*no_stability, *rebuild),
+        Command::Folds {
+            common,
+            param,
+            seeds,
+            step_factor,
+            rebuild,
+        } => run_folds(common, param, *seeds as usize, *step_factor, *rebuild),
         Command::Speed {
             common,
             from,

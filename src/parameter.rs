@@ -146,7 +146,7 @@ pub struct ContinueResult {
 }
 
 /// A model whose every element coefficient is scaled by `s`.
-fn scaled_elements(model: &Model, s: f64) -> Model {
+pub fn scaled_elements(model: &Model, s: f64) -> Model {
     let mut m = model.clone();
     for e in &mut m.elements {
         e.kind = match &e.kind {
@@ -177,7 +177,7 @@ fn scaled_elements(model: &Model, s: f64) -> Model {
 }
 
 /// A model whose every load is scaled by `s`.
-fn scaled_loads(model: &Model, s: f64) -> Model {
+pub fn scaled_loads(model: &Model, s: f64) -> Model {
     let mut m = model.clone();
     for l in &mut m.loads {
         for (_, a) in &mut l.vector {

@@ -1,6 +1,7 @@
 //! Output: CSV tables, JSON summaries and plots, written atomically.
 
 pub mod engineering;
+pub mod folds;
 pub mod frc;
 pub mod heatmap;
 pub mod map;

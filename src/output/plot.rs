@@ -23,6 +23,9 @@ pub enum PlotError {
 pub enum LineStyle {
     Solid,
     Dashed,
+    /// The closed polygon through the points, filled in a light tint of the colour (a region,
+    /// such as a bistable one); draw it before the lines over it.
+    Filled,
 }
 
 /// One curve. Series that share a `label` share one legend entry; give the stretches of one
@@ -271,6 +274,17 @@ where
                 if first_of_label {
                     ann.label(s.label.clone())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+                }
+            }
+            LineStyle::Filled => {
+                let tint = color.mix(0.25);
+                let ann = chart
+                    .draw_series(std::iter::once(Polygon::new(pts, tint.filled())))
+                    .map_err(draw_err)?;
+                if first_of_label {
+                    ann.label(s.label.clone()).legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 6), (x + 24, y + 6)], tint.filled())
+                    });
                 }
             }
             LineStyle::Dashed => {

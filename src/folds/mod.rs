@@ -1,0 +1,799 @@
+//! `folds`: two-parameter continuation of the folds of the frequency response in (p, Ω), for
+//! any numeric configuration key `p`, and the cusps where a pair of folds is born.
+//!
+//! 1. The condensed problem is seen as a family `R(x; Ω, p)` over the frequency and the key
+//!    ([`family`]: exact for element coefficients, loads and modal damping ∝ `p`, rebuilt
+//!    otherwise).
+//! 2. At `seeds` values of `p` (the two ends of the range and evenly spaced values between),
+//!    `frc`'s branch search ([`crate::frc::trace_branches`]) traces the frequency response
+//!    and locates its folds.
+//! 3. Each fold that does not already lie on a traced fold curve is converged on the standard
+//!    extended system ([`extended`]: `R = 0`, `∂R/∂x·v = 0`, `|v| = 1`) at its `p` from the
+//!    null vector of the Jacobian, and continued by the pseudo-arclength driver of
+//!    [`crate::continuation`] with `p` as the parameter, both ways from an interior seed, until
+//!    it leaves the range of `p`, leaves the frequency band of the configuration
+//!    (`continuation.omega_start…omega_end`), closes, or stops.
+//! 4. The driver's turning points in `p` are the turning points of the fold curve; where the
+//!    tangent's Ω part vanishes with its `p` part the curve has a cusp in the (p, Ω) plane:
+//!    two folds meet and disappear there, and the bistable band (between the two folds at each
+//!    `p`) closes.
+//!
+//! Units: `p` in its own units, Ω in rad/s, the unknowns in metres (element coordinates).
+
+pub mod extended;
+pub mod family;
+
+use crate::config::FrcJob;
+use crate::continuation::{
+    self, bordered, Branch, BranchPoint, ContinuationError, ContinuationObserver,
+    ContinuationSettings, ContinuationStats, Event, FrequencyLens, Outcome, PointKind,
+    PseudoArclength, Scaling, StopReason,
+};
+use crate::frc::{self, BranchSearch};
+use crate::hb::{condensed_from_modes, BuildError, CondensedHb, HbError, HbProblem};
+use crate::modal::ModalBasis;
+use crate::parameter::{ParamRange, Rebuilder};
+use crate::response::PeriodicResponse;
+use extended::{null_vector, FoldSystem};
+use faer::Mat;
+use family::{Family, FamilyKind, RebuildFamily, ScaledFamily};
+use rayon::prelude::*;
+use thiserror::Error;
+
+/// Why a `folds` job produced nothing.
+#[derive(Debug, Error)]
+pub enum FoldsError {
+    #[error("cannot set up the problem with {key} = {value}: {message}")]
+    Setup {
+        key: String,
+        value: f64,
+        message: String,
+    },
+    #[error("cannot set up the problem: {0}")]
+    Build(#[from] BuildError),
+    #[error("evaluation failed: {0}")]
+    Evaluation(#[from] HbError),
+    #[error("{key}: at least 2 seed values are needed (the range's ends), got {seeds}")]
+    Seeds { key: String, seeds: usize },
+}
+
+/// A `folds` job: the key and its range, how to build the model at a value, and where to look
+/// for folds.
+pub struct FoldsJob<'a> {
+    pub range: ParamRange,
+    pub build: &'a Rebuilder<'a>,
+    /// Values of `p` at which the frequency response is traced for folds: the two ends and
+    /// `seeds − 2` evenly spaced values between (at least 2).
+    pub seeds: usize,
+    /// Force the rebuilt family (for checking the exact ones).
+    pub force_rebuild: bool,
+    /// Multiplies the continuation's `step`, `max_step` and `min_step` of the fold curves
+    /// (1 by default; 0.5 halves every step, for a refinement study).
+    pub step_factor: f64,
+}
+
+/// Why one half of a fold curve ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CurveStop {
+    /// The driver's normal stops: the end of the range of `p`, its other end, a closed loop,
+    /// or `max_points`.
+    Finished(StopReason),
+    /// The curve left the frequency band at Ω (rad/s).
+    LeftBand { omega: f64 },
+    /// The continuation failed; the points before are kept.
+    Failed(ContinuationError),
+}
+
+impl CurveStop {
+    /// True for the stops that finish the curve (not a failure, not `max_points`).
+    pub fn is_complete(&self) -> bool {
+        match self {
+            CurveStop::Finished(r) => *r != StopReason::MaxPoints,
+            CurveStop::LeftBand { .. } => true,
+            CurveStop::Failed(_) => false,
+        }
+    }
+}
+
+/// One point of a fold curve.
+#[derive(Debug, Clone)]
+pub struct FoldPoint {
+    /// The parameter's value.
+    pub value: f64,
+    /// The fold's frequency Ω (rad/s).
+    pub omega: f64,
+    /// The harmonic-balance unknowns at the fold (m).
+    pub unknowns: Vec<f64>,
+    /// The extended unknowns `(x/s_x, v, Ω/s_Ω)`.
+    pub state: Vec<f64>,
+    /// The driver's unit tangent (scaled; its last entry is the `p` part).
+    pub tangent: Vec<f64>,
+    /// Regular, start, end; `Fold` marks a turning point of the curve in `p`.
+    pub kind: PointKind,
+    pub iterations: usize,
+    pub residual: f64,
+    /// One response per output at the fold.
+    pub outputs: Vec<PeriodicResponse>,
+}
+
+/// A fold curve in the (p, Ω) plane, in order along its arclength.
+#[derive(Debug, Clone)]
+pub struct FoldCurve {
+    /// The seed it was started from: `p` and Ω.
+    pub seed: (f64, f64),
+    pub points: Vec<FoldPoint>,
+    /// How each half ended: one entry when it was traced one way from an end of the range,
+    /// two (backward first) from an interior seed.
+    pub stops: Vec<CurveStop>,
+    pub stats: ContinuationStats,
+}
+
+/// What a turning point of a fold curve in `p` is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TurnKind {
+    /// Ω is stationary too: a cusp, where a pair of folds is born.
+    Cusp,
+    /// The curve turns in `p` with Ω still moving: a pair of folds of different branches
+    /// meets (a transition, not a cusp).
+    Turning,
+}
+
+/// A located turning point of a fold curve in `p`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Cusp {
+    pub kind: TurnKind,
+    /// Index of the curve and of the point on it.
+    pub curve: usize,
+    pub point: usize,
+    pub value: f64,
+    /// Ω (rad/s).
+    pub omega: f64,
+    /// `|t_Ω| / |t_x|` of the tangent there (scaled): ≈ 0 at a cusp.
+    pub omega_rate: f64,
+}
+
+/// What the frequency response at one seed value gave.
+#[derive(Debug, Clone)]
+pub struct SeedReport {
+    pub value: f64,
+    /// Folds `frc` located there.
+    pub folds: usize,
+    /// Of which started a new curve.
+    pub started: usize,
+    /// Of which lay on a curve already traced.
+    pub covered: usize,
+    /// Of which could not be converged on the extended system (with why).
+    pub failed: Vec<(f64, String)>,
+    /// Why the frequency response could not be traced there, if it could not.
+    pub error: Option<ContinuationError>,
+}
+
+/// The result of a `folds` job.
+#[derive(Debug, Clone)]
+pub struct FoldsResult {
+    pub key: String,
+    pub range: (f64, f64),
+    pub family: FamilyKind,
+    /// The frequency band (rad/s) of the configuration.
+    pub band: (f64, f64),
+    pub seeds: Vec<SeedReport>,
+    pub curves: Vec<FoldCurve>,
+    pub cusps: Vec<Cusp>,
+    pub output_names: Vec<String>,
+    /// True when the run was stopped by the observer (an interrupt).
+    pub interrupted: bool,
+    /// Seconds tracing the fold curves (without the seeds' frequency responses).
+    pub trace_time: f64,
+    pub wall_time: f64,
+}
+
+impl FoldsResult {
+    /// True when every seed was traced and every curve finished normally.
+    pub fn is_complete(&self) -> bool {
+        !self.interrupted
+            && self
+                .seeds
+                .iter()
+                .all(|s| s.error.is_none() && s.failed.is_empty())
+            && self
+                .curves
+                .iter()
+                .all(|c| c.stops.iter().all(CurveStop::is_complete))
+    }
+
+    /// The first reason the run is incomplete, as a sentence.
+    pub fn first_problem(&self) -> Option<String> {
+        if self.interrupted {
+            return Some("interrupted".into());
+        }
+        for s in &self.seeds {
+            if let Some(e) = &s.error {
+                return Some(format!(
+                    "the frequency response at {} = {} could not be traced: {e}",
+                    self.key, s.value
+                ));
+            }
+            if let Some((w, m)) = s.failed.first() {
+                return Some(format!(
+                    "the fold at {} = {}, Ω = {w} rad/s did not converge on the extended system: {m}",
+                    self.key, s.value
+                ));
+            }
+        }
+        for (i, c) in self.curves.iter().enumerate() {
+            for s in &c.stops {
+                match s {
+                    CurveStop::Failed(e) => return Some(format!("fold curve {i}: {e}")),
+                    CurveStop::Finished(StopReason::MaxPoints) => {
+                        return Some(format!("fold curve {i} reached continuation.max_points"))
+                    }
+                    _ => {}
+                }
+            }
+        }
+        None
+    }
+}
+
+/// The reference model, its modes and the family that sees the key.
+struct Setup<'a> {
+    key: String,
+    kind: FamilyKind,
+    reference: FrcJob,
+    modes: ModalBasis,
+    p_ref: f64,
+    problem: CondensedHb,
+    build: &'a Rebuilder<'a>,
+    span: f64,
+    scaling: Scaling,
+    settings: ContinuationSettings,
+}
+
+impl<'a> Setup<'a> {
+    fn new(job: &FoldsJob<'a>) -> Result<Self, FoldsError> {
+        let key = job.range.key.clone();
+        let setup = |value: f64| {
+            let key = key.clone();
+            move |message: String| FoldsError::Setup {
+                key,
+                value,
+                message,
+            }
+        };
+        let (p0, p1) = (job.range.start, job.range.end);
+        let p_ref = if p1.abs() >= p0.abs() { p1 } else { p0 };
+        let p_other = if p_ref == p1 { p0 } else { p1 };
+        let reference = (job.build)(p_ref).map_err(setup(p_ref))?;
+        let other = (job.build)(p_other).map_err(setup(p_other))?;
+        let modes = ModalBasis::new(&reference.model.system, reference.hb.modes)
+            .map_err(BuildError::from)?;
+        let kind = if job.force_rebuild {
+            FamilyKind::Rebuild
+        } else {
+            family::detect(&reference, &other, &modes, p_ref, p_other)
+        };
+        let problem = condensed_from_modes(&reference.model, &modes, &reference.hb)?;
+        let scaling = bordered::scaling_for(
+            &mut FrequencyLens(&mut problem.clone()),
+            &reference.continuation,
+        )?;
+        let mut settings = reference.continuation.clone();
+        settings.omega_start = p0;
+        settings.omega_end = p1;
+        let f = job.step_factor;
+        settings.step *= f;
+        settings.max_step *= f;
+        settings.min_step *= f;
+        Ok(Self {
+            key,
+            kind,
+            reference,
+            modes,
+            p_ref,
+            problem,
+            build: job.build,
+            span: p1 - p0,
+            scaling,
+            settings,
+        })
+    }
+
+    /// The condensed problem at `p`.
+    fn problem_at(&self, p: f64) -> Result<CondensedHb, HbError> {
+        if p == self.p_ref {
+            return Ok(self.problem.clone());
+        }
+        let r = &self.reference;
+        if let Some(c) = family::scaled_problem(
+            &self.key,
+            self.kind,
+            &r.model,
+            &self.modes,
+            &r.hb,
+            self.p_ref,
+            p,
+        ) {
+            return c;
+        }
+        let err = |message: String| HbError::Rebuild {
+            key: self.key.clone(),
+            value: p,
+            message,
+        };
+        let job = (self.build)(p).map_err(err)?;
+        crate::hb::build_condensed(&job.model, &job.hb)
+            .map(|(c, _)| c)
+            .map_err(|e| err(e.to_string()))
+    }
+
+    fn band(&self) -> (f64, f64) {
+        let c = &self.reference.continuation;
+        bordered::ordered(c.omega_start, c.omega_end)
+    }
+}
+
+/// Runs `f` on the fold system of the setup's family.
+fn with_system<R>(
+    setup: &Setup<'_>,
+    f: impl for<'b> FnOnce(&mut FoldSystem<Box<dyn Family + 'b>>) -> R,
+) -> R {
+    let problem_at = |p: f64| setup.problem_at(p);
+    let family: Box<dyn Family + '_> = match setup.kind {
+        FamilyKind::Elements | FamilyKind::Loads => Box::new(ScaledFamily::new(
+            setup.problem.clone(),
+            setup.p_ref,
+            setup.kind == FamilyKind::Elements,
+            setup.span,
+        )),
+        FamilyKind::Damping | FamilyKind::Rebuild => Box::new(RebuildFamily::new(
+            &problem_at,
+            setup.span,
+            (setup.p_ref, setup.problem.clone()),
+        )),
+    };
+    let mut system = FoldSystem::new(family, setup.scaling.unknowns, setup.scaling.omega);
+    f(&mut system)
+}
+
+impl<F: Family + ?Sized> Family for Box<F> {
+    fn unknowns(&self) -> usize {
+        (**self).unknowns()
+    }
+    fn evaluate(
+        &mut self,
+        x: &[f64],
+        omega: f64,
+        p: f64,
+        r: &mut [f64],
+        jx: &mut Mat<f64>,
+        jw: &mut [f64],
+        jp: Option<&mut [f64]>,
+    ) -> Result<(), HbError> {
+        (**self).evaluate(x, omega, p, r, jx, jw, jp)
+    }
+    fn jacobian_p_times(
+        &mut self,
+        x: &[f64],
+        omega: f64,
+        p: f64,
+        v: &[f64],
+        out: &mut [f64],
+    ) -> Result<bool, HbError> {
+        (**self).jacobian_p_times(x, omega, p, v, out)
+    }
+    fn p_step(&self) -> f64 {
+        (**self).p_step()
+    }
+}
+
+/// The scaling of the fold continuation: the extended unknowns are scaled already, `p` by its
+/// span.
+fn curve_scaling(setup: &Setup<'_>) -> Scaling {
+    Scaling {
+        unknowns: 1.0,
+        omega: setup.span.abs(),
+        residual: 1.0,
+    }
+}
+
+/// Forwards events to the caller's observer and stops the run when the fold curve leaves the
+/// frequency band.
+struct BandObserver<'o> {
+    inner: &'o mut dyn ContinuationObserver,
+    n: usize,
+    sw: f64,
+    band: (f64, f64),
+    left: Option<f64>,
+}
+
+impl ContinuationObserver for BandObserver<'_> {
+    fn event(&mut self, event: &Event<'_>) {
+        if let Event::Point { point, .. } = event {
+            let omega = point.unknowns[2 * self.n] * self.sw;
+            if !(self.band.0..=self.band.1).contains(&omega) {
+                self.left = Some(omega);
+            }
+        }
+        self.inner.event(event);
+    }
+    fn stop_requested(&mut self) -> bool {
+        self.left.is_some() || self.inner.stop_requested()
+    }
+}
+
+/// The fold's extended state at `p` from the frequency-response fold `(x, Ω)`: the null vector
+/// of the Jacobian there, then Newton on the extended system at fixed `p`.
+fn converge_seed<F: Family>(
+    system: &mut FoldSystem<F>,
+    settings: &ContinuationSettings,
+    scaling: Scaling,
+    p: f64,
+    x: &[f64],
+    omega: f64,
+) -> Result<Vec<f64>, String> {
+    let n = system.n();
+    let mut r = vec![0.0; n];
+    let mut jx = Mat::zeros(n, n);
+    let mut jw = vec![0.0; n];
+    system
+        .family
+        .evaluate(x, omega, p, &mut r, &mut jx, &mut jw, None)
+        .map_err(|e| e.to_string())?;
+    let v = null_vector(&jx).ok_or("the Jacobian's null vector could not be computed")?;
+    let z = system.pack(x, omega, &v);
+    let mut m = PseudoArclength::new(&mut *system, settings, scaling);
+    m.solve_fixed(&z, p)
+        .map(|(z, _)| z)
+        .map_err(|e| e.to_string())
+}
+
+/// The solutions of the extended system at `p` along the traced curves: for each pair of
+/// neighbouring points that brackets `p`, Newton at fixed `p` from the interpolated state.
+fn states_at<F: Family>(
+    system: &mut FoldSystem<F>,
+    settings: &ContinuationSettings,
+    scaling: Scaling,
+    curves: &[Vec<(f64, Vec<f64>)>],
+    p: f64,
+) -> Vec<Vec<f64>> {
+    let mut out: Vec<Vec<f64>> = Vec::new();
+    let mut m = PseudoArclength::new(&mut *system, settings, scaling);
+    for pts in curves {
+        for w in pts.windows(2) {
+            let ((pa, za), (pb, zb)) = (&w[0], &w[1]);
+            let (lo, hi) = bordered::ordered(*pa, *pb);
+            if p < lo || p > hi {
+                continue;
+            }
+            let frac = if pb == pa { 0.0 } else { (p - pa) / (pb - pa) };
+            let guess: Vec<f64> = za.iter().zip(zb).map(|(a, b)| a + frac * (b - a)).collect();
+            if let Ok((z, _)) = m.solve_fixed(&guess, p) {
+                if !out.iter().any(|y| same_fold(y, &z, m.n)) {
+                    out.push(z);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Two extended states are the same fold when their `(x/s_x, Ω/s_Ω)` agree to 1e-7 (the
+/// corrector converges to 1e-10; the null vector may differ in sign).
+fn same_fold(a: &[f64], b: &[f64], m: usize) -> bool {
+    let n = (m - 1) / 2;
+    a[..n]
+        .iter()
+        .zip(&b[..n])
+        .chain([(&a[2 * n], &b[2 * n])])
+        .all(|(x, y)| (x - y).abs() <= 1e-7)
+}
+
+/// Traces one fold curve from the converged seed state `z` at `p`, both ways from an interior
+/// seed.
+fn trace_curve<F: Family>(
+    system: &mut FoldSystem<F>,
+    setup: &Setup<'_>,
+    p: f64,
+    z: &[f64],
+    observer: &mut dyn ContinuationObserver,
+) -> Result<(Vec<BranchPoint>, Vec<CurveStop>, ContinuationStats), ContinuationError> {
+    let s = &setup.settings;
+    let ahead = if s.omega_end > s.omega_start {
+        1.0
+    } else {
+        -1.0
+    };
+    let dirs: Vec<f64> = if p == s.omega_start {
+        vec![ahead]
+    } else if p == s.omega_end {
+        vec![-ahead]
+    } else {
+        vec![-ahead, ahead]
+    };
+    let scaling = curve_scaling(setup);
+    let n = system.n();
+    let sw = system.sw;
+    let mut halves: Vec<(Branch, CurveStop)> = Vec::new();
+    for d in dirs {
+        let mut band = BandObserver {
+            inner: &mut *observer,
+            n,
+            sw,
+            band: setup.band(),
+            left: None,
+        };
+        let branch = continuation::within(&mut *system, s, p, d, z, scaling, &mut band)?;
+        let stop = match (&branch.outcome, band.left) {
+            (Outcome::Failed(ContinuationError::Interrupted { .. }), Some(omega)) => {
+                CurveStop::LeftBand { omega }
+            }
+            (Outcome::Failed(e), _) => CurveStop::Failed(e.clone()),
+            (Outcome::Finished(r), _) => CurveStop::Finished(*r),
+        };
+        halves.push((branch, stop));
+        if observer.stop_requested() {
+            break;
+        }
+    }
+    let mut stats = ContinuationStats::default();
+    let mut points: Vec<BranchPoint> = Vec::new();
+    let mut stops = Vec::new();
+    let two = halves.len() == 2;
+    for (i, (b, stop)) in halves.into_iter().enumerate() {
+        let st = b.stats;
+        stats.points += st.points;
+        stats.folds += st.folds;
+        stats.newton_iterations += st.newton_iterations;
+        stats.jacobian_evaluations += st.jacobian_evaluations;
+        stats.factorizations += st.factorizations;
+        stats.rejected_steps += st.rejected_steps;
+        if two && i == 0 {
+            // The backward half, reversed, its tangents flipped to the forward orientation.
+            points = b
+                .points
+                .into_iter()
+                .rev()
+                .map(|mut q| {
+                    q.tangent.iter_mut().for_each(|t| *t = -*t);
+                    q
+                })
+                .collect();
+            points.pop();
+        } else {
+            points.extend(b.points);
+        }
+        stops.push(stop);
+    }
+    Ok((points, stops, stats))
+}
+
+/// Runs the job (see the module docs).
+pub fn run(
+    job: &FoldsJob<'_>,
+    observer: &mut dyn ContinuationObserver,
+) -> Result<FoldsResult, FoldsError> {
+    let t0 = std::time::Instant::now();
+    if job.seeds < 2 {
+        return Err(FoldsError::Seeds {
+            key: job.range.key.clone(),
+            seeds: job.seeds,
+        });
+    }
+    let setup = Setup::new(job)?;
+    let (p0, p1) = (job.range.start, job.range.end);
+    let values: Vec<f64> = (0..job.seeds)
+        .map(|i| {
+            if i + 1 == job.seeds {
+                p1
+            } else {
+                p0 + (p1 - p0) * i as f64 / (job.seeds - 1) as f64
+            }
+        })
+        .collect();
+    let scaling = curve_scaling(&setup);
+    let mut trace_time = 0.0;
+    let mut seeds = Vec::new();
+    let mut raw: Vec<(
+        f64,
+        f64,
+        Vec<BranchPoint>,
+        Vec<CurveStop>,
+        ContinuationStats,
+    )> = Vec::new();
+    let mut interrupted = false;
+    with_system(&setup, |system| {
+        for &p in &values {
+            if observer.stop_requested() {
+                interrupted = true;
+                break;
+            }
+            let mut report = SeedReport {
+                value: p,
+                folds: 0,
+                started: 0,
+                covered: 0,
+                failed: Vec::new(),
+                error: None,
+            };
+            let mut problem = match setup.problem_at(p) {
+                Ok(c) => c,
+                Err(e) => {
+                    report.error = Some(ContinuationError::Evaluation(e));
+                    seeds.push(report);
+                    continue;
+                }
+            };
+            let branches = match frc::trace_branches(
+                &mut problem,
+                &setup.reference.continuation,
+                BranchSearch::All,
+                &mut *observer,
+            ) {
+                Ok(b) => b,
+                Err(e) => {
+                    report.error = Some(e);
+                    seeds.push(report);
+                    continue;
+                }
+            };
+            let folds: Vec<(Vec<f64>, f64)> = branches
+                .iter()
+                .flat_map(|(_, b)| b.points.iter())
+                .filter(|q| q.kind == PointKind::Fold)
+                .map(|q| (q.unknowns.clone(), q.omega))
+                .collect();
+            report.folds = folds.len();
+            for (x, omega) in folds {
+                if observer.stop_requested() {
+                    interrupted = true;
+                    break;
+                }
+                let z = match converge_seed(system, &setup.settings, scaling, p, &x, omega) {
+                    Ok(z) => z,
+                    Err(m) => {
+                        report.failed.push((omega, m));
+                        continue;
+                    }
+                };
+                let traced: Vec<Vec<(f64, Vec<f64>)>> = raw
+                    .iter()
+                    .map(|c| c.2.iter().map(|q| (q.omega, q.unknowns.clone())).collect())
+                    .collect();
+                let known = states_at(system, &setup.settings, scaling, &traced, p);
+                if known.iter().any(|k| same_fold(k, &z, z.len())) {
+                    report.covered += 1;
+                    continue;
+                }
+                let t = std::time::Instant::now();
+                match trace_curve(system, &setup, p, &z, &mut *observer) {
+                    Ok((pts, stops, stats)) => {
+                        report.started += 1;
+                        raw.push((p, omega, pts, stops, stats));
+                    }
+                    Err(e) => report.failed.push((omega, e.to_string())),
+                }
+                trace_time += t.elapsed().as_secs_f64();
+            }
+            seeds.push(report);
+        }
+    });
+    // Post-processing: the outputs at every fold point, with the problem at its `p`.
+    let n = setup.problem.unknowns();
+    let sx = setup.scaling.unknowns;
+    let sw = setup.scaling.omega;
+    let mut curves = Vec::new();
+    for (p, omega, pts, stops, stats) in raw {
+        let rows: Vec<Result<FoldPoint, HbError>> = pts
+            .par_iter()
+            .map(|q| {
+                let x: Vec<f64> = q.unknowns[..n].iter().map(|y| y * sx).collect();
+                let w = q.unknowns[2 * n] * sw;
+                let mut c = setup.problem_at(q.omega)?;
+                let outputs = c
+                    .outputs(&x, w)?
+                    .into_iter()
+                    .map(|coefficients| PeriodicResponse {
+                        coefficients,
+                        omega: w,
+                    })
+                    .collect();
+                Ok(FoldPoint {
+                    value: q.omega,
+                    omega: w,
+                    unknowns: x,
+                    state: q.unknowns.clone(),
+                    tangent: q.tangent.clone(),
+                    kind: q.kind,
+                    iterations: q.iterations,
+                    residual: q.residual,
+                    outputs,
+                })
+            })
+            .collect();
+        curves.push(FoldCurve {
+            seed: (p, omega),
+            points: rows.into_iter().collect::<Result<Vec<_>, _>>()?,
+            stops,
+            stats,
+        });
+    }
+    let cusps = turning_points(&curves, n);
+    Ok(FoldsResult {
+        key: setup.key.clone(),
+        range: (p0, p1),
+        family: setup.kind,
+        band: setup.band(),
+        seeds,
+        curves,
+        cusps,
+        output_names: setup
+            .reference
+            .model
+            .outputs
+            .iter()
+            .map(|o| o.name.clone())
+            .collect(),
+        interrupted,
+        trace_time,
+        wall_time: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// `|t_Ω| / |t_x|` below which a turning point in `p` is a cusp. At a located turning point
+/// `t_p` vanishes to 1e-13; at a cusp `t_Ω` vanishes at the same arclength (both `p` and Ω are
+/// stationary there), so it is as small, while a smooth turn keeps `t_Ω` of order one.
+const CUSP_RATE: f64 = 1e-3;
+
+/// The turning points of the curves in `p`, classified.
+fn turning_points(curves: &[FoldCurve], n: usize) -> Vec<Cusp> {
+    let mut out = Vec::new();
+    for (ci, c) in curves.iter().enumerate() {
+        for (pi, q) in c.points.iter().enumerate() {
+            if q.kind != PointKind::Fold {
+                continue;
+            }
+            let tx = q.tangent[..n].iter().map(|t| t * t).sum::<f64>().sqrt();
+            let rate = q.tangent[2 * n].abs() / tx.max(f64::MIN_POSITIVE);
+            out.push(Cusp {
+                kind: if rate <= CUSP_RATE {
+                    TurnKind::Cusp
+                } else {
+                    TurnKind::Turning
+                },
+                curve: ci,
+                point: pi,
+                value: q.value,
+                omega: q.omega,
+                omega_rate: rate,
+            });
+        }
+    }
+    out
+}
+
+/// Every fold frequency (rad/s) of the traced curves at `p`: the extended system solved at
+/// fixed `p` from the curves' points around it (a check of the curves against independently
+/// located folds).
+pub fn folds_at(job: &FoldsJob<'_>, result: &FoldsResult, p: f64) -> Result<Vec<f64>, FoldsError> {
+    let setup = Setup::new(job)?;
+    let scaling = curve_scaling(&setup);
+    let curves: Vec<Vec<(f64, Vec<f64>)>> = result
+        .curves
+        .iter()
+        .map(|c| {
+            c.points
+                .iter()
+                .map(|q| (q.value, q.state.clone()))
+                .collect()
+        })
+        .collect();
+    Ok(with_system(&setup, |system| {
+        let sw = system.sw;
+        let n = system.n();
+        states_at(system, &setup.settings, scaling, &curves, p)
+            .into_iter()
+            .map(|z| z[2 * n] * sw)
+            .collect()
+    }))
+}
