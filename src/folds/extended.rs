@@ -31,7 +31,40 @@ use faer::Mat;
 /// The step of the directional differences, in scaled units.
 const EPS: f64 = 1e-5;
 
-/// The extended fold system over a two-parameter family.
+/// `Pᵀ M Q` for dense `P` (n × a), `M` (n × n), `Q` (n × b).
+fn project(p: &Mat<f64>, m: &Mat<f64>, q: &Mat<f64>) -> Mat<f64> {
+    p.transpose() * (m * q)
+}
+
+/// `Pᵀ u`.
+fn project_vec(p: &Mat<f64>, u: &[f64]) -> Vec<f64> {
+    (0..p.ncols())
+        .map(|k| (0..p.nrows()).map(|i| p[(i, k)] * u[i]).sum())
+        .collect()
+}
+
+/// `P a`.
+fn expand_vec(p: &Mat<f64>, a: &[f64]) -> Vec<f64> {
+    (0..p.nrows())
+        .map(|i| (0..p.ncols()).map(|k| p[(i, k)] * a[k]).sum())
+        .collect()
+}
+
+/// `M u`.
+fn times(m: &Mat<f64>, u: &[f64]) -> Vec<f64> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)] * u[j]).sum())
+        .collect()
+}
+
+/// The extended fold system over a two-parameter family, optionally restricted to invariant
+/// subspaces: `x = s_x P_x a` (the solution in the span of `P_x`, orthonormal columns) and
+/// `v = P_v b` (the null vector in the span of `P_v`), with the residual projected,
+/// `P_xᵀ R = 0`, `P_vᵀ J P_v b = 0`, `|b| = 1`. On the symmetric solutions of a symmetric
+/// structure `R` lies in the symmetric subspace and `J` maps each symmetry block to itself, so
+/// the projected equations are the full ones; with `P_v` the symmetric block the solutions
+/// are the folds of the symmetric branch, with an antisymmetric block its branch points.
+/// Without restriction both are the identity.
 pub struct FoldSystem<F> {
     pub family: F,
     n: usize,
@@ -39,6 +72,8 @@ pub struct FoldSystem<F> {
     pub sx: f64,
     /// `s_Ω` (rad/s), the scale of Ω.
     pub sw: f64,
+    px: Mat<f64>,
+    pv: Mat<f64>,
     x: Vec<f64>,
     xs: Vec<f64>,
     r: Vec<f64>,
@@ -53,7 +88,7 @@ pub struct FoldSystem<F> {
 }
 
 impl<F: Family> FoldSystem<F> {
-    /// The system over `family`, with the scales of the unknowns and of Ω.
+    /// The unrestricted system over `family`, with the scales of the unknowns and of Ω.
     pub fn new(family: F, sx: f64, sw: f64) -> Self {
         let n = family.unknowns();
         Self {
@@ -61,6 +96,8 @@ impl<F: Family> FoldSystem<F> {
             n,
             sx,
             sw,
+            px: Mat::identity(n, n),
+            pv: Mat::identity(n, n),
             x: vec![0.0; n],
             xs: vec![0.0; n],
             r: vec![0.0; n],
@@ -75,36 +112,79 @@ impl<F: Family> FoldSystem<F> {
         }
     }
 
+    /// Restricts the solution to the span of `px` and the null vector to the span of `pv`
+    /// (both `n × d`, orthonormal columns); `None` lifts the restriction.
+    pub fn restrict(&mut self, subspaces: Option<(Mat<f64>, Mat<f64>)>) {
+        let n = self.n;
+        let (px, pv) = subspaces.unwrap_or_else(|| (Mat::identity(n, n), Mat::identity(n, n)));
+        self.px = px;
+        self.pv = pv;
+    }
+
     /// Unknowns `n` of the harmonic balance.
     pub fn n(&self) -> usize {
         self.n
     }
 
-    /// `z` of a point `(x, Ω)` with the null vector `v` (scaled unknowns).
-    pub fn pack(&self, x: &[f64], omega: f64, v: &[f64]) -> Vec<f64> {
-        x.iter()
-            .map(|xi| xi / self.sx)
-            .chain(v.iter().copied())
-            .chain([omega / self.sw])
-            .collect()
+    /// Sizes `(d_x, d_v)` of the solution's and the null vector's coordinates: the state is
+    /// `(a, b, w)` of length `d_x + d_v + 1`.
+    pub fn dims(&self) -> (usize, usize) {
+        (self.px.ncols(), self.pv.ncols())
     }
 
-    /// `(x, Ω)` of `z`.
+    /// The state of a point `(x, Ω)` with the null vector `v` (both projected, `b`
+    /// normalised).
+    pub fn pack(&self, x: &[f64], omega: f64, v: &[f64]) -> Vec<f64> {
+        let a: Vec<f64> = project_vec(&self.px, x)
+            .iter()
+            .map(|v| v / self.sx)
+            .collect();
+        let mut b = project_vec(&self.pv, v);
+        let nb = b.iter().map(|t| t * t).sum::<f64>().sqrt();
+        if nb > 0.0 {
+            b.iter_mut().for_each(|t| *t /= nb);
+        }
+        a.into_iter().chain(b).chain([omega / self.sw]).collect()
+    }
+
+    /// `(x, Ω)` of a state.
     pub fn unpack(&self, z: &[f64]) -> (Vec<f64>, f64) {
-        let n = self.n;
+        let (da, db) = self.dims();
+        let x = expand_vec(&self.px, &z[..da]);
         (
-            z[..n].iter().map(|y| y * self.sx).collect(),
-            z[2 * n] * self.sw,
+            x.into_iter().map(|v| v * self.sx).collect(),
+            z[da + db] * self.sw,
         )
     }
 
-    /// Writes `F(z; p)`; leaves `J = ∂R/∂x`, `∂R/∂Ω` (and `∂R/∂p` when asked) in the buffers.
-    fn base(&mut self, z: &[f64], p: f64, f: &mut [f64], with_p: bool) -> Result<(), HbError> {
-        let n = self.n;
-        for i in 0..n {
-            self.x[i] = z[i] * self.sx;
+    /// The distance of `x` from the span of `px`, relative to `|x|`.
+    pub fn off_subspace(px: &Mat<f64>, x: &[f64]) -> f64 {
+        let back = expand_vec(px, &project_vec(px, x));
+        let d: f64 = back
+            .iter()
+            .zip(x)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let nx: f64 = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        d / nx.max(f64::MIN_POSITIVE)
+    }
+
+    /// Writes `F(z; p)`; leaves `x`, `J = ∂R/∂x`, `∂R/∂Ω` (and `∂R/∂p` when asked) in the
+    /// buffers and returns `u = P_v b`.
+    fn base(
+        &mut self,
+        z: &[f64],
+        p: f64,
+        f: &mut [f64],
+        with_p: bool,
+    ) -> Result<Vec<f64>, HbError> {
+        let (da, db) = self.dims();
+        let x = expand_vec(&self.px, &z[..da]);
+        for (xi, v) in self.x.iter_mut().zip(x) {
+            *xi = v * self.sx;
         }
-        let omega = z[2 * n] * self.sw;
+        let omega = z[da + db] * self.sw;
         let jp = if with_p { Some(&mut self.jp[..]) } else { None };
         self.family.evaluate(
             &self.x,
@@ -115,19 +195,16 @@ impl<F: Family> FoldSystem<F> {
             &mut self.jw,
             jp,
         )?;
-        let v = &z[n..2 * n];
-        let mut vv = 0.0;
-        for i in 0..n {
-            f[i] = self.r[i] / self.sx;
-            let mut acc = 0.0;
-            for j in 0..n {
-                acc += self.jx[(i, j)] * v[j];
-            }
-            f[n + i] = acc;
-            vv += v[i] * v[i];
+        let b = &z[da..da + db];
+        let u = expand_vec(&self.pv, b);
+        let pr = project_vec(&self.px, &self.r);
+        let pju = project_vec(&self.pv, &times(&self.jx, &u));
+        for k in 0..da {
+            f[k] = pr[k] / self.sx;
         }
-        f[2 * n] = 0.5 * (vv - 1.0);
-        Ok(())
+        f[da..da + db].copy_from_slice(&pju);
+        f[da + db] = 0.5 * (b.iter().map(|t| t * t).sum::<f64>() - 1.0);
+        Ok(u)
     }
 
     /// `J` at `(x_s, Ω_s, p)` into `jplus` or `jminus`.
@@ -151,13 +228,14 @@ impl<F: Family> FoldSystem<F> {
 
 impl<F: Family> ContinuationProblem for &mut FoldSystem<F> {
     fn unknowns(&self) -> usize {
-        2 * self.n + 1
+        let (da, db) = self.dims();
+        da + db + 1
     }
     fn residual_scale(&self) -> f64 {
         1.0
     }
     fn residual(&mut self, z: &[f64], p: f64, f: &mut [f64]) -> Result<(), HbError> {
-        self.base(z, p, f, false)
+        self.base(z, p, f, false).map(|_| ())
     }
     fn residual_and_jacobian(
         &mut self,
@@ -168,62 +246,93 @@ impl<F: Family> ContinuationProblem for &mut FoldSystem<F> {
         jpz: &mut [f64],
     ) -> Result<(), HbError> {
         let n = self.n;
-        let m = 2 * n + 1;
-        self.base(z, p, f, true)?;
-        let omega = z[2 * n] * self.sw;
+        let (da, db) = self.dims();
+        let m = da + db + 1;
+        let u = self.base(z, p, f, true)?;
+        let omega = z[da + db] * self.sw;
         for j in 0..m {
             for i in 0..m {
                 jz[(i, j)] = 0.0;
             }
         }
-        let v: Vec<f64> = z[n..2 * n].to_vec();
-        // Block 1: [J, 0, ∂R/∂Ω s_Ω/s_x], ∂R/∂p / s_x.
-        for i in 0..n {
-            for j in 0..n {
-                jz[(i, j)] = self.jx[(i, j)];
-                jz[(n + i, n + j)] = self.jx[(i, j)];
+        // Block 1: [P_xᵀ J P_x, 0, P_xᵀ ∂R/∂Ω s_Ω/s_x], P_xᵀ ∂R/∂p / s_x.
+        let a11 = project(&self.px, &self.jx, &self.px);
+        let a22 = project(&self.pv, &self.jx, &self.pv);
+        let rw = project_vec(&self.px, &self.jw);
+        let rp = project_vec(&self.px, &self.jp);
+        for i in 0..da {
+            for j in 0..da {
+                jz[(i, j)] = a11[(i, j)];
             }
-            jz[(i, 2 * n)] = self.jw[i] * self.sw / self.sx;
-            jpz[i] = self.jp[i] / self.sx;
-            jz[(2 * n, n + i)] = v[i];
+            jz[(i, da + db)] = rw[i] * self.sw / self.sx;
+            jpz[i] = rp[i] / self.sx;
         }
-        jpz[2 * n] = 0.0;
-        // Block 2, ∂(Jv)/∂y: J differenced along v.
+        for i in 0..db {
+            for j in 0..db {
+                jz[(da + i, da + j)] = a22[(i, j)];
+            }
+            jz[(da + db, da + i)] = z[da + i];
+        }
+        jpz[da + db] = 0.0;
+        // Block 2, ∂(P_vᵀ J u)/∂a = P_vᵀ (D_u J) P_x s_x: J differenced along u.
         for (sign, plus) in [(1.0, true), (-1.0, false)] {
             for i in 0..n {
-                self.xs[i] = self.x[i] + sign * EPS * self.sx * v[i];
+                self.xs[i] = self.x[i] + sign * EPS * self.sx * u[i];
             }
             self.jacobian_into(omega, p, plus)?;
         }
+        let mut dj = Mat::<f64>::zeros(n, n);
         for j in 0..n {
             for i in 0..n {
-                jz[(n + i, j)] = (self.jplus[(i, j)] - self.jminus[(i, j)]) / (2.0 * EPS);
+                dj[(i, j)] = (self.jplus[(i, j)] - self.jminus[(i, j)]) / (2.0 * EPS);
             }
         }
-        // ∂(Jv)/∂w: J differenced in Ω.
+        let a21 = project(&self.pv, &dj, &self.px);
+        for i in 0..db {
+            for j in 0..da {
+                jz[(da + i, j)] = a21[(i, j)];
+            }
+        }
+        // ∂/∂w: J differenced in Ω.
         self.xs.copy_from_slice(&self.x);
         let dw = EPS * self.sw;
         self.jacobian_into(omega + dw, p, true)?;
         self.jacobian_into(omega - dw, p, false)?;
-        for i in 0..n {
+        let mut djw = vec![0.0; n];
+        for (i, d) in djw.iter_mut().enumerate() {
             let mut acc = 0.0;
             for j in 0..n {
-                acc += (self.jplus[(i, j)] - self.jminus[(i, j)]) * v[j];
+                acc += (self.jplus[(i, j)] - self.jminus[(i, j)]) * u[j];
             }
-            jz[(n + i, 2 * n)] = acc / (2.0 * EPS);
+            *d = acc / (2.0 * EPS);
         }
-        // ∂(Jv)/∂p: exact from the family, or J differenced in p.
+        let a23 = project_vec(&self.pv, &djw);
+        for i in 0..db {
+            jz[(da + i, da + db)] = a23[i];
+        }
+        // ∂/∂p: exact from the family, or J differenced in p.
         let x = self.x.clone();
         let mut tmp = std::mem::take(&mut self.tmp);
-        let exact = self.family.jacobian_p_times(&x, omega, p, &v, &mut tmp)?;
+        let exact = self.family.jacobian_p_times(&x, omega, p, &u, &mut tmp);
+        let exact = match exact {
+            Ok(e) => e,
+            Err(e) => {
+                self.tmp = tmp;
+                return Err(e);
+            }
+        };
         if !exact {
             let h = self.family.p_step();
-            self.jacobian_into(omega, p + h, true)?;
+            let plus = self.jacobian_into(omega, p + h, true);
+            if let Err(e) = plus {
+                self.tmp = tmp;
+                return Err(e);
+            }
             let (lo, width) = match self.jacobian_into(omega, p - h, false) {
                 Ok(()) => (false, 2.0 * h),
                 Err(_) => (true, h),
             };
-            for i in 0..n {
+            for (i, t) in tmp.iter_mut().enumerate() {
                 let mut acc = 0.0;
                 for j in 0..n {
                     let below = if lo {
@@ -231,13 +340,14 @@ impl<F: Family> ContinuationProblem for &mut FoldSystem<F> {
                     } else {
                         self.jminus[(i, j)]
                     };
-                    acc += (self.jplus[(i, j)] - below) * v[j];
+                    acc += (self.jplus[(i, j)] - below) * u[j];
                 }
-                tmp[i] = acc / width;
+                *t = acc / width;
             }
         }
-        jpz[n..2 * n].copy_from_slice(&tmp);
+        let a2p = project_vec(&self.pv, &tmp);
         self.tmp = tmp;
+        jpz[da..da + db].copy_from_slice(&a2p);
         Ok(())
     }
     fn linear_solution(&mut self, p: f64) -> Result<Vec<f64>, HbError> {

@@ -104,10 +104,10 @@ pub struct FoldPoint {
     pub omega: f64,
     /// The harmonic-balance unknowns at the fold (m).
     pub unknowns: Vec<f64>,
-    /// The extended unknowns `(x/s_x, v, Ω/s_Ω)`.
+    /// The extended unknowns `(a, b, Ω/s_Ω)` (see [`extended::FoldSystem`]).
     pub state: Vec<f64>,
-    /// The driver's unit tangent (scaled; its last entry is the `p` part).
-    pub tangent: Vec<f64>,
+    /// `|t_Ω| / |t_a|` of the driver's unit tangent (scaled): ≈ 0 at a cusp.
+    pub omega_rate: f64,
     /// Regular, start, end; `Fold` marks a turning point of the curve in `p`.
     pub kind: PointKind,
     pub iterations: usize,
@@ -121,6 +121,11 @@ pub struct FoldPoint {
 pub struct FoldCurve {
     /// The seed it was started from: `p` and Ω.
     pub seed: (f64, f64),
+    /// The symmetry block the solution and the null vector are restricted to (`symmetric` for
+    /// the folds of a symmetric structure's symmetric branch), or none.
+    pub block: Option<String>,
+    /// Its subspaces `(P_x, P_v)`.
+    pub subspaces: Option<(Mat<f64>, Mat<f64>)>,
     pub points: Vec<FoldPoint>,
     /// How each half ended: one entry when it was traced one way from an end of the range,
     /// two (backward first) from an interior seed.
@@ -167,6 +172,8 @@ pub struct SeedReport {
     pub failed: Vec<(f64, String)>,
     /// Why the frequency response could not be traced there, if it could not.
     pub error: Option<ContinuationError>,
+    /// How its branches ended, for those that stopped early (their folds may be missing).
+    pub early_stops: Vec<Outcome>,
 }
 
 /// The result of a `folds` job.
@@ -195,7 +202,7 @@ impl FoldsResult {
             && self
                 .seeds
                 .iter()
-                .all(|s| s.error.is_none() && s.failed.is_empty())
+                .all(|s| s.error.is_none() && s.failed.is_empty() && s.early_stops.is_empty())
             && self
                 .curves
                 .iter()
@@ -211,6 +218,16 @@ impl FoldsResult {
             if let Some(e) = &s.error {
                 return Some(format!(
                     "the frequency response at {} = {} could not be traced: {e}",
+                    self.key, s.value
+                ));
+            }
+            if let Some(o) = s.early_stops.first() {
+                let why = match o {
+                    Outcome::Failed(e) => e.to_string(),
+                    Outcome::Finished(_) => "it reached continuation.max_points".into(),
+                };
+                return Some(format!(
+                    "a branch of the frequency response at {} = {} stopped early: {why}",
                     self.key, s.value
                 ));
             }
@@ -327,6 +344,38 @@ impl<'a> Setup<'a> {
             .map_err(|e| err(e.to_string()))
     }
 
+    /// The outputs' Fourier coefficients at the fold `(x, Ω)` at `p`. With the elements ∝ `p`
+    /// the outputs are `L − sN(x)` (`L` the linear response, `N` the elements' part at `p_r`),
+    /// so `(1 − s) L + s y_r(x)` from the reference problem; with the loads ∝ `p`,
+    /// `y_r(x) + (s − 1) L`; otherwise from the problem at `p`.
+    fn outputs_at(&self, p: f64, x: &[f64], omega: f64) -> Result<Vec<Vec<f64>>, HbError> {
+        let s = p / self.p_ref;
+        let elements = match self.kind {
+            FamilyKind::Elements => true,
+            FamilyKind::Loads => false,
+            _ => return self.problem_at(p)?.outputs(x, omega),
+        };
+        let mut c = self.problem.clone();
+        let lin = c.outputs(&vec![0.0; x.len()], omega)?;
+        let at = c.outputs(x, omega)?;
+        Ok(lin
+            .iter()
+            .zip(&at)
+            .map(|(l, y)| {
+                l.iter()
+                    .zip(y)
+                    .map(|(l, y)| {
+                        if elements {
+                            (1.0 - s) * l + s * y
+                        } else {
+                            y + (s - 1.0) * l
+                        }
+                    })
+                    .collect()
+            })
+            .collect())
+    }
+
     fn band(&self) -> (f64, f64) {
         let c = &self.reference.continuation;
         bordered::ordered(c.omega_start, c.omega_end)
@@ -401,7 +450,8 @@ fn curve_scaling(setup: &Setup<'_>) -> Scaling {
 /// frequency band.
 struct BandObserver<'o> {
     inner: &'o mut dyn ContinuationObserver,
-    n: usize,
+    /// Index of `w = Ω/s_Ω` in the state.
+    w_index: usize,
     sw: f64,
     band: (f64, f64),
     left: Option<f64>,
@@ -410,7 +460,7 @@ struct BandObserver<'o> {
 impl ContinuationObserver for BandObserver<'_> {
     fn event(&mut self, event: &Event<'_>) {
         if let Event::Point { point, .. } = event {
-            let omega = point.unknowns[2 * self.n] * self.sw;
+            let omega = point.unknowns[self.w_index] * self.sw;
             if !(self.band.0..=self.band.1).contains(&omega) {
                 self.left = Some(omega);
             }
@@ -448,18 +498,24 @@ fn converge_seed<F: Family>(
         .map_err(|e| e.to_string())
 }
 
-/// The solutions of the extended system at `p` along the traced curves: for each pair of
-/// neighbouring points that brackets `p`, Newton at fixed `p` from the interpolated state.
+/// The solutions of the extended system at `p` along the traced curves (each in its own
+/// subspaces): for each pair of neighbouring points that brackets `p`, Newton at fixed `p`
+/// from the interpolated state. Returns `(curve, Ω)` of each distinct solution, and the
+/// states.
 fn states_at<F: Family>(
     system: &mut FoldSystem<F>,
     settings: &ContinuationSettings,
     scaling: Scaling,
-    curves: &[Vec<(f64, Vec<f64>)>],
+    curves: &[(Option<(Mat<f64>, Mat<f64>)>, Vec<(f64, Vec<f64>)>)],
     p: f64,
-) -> Vec<Vec<f64>> {
-    let mut out: Vec<Vec<f64>> = Vec::new();
-    let mut m = PseudoArclength::new(&mut *system, settings, scaling);
-    for pts in curves {
+) -> Vec<(usize, f64, Vec<f64>)> {
+    let mut out: Vec<(usize, f64, Vec<f64>)> = Vec::new();
+    for (ci, (sub, pts)) in curves.iter().enumerate() {
+        system.restrict(sub.clone());
+        let (da, db) = system.dims();
+        let sw = system.sw;
+        let mut m = PseudoArclength::new(&mut *system, settings, scaling);
+        let mut mine: Vec<Vec<f64>> = Vec::new();
         for w in pts.windows(2) {
             let ((pa, za), (pb, zb)) = (&w[0], &w[1]);
             let (lo, hi) = bordered::ordered(*pa, *pb);
@@ -469,35 +525,72 @@ fn states_at<F: Family>(
             let frac = if pb == pa { 0.0 } else { (p - pa) / (pb - pa) };
             let guess: Vec<f64> = za.iter().zip(zb).map(|(a, b)| a + frac * (b - a)).collect();
             if let Ok((z, _)) = m.solve_fixed(&guess, p) {
-                if !out.iter().any(|y| same_fold(y, &z, m.n)) {
-                    out.push(z);
+                if !mine.iter().any(|y| same_fold(y, &z, da, da + db)) {
+                    out.push((ci, z[da + db] * sw, z.clone()));
+                    mine.push(z);
                 }
             }
         }
     }
+    system.restrict(None);
     out
 }
 
-/// Two extended states are the same fold when their `(x/s_x, Ω/s_Ω)` agree to 1e-7 (the
-/// corrector converges to 1e-10; the null vector may differ in sign).
-fn same_fold(a: &[f64], b: &[f64], m: usize) -> bool {
-    let n = (m - 1) / 2;
-    a[..n]
-        .iter()
-        .zip(&b[..n])
-        .chain([(&a[2 * n], &b[2 * n])])
-        .all(|(x, y)| (x - y).abs() <= 1e-7)
+/// Two extended states are the same fold when their `(a, Ω/s_Ω)` agree to 1e-7 (the
+/// corrector converges to 1e-10; the null vector may differ in sign). `da` is the length of
+/// `a`, `w` the index of Ω.
+fn same_fold(a: &[f64], b: &[f64], da: usize, w: usize) -> bool {
+    a.len() == b.len()
+        && a[..da]
+            .iter()
+            .zip(&b[..da])
+            .chain([(&a[w], &b[w])])
+            .all(|(x, y)| (x - y).abs() <= 1e-7)
 }
 
-/// Traces one fold curve from the converged seed state `z` at `p`, both ways from an interior
-/// seed.
+/// `basis ⊗ I_nc` (element-major unknowns): the subspace of a symmetry block.
+fn kron(basis: &Mat<f64>, nc: usize) -> Mat<f64> {
+    let (ne, d) = (basis.nrows(), basis.ncols());
+    Mat::from_fn(ne * nc, d * nc, |i, j| {
+        if i % nc == j % nc {
+            basis[(i / nc, j / nc)]
+        } else {
+            0.0
+        }
+    })
+}
+
+/// A traced curve before post-processing: its subspaces and its points, unpacked.
+struct Traced {
+    seed: (f64, f64),
+    block: Option<String>,
+    subspaces: Option<(Mat<f64>, Mat<f64>)>,
+    points: Vec<RawPoint>,
+    stops: Vec<CurveStop>,
+    stats: ContinuationStats,
+}
+
+struct RawPoint {
+    value: f64,
+    omega: f64,
+    x: Vec<f64>,
+    state: Vec<f64>,
+    /// `|t_Ω| / |t_a|`.
+    rate: f64,
+    kind: PointKind,
+    iterations: usize,
+    residual: f64,
+}
+
+/// Traces one fold curve from the converged seed state `z` at `p` (in the system's current
+/// subspaces), both ways from an interior seed; returns its points unpacked.
 fn trace_curve<F: Family>(
     system: &mut FoldSystem<F>,
     setup: &Setup<'_>,
     p: f64,
     z: &[f64],
     observer: &mut dyn ContinuationObserver,
-) -> Result<(Vec<BranchPoint>, Vec<CurveStop>, ContinuationStats), ContinuationError> {
+) -> Result<(Vec<RawPoint>, Vec<CurveStop>, ContinuationStats), ContinuationError> {
     let s = &setup.settings;
     let ahead = if s.omega_end > s.omega_start {
         1.0
@@ -512,13 +605,13 @@ fn trace_curve<F: Family>(
         vec![-ahead, ahead]
     };
     let scaling = curve_scaling(setup);
-    let n = system.n();
+    let (da, db) = system.dims();
     let sw = system.sw;
     let mut halves: Vec<(Branch, CurveStop)> = Vec::new();
     for d in dirs {
         let mut band = BandObserver {
             inner: &mut *observer,
-            n,
+            w_index: da + db,
             sw,
             band: setup.band(),
             left: None,
@@ -549,23 +642,47 @@ fn trace_curve<F: Family>(
         stats.factorizations += st.factorizations;
         stats.rejected_steps += st.rejected_steps;
         if two && i == 0 {
-            // The backward half, reversed, its tangents flipped to the forward orientation.
-            points = b
-                .points
-                .into_iter()
-                .rev()
-                .map(|mut q| {
-                    q.tangent.iter_mut().for_each(|t| *t = -*t);
-                    q
-                })
-                .collect();
+            // The backward half, reversed (its start is the forward half's start).
+            points = b.points.into_iter().rev().collect();
             points.pop();
         } else {
             points.extend(b.points);
         }
         stops.push(stop);
     }
-    Ok((points, stops, stats))
+    let raw = points
+        .into_iter()
+        .map(|q| {
+            let (x, omega) = system.unpack(&q.unknowns);
+            let ta = q.tangent[..da].iter().map(|t| t * t).sum::<f64>().sqrt();
+            RawPoint {
+                value: q.omega,
+                omega,
+                x,
+                rate: q.tangent[da + db].abs() / ta.max(f64::MIN_POSITIVE),
+                state: q.unknowns,
+                kind: q.kind,
+                iterations: q.iterations,
+                residual: q.residual,
+            }
+        })
+        .collect();
+    Ok((raw, stops, stats))
+}
+
+/// The subspaces of a fold at `x`: the symmetric block for both the solution and the null
+/// vector when the model has a symmetry and `x` is symmetric (to 1e-6), none otherwise.
+fn subspaces_for(setup: &Setup<'_>, x: &[f64]) -> (Option<String>, Option<(Mat<f64>, Mat<f64>)>) {
+    let Some(sym) = setup.reference.symmetry.first() else {
+        return (None, None);
+    };
+    let nc = 2 * setup.problem.harmonics() + 1;
+    let p = kron(&sym.basis, nc);
+    if FoldSystem::<ScaledFamily>::off_subspace(&p, x) <= 1e-6 {
+        (Some(sym.name.clone()), Some((p.clone(), p)))
+    } else {
+        (None, None)
+    }
 }
 
 /// Runs the job (see the module docs).
@@ -594,13 +711,7 @@ pub fn run(
     let scaling = curve_scaling(&setup);
     let mut trace_time = 0.0;
     let mut seeds = Vec::new();
-    let mut raw: Vec<(
-        f64,
-        f64,
-        Vec<BranchPoint>,
-        Vec<CurveStop>,
-        ContinuationStats,
-    )> = Vec::new();
+    let mut raw: Vec<Traced> = Vec::new();
     let mut interrupted = false;
     with_system(&setup, |system| {
         for &p in &values {
@@ -615,6 +726,7 @@ pub fn run(
                 covered: 0,
                 failed: Vec::new(),
                 error: None,
+                early_stops: Vec::new(),
             };
             let mut problem = match setup.problem_at(p) {
                 Ok(c) => c,
@@ -637,6 +749,11 @@ pub fn run(
                     continue;
                 }
             };
+            report.early_stops = branches
+                .iter()
+                .filter(|(_, b)| !b.outcome.is_complete())
+                .map(|(_, b)| b.outcome.clone())
+                .collect();
             let folds: Vec<(Vec<f64>, f64)> = branches
                 .iter()
                 .flat_map(|(_, b)| b.points.iter())
@@ -649,6 +766,28 @@ pub fn run(
                     interrupted = true;
                     break;
                 }
+                let (block, sub) = subspaces_for(&setup, &x);
+                let traced: Vec<_> = raw
+                    .iter()
+                    .map(|c| {
+                        (
+                            c.subspaces.clone(),
+                            c.points
+                                .iter()
+                                .map(|q| (q.value, q.state.clone()))
+                                .collect(),
+                        )
+                    })
+                    .collect();
+                let known = states_at(system, &setup.settings, scaling, &traced, p);
+                if known
+                    .iter()
+                    .any(|(_, w, _)| (w - omega).abs() <= 1e-7 * omega.abs())
+                {
+                    report.covered += 1;
+                    continue;
+                }
+                system.restrict(sub.clone());
                 let z = match converge_seed(system, &setup.settings, scaling, p, &x, omega) {
                     Ok(z) => z,
                     Err(m) => {
@@ -656,54 +795,48 @@ pub fn run(
                         continue;
                     }
                 };
-                let traced: Vec<Vec<(f64, Vec<f64>)>> = raw
-                    .iter()
-                    .map(|c| c.2.iter().map(|q| (q.omega, q.unknowns.clone())).collect())
-                    .collect();
-                let known = states_at(system, &setup.settings, scaling, &traced, p);
-                if known.iter().any(|k| same_fold(k, &z, z.len())) {
-                    report.covered += 1;
-                    continue;
-                }
                 let t = std::time::Instant::now();
                 match trace_curve(system, &setup, p, &z, &mut *observer) {
-                    Ok((pts, stops, stats)) => {
+                    Ok((points, stops, stats)) => {
                         report.started += 1;
-                        raw.push((p, omega, pts, stops, stats));
+                        raw.push(Traced {
+                            seed: (p, omega),
+                            block,
+                            subspaces: sub,
+                            points,
+                            stops,
+                            stats,
+                        });
                     }
                     Err(e) => report.failed.push((omega, e.to_string())),
                 }
+                system.restrict(None);
                 trace_time += t.elapsed().as_secs_f64();
             }
             seeds.push(report);
         }
     });
     // Post-processing: the outputs at every fold point, with the problem at its `p`.
-    let n = setup.problem.unknowns();
-    let sx = setup.scaling.unknowns;
-    let sw = setup.scaling.omega;
     let mut curves = Vec::new();
-    for (p, omega, pts, stops, stats) in raw {
-        let rows: Vec<Result<FoldPoint, HbError>> = pts
+    for t in raw {
+        let rows: Vec<Result<FoldPoint, HbError>> = t
+            .points
             .par_iter()
             .map(|q| {
-                let x: Vec<f64> = q.unknowns[..n].iter().map(|y| y * sx).collect();
-                let w = q.unknowns[2 * n] * sw;
-                let mut c = setup.problem_at(q.omega)?;
-                let outputs = c
-                    .outputs(&x, w)?
+                let outputs = setup
+                    .outputs_at(q.value, &q.x, q.omega)?
                     .into_iter()
                     .map(|coefficients| PeriodicResponse {
                         coefficients,
-                        omega: w,
+                        omega: q.omega,
                     })
                     .collect();
                 Ok(FoldPoint {
-                    value: q.omega,
-                    omega: w,
-                    unknowns: x,
-                    state: q.unknowns.clone(),
-                    tangent: q.tangent.clone(),
+                    value: q.value,
+                    omega: q.omega,
+                    unknowns: q.x.clone(),
+                    state: q.state.clone(),
+                    omega_rate: q.rate,
                     kind: q.kind,
                     iterations: q.iterations,
                     residual: q.residual,
@@ -712,13 +845,15 @@ pub fn run(
             })
             .collect();
         curves.push(FoldCurve {
-            seed: (p, omega),
+            seed: t.seed,
+            block: t.block,
+            subspaces: t.subspaces,
             points: rows.into_iter().collect::<Result<Vec<_>, _>>()?,
-            stops,
-            stats,
+            stops: t.stops,
+            stats: t.stats,
         });
     }
-    let cusps = turning_points(&curves, n);
+    let cusps = turning_points(&curves);
     Ok(FoldsResult {
         key: setup.key.clone(),
         range: (p0, p1),
@@ -746,17 +881,15 @@ pub fn run(
 const CUSP_RATE: f64 = 1e-3;
 
 /// The turning points of the curves in `p`, classified.
-fn turning_points(curves: &[FoldCurve], n: usize) -> Vec<Cusp> {
+fn turning_points(curves: &[FoldCurve]) -> Vec<Cusp> {
     let mut out = Vec::new();
     for (ci, c) in curves.iter().enumerate() {
         for (pi, q) in c.points.iter().enumerate() {
             if q.kind != PointKind::Fold {
                 continue;
             }
-            let tx = q.tangent[..n].iter().map(|t| t * t).sum::<f64>().sqrt();
-            let rate = q.tangent[2 * n].abs() / tx.max(f64::MIN_POSITIVE);
             out.push(Cusp {
-                kind: if rate <= CUSP_RATE {
+                kind: if q.omega_rate <= CUSP_RATE {
                     TurnKind::Cusp
                 } else {
                     TurnKind::Turning
@@ -765,35 +898,40 @@ fn turning_points(curves: &[FoldCurve], n: usize) -> Vec<Cusp> {
                 point: pi,
                 value: q.value,
                 omega: q.omega,
-                omega_rate: rate,
+                omega_rate: q.omega_rate,
             });
         }
     }
     out
 }
 
-/// Every fold frequency (rad/s) of the traced curves at `p`: the extended system solved at
-/// fixed `p` from the curves' points around it (a check of the curves against independently
-/// located folds).
-pub fn folds_at(job: &FoldsJob<'_>, result: &FoldsResult, p: f64) -> Result<Vec<f64>, FoldsError> {
+/// Every fold frequency (rad/s) of the traced curves at `p`, with the curve it lies on: the
+/// extended system solved at fixed `p` from the curves' points around it (a check of the
+/// curves against independently located folds).
+pub fn folds_at(
+    job: &FoldsJob<'_>,
+    result: &FoldsResult,
+    p: f64,
+) -> Result<Vec<(usize, f64)>, FoldsError> {
     let setup = Setup::new(job)?;
     let scaling = curve_scaling(&setup);
-    let curves: Vec<Vec<(f64, Vec<f64>)>> = result
+    let curves: Vec<_> = result
         .curves
         .iter()
         .map(|c| {
-            c.points
-                .iter()
-                .map(|q| (q.value, q.state.clone()))
-                .collect()
+            (
+                c.subspaces.clone(),
+                c.points
+                    .iter()
+                    .map(|q| (q.value, q.state.clone()))
+                    .collect(),
+            )
         })
         .collect();
     Ok(with_system(&setup, |system| {
-        let sw = system.sw;
-        let n = system.n();
         states_at(system, &setup.settings, scaling, &curves, p)
             .into_iter()
-            .map(|z| z[2 * n] * sw)
+            .map(|(c, w, _)| (c, w))
             .collect()
     }))
 }
