@@ -547,6 +547,9 @@ fn run_folds(
             k.kind, result.key, k.value, k.omega
         );
     }
+    if let Some(m) = result.no_folds() {
+        eprintln!("railvib: {m}");
+    }
     match result.first_problem() {
         None => Ok(Finish::Complete),
         Some(e) => {

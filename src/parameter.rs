@@ -74,6 +74,9 @@ impl std::str::FromStr for ParamRange {
                 .filter(|x| x.is_finite())
                 .ok_or_else(|| format!("--param {s}: `{v}` is not a finite number"))
         };
+        if key.trim().is_empty() {
+            return Err(format!("--param {s}: the key before `=` is empty"));
+        }
         let (start, end) = (num(a)?, num(b)?);
         if start == end {
             return Err(format!("--param {s}: START and END must differ"));

@@ -33,12 +33,34 @@ fn builder(
     }
 }
 
+/// The default vehicle's job with `key = p`.
+fn vehicle_builder(key: &'static str) -> impl Fn(f64) -> Result<FrcJob, String> + Sync {
+    move |p: f64| {
+        railvib::config::load(None, &[format!("{key}={p:?}")])
+            .map(|l| l.job().clone())
+            .map_err(|e| e.to_string())
+    }
+}
+
 fn run_folds(
+    path: PathBuf,
+    key: &'static str,
+    base: Vec<String>,
+    range: (f64, f64),
+    step_factor: f64,
+) -> FoldsResult {
+    run_folds_with(path, key, base, range, step_factor, false)
+}
+
+/// [`run_folds`], with `force_rebuild` (the model rebuilt at every value, `∂R/∂p` by central
+/// differences) when asked.
+fn run_folds_with(
     path: PathBuf,
     key: &'static str,
     base: Vec<String>,
     (start, end): (f64, f64),
     step_factor: f64,
+    force_rebuild: bool,
 ) -> FoldsResult {
     let build = builder(path, key, base);
     let job = FoldsJob {
@@ -49,7 +71,7 @@ fn run_folds(
         },
         build: &build,
         seeds: 3,
-        force_rebuild: false,
+        force_rebuild,
         step_factor,
     };
     let r = folds::run(&job, &mut Silent).unwrap();
@@ -64,12 +86,37 @@ fn h1() -> Vec<String> {
     ]
 }
 
-/// The cusp of the single-harmonic Duffing oscillator `m x'' + c x' + k x + γ x³ = P cos Ωt`.
-/// With `x = a cos(Ωt − φ)`, `A = a²`, `u = k − mΩ²` the amplitude equation is
-/// `F(A) = (9γ²/16) A³ + (3γu/2) A² + (u² + c²Ω²) A − P² = 0`. Folds: `F = F_A = 0`; the cusp
-/// also has `F_AA = 0`, so `A = −8u/(9γ)`, and then `F_A = 0` gives `u² = 3c²Ω²`, i.e.
-/// `mΩ² − √3 cΩ − k = 0` (hardening, `u < 0`), independent of γ and P, and `F = 0` gives
-/// `P² = (32√3/27) c³Ω³/γ`.
+/// The cusp of the single-harmonic Duffing oscillator `m x'' + c x' + k x + γ x³ = P cos Ωt`,
+/// returned as `(Ω_c, P_c² γ)`.
+///
+/// Source: the single-term harmonic balance of the Duffing oscillator (M. Krack, J. Gross,
+/// *Harmonic Balance for Nonlinear Vibration Problems*, Springer 2019, ch. 2; the same
+/// frequency-response equation as A. H. Nayfeh, D. T. Mook, *Nonlinear Oscillations*, Wiley
+/// 1979, §4.1, without the small-detuning approximation); the cusp conditions are derived here.
+///
+/// With `x = a cos(Ωt − φ)`, the first harmonic of `x³` is `(3/4) a³ cos(Ωt − φ)`, so the
+/// balance of `cos` and `sin` gives `[(u + (3/4)γa²) a]² + (cΩa)² = P²` with `u = k − mΩ²`.
+/// In `A = a²` this is the amplitude equation, a cubic:
+///
+/// ```text
+///   F(A) = (9γ²/16) A³ + (3γu/2) A² + (u² + c²Ω²) A − P² = 0.
+/// ```
+///
+/// Where its discriminant is positive, `F` has three positive roots (three responses: the
+/// bistable band); the discriminant vanishes where two roots merge, `F = F_A = 0`: the folds
+/// of the frequency response (the map from `(a cos φ, a sin φ)` to `A` is regular for
+/// `a > 0`, so a double root of `F` is a singular harmonic-balance Jacobian). The two fold
+/// branches of the discriminant's zero set meet at the cusp, where the root is triple:
+/// `F = F_A = F_AA = 0`.
+/// - `F_AA = (27γ²/8) A + 3γu = 0` gives `A = −8u/(9γ)` (so `u < 0` for hardening γ > 0).
+/// - Then `F_A = (27γ²/16) A² + 3γu A + u² + c²Ω² = (4/3)u² − (8/3)u² + u² + c²Ω²
+///   = c²Ω² − u²/3 = 0`, so `u = −√3 cΩ`: `mΩ² − √3 cΩ − k = 0`,
+///   `Ω_c = [√3 c + √(3c² + 4mk)] / (2m)`, independent of γ and P.
+/// - Then `F = 0`: `P² = A [(9γ²/16)A² + (3γu/2)A + (4/3)u²] = A (4/9) u² = −(32/81) u³/γ`,
+///   i.e. `P_c² γ = (32√3/27) c³ Ω_c³`.
+///
+/// For any one parameter `p` of (P, γ, c) the fold curve in the (p, Ω) plane turns back
+/// there, so the cusp of `railvib folds` in P, in γ and in c is the same point.
 fn closed_form_cusp(m: f64, c: f64, k: f64) -> (f64, f64) {
     let s3 = 3f64.sqrt();
     let omega = (s3 * c + (3.0 * c * c + 4.0 * m * k).sqrt()) / (2.0 * m);
@@ -88,18 +135,33 @@ fn the_cusp(r: &FoldsResult) -> (f64, f64) {
 }
 
 /// Issue 13's check: the closed-form single-harmonic cusp met at H = 1 to 1e-6, with the
-/// force amplitude (loads family) and γ (elements family) as the parameter, on
+/// force amplitude (loads family), γ (elements family) and the force amplitude again with the
+/// model rebuilt at every value (the generic path of any numeric key) as the parameter, on
 /// examples/duffing.toml (m = 1, c = 0.05, k = 1, γ = 0.1, P = 0.18).
 #[test]
 fn duffing_cusp_meets_the_closed_form_at_h1() {
     let (omega_c, p2g) = closed_form_cusp(1.0, 0.05, 1.0);
     // P_c = sqrt(p2g/γ) at γ = 0.1; γ_c = p2g/P² at P = 0.18.
     let cases = [
-        ("force.0.amplitude", (0.02, 0.18), (p2g / 0.1).sqrt()),
-        ("nonlinear.0.coefficient", (0.001, 0.1), p2g / (0.18 * 0.18)),
+        ("force.0.amplitude", (0.02, 0.18), (p2g / 0.1).sqrt(), false),
+        (
+            "nonlinear.0.coefficient",
+            (0.001, 0.1),
+            p2g / (0.18 * 0.18),
+            false,
+        ),
+        // The generic path: the model rebuilt at every value.
+        ("force.0.amplitude", (0.02, 0.18), (p2g / 0.1).sqrt(), true),
     ];
-    for (key, range, value_c) in cases {
-        let r = run_folds(duffing_path(), key, h1(), range, 1.0);
+    for (key, range, value_c, rebuild) in cases {
+        let r = run_folds_with(duffing_path(), key, h1(), range, 1.0, rebuild);
+        let want = if rebuild { "rebuild" } else { "exact" };
+        let got = serde_json::to_value(r.family).unwrap();
+        assert_eq!(
+            got == serde_json::json!("rebuild"),
+            rebuild,
+            "{key}: {got} ({want})"
+        );
         let (v, w) = the_cusp(&r);
         let (ev, ew) = ((v - value_c) / value_c, (w - omega_c) / omega_c);
         eprintln!(
@@ -229,11 +291,7 @@ fn frc_folds_lie_on_the_duffing_fold_curves() {
 /// on the symmetric branch at β = 9 and 11 lie on the fold curve.
 #[test]
 fn frc_folds_lie_on_the_vehicle_fold_curve_in_beta() {
-    let build = |p: f64| {
-        railvib::config::load(None, &[format!("primary.beta={p:?}")])
-            .map(|l| l.job().clone())
-            .map_err(|e| e.to_string())
-    };
+    let build = vehicle_builder("primary.beta");
     let job = FoldsJob {
         range: ParamRange {
             key: "primary.beta".into(),
@@ -267,33 +325,63 @@ fn frc_folds_lie_on_the_vehicle_fold_curve_in_beta() {
     }
 }
 
+/// The cusps of runs with the fold curves' steps multiplied by 1, 1/2 and 1/4, printed with
+/// their changes; returns the largest relative change of the value and of Ω between two
+/// successive refinements.
+fn refinement(label: &str, run: impl Fn(f64) -> FoldsResult) -> (f64, f64) {
+    let mut last: Option<(f64, f64)> = None;
+    let (mut dv, mut dw) = (0.0f64, 0.0f64);
+    for f in [1.0, 0.5, 0.25] {
+        let r = run(f);
+        let (v, w) = the_cusp(&r);
+        let points: usize = r.curves.iter().map(|c| c.points.len()).sum();
+        match last {
+            Some((v0, w0)) => {
+                let (a, b) = (((v - v0) / v).abs(), ((w - w0) / w).abs());
+                eprintln!(
+                    "{label}: step × {f}: {points} points, cusp at {v:.12}, Ω = {w:.12} (change {a:.1e}, {b:.1e})"
+                );
+                dv = dv.max(a);
+                dw = dw.max(b);
+            }
+            None => eprintln!("{label}: step × {f}: {points} points, cusp at {v:.12}, Ω = {w:.12}"),
+        }
+        last = Some((v, w));
+    }
+    (dv, dw)
+}
+
 /// Issue 13's check: the cusp's parameter value and frequency converge as the steps are
-/// halved (H = 7, where no closed form exists). The cusp is a root of the tangent's `p` part,
-/// located to 1e-13 whatever the step, so the two runs must agree far inside 1e-8.
+/// halved, on the Duffing oscillator at H = 7 in the force amplitude (no closed form there)
+/// and on the default vehicle in β. The cusp is not a polyline vertex: it is the root of the
+/// tangent's `p` part located by the driver on the curve itself (the corrector converges to
+/// 1e-10 in the scaled unknowns), so the step changes it only through that root's tolerance:
+/// 1e-8 relative bounds the change, far below the steps (1e-2 of the span).
 #[test]
 fn cusp_converges_under_step_refinement() {
     let key = "force.0.amplitude";
-    let a = the_cusp(&run_folds(
-        duffing_path(),
-        key,
-        Vec::new(),
-        (0.02, 0.18),
-        1.0,
-    ));
-    let b = the_cusp(&run_folds(
-        duffing_path(),
-        key,
-        Vec::new(),
-        (0.02, 0.18),
-        0.5,
-    ));
-    let dv = ((a.0 - b.0) / b.0).abs();
-    let dw = ((a.1 - b.1) / b.1).abs();
-    eprintln!(
-        "cusp: step 1: ({}, {}); step 1/2: ({}, {}); {dv:e}, {dw:e}",
-        a.0, a.1, b.0, b.1
-    );
-    assert!(dv <= 1e-8 && dw <= 1e-8, "{dv:e} {dw:e}");
+    let (dv, dw) = refinement("Duffing H = 7, force.0.amplitude", |f| {
+        run_folds(duffing_path(), key, Vec::new(), (0.02, 0.18), f)
+    });
+    assert!(dv <= 1e-8 && dw <= 1e-8, "Duffing: {dv:e} {dw:e}");
+    let build = vehicle_builder("primary.beta");
+    let (dv, dw) = refinement("vehicle, primary.beta", |f| {
+        let job = FoldsJob {
+            range: ParamRange {
+                key: "primary.beta".into(),
+                start: 2.0,
+                end: 12.0,
+            },
+            build: &build,
+            seeds: 2,
+            force_rebuild: false,
+            step_factor: f,
+        };
+        let r = folds::run(&job, &mut Silent).unwrap();
+        assert!(r.is_complete(), "{:?}", r.first_problem());
+        r
+    });
+    assert!(dv <= 1e-8 && dw <= 1e-8, "vehicle: {dv:e} {dw:e}");
 }
 
 /// The extended Jacobian (analytic blocks and directional differences of the analytic
@@ -402,4 +490,172 @@ fn cli_writes_files_and_refuses_a_bad_key() {
     assert_eq!(st.status.code(), Some(1), "{msg}");
     assert!(msg.contains("amplitud"), "{msg}");
     assert!(!bad.exists());
+}
+
+/// Runs the binary on the Duffing oscillator with `args` after `folds CONFIG --quiet`, into a
+/// fresh directory; returns the exit code, stderr and the directory.
+fn cli(tag: &str, args: &[&str]) -> (Option<i32>, String, PathBuf) {
+    let out = std::env::temp_dir().join(format!("railvib-folds-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let st = Command::new(BIN)
+        .args([
+            "folds",
+            duffing_path().to_str().unwrap(),
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        st.status.code(),
+        String::from_utf8_lossy(&st.stderr).into_owned(),
+        out,
+    )
+}
+
+/// Bad ranges are refused with exit 1, a message that names the key and the range, and no
+/// file written: not a number, an empty range, an empty key, a value the key does not admit
+/// (a negative β on the default vehicle).
+#[test]
+fn cli_refuses_bad_ranges_naming_the_key_and_range() {
+    let cases: [(&str, &[&str]); 4] = [
+        ("force.0.amplitude=0.02:x", &["`x` is not a finite number"]),
+        ("force.0.amplitude=0.1:0.1", &["START and END must differ"]),
+        ("=0.02:0.18", &["the key before `=` is empty"]),
+        ("force.0.amplitude=0.02:", &["`` is not a finite number"]),
+    ];
+    for (i, (param, expect)) in cases.iter().enumerate() {
+        let (code, msg, out) = cli(&format!("bad{i}"), &["--param", param]);
+        assert_eq!(code, Some(1), "{param}: {msg}");
+        assert!(msg.contains(param), "{param}: {msg}");
+        for e in *expect {
+            assert!(msg.contains(e), "{param}: {msg}");
+        }
+        assert!(!msg.contains("panicked"), "{msg}");
+        assert!(!out.exists(), "{param}: files written");
+    }
+    let out = std::env::temp_dir().join(format!("railvib-folds-neg-{}", std::process::id()));
+    let st = Command::new(BIN)
+        .args(["folds", "--quiet", "--param", "primary.beta=-5:12", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&st.stderr);
+    assert_eq!(st.status.code(), Some(1), "{msg}");
+    assert!(msg.contains("--param primary.beta=-5:12"), "{msg}");
+    assert!(msg.contains("primary.beta = -5"), "{msg}");
+    assert!(!out.exists());
+}
+
+/// A range without folds (the Duffing cusp is at P = 0.0541, from the closed form above at
+/// H = 1; H = 7 moves it by far less than the gap) is an answer, not a failure: exit 0, the
+/// files written with no curve, and a message naming the key, the range and the seeds.
+#[test]
+fn cli_reports_a_range_without_folds() {
+    let (code, msg, out) = cli("none", &["--param", "force.0.amplitude=0.01:0.04"]);
+    assert_eq!(code, Some(0), "{msg}");
+    assert!(
+        msg.contains("no fold of the frequency response for force.0.amplitude in 0.01:0.04"),
+        "{msg}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("folds.json")).unwrap()).unwrap();
+    assert_eq!(json["curves"].as_array().unwrap().len(), 0);
+    assert!(json["no_folds"].as_str().unwrap().contains("0.01:0.04"));
+    assert!(out.join("folds.png").is_file());
+}
+
+/// A continuation that fails keeps its points and says why: the model cannot be built for
+/// 0.14 < P < 0.15 (a builder that refuses those values, on the generic rebuild path), so the
+/// fold curves traced from the seeds at P = 0.10 and 0.18 stop at that gap; the points on
+/// both sides are kept and the run reports the failure with the value that failed.
+#[test]
+fn failing_fold_curve_keeps_its_points_and_says_why() {
+    let path = duffing_path();
+    let build = move |p: f64| {
+        if p > 0.14 && p < 0.15 {
+            return Err(format!("no model for force.0.amplitude = {p} (test gap)"));
+        }
+        load_system_job(&path, &[format!("force.0.amplitude={p:?}")]).map_err(|e| e.to_string())
+    };
+    let job = FoldsJob {
+        range: ParamRange {
+            key: "force.0.amplitude".into(),
+            start: 0.02,
+            end: 0.18,
+        },
+        build: &build,
+        seeds: 3,
+        force_rebuild: true,
+        step_factor: 1.0,
+    };
+    let r = folds::run(&job, &mut Silent).unwrap();
+    assert!(!r.is_complete());
+    let why = r.first_problem().expect("the run is incomplete");
+    eprintln!("{why}");
+    assert!(why.contains("test gap"), "{why}");
+    // The value where it stopped, named by the key (the gap's edge, 0.14, up to min_step).
+    let at: f64 = why
+        .split("min_step = 1e-7 at force.0.amplitude = ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{why}"));
+    assert!((0.139..=0.14).contains(&at), "{why}");
+    assert!(why.contains("are kept"), "{why}");
+    let failed: Vec<_> = r
+        .curves
+        .iter()
+        .filter(|c| {
+            c.stops
+                .iter()
+                .any(|s| matches!(s, folds::CurveStop::Failed(_)))
+        })
+        .collect();
+    assert!(
+        !failed.is_empty(),
+        "no curve failed: {:?}",
+        r.curves.iter().map(|c| &c.stops).collect::<Vec<_>>()
+    );
+    for c in &failed {
+        assert!(c.points.len() > 2, "the points before the failure are kept");
+        assert!(c.points.iter().all(|q| !(q.value > 0.14 && q.value < 0.15)));
+    }
+    // Both sides of the gap are traced.
+    let values = r
+        .curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(|q| q.value));
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    assert!(lo < 0.14 && hi > 0.15, "{lo} {hi}");
+}
+
+/// The command line when a continuation stops early (continuation.max_points = 40 stops the
+/// first branch of the frequency response at a seed): exit 2, every file written, the reason
+/// printed and stored in folds.json.
+#[test]
+fn cli_stopped_early_writes_its_points_and_the_reason() {
+    let (code, msg, out) = cli(
+        "partial",
+        &[
+            "--param",
+            "force.0.amplitude=0.02:0.18",
+            "--set",
+            "continuation.max_points=40",
+        ],
+    );
+    assert_eq!(code, Some(2), "{msg}");
+    assert!(msg.contains("stopped early"), "{msg}");
+    assert!(msg.contains("max_points"), "{msg}");
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("folds.json")).unwrap()).unwrap();
+    assert_eq!(json["complete"], serde_json::json!(false));
+    assert!(json["stop"].as_str().unwrap().contains("max_points"));
+    for f in ["folds.csv", "folds.svg", "folds.png"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
 }

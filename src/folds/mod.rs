@@ -40,15 +40,30 @@ use family::{Family, FamilyKind, RebuildFamily, ScaledFamily};
 use rayon::prelude::*;
 use thiserror::Error;
 
+/// The subspaces `(P_x, P_v)` a fold system is restricted to (see [`FoldSystem::restrict`]).
+pub type Subspaces = (Mat<f64>, Mat<f64>);
+
+/// A traced curve's subspaces and its points `(p, extended state)`.
+type CurveStates = (Option<Subspaces>, Vec<(f64, Vec<f64>)>);
+
 /// Why a `folds` job produced nothing.
 #[derive(Debug, Error)]
 pub enum FoldsError {
-    #[error("cannot set up the problem with {key} = {value}: {message}")]
+    /// The model cannot be built at a value of the range (an unknown or non-numeric key, or a
+    /// value the key does not admit).
+    #[error(
+        "--param {key}={start}:{end}: cannot set up the problem at {key} = {value}: {message}"
+    )]
     Setup {
         key: String,
+        start: f64,
+        end: f64,
         value: f64,
         message: String,
     },
+    /// The range is not two distinct finite values.
+    #[error("--param {key}={start}:{end}: the range must be two distinct finite values")]
+    Range { key: String, start: f64, end: f64 },
     #[error("cannot set up the problem: {0}")]
     Build(#[from] BuildError),
     #[error("evaluation failed: {0}")]
@@ -209,6 +224,26 @@ impl FoldsResult {
                 .all(|c| c.stops.iter().all(CurveStop::is_complete))
     }
 
+    /// When no fold was found anywhere, why that is the answer and how it was reached, as a
+    /// sentence naming the key, the range and the band; `None` when there are fold curves.
+    pub fn no_folds(&self) -> Option<String> {
+        if !self.curves.is_empty() {
+            return None;
+        }
+        let values: Vec<String> = self.seeds.iter().map(|s| format!("{}", s.value)).collect();
+        Some(format!(
+            "no fold of the frequency response for {} in {}:{} within Ω = {}…{} rad/s: the \
+             response is single-valued at every seed value ({}); a fold region that lies \
+             entirely between two seeds would be missed (raise --seeds)",
+            self.key,
+            self.range.0,
+            self.range.1,
+            self.band.0,
+            self.band.1,
+            values.join(", ")
+        ))
+    }
+
     /// The first reason the run is incomplete, as a sentence.
     pub fn first_problem(&self) -> Option<String> {
         if self.interrupted {
@@ -241,7 +276,28 @@ impl FoldsResult {
         for (i, c) in self.curves.iter().enumerate() {
             for s in &c.stops {
                 match s {
-                    CurveStop::Failed(e) => return Some(format!("fold curve {i}: {e}")),
+                    CurveStop::Failed(e) => {
+                        let last = c
+                            .points
+                            .last()
+                            .map(|q| {
+                                format!(
+                                    "; its {} points up to {} = {}, Ω = {} rad/s are kept",
+                                    c.points.len(),
+                                    self.key,
+                                    q.value,
+                                    q.omega
+                                )
+                            })
+                            .unwrap_or_default();
+                        return Some(format!(
+                            "fold curve {i} (from {} = {}, Ω = {} rad/s): {}{last}",
+                            self.key,
+                            c.seed.0,
+                            c.seed.1,
+                            curve_failure(e, &self.key)
+                        ));
+                    }
                     CurveStop::Finished(StopReason::MaxPoints) => {
                         return Some(format!("fold curve {i} reached continuation.max_points"))
                     }
@@ -250,6 +306,32 @@ impl FoldsResult {
             }
         }
         None
+    }
+}
+
+/// Why a fold curve's continuation failed, in the words of the fold curve: its parameter is
+/// the key (the continuation's errors speak of Ω, their parameter in `frc`).
+pub fn curve_failure(e: &ContinuationError, key: &str) -> String {
+    match e {
+        ContinuationError::StepTooSmall {
+            omega,
+            min_step,
+            last,
+        } => format!(
+            "the step fell below min_step = {min_step:e} at {key} = {omega} (last corrector: {last})"
+        ),
+        ContinuationError::SingularTangent { omega } => format!(
+            "the tangent could not be computed at {key} = {omega} (singular bordered Jacobian)"
+        ),
+        ContinuationError::Interrupted { omega } => format!("interrupted at {key} = {omega}"),
+        ContinuationError::StartNotConverged { omega, source } => {
+            format!("the seed at {key} = {omega} did not converge: {source}")
+        }
+        ContinuationError::EndNotConverged { omega, source } => format!(
+            "the end point at the range's boundary {key} = {omega} did not converge: {source}"
+        ),
+        // Evaluation errors name their key already.
+        other => other.to_string(),
     }
 }
 
@@ -270,15 +352,24 @@ struct Setup<'a> {
 impl<'a> Setup<'a> {
     fn new(job: &FoldsJob<'a>) -> Result<Self, FoldsError> {
         let key = job.range.key.clone();
+        let (p0, p1) = (job.range.start, job.range.end);
+        if !(p0.is_finite() && p1.is_finite() && p0 != p1) {
+            return Err(FoldsError::Range {
+                key,
+                start: p0,
+                end: p1,
+            });
+        }
         let setup = |value: f64| {
             let key = key.clone();
             move |message: String| FoldsError::Setup {
                 key,
+                start: p0,
+                end: p1,
                 value,
                 message,
             }
         };
-        let (p0, p1) = (job.range.start, job.range.end);
         let p_ref = if p1.abs() >= p0.abs() { p1 } else { p0 };
         let p_other = if p_ref == p1 { p0 } else { p1 };
         let reference = (job.build)(p_ref).map_err(setup(p_ref))?;
@@ -506,7 +597,7 @@ fn states_at<F: Family>(
     system: &mut FoldSystem<F>,
     settings: &ContinuationSettings,
     scaling: Scaling,
-    curves: &[(Option<(Mat<f64>, Mat<f64>)>, Vec<(f64, Vec<f64>)>)],
+    curves: &[CurveStates],
     p: f64,
 ) -> Vec<(usize, f64, Vec<f64>)> {
     let mut out: Vec<(usize, f64, Vec<f64>)> = Vec::new();
@@ -672,7 +763,7 @@ fn trace_curve<F: Family>(
 
 /// The subspaces of a fold at `x`: the symmetric block for both the solution and the null
 /// vector when the model has a symmetry and `x` is symmetric (to 1e-6), none otherwise.
-fn subspaces_for(setup: &Setup<'_>, x: &[f64]) -> (Option<String>, Option<(Mat<f64>, Mat<f64>)>) {
+fn subspaces_for(setup: &Setup<'_>, x: &[f64]) -> (Option<String>, Option<Subspaces>) {
     let Some(sym) = setup.reference.symmetry.first() else {
         return (None, None);
     };

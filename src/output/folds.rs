@@ -64,7 +64,7 @@ pub fn folds_csv(result: &FoldsResult, omega_norm: Option<f64>) -> Vec<u8> {
     out.into_bytes()
 }
 
-fn stop_json(s: &CurveStop) -> serde_json::Value {
+fn stop_json(s: &CurveStop, key: &str) -> serde_json::Value {
     match s {
         CurveStop::Finished(r) => {
             let mut v = serde_json::to_value(r).expect("plain data");
@@ -78,7 +78,9 @@ fn stop_json(s: &CurveStop) -> serde_json::Value {
         CurveStop::LeftBand { omega } => {
             json!({"status": "finished", "reason": "left_band", "omega": omega})
         }
-        CurveStop::Failed(e) => json!({"status": "failed", "message": e.to_string()}),
+        CurveStop::Failed(e) => {
+            json!({"status": "failed", "message": crate::folds::curve_failure(e, key)})
+        }
     }
 }
 
@@ -106,7 +108,7 @@ pub fn folds_json(result: &FoldsResult, title: &str, omega_norm: Option<f64>) ->
                 "points": c.points.len(),
                 "value_range": [plo, phi],
                 "omega_range": [wlo, whi],
-                "stops": c.stops.iter().map(stop_json).collect::<Vec<_>>(),
+                "stops": c.stops.iter().map(|s| stop_json(s, &result.key)).collect::<Vec<_>>(),
                 "stats": c.stats,
             })
         })
@@ -155,6 +157,7 @@ pub fn folds_json(result: &FoldsResult, title: &str, omega_norm: Option<f64>) ->
         "omega_c3": omega_norm,
         "complete": result.is_complete(),
         "stop": result.first_problem(),
+        "no_folds": result.no_folds(),
         "seeds": seeds,
         "curves": curves,
         "cusps": cusps,
@@ -187,8 +190,26 @@ fn bounds_region(result: &FoldsResult, ci: usize) -> bool {
     result.cusps.iter().any(|k| k.curve == ci)
         || result.curves[ci]
             .stops
-            .iter()
-            .any(|s| *s == CurveStop::Finished(StopReason::ClosedLoop))
+            .contains(&CurveStop::Finished(StopReason::ClosedLoop))
+}
+
+/// The axis label of a key: its symbol and meaning for the dimensionless keys of a vehicle
+/// (with or without the leading `vehicle.`) and of a general system, the key alone otherwise
+/// (in the configuration's SI units).
+pub fn key_label(key: &str) -> String {
+    let k = key.strip_prefix("vehicle.").unwrap_or(key);
+    let known = match k {
+        "primary.beta" => Some("β = K_p3·x0²/(8·K_pz)"),
+        "damping.xi0" => Some("ξ0, modal damping ratio"),
+        "primary.omega_s" => Some("ω_s = ω̄/ω_c3"),
+        "excitation.alpha" => Some("α = P/W"),
+        "system.modal_damping" => Some("modal damping ratio"),
+        _ => None,
+    };
+    match known {
+        Some(m) => format!("{m}  ({key}, dimensionless)"),
+        None => format!("{key}  (SI units of the configuration)"),
+    }
 }
 
 /// The fold curves in the (p, Ω) plane (Ω/ω_c3 for a vehicle), the bistable region shaded.
@@ -198,7 +219,7 @@ pub fn folds_figure(result: &FoldsResult, title: &str, omega_norm: Option<f64>) 
     for (ci, c) in result.curves.iter().enumerate() {
         if bounds_region(result, ci) {
             series.push(Series {
-                label: "bistable".into(),
+                label: "bistable: 3 responses, jump on sweeping".into(),
                 points: c.points.iter().map(|q| (q.value, q.omega / s)).collect(),
                 color: 6,
                 style: LineStyle::Filled,
@@ -225,20 +246,22 @@ pub fn folds_figure(result: &FoldsResult, title: &str, omega_norm: Option<f64>) 
     let turns = pick(TurnKind::Turning);
     let (plo, phi) = crate::continuation::bordered::ordered(result.range.0, result.range.1);
     Figure {
-        title: format!("{title}: folds of the frequency response"),
-        x_label: result.key.clone(),
-        y_label: if omega_norm.is_some() {
-            "ω/ω_c3".into()
-        } else {
-            "Ω (rad/s)".into()
+        title: format!("{title}: folds of the frequency response (bistable band)"),
+        x_label: key_label(&result.key),
+        y_label: match omega_norm {
+            Some(w) => format!(
+                "excitation frequency Ω/ω_c3  (ω_c3 = {w:.1} rad/s = {:.2} Hz)",
+                w / std::f64::consts::TAU
+            ),
+            None => "excitation frequency Ω (rad/s)".into(),
         },
         series,
         markers: vec![
             Markers {
-                label: if cusps.is_empty() {
-                    String::new()
-                } else {
-                    "cusp".into()
+                label: match cusps.as_slice() {
+                    [] => String::new(),
+                    [(p, w)] => format!("cusp ({p:.4}, {w:.5}): the folds are born"),
+                    _ => "cusp: a pair of folds is born".into(),
                 },
                 points: cusps,
                 shape: MarkerShape::Circle,
