@@ -287,16 +287,16 @@ fn frc_folds_lie_on_the_duffing_fold_curves() {
     );
 }
 
-/// The default vehicle in β: folds appear near β = 7.5 (Ω ≈ 0.9927 ω_c3); the folds of `frc`
-/// on the symmetric branch at β = 9 and 11 lie on the fold curve.
-#[test]
-fn frc_folds_lie_on_the_vehicle_fold_curve_in_beta() {
-    let build = vehicle_builder("primary.beta");
+/// The default vehicle in `key` over `range`: the folds of `frc` at `values` lie on the fold
+/// curve to 1e-6 relative in Ω, and the cusp agrees with `frc`: 5% to the folded side of it
+/// (`folded_above`: above it in `key`) `frc` finds folds, 5% to the other side it finds none.
+fn assert_vehicle(key: &'static str, range: (f64, f64), values: &[f64], folded_above: bool) {
+    let build = vehicle_builder(key);
     let job = FoldsJob {
         range: ParamRange {
-            key: "primary.beta".into(),
-            start: 2.0,
-            end: 12.0,
+            key: key.into(),
+            start: range.0,
+            end: range.1,
         },
         build: &build,
         seeds: 2,
@@ -305,24 +305,50 @@ fn frc_folds_lie_on_the_vehicle_fold_curve_in_beta() {
     };
     let r = folds::run(&job, &mut Silent).unwrap();
     assert!(r.is_complete(), "{:?}", r.first_problem());
-    let (v, _) = the_cusp(&r);
-    assert!((7.0..7.5).contains(&v), "cusp at β = {v}");
-    for p in [9.0, 11.0] {
+    let (v, w) = the_cusp(&r);
+    let (folded, plain) = if folded_above {
+        (1.05 * v, 0.95 * v)
+    } else {
+        (0.95 * v, 1.05 * v)
+    };
+    let (nf, np) = (
+        frc_folds(&build, folded).len(),
+        frc_folds(&build, plain).len(),
+    );
+    eprintln!("{key}: cusp at {v}, Ω = {w} rad/s; frc folds at {folded}: {nf}, at {plain}: {np}");
+    assert!(
+        nf >= 2 && np == 0,
+        "{key}: {nf} folds at {folded}, {np} at {plain}"
+    );
+    for &p in values {
         let on_curves = folds::folds_at(&job, &r, p).unwrap();
         let located = frc_folds(&build, p);
-        assert!(!located.is_empty(), "β = {p}: frc finds no fold");
+        assert!(!located.is_empty(), "{key} = {p}: frc finds no fold");
         for w in &located {
             let best = on_curves
                 .iter()
                 .map(|(_, o)| ((o - w) / w).abs())
                 .fold(f64::INFINITY, f64::min);
-            eprintln!("β = {p}: frc fold Ω = {w}, nearest on the fold curve {best:e} relative");
+            eprintln!("{key} = {p}: frc fold Ω = {w}, nearest on the fold curve {best:e} relative");
             assert!(
                 best <= 1e-6,
-                "β = {p}: fold at {w} is {best:e} off the curve"
+                "{key} = {p}: fold at {w} is {best:e} off the curve"
             );
         }
     }
+}
+
+/// The default vehicle in β (the exact elements family): 2 to 12, the range of the speed target.
+#[test]
+fn frc_folds_lie_on_the_vehicle_fold_curve_in_beta() {
+    assert_vehicle("primary.beta", (2.0, 12.0), &[9.0, 11.0], true);
+}
+
+/// The default vehicle in ξ0 (the damping family: the modes kept, the modal damping scaled),
+/// 0.0005 to 0.003 (the paper's range, §4.2): the folds fade as the damping rises.
+#[test]
+fn frc_folds_lie_on_the_vehicle_fold_curve_in_xi0() {
+    assert_vehicle("damping.xi0", (0.0005, 0.003), &[0.0006, 0.0008], false);
 }
 
 /// The cusps of runs with the fold curves' steps multiplied by 1, 1/2 and 1/4, printed with

@@ -382,10 +382,30 @@ impl<'a> Setup<'a> {
             family::detect(&reference, &other, &modes, p_ref, p_other)
         };
         let problem = condensed_from_modes(&reference.model, &modes, &reference.hb)?;
-        let scaling = bordered::scaling_for(
+        // The unknowns' scale from the larger linear response of the two ends (the response
+        // grows as the damping falls, so for a damping key the small end sets it; for the
+        // element coefficients both ends share one linear response).
+        let mut scaling = bordered::scaling_for(
             &mut FrequencyLens(&mut problem.clone()),
             &reference.continuation,
         )?;
+        let mut at_other = match family::scaled_problem(
+            &key,
+            kind,
+            &reference.model,
+            &modes,
+            &reference.hb,
+            p_ref,
+            p_other,
+        ) {
+            Some(c) => c?,
+            None => crate::hb::build_condensed(&other.model, &other.hb)?.0,
+        };
+        let s_other =
+            bordered::scaling_for(&mut FrequencyLens(&mut at_other), &reference.continuation)?;
+        if s_other.unknowns > scaling.unknowns {
+            scaling = s_other;
+        }
         let mut settings = reference.continuation.clone();
         settings.omega_start = p0;
         settings.omega_end = p1;

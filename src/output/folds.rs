@@ -193,6 +193,16 @@ fn bounds_region(result: &FoldsResult, ci: usize) -> bool {
             .contains(&CurveStop::Finished(StopReason::ClosedLoop))
 }
 
+/// `v` with 4 significant digits, without an exponent.
+fn sig4(v: f64) -> String {
+    let digits = if v == 0.0 || !v.is_finite() {
+        3
+    } else {
+        (3 - v.abs().log10().floor() as i32).max(0) as usize
+    };
+    format!("{v:.digits$}")
+}
+
 /// The axis label of a key: its symbol and meaning for the dimensionless keys of a vehicle
 /// (with or without the leading `vehicle.`) and of a general system, the key alone otherwise
 /// (in the configuration's SI units).
@@ -260,7 +270,7 @@ pub fn folds_figure(result: &FoldsResult, title: &str, omega_norm: Option<f64>) 
             Markers {
                 label: match cusps.as_slice() {
                     [] => String::new(),
-                    [(p, w)] => format!("cusp ({p:.4}, {w:.5}): the folds are born"),
+                    [(p, w)] => format!("cusp ({}, {w:.5}): the folds are born", sig4(*p)),
                     _ => "cusp: a pair of folds is born".into(),
                 },
                 points: cusps,
