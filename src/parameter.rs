@@ -74,6 +74,9 @@ impl std::str::FromStr for ParamRange {
                 .filter(|x| x.is_finite())
                 .ok_or_else(|| format!("--param {s}: `{v}` is not a finite number"))
         };
+        if key.trim().is_empty() {
+            return Err(format!("--param {s}: the key before `=` is empty"));
+        }
         let (start, end) = (num(a)?, num(b)?);
         if start == end {
             return Err(format!("--param {s}: START and END must differ"));
@@ -146,7 +149,7 @@ pub struct ContinueResult {
 }
 
 /// A model whose every element coefficient is scaled by `s`.
-fn scaled_elements(model: &Model, s: f64) -> Model {
+pub fn scaled_elements(model: &Model, s: f64) -> Model {
     let mut m = model.clone();
     for e in &mut m.elements {
         e.kind = match &e.kind {
@@ -177,7 +180,7 @@ fn scaled_elements(model: &Model, s: f64) -> Model {
 }
 
 /// A model whose every load is scaled by `s`.
-fn scaled_loads(model: &Model, s: f64) -> Model {
+pub fn scaled_loads(model: &Model, s: f64) -> Model {
     let mut m = model.clone();
     for l in &mut m.loads {
         for (_, a) in &mut l.vector {
