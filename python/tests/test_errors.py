@@ -95,12 +95,13 @@ def test_build_error_message_equals_cli(tmp_path):
 
 
 def test_continuation_error_when_no_branch_starts():
-    # A Newton tolerance below the residual's rounding floor (about 1e-18 here) cannot be met,
-    # not even by the robust start's extra iterations and homotopy: no branch starts.
-    code, lines = cli_error(DUFFING, "--set", "continuation.newton.tolerance=1e-300")
+    # A force of 1e20 on the Duffing example (response ~ (P/γ)^(1/3) ≈ 1e7) is beyond what the
+    # robust start's extra iterations and homotopy reach from the linear response: no branch
+    # starts (it fails for every amplitude from 1e16 up; 1e12 still starts).
+    code, lines = cli_error(DUFFING, "--set", "force.0.amplitude=1e20")
     assert code == 1
     with pytest.raises(railvib.ContinuationError) as e:
-        railvib.load(DUFFING, set={"continuation.newton.tolerance": 1e-300}).frc()
+        railvib.load(DUFFING, set={"force.0.amplitude": 1e20}).frc()
     assert lines == [f"railvib: error: {e.value}"]
     assert "the first point at 0.5 did not converge" in str(e.value)
 

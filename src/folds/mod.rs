@@ -324,11 +324,11 @@ pub fn curve_failure(e: &ContinuationError, key: &str) -> String {
             "the tangent could not be computed at {key} = {omega} (singular bordered Jacobian)"
         ),
         ContinuationError::Interrupted { omega } => format!("interrupted at {key} = {omega}"),
-        ContinuationError::StartNotConverged { omega, source } => {
-            format!("the seed at {key} = {omega} did not converge: {source}")
+        ContinuationError::StartNotConverged { omega, failure } => {
+            format!("the seed at {key} = {omega} did not converge: {failure}")
         }
-        ContinuationError::EndNotConverged { omega, source } => format!(
-            "the end point at the range's boundary {key} = {omega} did not converge: {source}"
+        ContinuationError::EndNotConverged { omega, failure } => format!(
+            "the end point at the range's boundary {key} = {omega} did not converge: {failure}"
         ),
         // Evaluation errors name their key already.
         other => other.to_string(),
