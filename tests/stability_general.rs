@@ -12,7 +12,7 @@ use num_complex::Complex64;
 use railvib::config::load_system_job;
 use railvib::continuation::{PointKind, Silent};
 use railvib::frc::{self, FrcOptions};
-use railvib::stability::{FloquetProblem, StabilitySettings};
+use railvib::stability::{FloquetProblem, Integrator, StabilitySettings};
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -213,7 +213,12 @@ fn a_model_without_elements_gets_its_linear_multipliers() {
 }
 
 /// Steps per period are bounded (issue 16, item 2): a vanishing Ω on the Duffing oscillator and
-/// a stiffness of 1e100 give a capped point labelled not confident, quickly, never a panic.
+/// a stiffness of 1e100 give, with the splitting integrator, a capped point labelled not
+/// confident, quickly, never a panic. The exponential integrator resolves only the modes that
+/// last over the period, so at Ω = 1e-6 (a period of 6.3e6 s, over which the damped mode decays
+/// to e^{−ξωT} = 0 in double precision) it needs no more than the harmonics' steps and returns
+/// the exact multipliers of the linear orbit, 0; at Ω = 1e-300 and 0 it stays within the cap
+/// and is not confident unless its multipliers are finite.
 #[test]
 fn steps_per_period_are_capped_and_labelled() {
     let job = example("examples/duffing.toml");
@@ -230,10 +235,28 @@ fn steps_per_period_are_capped_and_labelled() {
         ..StabilitySettings::default()
     };
     let x = vec![0.0; 15];
+    let split = fp.clone().with_integrator(Integrator::Splitting);
     for omega in [1e-6, 1e-300, 0.0] {
-        let f = fp.floquet(&x, omega, &s);
+        let f = split.floquet(&x, omega, &s);
         assert!(
             f.capped && !f.is_confident() && f.steps <= 4096,
+            "Ω = {omega}: {f:?}"
+        );
+    }
+    let exponential = fp.clone().with_integrator(Integrator::Exponential);
+    let f = exponential.floquet(&x, 1e-6, &s);
+    assert!(
+        !f.capped && f.steps <= 4096 && f.max_abs == 0.0 && f.is_stable() && f.is_confident(),
+        "{f:?}"
+    );
+    for omega in [1e-300, 0.0] {
+        let f = exponential.floquet(&x, omega, &s);
+        let finite = f
+            .multipliers
+            .iter()
+            .all(|m| m.re.is_finite() && m.im.is_finite());
+        assert!(
+            f.steps <= 4096 && (finite || !f.is_confident()),
             "Ω = {omega}: {f:?}"
         );
     }
@@ -252,6 +275,8 @@ fn steps_per_period_are_capped_and_labelled() {
         7,
         true,
     );
-    let f = fp.floquet(&x, 1.0, &s);
+    let f = fp
+        .with_integrator(Integrator::Splitting)
+        .floquet(&x, 1.0, &s);
     assert!(f.capped && !f.is_confident(), "{f:?}");
 }

@@ -313,3 +313,95 @@ fn fast_multipliers_default_vehicle() {
     }
     assert!(worst <= 1e-6, "worst |Δ|μ|| {worst:e}");
 }
+
+/// The fast multipliers of `railvib frc` on the FE cantilever example (examples/fe-beam: 38
+/// DOFs, C = βK, top mode 9e5 rad/s, H = 5), with the stability model `frc` builds (the modes
+/// above the cut of `StabilitySettings::cut_tolerance` quasi-static, the exponential
+/// integrator), against the full-model reference at the points `pick` chooses from the traced
+/// curve: the worst `||μ| − |μ_ref||` both ways (reference multipliers above 1e-3).
+fn fe_beam_against_reference(
+    pick: impl Fn(&[railvib::continuation::BranchPoint]) -> Vec<usize>,
+) -> f64 {
+    let job = railvib::config::load_system_job(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/fe-beam/fe-beam.toml"),
+        &[],
+    )
+    .unwrap();
+    let (mut p, modes) = build_condensed(&job.model, &job.hb).unwrap();
+    let c = &job.continuation;
+    let b = trace(
+        &mut p,
+        &ContinuationSettings::new(c.omega_start, c.omega_end),
+        &mut Silent,
+    )
+    .unwrap();
+    let s = StabilitySettings::default();
+    let fp = FloquetProblem::new(
+        &modes,
+        &job.model.attachments(),
+        &job.model.elements,
+        job.hb.harmonics,
+        job.hb.residual_correction,
+    )
+    .with_quasi_static_above(c.omega_start.max(c.omega_end), s.cut_tolerance);
+    let settings = ReferenceSettings {
+        tolerance: 1e-8,
+        ..Default::default()
+    };
+    let mut worst: f64 = 0.0;
+    for i in pick(&b.points) {
+        let q = &b.points[i];
+        let fast = fp.floquet(&q.unknowns, q.omega, &s);
+        let r = reference_floquet(
+            &job.model,
+            job.hb.harmonics,
+            &q.unknowns,
+            q.omega,
+            &settings,
+        )
+        .unwrap();
+        let cmp = compare_multipliers(&fast.multipliers, &r.multipliers, 1e-3);
+        eprintln!(
+            "Ω = {:.4}: max|μ| fast {:.10} ref {:.10}; worst |Δ|μ|| {:.2e} (ref→fast {:.2e}); ref error {:.1e}; fast: {} modes, {} steps",
+            q.omega,
+            fast.max_abs,
+            r.max_abs,
+            cmp.worst_modulus,
+            cmp.worst_reference_modulus,
+            r.error.unwrap(),
+            fp.modes(),
+            fast.steps
+        );
+        assert!(
+            r.error.unwrap() < 1e-8,
+            "reference error {:e}",
+            r.error.unwrap()
+        );
+        worst = worst
+            .max(cmp.worst_modulus)
+            .max(cmp.worst_reference_modulus);
+    }
+    worst
+}
+
+/// The FE cantilever example at the last point of its curve (Ω = 220.6 rad/s): about a minute,
+/// most of it the reference.
+#[test]
+fn fast_multipliers_fe_beam_example_at_the_end_of_its_curve() {
+    let worst = fe_beam_against_reference(|p| vec![p.len() - 1]);
+    assert!(worst <= 1e-6, "worst |Δ|μ|| {worst:e}");
+}
+
+/// The same at four points: the start (Ω = 103.0), beside the peak (148.1 and 149.8, where
+/// |μ| = 0.99) and the end. Measured: worst 3.8e-7 (at 148.1; max |μ| itself agrees to 2e-8).
+/// `cargo test --release --test variational fast_multipliers_fe_beam_example_along -- --ignored --nocapture`.
+#[test]
+#[ignore = "about five minutes: four reference integrations"]
+fn fast_multipliers_fe_beam_example_along_its_curve() {
+    let worst = fe_beam_against_reference(|p| {
+        let n = p.len();
+        let stride = (n / 3).max(1);
+        (0..n).step_by(stride).collect()
+    });
+    assert!(worst <= 1e-6, "worst |Δ|μ|| {worst:e}");
+}

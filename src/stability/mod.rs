@@ -24,6 +24,7 @@
 //! −1 a period doubling, a complex pair a Neimark–Sacker bifurcation.
 
 mod cut;
+mod etd;
 mod state;
 
 use crate::aft::{coefficient_count, derivative_coefficients};
@@ -44,11 +45,14 @@ fn default_min_steps() -> usize {
 fn default_step_phase() -> f64 {
     0.25
 }
+fn default_exponential_step_phase() -> f64 {
+    1.0
+}
 fn default_margin() -> f64 {
     1e-6
 }
 fn default_cut_tolerance() -> f64 {
-    1e-9
+    1e-7
 }
 fn default_max_steps() -> usize {
     1 << 17
@@ -68,11 +72,21 @@ pub struct StabilitySettings {
     /// harmonics it sets the steps per period. Default 0.25.
     #[serde(default = "default_step_phase")]
     pub max_step_phase: f64,
+    /// The same for the exponential integrator ([`Integrator::Exponential`]), over the modes
+    /// whose free multiplier stays above 1e-4 over the period. Its modal part is exact, and the
+    /// phase only bounds the interpolation of the element forces that a lasting mode's own
+    /// oscillation feeds back; the error estimate then doubles the steps where that is not
+    /// enough. Default 1.0.
+    #[serde(default = "default_exponential_step_phase")]
+    pub exponential_step_phase: f64,
     /// `|μ| > 1 + margin` counts as unstable. Default 1e-6.
     #[serde(default = "default_margin")]
     pub margin: f64,
     /// Largest estimated error of treating the fastest modes quasi-statically (see
-    /// [`FloquetProblem::with_quasi_static_above`]). Default 1e-9.
+    /// [`FloquetProblem::with_quasi_static_above`]). Default 1e-7, a tenth of the 1e-6 in |μ|
+    /// that the multipliers are checked to against the full-model reference: the estimate (the
+    /// dynamic part at the highest harmonic) bounds the error measured on the FE cantilever
+    /// example by a factor 2–12 (tests/variational.rs).
     #[serde(default = "default_cut_tolerance")]
     pub cut_tolerance: f64,
     /// Most integration steps per period. A point that would need more is integrated with
@@ -91,6 +105,7 @@ impl Default for StabilitySettings {
         Self {
             min_steps: default_min_steps(),
             max_step_phase: default_step_phase(),
+            exponential_step_phase: default_exponential_step_phase(),
             margin: default_margin(),
             cut_tolerance: default_cut_tolerance(),
             max_steps: default_max_steps(),
@@ -182,6 +197,25 @@ pub struct FloquetProblem {
     /// `Σ share_j / ω_j²` over the modes moved to the residual flexibility (s²): the
     /// truncation estimate at Ω is `(HΩ)²` times this.
     cut_weight: f64,
+    /// How the monodromy is integrated.
+    integrator: Integrator,
+}
+
+/// The time integration of the monodromy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Integrator {
+    /// At each point the one that needs fewer steps ([`FloquetProblem::steps`]): the
+    /// exponential rule when it needs at most half the splitting's steps (one of its steps
+    /// costs up to twice as much), the splitting otherwise. The default.
+    Auto,
+    /// The exponential trapezoidal rule (module `etd`): the linear modal part exact, the
+    /// element forces linear over each step. Its error does not grow with `ω_j Δt` for the
+    /// modes that follow the orbit's harmonics, so the steps resolve the harmonics and the
+    /// modes whose multipliers matter, not the fastest mode.
+    Exponential,
+    /// The Strang splitting: exact modal propagation with the element stiffness as a kick at
+    /// each step's midpoint (error growing with `ω_j Δt` of the coupled modes).
+    Splitting,
 }
 
 /// The linearised element laws along one period, at the midpoint of each step.
@@ -218,6 +252,9 @@ const BLOCK_TOLERANCE: f64 = 1e-5;
 /// below the integration error; a symmetry-breaking branch is asymmetric at O(1) except at its
 /// own branch point.
 const ORBIT_TOLERANCE: f64 = 1e-5;
+/// Free multiplier `|e^{λT}|` above which the exponential rule resolves a mode's own
+/// oscillation ([`FloquetProblem::steps`]).
+const LASTING: f64 = 1e-4;
 
 /// The monodromy of a symmetric orbit of a symmetric model, split into invariant subsystems.
 ///
@@ -409,6 +446,7 @@ impl SymmetryReduction {
                     damping_matrix: None,
                     coupled: None,
                     cut_weight: fp.cut_weight,
+                    integrator: fp.integrator,
                 },
                 residual: residual_q.as_ref().filter(|_| projected).map(|gq| {
                     let mut v = Vec::with_capacity(columns.len() * columns.len());
@@ -585,6 +623,7 @@ impl FloquetProblem {
             damping_matrix,
             coupled: None,
             cut_weight: 0.0,
+            integrator: Integrator::Auto,
         };
         fp.build_coupled();
         fp
@@ -635,14 +674,68 @@ impl FloquetProblem {
         }
     }
 
+    /// The fastest rate (rad/s) among the modes whose free multiplier `|e^{λT}|` over
+    /// `period` is at least [`LASTING`]: the modes whose own oscillation the exponential rule
+    /// must resolve. A mode that decays below that within the period follows its forcing, which
+    /// the rule integrates without resolving the mode.
+    fn fastest_lasting(&self, period: f64) -> f64 {
+        let lasting = |decay: f64| (-decay * period).exp() >= LASTING;
+        match &self.coupled {
+            Some(c) => c
+                .pairs
+                .iter()
+                .filter(|p| match **p {
+                    state::Pair::Complex { re, .. } => lasting(-re),
+                    state::Pair::Real(a, b) => lasting(-a.max(b)),
+                })
+                .fold(0.0f64, |a, p| a.max(p.rate())),
+            None => self
+                .omega
+                .iter()
+                .zip(&self.damping)
+                .filter(|&(&w, &c)| {
+                    let disc = w * w - 0.25 * c * c;
+                    let decay = 0.5 * c - if disc < 0.0 { (-disc).sqrt() } else { 0.0 };
+                    lasting(decay)
+                })
+                .fold(0.0f64, |a, (&w, _)| a.max(w)),
+        }
+    }
+
     /// Steps per period at `omega` (rad/s) that the point needs, before the cap
     /// [`StabilitySettings::max_steps`]: enough for the fastest mode
     /// ([`StabilitySettings::max_step_phase`]) and for the orbit's harmonics (16 per harmonic),
     /// at least `min_steps`, and a multiple of 4 (the coarser integrations take
     /// N/2 and N/4). Saturates at `usize::MAX` for a vanishing Ω.
     pub fn steps(&self, omega: f64, s: &StabilitySettings) -> usize {
+        self.steps_with(omega, s, self.scheme(omega, s))
+    }
+
+    /// The integrator at `omega` (rad/s): [`Self::with_integrator`]'s, or for
+    /// [`Integrator::Auto`] the one its docs say.
+    fn scheme(&self, omega: f64, s: &StabilitySettings) -> Integrator {
+        match self.integrator {
+            Integrator::Auto => {
+                let e = self.steps_with(omega, s, Integrator::Exponential);
+                let k = self.steps_with(omega, s, Integrator::Splitting);
+                if e.saturating_mul(2) <= k {
+                    Integrator::Exponential
+                } else {
+                    Integrator::Splitting
+                }
+            }
+            other => other,
+        }
+    }
+
+    /// [`Self::steps`] for the resolved integrator `scheme`.
+    fn steps_with(&self, omega: f64, s: &StabilitySettings, scheme: Integrator) -> usize {
         let period = 2.0 * PI / omega;
-        let by_phase = (self.fastest() * period / s.max_step_phase).ceil();
+        let (fastest, phase) = match scheme {
+            Integrator::Exponential => (self.fastest_lasting(period), s.exponential_step_phase),
+            _ => (self.fastest(), s.max_step_phase),
+        };
+        let by_phase = (fastest * period / phase).ceil();
         let by_harmonics = 16.0 * self.harmonics.max(1) as f64;
         let n = by_phase.max(by_harmonics).max(s.min_steps as f64);
         if n.is_finite() && n < (usize::MAX / 8) as f64 {
@@ -654,7 +747,19 @@ impl FloquetProblem {
 
     /// The element rates `k_l`, `c_l` at the midpoints of `steps` steps over one period of
     /// the orbit whose element coefficients are `unknowns` (element-major, crate ordering).
-    fn element_rates(&self, unknowns: &[f64], omega: f64, steps: usize) -> ElementRates {
+    ///
+    /// With the exponential integrator the rates are taken at the step nodes `nΔt` instead.
+    fn element_rates(
+        &self,
+        unknowns: &[f64],
+        omega: f64,
+        steps: usize,
+        scheme: Integrator,
+    ) -> ElementRates {
+        let offset = match scheme {
+            Integrator::Exponential => 0.0,
+            _ => 0.5,
+        };
         let ne = self.elements.len();
         let nc = coefficient_count(self.harmonics);
         let nh = self.harmonics;
@@ -675,7 +780,7 @@ impl FloquetProblem {
         };
         for n in 0..steps {
             // cos kτ and sin kτ once for every element, by the angle-addition recurrence.
-            let tau = omega * (n as f64 + 0.5) * dt;
+            let tau = omega * (n as f64 + offset) * dt;
             let (s1, c1) = tau.sin_cos();
             (cos_k[0], sin_k[0]) = (1.0, 0.0);
             for j in 1..=nh {
@@ -738,15 +843,21 @@ impl FloquetProblem {
 
     /// The monodromy matrix `Z(T)` for the orbit whose element coefficients are `unknowns`
     /// (element-major, crate ordering) at `omega`, with `steps` steps.
+    /// The integrator is the one [`Self::steps`] chooses with the default settings.
     pub fn monodromy(&self, unknowns: &[f64], omega: f64, steps: usize) -> Mat<f64> {
+        let scheme = self.scheme(omega, &StabilitySettings::default());
         self.monodromy_along(
-            &self.kick_laws(&self.element_rates(unknowns, omega, steps)),
+            &self.kick_laws(&self.element_rates(unknowns, omega, steps, scheme)),
             omega,
+            scheme,
         )
     }
 
     /// The monodromy matrix along precomputed element laws (one entry per step).
-    fn monodromy_along(&self, laws: &OrbitLaws, omega: f64) -> Mat<f64> {
+    fn monodromy_along(&self, laws: &OrbitLaws, omega: f64, scheme: Integrator) -> Mat<f64> {
+        if scheme == Integrator::Exponential {
+            return self.monodromy_exponential(laws, omega);
+        }
         let h = self.modes();
         // Element coordinates, or block coordinates in a projected part.
         let ne = self.bphi.nrows();
@@ -813,6 +924,71 @@ impl FloquetProblem {
         z
     }
 
+    /// The monodromy by the exponential trapezoidal rule (module `etd`) along laws at the
+    /// step nodes.
+    fn monodromy_exponential(&self, laws: &OrbitLaws, omega: f64) -> Mat<f64> {
+        let h = self.modes();
+        let d = self.bphi.nrows();
+        let dt = 2.0 * PI / omega / laws.steps() as f64;
+        let (gen, e, wx, wv) = match &self.coupled {
+            Some(c) => (
+                c.pairs
+                    .iter()
+                    .map(|p| match *p {
+                        state::Pair::Complex { re, im } => [re, im, -im, re],
+                        state::Pair::Real(a, b) => [a, 0.0, 0.0, b],
+                    })
+                    .collect::<Vec<_>>(),
+                c.e.clone(),
+                c.wx.clone(),
+                c.wv.clone(),
+            ),
+            None => (
+                self.omega
+                    .iter()
+                    .zip(&self.damping)
+                    .map(|(&w, &c)| [0.0, 1.0, -w * w, -c])
+                    .collect(),
+                Mat::from_fn(
+                    2 * h,
+                    d,
+                    |r, l| {
+                        if r < h {
+                            0.0
+                        } else {
+                            self.bphi[(l, r - h)]
+                        }
+                    },
+                ),
+                Mat::from_fn(d, 2 * h, |l, c| if c < h { self.bphi[(l, c)] } else { 0.0 }),
+                Mat::from_fn(
+                    d,
+                    2 * h,
+                    |l, c| {
+                        if c < h {
+                            0.0
+                        } else {
+                            self.bphi[(l, c - h)]
+                        }
+                    },
+                ),
+            ),
+        };
+        let step = etd::Step::new(&gen, &e, &wx, &wv, dt);
+        etd::monodromy(&step, &wx, &wv, laws)
+    }
+
+    /// The same problem with another integrator (the symmetry parts follow).
+    pub fn with_integrator(mut self, integrator: Integrator) -> Self {
+        self.integrator = integrator;
+        if let Some(r) = &mut self.reduction {
+            for p in &mut r.parts {
+                p.problem.integrator = integrator;
+            }
+        }
+        self
+    }
+
     /// The exact propagators of the linear modal part over `tau`.
     fn propagators(&self, tau: f64) -> Propagators {
         match &self.coupled {
@@ -824,8 +1000,14 @@ impl FloquetProblem {
     /// The monodromy of the orbit at `steps` steps: the whole matrix, or, when the orbit is
     /// symmetric and the model has been split by [`Self::with_symmetry`], one matrix per
     /// invariant subsystem (then `true`).
-    fn monodromy_at(&self, unknowns: &[f64], omega: f64, steps: usize) -> (Monodromy, bool) {
-        let rates = self.element_rates(unknowns, omega, steps);
+    fn monodromy_at(
+        &self,
+        unknowns: &[f64],
+        omega: f64,
+        steps: usize,
+        scheme: Integrator,
+    ) -> (Monodromy, bool) {
+        let rates = self.element_rates(unknowns, omega, steps, scheme);
         match self
             .reduction
             .as_ref()
@@ -835,21 +1017,27 @@ impl FloquetProblem {
                 r.parts
                     .iter()
                     .zip(&part_laws)
-                    .map(|(part, laws)| part.problem.monodromy_along(laws, omega))
+                    .map(|(part, laws)| part.problem.monodromy_along(laws, omega, scheme))
                     .collect(),
                 true,
             ),
             None => (
-                vec![self.monodromy_along(&self.kick_laws(&rates), omega)],
+                vec![self.monodromy_along(&self.kick_laws(&rates), omega, scheme)],
                 false,
             ),
         }
     }
 
     /// The whole monodromy at `steps` steps, never split.
-    fn monodromy_whole(&self, unknowns: &[f64], omega: f64, steps: usize) -> Monodromy {
-        let laws = self.kick_laws(&self.element_rates(unknowns, omega, steps));
-        vec![self.monodromy_along(&laws, omega)]
+    fn monodromy_whole(
+        &self,
+        unknowns: &[f64],
+        omega: f64,
+        steps: usize,
+        scheme: Integrator,
+    ) -> Monodromy {
+        let laws = self.kick_laws(&self.element_rates(unknowns, omega, steps, scheme));
+        vec![self.monodromy_along(&laws, omega, scheme)]
     }
 
     /// The multipliers of a monodromy from [`Self::monodromy_at`]: with the split, those of each
@@ -882,15 +1070,16 @@ impl FloquetProblem {
             let z = self.linear_monodromy(2.0 * PI / omega);
             (self.multipliers(&z), 0.0, 0, false, false)
         } else {
-            let need = self.steps(omega, s);
+            let scheme = self.scheme(omega, s);
+            let need = self.steps_with(omega, s, scheme);
             let cap = s.max_steps.max(4) / 4 * 4;
             let mut n = need.min(cap);
-            let (z4, s4) = self.monodromy_at(unknowns, omega, n / 4);
-            let (z2, s2) = self.monodromy_at(unknowns, omega, n / 2);
-            let (z1, s1) = self.monodromy_at(unknowns, omega, n);
+            let (z4, s4) = self.monodromy_at(unknowns, omega, n / 4, scheme);
+            let (z2, s2) = self.monodromy_at(unknowns, omega, n / 2, scheme);
+            let (z1, s1) = self.monodromy_at(unknowns, omega, n, scheme);
             let consistent = s4 == s1 && s2 == s1;
             let mut split = consistent && s1;
-            let whole = |m: usize| self.monodromy_whole(unknowns, omega, m);
+            let whole = |m: usize| self.monodromy_whole(unknowns, omega, m, scheme);
             // When the symmetry test differs between the resolutions (an orbit at the edge of
             // its tolerance), every resolution takes the whole monodromy.
             let (mut z4, mut z2, mut z1) = if consistent {
@@ -907,7 +1096,7 @@ impl FloquetProblem {
             let (mut fine, mut error) = estimate(&z4, &z2, &z1, split);
             while (error > s.tolerance || error.is_nan()) && 2 * n <= cap {
                 n *= 2;
-                let (z, sp) = self.monodromy_at(unknowns, omega, n);
+                let (z, sp) = self.monodromy_at(unknowns, omega, n, scheme);
                 if sp != split {
                     (z4, z2, z1, split) = (whole(n / 4), whole(n / 2), whole(n), false);
                 } else {
@@ -919,6 +1108,12 @@ impl FloquetProblem {
             (fine, error, n, capped, split)
         };
         let max_abs = max_modulus(&multipliers);
+        // A multiplier that is not finite (a vanishing Ω, an overflowing state) leaves the
+        // label untrustworthy, whatever the extrapolations agreed on.
+        let finite = multipliers
+            .iter()
+            .all(|m| m.re.is_finite() && m.im.is_finite());
+        let error = if finite { error } else { f64::INFINITY };
         let real = |m: &Complex64| m.im == 0.0;
         Floquet {
             real_above_one: multipliers.iter().filter(|m| real(m) && m.re > lim).count(),
