@@ -108,6 +108,19 @@ fn nlvib_example_02_middle_branch_is_a_saddle() {
             b.rows[i].omega
         );
     }
+    crossings_are_consistent(b, &folds);
+    let ns: Vec<_> = b
+        .bifurcations
+        .iter()
+        .filter(|x| x.label == "neimark_sacker")
+        .collect();
+    assert_eq!(ns.len(), 2, "{:?}", b.bifurcations);
+}
+
+/// At each fold of the branch (rows `folds`) a real multiplier crosses +1 within 1e-4 relative
+/// of the fold's Ω (the bound), and at every bifurcation the count of multipliers
+/// outside the unit circle changes by one (two at a Neimark–Sacker point).
+fn crossings_are_consistent(b: &railvib::frc::BranchResult, folds: &[usize]) {
     let outside = |f: &railvib::stability::Floquet| {
         f.real_above_one + f.real_below_minus_one + f.complex_outside
     };
@@ -116,8 +129,8 @@ fn nlvib_example_02_middle_branch_is_a_saddle() {
         .iter()
         .filter(|x| x.label == "fold")
         .collect();
-    assert_eq!(fold_labels.len(), 2, "{:?}", b.bifurcations);
-    for (x, &i) in fold_labels.iter().zip(&folds) {
+    assert_eq!(fold_labels.len(), folds.len(), "{:?}", b.bifurcations);
+    for (x, &i) in fold_labels.iter().zip(folds) {
         let w = b.rows[i].omega;
         assert!(
             (x.omega - w).abs() <= 1e-4 * w,
@@ -125,12 +138,6 @@ fn nlvib_example_02_middle_branch_is_a_saddle() {
             x.omega
         );
     }
-    let ns: Vec<_> = b
-        .bifurcations
-        .iter()
-        .filter(|x| x.label == "neimark_sacker")
-        .collect();
-    assert_eq!(ns.len(), 2, "{:?}", b.bifurcations);
     for x in &b.bifurcations {
         let (a, c) = (
             b.rows[x.after].floquet.as_ref().unwrap(),
@@ -140,6 +147,30 @@ fn nlvib_example_02_middle_branch_is_a_saddle() {
         let expect = if x.label == "neimark_sacker" { 2 } else { 1 };
         assert_eq!(change, expect, "{x:?}");
     }
+}
+
+/// The Duffing example (NLvib 01, H = 7): its S-curve's two folds each carry a real multiplier
+/// through +1 within 1e-4 of the fold's Ω, the branch between them is a saddle, and the count
+/// outside the unit circle changes by one at each crossing.
+#[test]
+fn duffing_crossings_are_consistent() {
+    let job = example("examples/duffing.toml");
+    let r = frc::run(&job, &FrcOptions::default(), &mut Silent).unwrap();
+    assert_eq!(r.branches.len(), 1);
+    let b = &r.branches[0];
+    let folds: Vec<usize> = (0..b.rows.len())
+        .filter(|&i| b.rows[i].kind == PointKind::Fold)
+        .collect();
+    assert_eq!(folds.len(), 2, "two folds expected");
+    for i in folds[0] + 1..folds[1] {
+        let f = b.rows[i].floquet.as_ref().unwrap();
+        assert!(
+            f.real_above_one == 1,
+            "Ω = {}: between the folds one real multiplier lies above +1, got {f:?}",
+            b.rows[i].omega
+        );
+    }
+    crossings_are_consistent(b, &folds);
 }
 
 /// The fast multipliers of NLvib's example 02 (non-proportional damping) and of a 2-DOF system
