@@ -33,6 +33,7 @@ use crate::model::SymmetryBlock;
 use crate::nonlinear::NonlinearElement;
 use crate::receptance::Attachments;
 use faer::linalg::matmul::matmul;
+use faer::reborrow::ReborrowMut;
 use faer::{Accum, Mat, Par};
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
@@ -778,10 +779,19 @@ impl FloquetProblem {
             damping: Vec::with_capacity(steps * ne),
             has_damper: self.elements.iter().any(|e| e.kind.depends_on_velocity()),
         };
+        // cos τ and sin τ at the successive nodes by the rotation through Ωdt, taken afresh
+        // from `sin_cos` every `ANCHOR` steps (the recurrence's rounding grows by about one
+        // ulp per step).
+        const ANCHOR: usize = 32;
+        let (sr, cr) = (omega * dt).sin_cos();
+        let (mut s1, mut c1) = (0.0, 1.0);
         for n in 0..steps {
             // cos kτ and sin kτ once for every element, by the angle-addition recurrence.
-            let tau = omega * (n as f64 + offset) * dt;
-            let (s1, c1) = tau.sin_cos();
+            if n % ANCHOR == 0 {
+                (s1, c1) = (omega * (n as f64 + offset) * dt).sin_cos();
+            } else {
+                (s1, c1) = (s1 * cr + c1 * sr, c1 * cr - s1 * sr);
+            }
             (cos_k[0], sin_k[0]) = (1.0, 0.0);
             for j in 1..=nh {
                 cos_k[j] = cos_k[j - 1] * c1 - sin_k[j - 1] * s1;
@@ -1099,10 +1109,15 @@ impl FloquetProblem {
                 let (z, sp) = self.monodromy_at(unknowns, omega, n, scheme);
                 if sp != split {
                     (z4, z2, z1, split) = (whole(n / 4), whole(n / 2), whole(n), false);
+                    (fine, error) = estimate(&z4, &z2, &z1, split);
                 } else {
-                    (z4, z2, z1) = (z2, z1, z);
+                    // The new coarse extrapolation is the last fine one: its eigenvalues are
+                    // known.
+                    let coarse_max = max_modulus(&fine);
+                    z2 = std::mem::replace(&mut z1, z);
+                    fine = self.eigen_of(&richardson(&z1, &z2), split, omega);
+                    error = (max_modulus(&fine) - coarse_max).abs() / 15.0;
                 }
-                (fine, error) = estimate(&z4, &z2, &z1, split);
             }
             let capped = need > cap;
             (fine, error, n, capped, split)
@@ -1361,6 +1376,48 @@ fn gemm(
     let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
     if m * k * n > 2048 {
         matmul(dst, accum, a, b, alpha, Par::Seq);
+        return;
+    }
+    if a.row_stride() == 1 && b.row_stride() == 1 && dst.row_stride() == 1 {
+        // Column slices: an axpy per column of `a` for tall `a`, dot products for the few
+        // rows of a wide one.
+        for j in 0..n {
+            let bj = b
+                .col(j)
+                .try_as_col_major()
+                .expect("unit row stride")
+                .as_slice();
+            let mut dcol = dst.rb_mut().col_mut(j);
+            let d = dcol
+                .rb_mut()
+                .try_as_col_major_mut()
+                .expect("unit row stride")
+                .as_slice_mut();
+            if m >= 4 {
+                if accum == Accum::Replace {
+                    d.fill(0.0);
+                }
+                for (l, &bl) in bj.iter().enumerate() {
+                    let s = alpha * bl;
+                    let al = a
+                        .col(l)
+                        .try_as_col_major()
+                        .expect("unit row stride")
+                        .as_slice();
+                    for (x, &y) in d.iter_mut().zip(al) {
+                        *x += s * y;
+                    }
+                }
+            } else {
+                for (i, x) in d.iter_mut().enumerate() {
+                    let v: f64 = a.row(i).iter().zip(bj).map(|(p, q)| p * q).sum();
+                    match accum {
+                        Accum::Replace => *x = alpha * v,
+                        Accum::Add => *x += alpha * v,
+                    }
+                }
+            }
+        }
         return;
     }
     for j in 0..n {
