@@ -691,6 +691,40 @@ pub fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
         stab_ratio
     );
 
+    // The paper's figures, as `railvib paper` traces them (every curve of Figs 3–10, curves
+    // in parallel), without and with stability.
+    // Skipped by `--quick`: with stability this is the longest job of the benchmark.
+    let paper_reps = if quick { 0 } else { 3 };
+    if paper_reps > 0 {
+        progress("paper figures with and without stability");
+    }
+    let (mut pp, mut ps) = (Vec::new(), Vec::new());
+    let mut paper_points = 0;
+    for _ in 0..paper_reps {
+        let (a, _) = timed(1, || crate::paper::regenerate(&[], None, &|_, _| {}));
+        let (b, r) = timed(1, || {
+            crate::paper::regenerate(&[], Some(Default::default()), &|_, _| {})
+        });
+        pp.push(a);
+        ps.push(b);
+        paper_points = r
+            .map(|figs| {
+                figs.iter()
+                    .flat_map(|f| &f.curves)
+                    .flat_map(|c| c.result.rows())
+                    .count()
+            })
+            .unwrap_or(0);
+    }
+    if paper_reps == 0 {
+        let _ = writeln!(
+            md,
+            "`railvib paper`'s curves without and with stability: not measured with `--quick`.\n"
+        );
+    } else {
+        let _ = writeln!(md, "`railvib paper`'s curves (every curve of Figs 3–10 with every branch search, {paper_points} points, the curves in parallel on {threads} threads; the files are not written), without and with stability, alternating over {paper_reps} run(s) (target with stability ≤ 15 s):\n\n| run | curves | curves + stability |\n|---|---|---|\n| `paper` | {} | {} |\n", fmt_s(median(pp)), fmt_s(median(ps)));
+    }
+
     // Scaling.
     progress("scaling");
     let mut rows: Vec<(String, f64, f64, usize)> = Vec::new();
