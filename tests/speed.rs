@@ -14,6 +14,23 @@ fn sets(set: &[&str]) -> Vec<String> {
     railvib::config::vehicle_overrides(&set.iter().map(|s| s.to_string()).collect::<Vec<_>>())
 }
 
+/// A fresh Newton solve at Ω from the linear response, scaled by it: the independent point that
+/// map cells are checked against.
+fn direct_solve(p: &mut railvib::hb::CondensedHb, omega: f64) -> Vec<f64> {
+    use railvib::hb::HbProblem;
+    let guess = p.linear_solution(omega).unwrap();
+    let sx = guess.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-12);
+    let scaling = railvib::continuation::Scaling {
+        unknowns: sx,
+        omega,
+        residual: sx * p.residual_scale(),
+    };
+    let settings = railvib::newton::NewtonSettings::default();
+    railvib::continuation::solve_at(p, omega, &guess, scaling, &settings)
+        .unwrap()
+        .0
+}
+
 fn job(set: &[&str]) -> VehicleJob {
     load_vehicle_job(None, &sets(set)).unwrap()
 }
@@ -411,7 +428,6 @@ fn too_few_harmonics_warn() {
 /// continuation points (steps of at most 2 % of the scaled plot: 1 %).
 #[test]
 fn wheel_order_map_cells_match_direct_solves() {
-    use railvib::continuation::solve_at;
     use railvib::hb::HbProblem;
     use railvib::map::{MapQuantity, MapRows, MapSpec, Measure};
     let v = job(&[
@@ -450,21 +466,7 @@ fn wheel_order_map_cells_match_direct_solves() {
                 continue;
             }
             let omega = c * s / KMH;
-            let guess = p.linear_solution(omega).unwrap();
-            let sx = guess.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-12);
-            let scaling = railvib::continuation::Scaling {
-                unknowns: sx,
-                omega,
-                residual: sx * p.residual_scale(),
-            };
-            let (x, _) = solve_at(
-                &mut p,
-                omega,
-                &guess,
-                scaling,
-                &railvib::newton::NewtonSettings::default(),
-            )
-            .unwrap();
+            let x = direct_solve(&mut p, omega);
             let direct = p.outputs(&x, omega).unwrap()[out].clone();
             let a = direct[1].hypot(direct[2]);
             assert!(
@@ -579,7 +581,6 @@ fn speed_files_carry_the_engineering_outputs() {
 /// points (1 %, as for the amplitude map); and an unknown name is refused, naming `--output`.
 #[test]
 fn engineering_map_cells_match_direct_solves() {
-    use railvib::continuation::solve_at;
     use railvib::hb::HbProblem;
     use railvib::map::{MapQuantity, MapRows, MapSpec};
     let mut set = vec![
@@ -606,21 +607,7 @@ fn engineering_map_cells_match_direct_solves() {
         .iter()
         .map(|&s| {
             let omega = c * s / KMH;
-            let guess = p.linear_solution(omega).unwrap();
-            let sx = guess.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-12);
-            let scaling = railvib::continuation::Scaling {
-                unknowns: sx,
-                omega,
-                residual: sx * p.residual_scale(),
-            };
-            let (x, _) = solve_at(
-                &mut p,
-                omega,
-                &guess,
-                scaling,
-                &railvib::newton::NewtonSettings::default(),
-            )
-            .unwrap();
+            let x = direct_solve(&mut p, omega);
             let row = railvib::frc::FrcRow {
                 omega,
                 kind: railvib::continuation::PointKind::Regular,
