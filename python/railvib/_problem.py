@@ -286,13 +286,13 @@ class Problem:
         :class:`railvib.ConfigError`.
         """
 
-        def triple(name, t):
+        def triple(t):  # (FROM, TO, N) as the CLI's FROM:TO:N, exact decimals
             a, b, n = t
             return f"{float(a)!r}:{float(b)!r}:{int(n)}"
 
-        w = triple("wavelength", wavelength) if wavelength is not None else None
+        w = triple(wavelength) if wavelength is not None else None
         o = f"{int(order[0])}:{int(order[1])}" if order is not None else None
-        d = self._native.map(triple("speed", speed), w, o, output, measure, jobs)
+        d = self._native.map(triple(speed), w, o, output, measure, jobs)
         return SpeedMap(d)
 
     def modes(self) -> dict:
