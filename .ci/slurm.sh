@@ -7,7 +7,8 @@
 #      examples/duffing.toml, and the merge job with --dependency=afterok on the array;
 #   2. compares the merged sweep.csv, sweep.json, sweep.svg and sweep.png with those of a
 #      single-process `railvib sweep` of the same grid, byte for byte;
-#   3. submits one shard alone, cancels it once its first point is written, submits it again
+#   3. on an 8-point grid of the default vehicle (slow enough to cancel between points),
+#      submits one shard alone, cancels it once its first point is written, submits it again
 #      with --resume, and checks that exactly the missing points are computed and that the
 #      points already written are untouched; the merge of that directory matches too.
 # Every daemon it started is stopped on exit (trap), and every job cancelled.
@@ -117,7 +118,7 @@ done
 [ "$(sinfo -h -o %t)" = idle ] || fail "the node did not come up: $(sinfo 2>&1)"
 echo "slurm.sh: Slurm up on $H ($CPUS CPUs) in $D"
 
-# 4 × 3 = 12 points of the Duffing oscillator, with stability (about 1 s of compute each).
+# 4 × 3 = 12 points of the Duffing oscillator, with stability (a few milliseconds each).
 grid=("$root/examples/duffing.toml" --param nonlinear.0.coefficient=0.05:0.2:4
     --param force.0.amplitude=0.1,0.14,0.18 --stability)
 combined=(sweep.csv sweep.json sweep.svg sweep.png)
@@ -160,34 +161,39 @@ echo "slurm.sh: array $array (4 tasks, 12 points) in $(awk "BEGIN{print $t1 - $t
 same_bytes "$D/single" "$D/sharded"
 echo "slurm.sh: merged files equal the single-process sweep byte for byte: ${combined[*]}"
 
-# 3. Kill shard 2 of 4 (points 6, 7, 8) after its first point, then resume it.
+# 3. Kill shard 2 of 4 after its first point, then resume it. The Duffing points above take a
+# few milliseconds, too little to cancel a task between two of them, so this part uses 8 points
+# of the default vehicle with stability (about a second each): shard 2 holds points 4 and 5.
+kill_grid=(--param primary.beta=4:11:8 --stability)
+"$RAILVIB" sweep "${kill_grid[@]}" --out "$D/kill-single" --quiet 2>"$D/log/kill-single.out" ||
+    fail "the single-process sweep of the vehicle grid failed"
 mkdir -p "$D/killed/points"
-for k in 0 1 2 3 4 5 9 10 11; do
-    cp "$D/sharded/points/point-$(printf %06d $k).json" "$D/killed/points/"
+for k in 0 1 2 3 6 7; do
+    cp "$D/kill-single/points/point-$(printf %06d $k).json" "$D/killed/points/"
 done
 one=(--array=2 --export=ALL,RAILVIB_SHARDS=4)
 job=$(sbatch --parsable "${one[@]}" -o "$D/log/killed.out" "$sbatch_dir/sweep.sbatch" \
-    "${grid[@]}" --out "$D/killed")
+    "${kill_grid[@]}" --out "$D/killed")
 for _ in $(seq 1500); do
-    [ -f "$D/killed/points/point-000006.json" ] && break
+    [ -f "$D/killed/points/point-000004.json" ] && break
     sleep 0.05
 done
 scancel "$job"
 wait_jobs "$job"
 present=()
-for k in 6 7 8; do
+for k in 4 5; do
     [ -f "$D/killed/points/point-00000$k.json" ] && present+=("$k")
 done
 [ ${#present[@]} -ge 1 ] || fail "the first point of shard 2 was never written"
-[ ${#present[@]} -lt 3 ] || fail "shard 2 finished before it could be cancelled"
+[ ${#present[@]} -lt 2 ] || fail "shard 2 finished before it could be cancelled"
 sum_before=$(cd "$D/killed/points" && sha256sum point-*.json)
-missing=$((3 - ${#present[@]}))
-echo "slurm.sh: shard 2 cancelled with points ${present[*]} of 6 7 8 written"
+missing=$((2 - ${#present[@]}))
+echo "slurm.sh: shard 2 cancelled with point(s) ${present[*]} of 4 5 written"
 job=$(sbatch --parsable "${one[@]}" -o "$D/log/resumed.out" "$sbatch_dir/sweep.sbatch" \
-    "${grid[@]}" --out "$D/killed" --resume)
+    "${kill_grid[@]}" --out "$D/killed" --resume)
 wait_jobs "$job"
 [ "$(job_state "$job")" = "COMPLETED 0:0 " ] || fail "resumed shard $job: $(job_state "$job")"
-grep -q "points 6..9 of 12: $missing computed, ${#present[@]} skipped" "$D/log/resumed.out" ||
+grep -q "points 4..6 of 8: $missing computed, ${#present[@]} skipped" "$D/log/resumed.out" ||
     fail "the resumed shard did not compute exactly the $missing missing point(s): $(cat "$D/log/resumed.out")"
 while read -r sum name; do
     grep -q "$sum  $name" <(cd "$D/killed/points" && sha256sum "$name") ||
@@ -195,23 +201,23 @@ while read -r sum name; do
 done <<<"$sum_before"
 "$RAILVIB" merge "$D/killed" --out "$D/killed" 2>"$D/log/merge-killed.out" ||
     fail "the merge of the resumed study failed"
-same_bytes "$D/single" "$D/killed"
+same_bytes "$D/kill-single" "$D/killed"
 echo "slurm.sh: resume computed only the $missing missing point(s); its merge matches too"
 
-# Throughput with 1 and 2 tasks (optional).
+# Throughput with 1 and 2 tasks (optional), on the 8 vehicle points.
 if [ $scaling = 1 ]; then
     for tasks in 1 2; do
         for run in 1 2 3; do
             out="$D/scaling-$tasks-$run"
             t0=$(date +%s.%N)
             j=$(sbatch --parsable --array=0-$((tasks - 1)) -o "$D/log/scaling-%a.out" \
-                "$sbatch_dir/sweep.sbatch" "${grid[@]}" --out "$out")
+                "$sbatch_dir/sweep.sbatch" "${kill_grid[@]}" --out "$out")
             wait_jobs "$j"
             t1=$(date +%s.%N)
             "$RAILVIB" merge "$out" --out "$out" 2>/dev/null || fail "scaling merge failed"
             cpu=$(sed -n 's/.*"compute_time_s": \([0-9.e+-]*\).*/\1/p' "$out/manifest.json")
             awk -v t=$tasks -v r=$run -v w="$(awk "BEGIN{print $t1 - $t0}")" -v c="$cpu" \
-                'BEGIN{printf "slurm.sh: scaling tasks=%d run=%d wall_s=%.2f points_per_s=%.3f compute_s_per_point=%.3f\n", t, r, w, 12 / w, c / 12}'
+                'BEGIN{printf "slurm.sh: scaling tasks=%d run=%d wall_s=%.2f points_per_s=%.3f compute_s_per_point=%.3f\n", t, r, w, 8 / w, c / 8}'
         done
     done
 fi

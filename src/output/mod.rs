@@ -39,8 +39,9 @@ fn unique_suffix() -> String {
 /// [`FileSet::commit`] first writes every file into a staging directory beside the target
 /// directory (so on the same file system). When the target does not exist yet, the staging
 /// directory is renamed into place: one step. Otherwise every target is checked first (none may
-/// be a directory), then each old file is moved aside and the new one moved in; if any move
-/// fails, every new file is taken out again and every old one put back. Either way a failure
+/// be a directory), then each old file is kept aside (a hard link) and the new one renamed over
+/// it, so that each file is replaced in one step and is never missing; if any move fails, every
+/// new file is taken out again and every old one put back. Either way a failure
 /// names the file, and neither a staging file nor a mixture of old and new files is left.
 #[derive(Debug, Default)]
 pub struct FileSet {
@@ -49,6 +50,28 @@ pub struct FileSet {
 
 fn named(path: &Path, e: std::io::Error) -> std::io::Error {
     std::io::Error::new(e.kind(), format!("{}: {e}", path.display()))
+}
+
+/// Keeps a copy of `fin` at `backup` (a hard link, or a copy where links are not supported)
+/// so that a failed commit can put it back, while `fin` itself stays in place. `None` when
+/// there is no `fin` (or another writer has just replaced it: then there is nothing of ours
+/// to restore either).
+fn keep_aside(fin: &Path, backup: &Path) -> std::io::Result<Option<PathBuf>> {
+    if std::fs::symlink_metadata(fin).is_err() {
+        return Ok(None);
+    }
+    if let Some(bp) = backup.parent() {
+        std::fs::create_dir_all(bp).map_err(|e| named(fin, e))?;
+    }
+    match std::fs::hard_link(fin, backup) {
+        Ok(()) => Ok(Some(backup.to_path_buf())),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(_) => match std::fs::copy(fin, backup) {
+            Ok(_) => Ok(Some(backup.to_path_buf())),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(named(fin, e)),
+        },
+    }
 }
 
 impl FileSet {
@@ -141,17 +164,11 @@ impl FileSet {
                 if let Some(pp) = fin.parent() {
                     std::fs::create_dir_all(pp).map_err(|e| named(fin, e))?;
                 }
-                let backup = if std::fs::symlink_metadata(fin).is_ok() {
-                    let b = aside.join(path);
-                    if let Some(bp) = b.parent() {
-                        std::fs::create_dir_all(bp).map_err(|e| named(fin, e))?;
-                    }
-                    std::fs::rename(fin, &b).map_err(|e| named(fin, e))?;
-                    Some(b)
-                } else {
-                    None
-                };
+                let backup = keep_aside(fin, &aside.join(path))?;
                 moved.push((fin.clone(), backup));
+                // rename replaces an existing target in one step: a reader (or another
+                // process writing the same bytes, as the shards of a sweep do with grid.json)
+                // sees the old file or the new one, never none.
                 std::fs::rename(stage.join(path), fin).map_err(|e| named(fin, e))?;
             }
             Ok::<(), std::io::Error>(())
@@ -169,5 +186,61 @@ impl FileSet {
         }
         cleanup();
         Ok(finals)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Shards of a sweep write the same `grid.json` into one directory at the same time, and
+    /// read it back: every commit must succeed and a reader must always find the file.
+    #[test]
+    fn concurrent_writers_of_one_file_never_see_it_missing() {
+        let dir = std::env::temp_dir().join(format!("railvib-fileset-{}", unique_suffix()));
+        let mut first = FileSet::new();
+        first.add("grid.json", b"same bytes\n".to_vec());
+        first.commit(&dir).unwrap();
+        let stop = std::sync::atomic::AtomicBool::new(false);
+        std::thread::scope(|s| {
+            let writers: Vec<_> = (0..4)
+                .map(|_| {
+                    s.spawn(|| {
+                        for _ in 0..200 {
+                            let mut f = FileSet::new();
+                            f.add("grid.json", b"same bytes\n".to_vec());
+                            f.commit(&dir).unwrap();
+                        }
+                    })
+                })
+                .collect();
+            let reader = s.spawn(|| {
+                let mut reads = 0usize;
+                while !stop.load(Ordering::Relaxed) {
+                    assert_eq!(
+                        std::fs::read(dir.join("grid.json")).unwrap(),
+                        b"same bytes\n"
+                    );
+                    reads += 1;
+                }
+                reads
+            });
+            for w in writers {
+                w.join().unwrap();
+            }
+            stop.store(true, Ordering::Relaxed);
+            assert!(reader.join().unwrap() > 0);
+        });
+        let left: Vec<_> = std::fs::read_dir(dir.parent().unwrap())
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| {
+                let name = e.file_name().to_string_lossy().into_owned();
+                let base = dir.file_name().unwrap().to_string_lossy().into_owned();
+                name.starts_with(&format!(".{base}."))
+            })
+            .collect();
+        assert!(left.is_empty(), "staging directories left behind: {left:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
