@@ -62,7 +62,9 @@ enum Command {
         no_stability: bool,
     },
     /// Print and write the natural frequencies (modes.csv, modes.json); for a vehicle each mode
-    /// is labelled by where its kinetic energy sits, and B1–B5 are set beside the paper's Table 1.
+    /// is labelled by where its kinetic energy sits, B1–B5 are set beside the paper's Table 1, and
+    /// the car body's own free–free modes are written as FE modal data (carbody_modes.csv,
+    /// carbody_shapes.csv, the layout that [vehicle.body.modal_data] reads).
     Modes {
         #[command(flatten)]
         common: Common,
@@ -571,6 +573,25 @@ fn run_modes(c: &Common) -> Result<Finish> {
                 "table1": t1.iter().map(|(k, hz, ratio, paper)| serde_json::json!({"mode": format!("B{k}"), "frequency_hz": hz, "omega_norm": ratio, "paper": paper})).collect::<Vec<_>>(),
             });
             files.add("modes.json", serde_json::to_vec_pretty(&json)?);
+            if let railvib::model::vehicle::BodyModel::Fe(fe) = &v.body {
+                println!(
+                    "\ncar body from FE modal data: {} modes kept (mass {:.6e} kg from the \
+                     bounce mode){}",
+                    fe.modes(),
+                    fe.mass,
+                    if fe.dropped.is_empty() {
+                        String::new()
+                    } else {
+                        format!(
+                            "; left out, as they do not move the pivots or the centre: {}",
+                            fe.dropped.join(", ")
+                        )
+                    }
+                );
+            }
+            let (body_modes, body_shapes) = v.body_modal_data();
+            files.add("carbody_modes.csv", body_modes);
+            files.add("carbody_shapes.csv", body_shapes);
         }
         None => {
             println!(

@@ -976,11 +976,11 @@ pub fn load(path: Option<&Path>, overrides: &[String]) -> Result<Loaded, ConfigE
     };
     let overrides = overrides.as_slice();
     let (table, text) = load_table(path, overrides)?;
+    let base: PathBuf = path.parent().map(Path::to_path_buf).unwrap_or_default();
     if vehicle::is_vehicle(&table) {
-        return vehicle::vehicle_job(&table, &file).map(|v| Loaded::Vehicle(Box::new(v)));
+        return vehicle::vehicle_job_in(&table, &file, &base).map(|v| Loaded::Vehicle(Box::new(v)));
     }
     let parsed: SystemFile = typed(&table, &text, &file, !overrides.is_empty())?;
-    let base: PathBuf = path.parent().map(Path::to_path_buf).unwrap_or_default();
     system_job(&parsed, table, &base, &file).map(|j| Loaded::System(Box::new(j)))
 }
 
@@ -989,7 +989,7 @@ pub fn load(path: Option<&Path>, overrides: &[String]) -> Result<Loaded, ConfigE
 pub fn load_str(text: &str, file: &str, base: &Path) -> Result<Loaded, ConfigError> {
     let (table, text) = parse_table(text, file, &[])?;
     if vehicle::is_vehicle(&table) {
-        return vehicle::vehicle_job(&table, file).map(|v| Loaded::Vehicle(Box::new(v)));
+        return vehicle::vehicle_job_in(&table, file, base).map(|v| Loaded::Vehicle(Box::new(v)));
     }
     let parsed: SystemFile = typed(&table, &text, file, false)?;
     system_job(&parsed, table, base, file).map(|j| Loaded::System(Box::new(j)))

@@ -16,9 +16,11 @@ use super::{continuation_section, hb_section, typed, ConfigError, FrcJob, HbSect
 use crate::continuation::ContinuationSettings;
 use crate::hb::HbSettings;
 use crate::modal::ModeSelection;
+use crate::model::fe_body::FeBody;
 use crate::model::vehicle::{Vehicle, VehicleParams};
 use crate::receptance::ReceptanceMethod;
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 /// The embedded presets: name, TOML text.
 pub const PRESETS: [(&str, &str); 2] = [
@@ -124,8 +126,18 @@ pub struct VehicleJob {
     pub warnings: Vec<String>,
 }
 
-/// Builds a vehicle job from a user table (already overridden) on top of its preset.
+/// Builds a vehicle job from a user table (already overridden) on top of its preset; data
+/// files (`[vehicle.body.modal_data]`) are relative to the working directory.
 pub fn vehicle_job(user: &toml::Table, file: &str) -> Result<VehicleJob, ConfigError> {
+    vehicle_job_in(user, file, Path::new(""))
+}
+
+/// [`vehicle_job`], with data files relative to `base` (the config file's directory).
+pub fn vehicle_job_in(
+    user: &toml::Table,
+    file: &str,
+    base: &Path,
+) -> Result<VehicleJob, ConfigError> {
     let preset = match user.get("preset") {
         None => "crh3".to_string(),
         Some(toml::Value::String(s)) => s.clone(),
@@ -140,8 +152,27 @@ pub fn vehicle_job(user: &toml::Table, file: &str) -> Result<VehicleJob, ConfigE
     let mut table = preset_table(&preset, file)?;
     merge(&mut table, user);
     table.insert("preset".into(), toml::Value::String(preset));
-    let parsed: VehicleFile = typed(&table, "", file, true)?;
+    let mut parsed: VehicleFile = typed(&table, "", file, true)?;
     check_coil_stiffness(user, &parsed, file)?;
+    if let Some(md) = &parsed.vehicle.body.modal_data {
+        // FE modal data replace a preset's bending_frequencies (the paper preset has them); a
+        // user who gives both is told to choose.
+        let user_body = user
+            .get("vehicle")
+            .and_then(|v| v.get("body"))
+            .and_then(|b| b.as_table());
+        if !user_body.is_some_and(|b| b.contains_key("bending_frequencies")) {
+            parsed.vehicle.body.bending_frequencies = None;
+        }
+        let fe = FeBody::read(md, base, &parsed.vehicle).map_err(|e| ConfigError {
+            file: file.into(),
+            key: format!("vehicle.{}", e.key),
+            message: e.message,
+        })?;
+        if let Some(md) = parsed.vehicle.body.modal_data.as_mut() {
+            md.loaded = Some(fe);
+        }
+    }
     let vehicle = Vehicle::build(&parsed.vehicle).map_err(|e| ConfigError {
         file: file.into(),
         key: format!("vehicle.{}", e.key),
@@ -278,7 +309,8 @@ pub fn load_vehicle_job(
         None => ("<default vehicle>".to_string(), toml::Table::new()),
     };
     super::apply_overrides(&mut table, overrides, &file)?;
-    vehicle_job(&table, &file)
+    let base = path.and_then(Path::parent).unwrap_or(Path::new(""));
+    vehicle_job_in(&table, &file, base)
 }
 
 #[cfg(test)]

@@ -5,6 +5,7 @@
 pub mod beam;
 pub mod coil;
 pub mod excitation;
+pub mod fe_body;
 pub mod vehicle;
 
 use crate::nonlinear::NonlinearElement;

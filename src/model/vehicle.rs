@@ -46,6 +46,10 @@ pub struct BodyParams {
     /// If given, the car body is modal data: its free–free bending frequencies (Hz), with
     /// mode shapes taken from the beam; otherwise the beam itself is assembled.
     pub bending_frequencies: Option<Vec<f64>>,
+    /// If given, the car body is FE modal data read from CSV files (`[vehicle.body.modal_data]`,
+    /// docs/fe-modal-body.md); the beam keys other than `length`, `pivot_half_distance` and
+    /// `mass` are then unused.
+    pub modal_data: Option<super::fe_body::ModalDataFiles>,
 }
 
 impl Default for BodyParams {
@@ -57,6 +61,7 @@ impl Default for BodyParams {
             bending_stiffness: 5.2771e9,
             elements: 20,
             bending_frequencies: None,
+            modal_data: None,
         }
     }
 }
@@ -329,6 +334,24 @@ impl VehicleParams {
                 message: format!("must lie in 3..=2000, got {}", b.elements),
             });
         }
+        if let Some(md) = &b.modal_data {
+            if b.bending_frequencies.is_some() {
+                return Err(VehicleError {
+                    key: "body.modal_data".into(),
+                    message: "and body.bending_frequencies both describe the car body's modes: \
+                              give one of them"
+                        .into(),
+                });
+            }
+            if md.loaded.is_none() {
+                return Err(VehicleError {
+                    key: "body.modal_data".into(),
+                    message: "has not been read: load the vehicle through railvib::config, or \
+                              fill `loaded` with FeBody::read"
+                        .into(),
+                });
+            }
+        }
         if let Some(f) = &b.bending_frequencies {
             if f.is_empty() || f.len() > 20 {
                 return Err(VehicleError {
@@ -465,20 +488,44 @@ pub enum BodyModel {
         shapes: Mat<f64>,
         frequencies: Vec<f64>,
     },
+    /// Modal coordinates `[bounce, pitch, elastic…]` of FE modal data, known at the pivots and
+    /// the centre only.
+    Fe(super::fe_body::FeBody),
+}
+
+/// The points where the vehicle attaches to the car body or observes it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BodyPoint {
+    FrontPivot,
+    RearPivot,
+    Centre,
 }
 
 impl BodyModel {
     /// Weights `(body DOF, w)` such that the car body's deflection at station `x` (m from the
-    /// front end) is `Σ w·u_DOF`.
-    pub fn point_weights(&self, x: f64) -> Vec<(usize, f64)> {
+    /// front end) is `Σ w·u_DOF`; `None` for FE modal data, which is known only at its points.
+    pub fn point_weights(&self, x: f64) -> Option<Vec<(usize, f64)>> {
         match self {
-            BodyModel::Beam(beam) => beam.deflection_weights(x),
+            BodyModel::Beam(beam) => Some(beam.deflection_weights(x)),
             BodyModel::Modal { beam, shapes, .. } => {
                 let w = beam.deflection_weights(x);
-                (0..shapes.ncols())
-                    .map(|j| (j, w.iter().map(|&(d, c)| c * shapes[(d, j)]).sum::<f64>()))
-                    .collect()
+                Some(
+                    (0..shapes.ncols())
+                        .map(|j| (j, w.iter().map(|&(d, c)| c * shapes[(d, j)]).sum::<f64>()))
+                        .collect(),
+                )
             }
+            BodyModel::Fe(_) => None,
+        }
+    }
+
+    /// The weights of the deflection at `point`, which lies at station `x` (m).
+    pub fn weights_at(&self, point: BodyPoint, x: f64) -> Vec<(usize, f64)> {
+        match self {
+            BodyModel::Fe(fe) => fe.point_weights(point as usize),
+            _ => self
+                .point_weights(x)
+                .expect("a beam body is known everywhere"),
         }
     }
 }
@@ -616,10 +663,25 @@ fn assemble(p: &VehicleParams, model: PrimaryModel, spring_mass: f64) -> Assembl
     );
     let (beam_k, beam_m) = beam.matrices();
     let (beam_shapes, _) = beam_modes(&beam);
+    let fe = b.modal_data.as_ref().and_then(|md| md.loaded.clone());
     // The car body's own DOFs and matrices.
-    let (body, body_k, body_m, body_modes) = match &b.bending_frequencies {
-        None => (BodyModel::Beam(beam.clone()), beam_k, beam_m, beam_shapes),
-        Some(freqs) => {
+    let (body, body_k, body_m, body_modes) = match (&b.bending_frequencies, fe) {
+        (_, Some(fe)) => {
+            let nm = fe.modes();
+            let k = Mat::from_fn(
+                nm,
+                nm,
+                |i, j| if i == j { fe.omega[i].powi(2) } else { 0.0 },
+            );
+            (
+                BodyModel::Fe(fe),
+                k,
+                Mat::<f64>::identity(nm, nm),
+                Mat::<f64>::identity(nm, nm),
+            )
+        }
+        (None, None) => (BodyModel::Beam(beam.clone()), beam_k, beam_m, beam_shapes),
+        (Some(freqs), None) => {
             let nm = 2 + freqs.len();
             let shapes = beam_shapes.subcols(0, nm).to_owned();
             let omegas: Vec<f64> = freqs.iter().map(|f| 2.0 * PI * f).collect();
@@ -643,7 +705,6 @@ fn assemble(p: &VehicleParams, model: PrimaryModel, spring_mass: f64) -> Assembl
             )
         }
     };
-    let point = |x: f64| body.point_weights(x);
     let nbody = body_k.nrows();
     let blocks = if model == PrimaryModel::Dispersed {
         p.primary.blocks
@@ -676,8 +737,11 @@ fn assemble(p: &VehicleParams, model: PrimaryModel, spring_mass: f64) -> Assembl
         m[(bogie[g][0], bogie[g][0])] = p.bogie.mass;
         m[(bogie[g][1], bogie[g][1])] = p.bogie.pitch_inertia;
     }
-    let pivot_w = [point(st.pivots[0]), point(st.pivots[1])];
-    let centroid_w = point(st.centroid);
+    let pivot_w = [
+        body.weights_at(BodyPoint::FrontPivot, st.pivots[0]),
+        body.weights_at(BodyPoint::RearPivot, st.pivots[1]),
+    ];
+    let centroid_w = body.weights_at(BodyPoint::Centre, st.centroid);
     // Secondary suspension: bogie centre ↔ car-body pivot.
     for g in 0..2 {
         let mut bvec = vec![(bogie[g][0], 1.0)];
@@ -939,8 +1003,8 @@ impl Vehicle {
         outputs.extend(super::coil::engineering_outputs(
             &asm.dofs,
             [
-                asm.body.point_weights(st.pivots[0]),
-                asm.body.point_weights(st.pivots[1]),
+                asm.body.weights_at(BodyPoint::FrontPivot, st.pivots[0]),
+                asm.body.weights_at(BodyPoint::RearPivot, st.pivots[1]),
             ],
             lw,
         ));
@@ -972,6 +1036,39 @@ impl Vehicle {
             body_modes: asm.body_modes,
             body_mass: asm.body_mass,
         })
+    }
+
+    /// The car body's free–free modes as FE modal data: the modes and shapes CSV files that
+    /// `[vehicle.body.modal_data]` reads (docs/fe-modal-body.md), with mass-normalised shapes at
+    /// the pivots, the centre and (for a beam) every beam node. Reading them back gives the same
+    /// vehicle: the beam's full modal set is an exact change of coordinates.
+    pub fn body_modal_data(&self) -> (Vec<u8>, Vec<u8>) {
+        let st = stations(&self.params);
+        let mut points: Vec<super::fe_body::ExportPoint> = [
+            (BodyPoint::FrontPivot, st.pivots[0]),
+            (BodyPoint::RearPivot, st.pivots[1]),
+            (BodyPoint::Centre, st.centroid),
+        ]
+        .iter()
+        .map(|&(p, x)| {
+            (
+                super::fe_body::POINTS[p as usize].to_string(),
+                x,
+                self.body.weights_at(p, x),
+            )
+        })
+        .collect();
+        let omega = match &self.body {
+            BodyModel::Beam(beam) => {
+                for (i, &x) in beam.nodes.iter().enumerate() {
+                    points.push((format!("node_{i}"), x, vec![(2 * i, 1.0)]));
+                }
+                beam_modes(beam).1
+            }
+            BodyModel::Modal { frequencies, .. } => frequencies.clone(),
+            BodyModel::Fe(fe) => fe.omega[2..].to_vec(),
+        };
+        super::fe_body::export_csv(&self.body_modes, &omega, &points)
     }
 
     /// Energy shares of mode `j` of `modes` (a basis of this vehicle's system).
@@ -1099,8 +1196,13 @@ fn static_omega_c3(params: &VehicleParams) -> Result<f64, VehicleError> {
     };
     let nbend = v.body_modes.ncols().saturating_sub(2);
     if nbend < 3 {
+        let key = if params.body.modal_data.is_some() {
+            "body.modal_data.modes"
+        } else {
+            "body.bending_frequencies"
+        };
         return Err(VehicleError {
-            key: "body.bending_frequencies".into(),
+            key: key.into(),
             message: "needs at least three bending modes: frequencies are normalised by the third"
                 .into(),
         });
