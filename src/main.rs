@@ -1219,6 +1219,14 @@ fn run_bench(quick: bool, out: &Path) -> Result<Finish> {
 }
 
 fn main() -> ExitCode {
+    // Rust ignores SIGPIPE, so a print to a closed pipe (`railvib modes | head`) would panic.
+    // With the default action the process ends quietly instead, as Unix tools do; output files
+    // are committed all or nothing (FileSet), so none is left half-written.
+    #[cfg(unix)]
+    // SAFETY: called first in main, before any thread exists; SIG_DFL is a valid action.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     // A bad command line is bad input (exit 1); exit 2 stays "stopped early".
     let cli = match Cli::try_parse() {
         Ok(c) => c,

@@ -640,3 +640,39 @@ fn newton_settings_beyond_what_round_off_allows_are_refused() {
     // The bounds themselves are accepted.
     assert!(load(&with("max_iterations = 100\ntolerance = 1e-15")).is_ok());
 }
+
+// ---- a closed stdout ---------------------------------------------------------------------
+
+/// `railvib modes | head -2`: once the reader has gone, the next print must end the process
+/// quietly (SIGPIPE, as Unix tools do), not panic with a backtrace.
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_the_run_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    let out = std::env::temp_dir().join(format!("railvib-pipe-{}", std::process::id()));
+    let mut child = std::process::Command::new(BIN)
+        .args(["modes", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The reader goes before the first line is printed (the vehicle is built first).
+    drop(child.stdout.take());
+    let result = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(
+        result.status.signal(),
+        Some(libc_sigpipe()),
+        "{:?}",
+        result.status
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// SIGPIPE's number on Linux and the BSDs.
+#[cfg(unix)]
+fn libc_sigpipe() -> i32 {
+    13
+}
