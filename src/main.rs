@@ -492,9 +492,14 @@ fn run_folds(
     let files = railvib::output::folds::folds_files(&result, &title, omega_c3)?;
     commit(files, &c.out)?;
     let points: usize = result.curves.iter().map(|k| k.points.len()).sum();
+    let branch_point_curves = result
+        .curves
+        .iter()
+        .filter(|k| k.kind == railvib::folds::CurveKind::BranchPoint)
+        .count();
     eprintln!(
-        "{} fold curve(s), {points} points, {} cusp(s), {} turning point(s) in {:.3} s ({} family; fold curves {:.3} s)",
-        result.curves.len(),
+        "{} fold curve(s), {branch_point_curves} branch-point curve(s), {points} points, {} cusp(s), {} turning point(s) in {:.3} s ({} family; curves {:.3} s)",
+        result.curves.len() - branch_point_curves,
         result.cusps.iter().filter(|k| k.kind == railvib::folds::TurnKind::Cusp).count(),
         result.cusps.iter().filter(|k| k.kind == railvib::folds::TurnKind::Turning).count(),
         result.wall_time,

@@ -685,3 +685,103 @@ fn cli_stopped_early_writes_its_points_and_the_reason() {
         assert!(out.join(f).is_file(), "{f} missing");
     }
 }
+
+/// The symmetry-breaking branch points that `frc` locates at `p` on the branches it traces
+/// from the ends and the resonances (before switching onto the new branches): the sign change
+/// of an antisymmetric block's determinant along a symmetric branch, then regula falsi.
+fn frc_branch_points(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64) -> Vec<f64> {
+    let job = build(p).unwrap();
+    let opts = FrcOptions {
+        search: BranchSearch::All,
+        stability: None,
+    };
+    let r = frc::run(&job, &opts, &mut Silent).unwrap();
+    let (mut problem, _) = build_condensed(&job.model, &job.hb).unwrap();
+    let mut w = Vec::new();
+    for b in r
+        .branches
+        .iter()
+        .filter(|b| !matches!(b.origin, frc::BranchOrigin::BranchPoint { .. }))
+    {
+        let located = railvib::branching::branch_points(
+            &mut problem,
+            &b.branch,
+            &job.symmetry,
+            job.hb.harmonics,
+            &job.continuation.newton,
+        )
+        .unwrap();
+        w.extend(located.iter().map(|q| q.point.omega));
+    }
+    w.sort_by(f64::total_cmp);
+    w
+}
+
+/// The symmetric vehicle's branch points traced over β: every branch point `frc` locates at a
+/// few β (the sign change of the antisymmetric block's determinant along the symmetric branch,
+/// then regula falsi) lies on a branch-point curve (the extended system restricted to the
+/// symmetric solution and the antisymmetric null vector, solved at that β) to 1e-6 in Ω, and
+/// every branch-point curve there is such a located point.
+#[test]
+fn frc_branch_points_lie_on_the_vehicle_branch_point_curve_in_beta() {
+    let key = "primary.beta";
+    let build = vehicle_builder(key);
+    let job = FoldsJob {
+        range: ParamRange {
+            key: key.into(),
+            start: 2.0,
+            end: 12.0,
+        },
+        build: &build,
+        seeds: 2,
+        force_rebuild: false,
+        step_factor: 1.0,
+    };
+    let r = folds::run(&job, &mut Silent).unwrap();
+    assert!(r.is_complete(), "{:?}", r.first_problem());
+    let bp_curves: Vec<usize> = (0..r.curves.len())
+        .filter(|&c| r.curves[c].kind == folds::CurveKind::BranchPoint)
+        .collect();
+    assert!(!bp_curves.is_empty(), "no branch-point curve");
+    for c in &bp_curves {
+        assert_eq!(r.curves[*c].block.as_deref(), Some("bogie_antisymmetric"));
+    }
+    for p in [9.0, 11.0] {
+        let all = folds::folds_at(&job, &r, p).unwrap();
+        let on_curves: Vec<f64> = all
+            .iter()
+            .filter(|(c, _)| bp_curves.contains(c))
+            .map(|(_, w)| *w)
+            .collect();
+        let folds_there: Vec<f64> = all
+            .iter()
+            .filter(|(c, _)| !bp_curves.contains(c))
+            .map(|(_, w)| *w)
+            .collect();
+        let located = frc_branch_points(&build, p);
+        assert!(!located.is_empty(), "β = {p}: frc finds no branch point");
+        assert_eq!(
+            located.len(),
+            on_curves.len(),
+            "β = {p}: frc {located:?}, curves {on_curves:?}"
+        );
+        for w in &located {
+            let best = on_curves
+                .iter()
+                .map(|o| ((o - w) / w).abs())
+                .fold(f64::INFINITY, f64::min);
+            let fold = folds_there
+                .iter()
+                .map(|o| ((o - w) / w).abs())
+                .fold(f64::INFINITY, f64::min);
+            eprintln!(
+                "β = {p}: frc branch point Ω = {w}, on the branch-point curve to {best:e}, \
+                 nearest fold {fold:e} relative"
+            );
+            assert!(
+                best <= 1e-6,
+                "β = {p}: branch point at {w} is {best:e} off the curve"
+            );
+        }
+    }
+}

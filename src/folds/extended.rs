@@ -121,6 +121,11 @@ impl<F: Family> FoldSystem<F> {
         self.pv = pv;
     }
 
+    /// `P_v`, the subspace the null vector is restricted to (`n × d_v`).
+    pub fn null_space(&self) -> &Mat<f64> {
+        &self.pv
+    }
+
     /// Unknowns `n` of the harmonic balance.
     pub fn n(&self) -> usize {
         self.n

@@ -17,6 +17,10 @@
 //!    tangent's Ω part vanishes with its `p` part the curve has a cusp in the (p, Ω) plane:
 //!    two folds meet and disappear there, and the bistable band (between the two folds at each
 //!    `p`) closes.
+//! 5. On a symmetric structure the symmetry-breaking branch points of the symmetric branches
+//!    (located as `frc` locates them) are traced the same way, as [`CurveKind::BranchPoint`]
+//!    curves: the solution restricted to the symmetric block and the null vector to the
+//!    antisymmetric block whose determinant vanishes.
 //!
 //! Units: `p` in its own units, Ω in rad/s, the unknowns in metres (element coordinates).
 
@@ -110,6 +114,21 @@ impl CurveStop {
     }
 }
 
+/// What a curve of the (p, Ω) plane traces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CurveKind {
+    /// Folds of the frequency response: `∂R/∂x` singular with its null vector in the
+    /// solution's own subspace (the whole space, or the symmetric block on a symmetric
+    /// branch). Two of them bound a bistable band.
+    Fold,
+    /// Symmetry-breaking branch points of a symmetric structure's symmetric branch: the
+    /// solution in the symmetric block, `∂R/∂x` singular on an antisymmetric block, where the
+    /// branches that break the symmetry are born (pitchforks). They bound no bistable band by
+    /// themselves.
+    BranchPoint,
+}
+
 /// One point of a fold curve.
 #[derive(Debug, Clone)]
 pub struct FoldPoint {
@@ -134,10 +153,13 @@ pub struct FoldPoint {
 /// A fold curve in the (p, Ω) plane, in order along its arclength.
 #[derive(Debug, Clone)]
 pub struct FoldCurve {
+    /// Folds or branch points.
+    pub kind: CurveKind,
     /// The seed it was started from: `p` and Ω.
     pub seed: (f64, f64),
-    /// The symmetry block the solution and the null vector are restricted to (`symmetric` for
-    /// the folds of a symmetric structure's symmetric branch), or none.
+    /// The symmetry block of the null vector: `symmetric` for the folds of a symmetric
+    /// structure's symmetric branch, the antisymmetric block for its branch points (the
+    /// solution is then in the symmetric block), none without symmetry.
     pub block: Option<String>,
     /// Its subspaces `(P_x, P_v)`.
     pub subspaces: Option<(Mat<f64>, Mat<f64>)>,
@@ -179,7 +201,9 @@ pub struct SeedReport {
     pub value: f64,
     /// Folds `frc` located there.
     pub folds: usize,
-    /// Of which started a new curve.
+    /// Symmetry-breaking branch points located on its symmetric branches.
+    pub branch_points: usize,
+    /// Of the folds and branch points, those that started a new curve.
     pub started: usize,
     /// Of which lay on a curve already traced.
     pub covered: usize,
@@ -601,7 +625,15 @@ fn converge_seed<F: Family>(
         .family
         .evaluate(x, omega, p, &mut r, &mut jx, &mut jw, None)
         .map_err(|e| e.to_string())?;
-    let v = null_vector(&jx).ok_or("the Jacobian's null vector could not be computed")?;
+    // The null vector within P_v: of the block P_vᵀ J P_v (the whole J without restriction).
+    // At a branch point the full J has it too, but a nearby fold of the symmetric block
+    // would compete for the smallest direction there.
+    let pv = system.null_space();
+    let block = pv.transpose() * &jx * pv;
+    let b = null_vector(&block).ok_or("the Jacobian's null vector could not be computed")?;
+    let v: Vec<f64> = (0..n)
+        .map(|i| (0..b.len()).map(|k| pv[(i, k)] * b[k]).sum())
+        .collect();
     let z = system.pack(x, omega, &v);
     let mut m = PseudoArclength::new(&mut *system, settings, scaling);
     m.solve_fixed(&z, p)
@@ -673,6 +705,7 @@ fn kron(basis: &Mat<f64>, nc: usize) -> Mat<f64> {
 
 /// A traced curve before post-processing: its subspaces and its points, unpacked.
 struct Traced {
+    kind: CurveKind,
     seed: (f64, f64),
     block: Option<String>,
     subspaces: Option<(Mat<f64>, Mat<f64>)>,
@@ -796,6 +829,58 @@ fn subspaces_for(setup: &Setup<'_>, x: &[f64]) -> (Option<String>, Option<Subspa
     }
 }
 
+/// Where a curve of the (p, Ω) plane starts at one seed value: a fold or a branch point of the
+/// frequency response, `(x, Ω)`, with the block of its null vector and its subspaces.
+struct CurveSeed {
+    kind: CurveKind,
+    x: Vec<f64>,
+    omega: f64,
+    block: Option<String>,
+    sub: Option<Subspaces>,
+}
+
+/// The symmetry-breaking branch points of the symmetric branches traced at one seed, as
+/// seeds of branch-point curves, with `P_x` the symmetric block and `P_v` the antisymmetric
+/// block whose determinant changes sign there (located by [`crate::branching::branch_points`],
+/// as `frc` locates them before switching). Empty without symmetry.
+fn symmetry_breaking_points(
+    setup: &Setup<'_>,
+    problem: &mut CondensedHb,
+    branches: &[(frc::BranchOrigin, Branch)],
+) -> Result<Vec<CurveSeed>, HbError> {
+    let blocks = &setup.reference.symmetry;
+    let Some(sym) = blocks.first() else {
+        return Ok(Vec::new());
+    };
+    let nc = 2 * problem.harmonics() + 1;
+    let px = kron(&sym.basis, nc);
+    let mut out = Vec::new();
+    for (_, b) in branches {
+        let located = crate::branching::branch_points(
+            problem,
+            b,
+            blocks,
+            problem.harmonics(),
+            &setup.reference.continuation.newton,
+        )?;
+        for bp in located {
+            let Some(name) = bp.block else { continue };
+            let Some(block) = blocks.iter().find(|k| k.name == name) else {
+                continue;
+            };
+            let pv = kron(&block.basis, nc);
+            out.push(CurveSeed {
+                kind: CurveKind::BranchPoint,
+                x: bp.point.unknowns.clone(),
+                omega: bp.point.omega,
+                block: Some(name),
+                sub: Some((px.clone(), pv)),
+            });
+        }
+    }
+    Ok(out)
+}
+
 /// Runs the job (see the module docs).
 pub fn run(
     job: &FoldsJob<'_>,
@@ -833,6 +918,7 @@ pub fn run(
             let mut report = SeedReport {
                 value: p,
                 folds: 0,
+                branch_points: 0,
                 started: 0,
                 covered: 0,
                 failed: Vec::new(),
@@ -865,21 +951,47 @@ pub fn run(
                 .filter(|(_, b)| !b.outcome.is_complete())
                 .map(|(_, b)| b.outcome.clone())
                 .collect();
-            let folds: Vec<(Vec<f64>, f64)> = branches
-                .iter()
-                .flat_map(|(_, b)| b.points.iter())
-                .filter(|q| q.kind == PointKind::Fold)
-                .map(|q| (q.unknowns.clone(), q.omega))
-                .collect();
-            report.folds = folds.len();
-            for (x, omega) in folds {
+            let mut starts: Vec<CurveSeed> = Vec::new();
+            for q in branches.iter().flat_map(|(_, b)| b.points.iter()) {
+                if q.kind == PointKind::Fold {
+                    let (block, sub) = subspaces_for(&setup, &q.unknowns);
+                    starts.push(CurveSeed {
+                        kind: CurveKind::Fold,
+                        x: q.unknowns.clone(),
+                        omega: q.omega,
+                        block,
+                        sub,
+                    });
+                }
+            }
+            report.folds = starts.len();
+            match symmetry_breaking_points(&setup, &mut problem, &branches) {
+                Ok(bps) => {
+                    report.branch_points = bps.len();
+                    starts.extend(bps);
+                }
+                Err(e) => report
+                    .failed
+                    .push((f64::NAN, format!("branch points: {e}"))),
+            }
+            for CurveSeed {
+                kind,
+                x,
+                omega,
+                block,
+                sub,
+            } in starts
+            {
                 if observer.stop_requested() {
                     interrupted = true;
                     break;
                 }
-                let (block, sub) = subspaces_for(&setup, &x);
+                // Only curves of the same kind can already hold this seed (a branch point can
+                // lie within rounding of a fold: with weakly coupled bogies each fold of the
+                // symmetric branch is one).
                 let traced: Vec<_> = raw
                     .iter()
+                    .filter(|c| c.kind == kind)
                     .map(|c| {
                         (
                             c.subspaces.clone(),
@@ -911,6 +1023,7 @@ pub fn run(
                     Ok((points, stops, stats)) => {
                         report.started += 1;
                         raw.push(Traced {
+                            kind,
                             seed: (p, omega),
                             block,
                             subspaces: sub,
@@ -956,6 +1069,7 @@ pub fn run(
             })
             .collect();
         curves.push(FoldCurve {
+            kind: t.kind,
             seed: t.seed,
             block: t.block,
             subspaces: t.subspaces,
@@ -995,6 +1109,9 @@ const CUSP_RATE: f64 = 1e-3;
 fn turning_points(curves: &[FoldCurve]) -> Vec<Cusp> {
     let mut out = Vec::new();
     for (ci, c) in curves.iter().enumerate() {
+        if c.kind != CurveKind::Fold {
+            continue;
+        }
         for (pi, q) in c.points.iter().enumerate() {
             if q.kind != PointKind::Fold {
                 continue;

@@ -8,7 +8,7 @@ use super::frc::{add_plots, listed, num};
 use super::plot::{Figure, LineStyle, MarkerShape, Markers, Series};
 use super::FileSet;
 use crate::continuation::{PointKind, StopReason};
-use crate::folds::{CurveStop, FoldsResult, TurnKind};
+use crate::folds::{CurveKind, CurveStop, FoldsResult, TurnKind};
 use serde_json::json;
 
 fn kind_name(k: PointKind) -> &'static str {
@@ -20,8 +20,17 @@ fn kind_name(k: PointKind) -> &'static str {
     }
 }
 
-/// `folds.csv`: `<key>, omega` (rad/s), `omega_norm` (Ω/ω_c3, for a vehicle), `curve`, `kind`
-/// (`start`, `regular`, `turning` — a turning point in the parameter, `end`), `iterations`,
+fn curve_kind_name(k: CurveKind) -> &'static str {
+    match k {
+        CurveKind::Fold => "fold",
+        CurveKind::BranchPoint => "branch_point",
+    }
+}
+
+/// `folds.csv`: `<key>, omega` (rad/s), `omega_norm` (Ω/ω_c3, for a vehicle), `curve`,
+/// `curve_kind` (`fold`, or `branch_point` for the symmetry-breaking branch points of a
+/// symmetric structure), `kind` (`start`, `regular`, `turning` — a turning point in the
+/// parameter, `end`), `iterations`,
 /// `residual`, then per output `<name>_a1` (first-harmonic amplitude) and `<name>_max` (peak
 /// of |x(t)|) at the fold.
 pub fn folds_csv(result: &FoldsResult, omega_norm: Option<f64>) -> Vec<u8> {
@@ -29,7 +38,7 @@ pub fn folds_csv(result: &FoldsResult, omega_norm: Option<f64>) -> Vec<u8> {
     if omega_norm.is_some() {
         header.push("omega_norm".into());
     }
-    header.extend(["curve", "kind", "iterations", "residual"].map(String::from));
+    header.extend(["curve", "curve_kind", "kind", "iterations", "residual"].map(String::from));
     for name in listed(&result.output_names) {
         header.push(format!("{name}_a1"));
         header.push(format!("{name}_max"));
@@ -44,6 +53,7 @@ pub fn folds_csv(result: &FoldsResult, omega_norm: Option<f64>) -> Vec<u8> {
             }
             rec.extend([
                 ci.to_string(),
+                curve_kind_name(c.kind).to_string(),
                 kind_name(q.kind).to_string(),
                 q.iterations.to_string(),
                 num(q.residual),
@@ -104,6 +114,8 @@ pub fn folds_json(result: &FoldsResult, title: &str, omega_norm: Option<f64>) ->
                 whi = whi.max(q.omega);
             }
             json!({
+                "kind": c.kind,
+                "block": c.block,
                 "seed": {"value": c.seed.0, "omega": c.seed.1},
                 "points": c.points.len(),
                 "value_range": [plo, phi],
@@ -141,6 +153,7 @@ pub fn folds_json(result: &FoldsResult, title: &str, omega_norm: Option<f64>) ->
             json!({
                 "value": s.value,
                 "folds": s.folds,
+                "branch_points": s.branch_points,
                 "started": s.started,
                 "covered": s.covered,
                 "failed": s.failed.iter().map(|(w, m)| json!({"omega": w, "message": m})).collect::<Vec<_>>(),
@@ -187,10 +200,11 @@ fn omega_window(result: &FoldsResult, s: f64) -> (f64, f64) {
 /// point) or closes. Its polygon, closed by the chord between its ends, is then the band
 /// between its two folds at each `p`: the bistable region.
 fn bounds_region(result: &FoldsResult, ci: usize) -> bool {
-    result.cusps.iter().any(|k| k.curve == ci)
-        || result.curves[ci]
-            .stops
-            .contains(&CurveStop::Finished(StopReason::ClosedLoop))
+    result.curves[ci].kind == CurveKind::Fold
+        && (result.cusps.iter().any(|k| k.curve == ci)
+            || result.curves[ci]
+                .stops
+                .contains(&CurveStop::Finished(StopReason::ClosedLoop)))
 }
 
 /// `v` with 4 significant digits, without an exponent.
@@ -229,7 +243,7 @@ pub fn folds_figure(result: &FoldsResult, title: &str, omega_norm: Option<f64>) 
     for (ci, c) in result.curves.iter().enumerate() {
         if bounds_region(result, ci) {
             series.push(Series {
-                label: "bistable: 3 responses, jump on sweeping".into(),
+                label: "bistable: coexisting responses, jump on sweeping".into(),
                 points: c.points.iter().map(|q| (q.value, q.omega / s)).collect(),
                 color: 6,
                 style: LineStyle::Filled,
@@ -237,11 +251,18 @@ pub fn folds_figure(result: &FoldsResult, title: &str, omega_norm: Option<f64>) 
         }
     }
     for (ci, c) in result.curves.iter().enumerate() {
+        let (label, style) = match c.kind {
+            CurveKind::Fold => ("fold curve", LineStyle::Solid),
+            CurveKind::BranchPoint => (
+                "branch points: the symmetry-breaking branches are born",
+                LineStyle::Dotted,
+            ),
+        };
         series.push(Series {
-            label: "fold curve".into(),
+            label: label.into(),
             points: c.points.iter().map(|q| (q.value, q.omega / s)).collect(),
             color: 1 + ci % 5,
-            style: LineStyle::Solid,
+            style,
         });
     }
     let pick = |kind: TurnKind| -> Vec<(f64, f64)> {

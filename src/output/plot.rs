@@ -22,7 +22,11 @@ pub enum PlotError {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LineStyle {
     Solid,
+    /// Dashed: the unstable stretches of a branch (the legend says so once).
     Dashed,
+    /// Finely dashed, with a legend entry of its own and no "unstable" meaning (a second kind
+    /// of curve drawn over the first, such as branch points over folds).
+    Dotted,
     /// The closed polygon through the points, filled in a light tint of the colour (a region,
     /// such as a bistable one); draw it before the lines over it.
     Filled,
@@ -294,6 +298,22 @@ where
                 if first_of_label {
                     ann.label(s.label.clone())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+                }
+            }
+            LineStyle::Dotted => {
+                let fine = ShapeStyle::from(&color).stroke_width(3);
+                let ann = chart
+                    .draw_series(DashedLineSeries::new(pts, 3, 6, fine))
+                    .map_err(draw_err)?;
+                if first_of_label {
+                    ann.label(s.label.clone()).legend(move |(x, y)| {
+                        plotters::element::DashedPathElement::new(
+                            vec![(x, y), (x + 24, y)],
+                            3,
+                            4,
+                            fine,
+                        )
+                    });
                 }
             }
         }
