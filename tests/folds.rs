@@ -123,12 +123,19 @@ fn closed_form_cusp(m: f64, c: f64, k: f64) -> (f64, f64) {
     (omega, 32.0 * s3 / 27.0 * c.powi(3) * omega.powi(3))
 }
 
-/// The only cusp of a result.
+/// The only cusp of a result's symmetric response: on a symmetric structure the cusp of the
+/// fold curve of the symmetric branch (the branches that break the symmetry have their own
+/// fold curves and cusps), otherwise the only one.
 fn the_cusp(r: &FoldsResult) -> (f64, f64) {
+    let symmetric = r
+        .curves
+        .iter()
+        .any(|c| c.block.as_deref() == Some("symmetric"));
     let cusps: Vec<_> = r
         .cusps
         .iter()
         .filter(|k| k.kind == TurnKind::Cusp)
+        .filter(|k| !symmetric || r.curves[k.curve].block.as_deref() == Some("symmetric"))
         .collect();
     assert_eq!(cusps.len(), 1, "{:?}", r.cusps);
     (cusps[0].value, cusps[0].omega)
@@ -717,11 +724,12 @@ fn frc_branch_points(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64) -> V
     w
 }
 
-/// The symmetric vehicle's branch points traced over β: every branch point `frc` locates at a
-/// few β (the sign change of the antisymmetric block's determinant along the symmetric branch,
+/// The symmetric vehicle's branch points traced over β, and the folds of its symmetry-breaking
+/// branches: every branch point `frc` locates at a few β (the sign change of the antisymmetric block's determinant along the symmetric branch,
 /// then regula falsi) lies on a branch-point curve (the extended system restricted to the
 /// symmetric solution and the antisymmetric null vector, solved at that β) to 1e-6 in Ω, and
-/// every branch-point curve there is such a located point.
+/// every branch-point curve there is such a located point; every fold `frc` locates on the
+/// branches it switched onto lies on a fold curve to 1e-6.
 #[test]
 fn frc_branch_points_lie_on_the_vehicle_branch_point_curve_in_beta() {
     let key = "primary.beta";
@@ -783,5 +791,40 @@ fn frc_branch_points_lie_on_the_vehicle_branch_point_curve_in_beta() {
                 "β = {p}: branch point at {w} is {best:e} off the curve"
             );
         }
+        // The folds of the branches that break the symmetry (one bogie's springs on the upper
+        // response, the other's on the lower) lie on fold curves too.
+        let switched = frc_switched_folds(&build, p);
+        assert!(
+            !switched.is_empty(),
+            "β = {p}: no fold on the switched branches"
+        );
+        for w in &switched {
+            let best = folds_there
+                .iter()
+                .map(|o| ((o - w) / w).abs())
+                .fold(f64::INFINITY, f64::min);
+            eprintln!("β = {p}: fold of a switched branch Ω = {w}, on a fold curve to {best:e}");
+            assert!(
+                best <= 1e-6,
+                "β = {p}: fold at {w} is {best:e} off the curves"
+            );
+        }
     }
+}
+
+/// The folds `frc` locates at `p` on the branches it switched onto at branch points.
+fn frc_switched_folds(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64) -> Vec<f64> {
+    let job = build(p).unwrap();
+    let opts = FrcOptions {
+        search: BranchSearch::All,
+        stability: None,
+    };
+    let r = frc::run(&job, &opts, &mut Silent).unwrap();
+    r.branches
+        .iter()
+        .filter(|b| matches!(b.origin, frc::BranchOrigin::BranchPoint { .. }))
+        .flat_map(|b| b.branch.points.iter())
+        .filter(|q| q.kind == PointKind::Fold)
+        .map(|q| q.omega)
+        .collect()
 }

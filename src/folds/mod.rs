@@ -5,8 +5,9 @@
 //!    ([`family`]: exact for element coefficients, loads and modal damping ∝ `p`, rebuilt
 //!    otherwise).
 //! 2. At `seeds` values of `p` (the two ends of the range and evenly spaced values between),
-//!    `frc`'s branch search ([`crate::frc::trace_branches`]) traces the frequency response
-//!    and locates its folds.
+//!    `frc`'s branch search ([`crate::frc::trace_branches`], and on a symmetric structure
+//!    [`crate::frc::switch_branches`] for the branches that break the symmetry) traces the
+//!    frequency response and locates its folds.
 //! 3. Each fold that does not already lie on a traced fold curve is converged on the standard
 //!    extended system ([`extended`]: `R = 0`, `∂R/∂x·v = 0`, `|v| = 1`) at its `p` from the
 //!    null vector of the Jacobian, and continued by the pseudo-arclength driver of
@@ -946,13 +947,38 @@ pub fn run(
                     continue;
                 }
             };
+            // The branches that break the symmetry, switched onto at its branch points, as
+            // `frc` traces them: their folds are folds of the asymmetric responses.
+            let switched = if setup.reference.symmetry.is_empty() || observer.stop_requested() {
+                Vec::new()
+            } else {
+                match frc::switch_branches(
+                    &mut problem,
+                    &setup.reference.continuation,
+                    &branches,
+                    &setup.reference.symmetry,
+                    &mut *observer,
+                ) {
+                    Ok(b) => b,
+                    Err(e) => {
+                        report.error = Some(e);
+                        seeds.push(report);
+                        continue;
+                    }
+                }
+            };
             report.early_stops = branches
                 .iter()
+                .chain(&switched)
                 .filter(|(_, b)| !b.outcome.is_complete())
                 .map(|(_, b)| b.outcome.clone())
                 .collect();
             let mut starts: Vec<CurveSeed> = Vec::new();
-            for q in branches.iter().flat_map(|(_, b)| b.points.iter()) {
+            for q in branches
+                .iter()
+                .chain(&switched)
+                .flat_map(|(_, b)| b.points.iter())
+            {
                 if q.kind == PointKind::Fold {
                     let (block, sub) = subspaces_for(&setup, &q.unknowns);
                     starts.push(CurveSeed {
