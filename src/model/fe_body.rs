@@ -63,7 +63,7 @@ pub const MASS_TOLERANCE: f64 = 0.01;
 pub struct ModalDataFiles {
     /// The modes file (CSV: mode, frequency_hz, modal_mass_kg), relative to the config file.
     pub modes: PathBuf,
-    /// The shapes file (CSV: node, x_m, mode_<label>…), relative to the config file.
+    /// The shapes file (CSV: node, x_m, `mode_<label>`…), relative to the config file.
     pub shapes: PathBuf,
     /// The `node` of the front secondary-suspension pivot. Default "front_pivot".
     #[serde(default = "front_default")]

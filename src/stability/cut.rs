@@ -18,7 +18,7 @@ impl FloquetProblem {
     /// Moves the fastest retained modes into the residual flexibility as long as the estimated
     /// error (module docs) at the highest frequency `omega_max` (rad/s) of the analysis stays
     /// within `tolerance`. Modes move in clusters of nearly equal frequency (a relative gap of
-    /// at most [`CLUSTER_GAP`]), so that the symmetry split still sees whole clusters; at least
+    /// at most `CLUSTER_GAP`), so that the symmetry split still sees whole clusters; at least
     /// the lowest cluster stays dynamic. Must be called before [`Self::with_symmetry`].
     pub fn with_quasi_static_above(mut self, omega_max: f64, tolerance: f64) -> Self {
         let h = self.modes();
