@@ -235,6 +235,10 @@ enum Command {
         /// Fewer repetitions, frequencies and model sizes (about a minute).
         #[arg(long)]
         quick: bool,
+        /// Run one section only and write it to `<out>/performance-<SECTION>.md` (no figure):
+        /// `stability` (the curves without and with stability).
+        #[arg(long, value_name = "SECTION")]
+        only: Option<String>,
         /// Directory of the report.
         #[arg(long, default_value = "docs")]
         out: PathBuf,
@@ -1179,7 +1183,18 @@ fn run_map(
     })
 }
 
-fn run_bench(quick: bool, out: &Path) -> Result<Finish> {
+fn run_bench(quick: bool, only: Option<&str>, out: &Path) -> Result<Finish> {
+    if let Some(section) = only {
+        if section != "stability" {
+            bail!("--only {section}: unknown section (the one section that runs alone is `stability`)");
+        }
+        let md = railvib::bench::stability_sections(quick, &|stage| eprintln!("bench: {stage}…"));
+        let mut files = FileSet::new();
+        files.add("performance-stability.md", md.into_bytes());
+        std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+        commit(files, out)?;
+        return Ok(Finish::Complete);
+    }
     let report = railvib::bench::run(quick, &|stage| eprintln!("bench: {stage}…"));
     let mut files = FileSet::new();
     files.add("performance.md", report.markdown.into_bytes());
@@ -1301,7 +1316,7 @@ fn main() -> ExitCode {
             measure,
             *jobs,
         ),
-        Command::Bench { quick, out } => run_bench(*quick, out),
+        Command::Bench { quick, only, out } => run_bench(*quick, only.as_deref(), out),
         Command::Paper {
             out,
             set,

@@ -299,7 +299,7 @@ pub fn frc_json(
         serde_json::Value::Null
     } else {
         json!({
-            "method": "monodromy of the dynamic elastic modes with the full modal damping (Strang splitting, exact propagation of the linear modal part, modes far above H·Ω in the residual flexibility), Richardson-extrapolated from N and N/2 steps, error from N/4, N/2 and N; on symmetric orbits of a symmetric model, split into the invariant subsystems of the symmetry",
+            "method": "monodromy of the dynamic elastic modes with the full modal damping (exact propagation of the linear modal part with the element forces by the Strang splitting or the exponential trapezoidal rule, modes far above H·Ω in the residual flexibility), Romberg-extrapolated over N/4, N/2, N, … steps (order 4 to 8), error from the same extrapolation one level coarser; on symmetric orbits of a symmetric model, split into the invariant subsystems of the symmetry",
             "unstable_points": floquets.iter().filter(|f| !f.is_stable()).count(),
             "unconfident_points": floquets.iter().filter(|f| !f.is_confident()).count(),
             "largest_error": floquets.iter().map(|f| f.error).fold(0.0, f64::max),

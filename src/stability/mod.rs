@@ -123,10 +123,11 @@ pub struct Floquet {
     /// Largest |μ|.
     pub max_abs: f64,
     /// Estimated time-discretisation error of the largest |μ|. The multipliers come from the
-    /// Richardson extrapolation `(4 Z_N − Z_{N/2}) / 3` of the monodromy (the symmetric
-    /// splitting's error is a series in Δt², so this is fourth order); the error is a
-    /// fifteenth of the change of the largest |μ| between the extrapolations from (N/2, N)
-    /// and from (N/4, N/2).
+    /// Richardson–Romberg extrapolation of the monodromy over N/4, N/2, N, … steps (both
+    /// integrators are symmetric, so their error is a series in Δt²): the k-fold
+    /// extrapolation is of order 2k + 2, k = 1..=3, and its error is estimated as
+    /// `|Δ max|μ|| / (4^{k+1} − 1)` against the same extrapolation one level coarser. The
+    /// deepest k whose estimate still decreases is reported (see `Romberg::best`).
     pub error: f64,
     /// Estimated error of the largest |μ| from the modes treated quasi-statically: the sum over
     /// those modes of `(HΩ/ω_j)²` times their share of the flexibility at the elements.
@@ -1092,33 +1093,32 @@ impl FloquetProblem {
             let whole = |m: usize| self.monodromy_whole(unknowns, omega, m, scheme);
             // When the symmetry test differs between the resolutions (an orbit at the edge of
             // its tolerance), every resolution takes the whole monodromy.
-            let (mut z4, mut z2, mut z1) = if consistent {
-                (z4, z2, z1)
+            let mut table = if consistent {
+                Romberg::new(vec![z4, z2, z1])
             } else {
-                (whole(n / 4), whole(n / 2), whole(n))
+                Romberg::new(vec![whole(n / 4), whole(n / 2), whole(n)])
             };
-            let estimate = |z4: &Monodromy, z2: &Monodromy, z1: &Monodromy, split: bool| {
-                let coarse = self.eigen_of(&richardson(z2, z4), split, omega);
-                let fine = self.eigen_of(&richardson(z1, z2), split, omega);
-                let error = (max_modulus(&fine) - max_modulus(&coarse)).abs() / 15.0;
-                (fine, error)
-            };
-            let (mut fine, mut error) = estimate(&z4, &z2, &z1, split);
-            while (error > s.tolerance || error.is_nan()) && 2 * n <= cap {
+            let mut best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega));
+            while !(best.error <= s.tolerance) && 2 * n <= cap {
                 n *= 2;
                 let (z, sp) = self.monodromy_at(unknowns, omega, n, scheme);
                 if sp != split {
-                    (z4, z2, z1, split) = (whole(n / 4), whole(n / 2), whole(n), false);
-                    (fine, error) = estimate(&z4, &z2, &z1, split);
+                    split = false;
+                    let levels = (0..=table.levels().min(2))
+                        .rev()
+                        .map(|i| whole(n >> i))
+                        .collect();
+                    table = Romberg::new(levels);
                 } else {
-                    // The new coarse extrapolation is the last fine one: its eigenvalues are
-                    // known.
-                    let coarse_max = max_modulus(&fine);
-                    z2 = std::mem::replace(&mut z1, z);
-                    fine = self.eigen_of(&richardson(&z1, &z2), split, omega);
-                    error = (max_modulus(&fine) - coarse_max).abs() / 15.0;
+                    table.push(z);
                 }
+                best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega));
             }
+            let Estimate {
+                multipliers: fine,
+                error,
+                ..
+            } = best;
             let capped = need > cap;
             (fine, error, n, capped, split)
         };
@@ -1159,17 +1159,121 @@ impl FloquetProblem {
     }
 }
 
-/// `(4 Z_N − Z_{N/2}) / 3` for each matrix of the pair (the Richardson extrapolation of a
-/// second-order scheme with an error series in Δt²); `None` stands for the split monodromy's
-/// parts, extrapolated part by part.
-fn richardson(fine: &Monodromy, coarse: &Monodromy) -> Monodromy {
+/// Deepest extrapolation of [`Romberg`]: eighth order from a second-order scheme.
+const MAX_EXTRAPOLATIONS: usize = 3;
+
+/// The Richardson–Romberg table of the monodromy over step counts that double from one level
+/// to the next. Both integrators are symmetric, so their error is a series in even powers of
+/// Δt, `Z_N = Z + c₁Δt² + c₂Δt⁴ + …`, and the k-fold extrapolation
+///
+/// `T_{i,k} = T_{i,k−1} + (T_{i,k−1} − T_{i−1,k−1}) / (4^k − 1)`, `T_{i,0} = Z_{N_i}`,
+///
+/// is of order 2k + 2. Its error is estimated from the same extrapolation one level coarser,
+/// which has 4^{k+1} times its error: `|max|μ|(T_{i,k}) − max|μ|(T_{i−1,k})| / (4^{k+1} − 1)`.
+struct Romberg {
+    /// `T_{i,k}`, k = 0..=min(i, [`MAX_EXTRAPOLATIONS`]), at the finest level i.
+    row: Vec<Monodromy>,
+    /// The same one level coarser.
+    prev: Vec<Monodromy>,
+    /// Largest |μ| of `row[k]`, once computed.
+    row_max: Vec<Option<f64>>,
+    /// Largest |μ| of `prev[k]`, once computed.
+    prev_max: Vec<Option<f64>>,
+    levels: usize,
+}
+
+/// The multipliers of one extrapolation in a [`Romberg`] table with their error estimate.
+struct Estimate {
+    multipliers: Vec<Complex64>,
+    /// Estimated error of the largest |μ| (NaN when no estimate exists).
+    error: f64,
+}
+
+impl Romberg {
+    /// The table of the monodromies at successive doublings of the steps, coarsest first.
+    fn new(levels: Vec<Monodromy>) -> Self {
+        let mut t = Self {
+            row: Vec::new(),
+            prev: Vec::new(),
+            row_max: Vec::new(),
+            prev_max: Vec::new(),
+            levels: 0,
+        };
+        for z in levels {
+            t.push(z);
+        }
+        t
+    }
+
+    fn levels(&self) -> usize {
+        self.levels
+    }
+
+    /// Adds the monodromy at twice the steps of the finest level so far.
+    fn push(&mut self, z: Monodromy) {
+        let depth = self.levels.min(MAX_EXTRAPOLATIONS);
+        let mut row = Vec::with_capacity(depth + 1);
+        row.push(z);
+        for k in 1..=depth {
+            let next = extrapolate(&row[k - 1], &self.row[k - 1], 4f64.powi(k as i32));
+            row.push(next);
+        }
+        self.prev = std::mem::replace(&mut self.row, row);
+        self.prev_max = std::mem::replace(&mut self.row_max, vec![None; depth + 1]);
+        self.levels += 1;
+    }
+
+    /// The extrapolation to report: the deepest k (from 1) along which the error estimates
+    /// decrease, stopping at the first whose estimate is within `target`. The estimate of a
+    /// deeper extrapolation is trusted only while it is smaller than the shallower one's (an
+    /// extrapolation beyond the asymptotic range of the error series makes it larger).
+    fn best(&mut self, target: f64, mut eig: impl FnMut(&Monodromy) -> Vec<Complex64>) -> Estimate {
+        let deepest = self.row.len().min(self.prev.len()) - 1;
+        let mut best: Option<Estimate> = None;
+        for k in 1..=deepest {
+            let fine = eig(&self.row[k]);
+            let fine_max = max_modulus(&fine);
+            self.row_max[k] = Some(fine_max);
+            let coarse_max = match self.prev_max[k] {
+                Some(m) => m,
+                None => {
+                    let m = max_modulus(&eig(&self.prev[k]));
+                    self.prev_max[k] = Some(m);
+                    m
+                }
+            };
+            let error = (fine_max - coarse_max).abs() / (4f64.powi(k as i32 + 1) - 1.0);
+            if let Some(b) = &best {
+                if !(error <= b.error) {
+                    break;
+                }
+            }
+            best = Some(Estimate {
+                multipliers: fine,
+                error,
+            });
+            if error <= target {
+                break;
+            }
+        }
+        best.unwrap_or_else(|| Estimate {
+            multipliers: eig(&self.row[0]),
+            error: f64::NAN,
+        })
+    }
+}
+
+/// `(r Z_fine − Z_coarse) / (r − 1)` for each matrix of the pair (one Richardson step that
+/// removes the error term growing as `r` per doubling); the parts of a split monodromy are
+/// extrapolated part by part.
+fn extrapolate(fine: &Monodromy, coarse: &Monodromy, r: f64) -> Monodromy {
     fine.iter()
         .zip(coarse)
         .map(|(f, c)| {
             let mut out = f.clone();
             for j in 0..out.ncols() {
                 for i in 0..out.nrows() {
-                    out[(i, j)] = (4.0 * f[(i, j)] - c[(i, j)]) / 3.0;
+                    out[(i, j)] = (r * f[(i, j)] - c[(i, j)]) / (r - 1.0);
                 }
             }
             out
