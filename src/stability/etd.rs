@@ -160,6 +160,9 @@ impl Step {
 /// step ending at `t_N = T`, where the laws repeat those of `t_0`).
 pub(super) fn monodromy(step: &Step, wx: &Mat<f64>, wv: &Mat<f64>, laws: &OrbitLaws) -> Mat<f64> {
     let h = step.prop.len();
+    if 2 * h <= BY_COLUMNS {
+        return monodromy_by_columns(step, wx, wv, laws);
+    }
     let d = laws.dim;
     let n_steps = laws.steps();
     let cols = 2 * h;
@@ -204,6 +207,128 @@ pub(super) fn monodromy(step: &Step, wx: &Mat<f64>, wv: &Mat<f64>, laws: &OrbitL
         gemm(z.as_mut(), Accum::Add, step.w2.as_ref(), u.as_ref(), 1.0);
     }
     z
+}
+
+/// Largest state (2h) whose monodromy [`monodromy`] integrates column by column.
+const BY_COLUMNS: usize = 48;
+
+/// [`monodromy`] for a small state: the element-force maps `G_n` (d × 2h,
+/// `u_n = G_n ŝ`) are formed once per node, and each column of `Z` is carried through the
+/// whole period on its own, so the operators and the column stay in cache and no matrix
+/// product of the tiny sizes is dispatched per step. The same arithmetic as the general path.
+fn monodromy_by_columns(step: &Step, wx: &Mat<f64>, wv: &Mat<f64>, laws: &OrbitLaws) -> Mat<f64> {
+    let h = step.prop.len();
+    let d = laws.dim;
+    let n_steps = laws.steps();
+    let cols = 2 * h;
+    // G_0 = −(k̃_0 W_x + c_0 W_v) (explicit), G_n = −M_n⁻¹ (k̃_n W_x + c_n W_v) for n = 1..=N
+    // (node N carries the laws of node 0), row-major d × 2h each.
+    let mut g = vec![0.0; (n_steps + 1) * d * cols];
+    let mut b = vec![0.0; d * cols];
+    let mut m = vec![0.0; d * d];
+    let mut inv = vec![0.0; d * d];
+    for node in 0..=n_steps {
+        let n = node % n_steps;
+        let k = laws.stiffness_at(n);
+        let cc = laws.has_damper.then(|| &laws.damping[n * d..(n + 1) * d]);
+        for i in 0..d {
+            let row = &mut b[i * cols..(i + 1) * cols];
+            for (c, v) in row.iter_mut().enumerate() {
+                let mut acc = 0.0;
+                for l in 0..d {
+                    acc += k[(i, l)] * wx[(l, c)];
+                }
+                if let Some(cc) = cc {
+                    acc += cc[i] * wv[(i, c)];
+                }
+                *v = -acc;
+            }
+        }
+        let out = &mut g[node * d * cols..(node + 1) * d * cols];
+        if node == 0 {
+            out.copy_from_slice(&b);
+            continue;
+        }
+        for j in 0..d {
+            for i in 0..d {
+                let mut v = f64::from(i == j);
+                for l in 0..d {
+                    v += k[(i, l)] * step.px[(l, j)];
+                }
+                if let Some(cc) = cc {
+                    v += cc[i] * step.pv[(i, j)];
+                }
+                m[j * d + i] = v;
+            }
+        }
+        if !crate::linalg::invert_in_place(&mut m, d, &mut inv) {
+            inv.fill(f64::NAN);
+        }
+        for i in 0..d {
+            let row = &mut out[i * cols..(i + 1) * cols];
+            row.fill(0.0);
+            for l in 0..d {
+                let f = inv[l * d + i];
+                for (r, &bv) in row.iter_mut().zip(&b[l * cols..(l + 1) * cols]) {
+                    *r += f * bv;
+                }
+            }
+        }
+    }
+    let w1: Vec<&[f64]> = (0..d).map(|l| step.w1.col_as_slice(l)).collect();
+    let w2: Vec<&[f64]> = (0..d).map(|l| step.w2.col_as_slice(l)).collect();
+    let apply = |gn: &[f64], s: &[f64], u: &mut [f64]| {
+        for (i, ui) in u.iter_mut().enumerate() {
+            *ui = dot(&gn[i * cols..(i + 1) * cols], s);
+        }
+    };
+    let mut z = Mat::<f64>::zeros(cols, cols);
+    let mut u = vec![0.0; d];
+    for col in 0..cols {
+        let s = z.col_as_slice_mut(col);
+        s[col] = 1.0;
+        apply(&g[..d * cols], s, &mut u);
+        for n in 0..n_steps {
+            let (x, v) = s.split_at_mut(h);
+            for j in 0..h {
+                let [a, bb, c, dd] = step.prop[j];
+                let (xj, vj) = (x[j], v[j]);
+                x[j] = a * xj + bb * vj;
+                v[j] = c * xj + dd * vj;
+            }
+            for (l, &ul) in u.iter().enumerate() {
+                for (si, &w) in s.iter_mut().zip(w1[l]) {
+                    *si += w * ul;
+                }
+            }
+            let node = n + 1;
+            apply(&g[node * d * cols..(node + 1) * d * cols], s, &mut u);
+            for (l, &ul) in u.iter().enumerate() {
+                for (si, &w) in s.iter_mut().zip(w2[l]) {
+                    *si += w * ul;
+                }
+            }
+        }
+    }
+    z
+}
+
+/// `Σ a_i b_i` with four partial sums (a single running sum does not vectorise).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// `u = −(I + k̃ P_x + c P_v)⁻¹ (k̃ W_x + c W_v) s` at node `n` (without `step`, the explicit

@@ -61,6 +61,9 @@ fn default_max_steps() -> usize {
 fn default_tolerance() -> f64 {
     1e-8
 }
+fn default_decided_tolerance() -> f64 {
+    1e-7
+}
 
 /// Settings of the Floquet analysis.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -99,6 +102,15 @@ pub struct StabilitySettings {
     /// Default 1e-8.
     #[serde(default = "default_tolerance")]
     pub tolerance: f64,
+    /// The same target at a point whose label the estimate already decides: the largest |μ|
+    /// lies farther from the stability limit `1 + margin` than three times its error
+    /// estimates (time discretisation and quasi-static cut). Such a point stops doubling the
+    /// steps once its estimate is within this target. Default 1e-7, a tenth of the 1e-6 in
+    /// |μ| that the multipliers are checked to against the full-model reference
+    /// (tests/variational.rs); points near the unit circle, where folds and crossings are
+    /// located, keep [`Self::tolerance`].
+    #[serde(default = "default_decided_tolerance")]
+    pub decided_tolerance: f64,
 }
 
 impl Default for StabilitySettings {
@@ -111,6 +123,7 @@ impl Default for StabilitySettings {
             cut_tolerance: default_cut_tolerance(),
             max_steps: default_max_steps(),
             tolerance: default_tolerance(),
+            decided_tolerance: default_decided_tolerance(),
         }
     }
 }
@@ -1099,7 +1112,7 @@ impl FloquetProblem {
                 Romberg::new(vec![whole(n / 4), whole(n / 2), whole(n)])
             };
             let mut best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega));
-            while !(best.error <= s.tolerance) && 2 * n <= cap {
+            while !settled(&best, truncation, s) && 2 * n <= cap {
                 n *= 2;
                 let (z, sp) = self.monodromy_at(unknowns, omega, n, scheme);
                 if sp != split {
@@ -1157,6 +1170,18 @@ impl FloquetProblem {
         apply_propagators(&mut z, &self.propagators(period), h);
         z
     }
+}
+
+/// True when an estimate needs no more steps: its error is within
+/// [`StabilitySettings::tolerance`], or within [`StabilitySettings::decided_tolerance`] while
+/// the largest |μ| lies farther from `1 + margin` than three times the error estimates
+/// (`truncation` the quasi-static cut's), so that no error within the estimates changes the label.
+fn settled(e: &Estimate, truncation: f64, s: &StabilitySettings) -> bool {
+    if e.error <= s.tolerance {
+        return true;
+    }
+    let distance = (max_modulus(&e.multipliers) - (1.0 + s.margin)).abs();
+    e.error <= s.decided_tolerance && distance > 3.0 * (e.error + truncation)
 }
 
 /// Deepest extrapolation of [`Romberg`]: eighth order from a second-order scheme.
