@@ -1269,7 +1269,8 @@ impl Romberg {
             };
             let error = (fine_max - coarse_max).abs() / (4f64.powi(k as i32 + 1) - 1.0);
             if let Some(b) = &best {
-                if !(error <= b.error) {
+                // A larger estimate, or one that is not a number, stops the climb.
+                if error.is_nan() || error > b.error {
                     break;
                 }
             }
