@@ -8,6 +8,16 @@
 //! Without known symmetry, a simple branch point is a sign change of the determinant of the
 //! bordered Jacobian `[∂R/∂y; tᵀ]`, which keeps its sign at folds.
 //!
+//! A branch point is generic in a one-parameter problem only where the branch lies in the
+//! fixed space of a symmetry of the problem: the crossing branch then breaks that symmetry.
+//! Without symmetry, two solution sheets do not cross: they pass near each other (an
+//! imperfect bifurcation, as where the axle delays break the vehicle's fore–aft symmetry),
+//! and a sign change of the bordered determinant there only means that a step went from one
+//! sheet to the other. So the bordered test is applied only to a branch that is invariant
+//! under a permutation of identical elements which the residual respects
+//! ([`permutation_symmetry`]); `crate::frc` treats the sign changes on any other branch as
+//! places where another sheet passes within a step, not as branch points.
+//!
 //! A sign change between two neighbouring points is located by regula falsi (Illinois) on the
 //! chord between them, each trial point corrected onto the branch; the null vector there gives
 //! the direction in which the crossing branch leaves.
@@ -111,6 +121,79 @@ pub fn distance_from_block(branch: &Branch, basis: &Mat<f64>, nc: usize) -> f64 
 /// β = 5 curve); a symmetry-breaking branch departs by a sizeable fraction of its amplitude.
 pub fn is_in_block(branch: &Branch, basis: &Mat<f64>, nc: usize) -> bool {
     distance_from_block(branch, basis, nc) <= 1e-3
+}
+
+/// Relative size below which two elements' Fourier coefficients count as equal along a branch
+/// (of the branch's scale `s_x`): the round-off that Newton leaves in a symmetric solution,
+/// 1e-12 or so, far below; a symmetry-breaking difference is a sizeable fraction of `s_x`.
+const SAME_ELEMENT: f64 = 1e-6;
+
+/// Relative mismatch below which the residual counts as equivariant,
+/// `‖R(σQ) − σR(Q)‖∞ ≤ 1e-8 (‖R(Q)‖∞ + ‖Q‖∞)`: the round-off of the condensed receptance's
+/// modal sums for elements that are images of each other (near-degenerate modes), far above
+/// it; a load or a receptance that differs between the elements gives an O(1) mismatch.
+const EQUIVARIANT: f64 = 1e-8;
+
+/// A non-trivial permutation `σ` of the elements (σ[l] = the element that l is exchanged
+/// with) such that every point of `branch` is fixed by it (σQ = Q) and the residual is
+/// equivariant, `R(σQ; Ω) = σR(Q; Ω)` (checked at a point Q with no symmetry). Elements equal
+/// along the whole branch are grouped into classes, in element order; the candidates exchange
+/// the r-th and s-th members of every class that has both (for a vehicle: the two springs of a
+/// bogie, each with its two elements). `None` when the branch breaks every such exchange, as a
+/// vehicle's branches do under axle delays.
+pub fn permutation_symmetry<P: HbProblem>(
+    problem: &mut P,
+    branch: &Branch,
+    nc: usize,
+) -> Option<Vec<usize>> {
+    let n = problem.unknowns();
+    let ne = n / nc;
+    let tol = SAME_ELEMENT * branch.scaling.unknowns;
+    let same = |l: usize, m: usize| {
+        branch.points.iter().all(|p| {
+            (0..nc).all(|a| (p.unknowns[l * nc + a] - p.unknowns[m * nc + a]).abs() <= tol)
+        })
+    };
+    let mut classes: Vec<Vec<usize>> = Vec::new();
+    for l in 0..ne {
+        match classes.iter_mut().find(|c| same(c[0], l)) {
+            Some(c) => c.push(l),
+            None => classes.push(vec![l]),
+        }
+    }
+    let widest = classes.iter().map(Vec::len).max().unwrap_or(0);
+    let omega = branch.points.first()?.omega;
+    let q: Vec<f64> = (0..n)
+        .map(|i| branch.scaling.unknowns * (1.7 * i as f64 + 0.3).sin())
+        .collect();
+    let mut rq = vec![0.0; n];
+    problem.residual(&q, omega, &mut rq).ok()?;
+    let scale = rq.iter().chain(&q).fold(0.0f64, |m, v| m.max(v.abs()));
+    for r in 0..widest {
+        for t in r + 1..widest {
+            let mut sigma: Vec<usize> = (0..ne).collect();
+            for c in classes.iter().filter(|c| c.len() > t) {
+                sigma[c[r]] = c[t];
+                sigma[c[t]] = c[r];
+            }
+            let permute = |v: &[f64]| -> Vec<f64> {
+                (0..n).map(|i| v[sigma[i / nc] * nc + i % nc]).collect()
+            };
+            let mut rs = vec![0.0; n];
+            if problem.residual(&permute(&q), omega, &mut rs).is_err() {
+                continue;
+            }
+            let srq = permute(&rq);
+            let mismatch = rs
+                .iter()
+                .zip(&srq)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            if mismatch <= EQUIVARIANT * scale {
+                return Some(sigma);
+            }
+        }
+    }
+    None
 }
 
 fn jacobian<P: HbProblem>(problem: &mut P, p: &BranchPoint) -> Result<Mat<f64>, HbError> {

@@ -78,6 +78,10 @@ pub enum BranchOrigin {
         parent: usize,
         sign: i8,
     },
+    /// On a problem without symmetry: started one step off branch `parent` where another
+    /// sheet of solutions passes within a step of it (a sign change of the bordered
+    /// determinant there, which is no branch point), and traced both ways.
+    NearSheet { omega: f64, parent: usize },
 }
 
 impl BranchOrigin {
@@ -99,6 +103,9 @@ impl BranchOrigin {
                 "switched onto at the branch point Ω = {omega:.6} rad/s of branch {parent}{}, along {} the null vector",
                 block.as_ref().map(|b| format!(" (breaking into the {b} subspace)")).unwrap_or_default(),
                 if *sign > 0 { "+" } else { "−" }
+            ),
+            BranchOrigin::NearSheet { omega, parent } => format!(
+                "started at Ω = {omega:.6} rad/s beside branch {parent}, where another sheet passes within a step of it (no symmetry: not a branch point), and continued both ways"
             ),
         }
     }
@@ -374,7 +381,16 @@ pub fn trace_branches<P: HbProblem>(
 
 /// Locates the branch points of every branch in `found` and switches onto the branches that
 /// cross there, both ways along the null vector; returns the new branches (those whose first
-/// point does not already lie on a known branch).
+/// point does not already lie on a known branch: that point is found, and checked, before the
+/// branch is traced).
+///
+/// A branch point is looked for only where it is generic (see [`crate::branching`]): on a
+/// branch of a model with symmetry blocks, and on a branch of any other model that is
+/// invariant under a permutation symmetry of its elements. On every other branch, a sign
+/// change of the bordered determinant means that another sheet of solutions passes within a
+/// step (an imperfect bifurcation): no branch point is reported there, but the point one step
+/// off the branch along the null vector is corrected and, unless it lies on a known branch,
+/// traced both ways like a resonance start ([`BranchOrigin::NearSheet`]).
 pub fn switch_branches<P: HbProblem>(
     problem: &mut P,
     settings: &ContinuationSettings,
@@ -384,35 +400,63 @@ pub fn switch_branches<P: HbProblem>(
 ) -> Result<Vec<(BranchOrigin, Branch)>, ContinuationError> {
     let mut new: Vec<(BranchOrigin, Branch)> = Vec::new();
     let harmonics = problem.harmonics();
+    let nc = crate::aft::coefficient_count(harmonics);
     for (parent, (_, branch)) in found.iter().enumerate() {
+        if observer.stop_requested() {
+            break;
+        }
+        let generic = !blocks.is_empty()
+            || crate::branching::permutation_symmetry(problem, branch, nc).is_some();
         let bps =
             crate::branching::branch_points(problem, branch, blocks, harmonics, &settings.newton)?;
         for bp in bps {
             for sign in [1i8, -1] {
                 let d: Vec<f64> = bp.direction.iter().map(|v| v * f64::from(sign)).collect();
-                let Ok(b) = continuation::trace_along(
+                let Ok((x1, omega1)) = continuation::first_along(
                     problem,
                     settings,
                     &bp.point.unknowns,
                     bp.point.omega,
                     &d,
                     branch.scaling,
-                    observer,
                 ) else {
                     continue;
                 };
-                let start = &b.points[0];
                 let known = found
                     .iter()
                     .chain(new.iter())
-                    .any(|(_, br)| on_branch(problem, br, start.omega, &start.unknowns));
-                if !known {
+                    .any(|(_, br)| on_branch(problem, br, omega1, &x1));
+                if known {
+                    continue;
+                }
+                if generic {
+                    let Ok(b) = continuation::trace_along(
+                        problem,
+                        settings,
+                        &bp.point.unknowns,
+                        bp.point.omega,
+                        &d,
+                        branch.scaling,
+                        observer,
+                    ) else {
+                        continue;
+                    };
                     new.push((
                         BranchOrigin::BranchPoint {
                             omega: bp.point.omega,
                             block: bp.block.clone(),
                             parent,
                             sign,
+                        },
+                        b,
+                    ));
+                } else if let Some(b) =
+                    both_ways(problem, settings, omega1, &x1, branch.scaling, observer)
+                {
+                    new.push((
+                        BranchOrigin::NearSheet {
+                            omega: omega1,
+                            parent,
                         },
                         b,
                     ));

@@ -53,6 +53,10 @@ pub enum StopReason {
     MaxPoints,
     /// The branch is a closed loop (an isola): it came back to its first point.
     ClosedLoop,
+    /// The branch came back onto a stretch of itself that it had already traced, away from its
+    /// first point (it entered a loop after a tail: after a jump between two sheets that pass
+    /// closer than a step); it stops there rather than going round again. `omega` is where.
+    Retraced { omega: f64 },
 }
 
 /// Why the corrector's last attempt at a step was rejected.

@@ -65,7 +65,26 @@ pub struct BranchState {
     /// The initial direction in the parameter (±1), which decides which boundary is the end.
     dir_sign: f64,
     start: f64,
+    /// Scaled points kept every [`ANCHOR_SPACING`] of arclength, with their tangent and the
+    /// arclength travelled when kept, for [`StopReason::Retraced`].
+    anchors: Vec<(Vec<f64>, Vec<f64>, f64)>,
 }
+
+/// Arclength (scaled units) between two anchors of [`BranchState`]: five of the default
+/// largest steps, so that a revisited stretch meets an anchor every few steps.
+const ANCHOR_SPACING: f64 = 0.1;
+
+/// Arclength (scaled units) that must separate an anchor from the current point before a
+/// passage near it counts as a revisit: twenty of the default largest steps (0.02), beyond
+/// the tip of any fold the step control lets through (a turn of at most 0.15 rad per step
+/// bends the curve on a radius of at least step/0.15, so the two sides of a fold are a
+/// couple of radii apart in arclength before they come within a quarter step of each other).
+const REVISIT_ARCLENGTH: f64 = 0.4;
+
+/// Cosine of the largest angle between the tangent at an anchor and the current chord for a
+/// passage near it to count as a revisit (a revisit runs along the same curve, up to the
+/// sense; two sheets merely crossing near each other do not): cos 0.3 rad.
+const REVISIT_COS: f64 = 0.955;
 
 /// The driver of one run.
 pub struct Driver<'s, L> {
@@ -124,6 +143,7 @@ impl<'s, L: ContinuationProblem> Driver<'s, L> {
             progress: 0.0,
             dir_sign,
             start,
+            anchors: Vec::new(),
         })
     }
 
@@ -326,6 +346,17 @@ impl<'s, L: ContinuationProblem> Driver<'s, L> {
         {
             return Ok(Step::Stop(Outcome::Finished(StopReason::ClosedLoop)));
         }
+        if revisits(state, &next.y) {
+            return Ok(Step::Stop(Outcome::Finished(StopReason::Retraced {
+                omega: omega_next,
+            })));
+        }
+        let last_anchor = state.anchors.last().map_or(f64::NEG_INFINITY, |a| a.2);
+        if state.travelled - last_anchor >= ANCHOR_SPACING {
+            state
+                .anchors
+                .push((next.y.clone(), next.tangent.clone(), state.travelled));
+        }
 
         // Step control: Newton effort and turning angle.
         let turn = dot(&next.tangent, &state.current.tangent)
@@ -376,4 +407,21 @@ impl<'s, L: ContinuationProblem> Driver<'s, L> {
             scaling: self.method.scaling,
         }
     }
+}
+
+/// True ([`StopReason::Retraced`]) when the chord from the state's current point to `next` passes
+/// near an anchor kept at least [`REVISIT_ARCLENGTH`] earlier, running along the curve there
+/// (the anchor's tangent within 0.3 rad of the chord, either sense).
+fn revisits(state: &BranchState, next: &[f64]) -> bool {
+    let a = &state.current.y;
+    let chord: Vec<f64> = next.iter().zip(a).map(|(x, y)| x - y).collect();
+    let len = norm2(&chord);
+    if len == 0.0 {
+        return false;
+    }
+    state
+        .anchors
+        .iter()
+        .filter(|(_, _, s)| state.travelled - s > REVISIT_ARCLENGTH)
+        .any(|(p, t, _)| passes_near(p, a, next) && dot(t, &chord).abs() >= REVISIT_COS * len)
 }

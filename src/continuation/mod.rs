@@ -186,15 +186,43 @@ pub fn trace_along<P: HbProblem>(
     observer: &mut dyn ContinuationObserver,
 ) -> Result<Branch, ContinuationError> {
     let mut m = PseudoArclength::new(FrequencyLens(problem), settings, scaling);
-    let n = m.n;
+    let first = corrected_along(&mut m, settings, origin, omega, direction)?;
+    let dir_sign = if first.tangent[m.n] >= 0.0 { 1.0 } else { -1.0 };
+    run(m, first, dir_sign, observer)
+}
+
+/// The first point of [`trace_along`] (unknowns unscaled, Ω in rad/s), without tracing on:
+/// to check where a branch would start before tracing it.
+pub fn first_along<P: HbProblem>(
+    problem: &mut P,
+    settings: &ContinuationSettings,
+    origin: &[f64],
+    omega: f64,
+    direction: &[f64],
+    scaling: Scaling,
+) -> Result<(Vec<f64>, f64), ContinuationError> {
+    let mut m = PseudoArclength::new(FrequencyLens(problem), settings, scaling);
+    let first = corrected_along(&mut m, settings, origin, omega, direction)?;
+    Ok(m.unscale(&first.y))
+}
+
+/// The point corrected on the hyperplane one initial step along `direction` from
+/// `(origin, omega)`, halving the step while the corrector fails.
+fn corrected_along<L: ContinuationProblem>(
+    m: &mut PseudoArclength<'_, L>,
+    settings: &ContinuationSettings,
+    origin: &[f64],
+    omega: f64,
+    direction: &[f64],
+) -> Result<Corrected, ContinuationError> {
     let nd = norm2(direction);
     let d: Vec<f64> = direction.iter().map(|v| v / nd).collect();
     let y0 = m.scale(origin, omega);
     let mut step = settings.step;
-    let first = loop {
+    loop {
         let guess: Vec<f64> = y0.iter().zip(&d).map(|(a, b)| a + step * b).collect();
         match m.correct(&y0, &d, step, &guess) {
-            Ok(c) => break c,
+            Ok(c) => return Ok(c),
             Err(failure) => {
                 step *= 0.5;
                 if step < settings.min_step {
@@ -202,9 +230,7 @@ pub fn trace_along<P: HbProblem>(
                 }
             }
         }
-    };
-    let dir_sign = if first.tangent[n] >= 0.0 { 1.0 } else { -1.0 };
-    run(m, first, dir_sign, observer)
+    }
 }
 
 /// Runs the driver from a first point until the branch leaves the range, closes, or fails.
