@@ -978,23 +978,47 @@ pub fn speed_cases(quick: bool) -> String {
         set.extend(extra.iter().map(|s| s.to_string()));
         crate::config::vehicle::load_vehicle_job(None, &set).expect("the bench configuration")
     };
-    let opts = crate::frc::FrcOptions::default();
-    let _ = writeln!(md, "\n\n## Running speed\n\n`railvib speed` over 100–450 km/h with every branch and stability, and `railvib map`, on the default vehicle. Track: the 6.5 m slab profile with harmonics 1–3 (0.5, 0.2, 0.1 mm), whose axle delays switch the symmetry split off. Force: the paper's in-phase force read as a 6.5 m wavelength (split on). The Floquet cost of a point grows as 1/Ω (the steps per period follow the fastest retained mode), so low speeds cost most. Medians of {reps} runs.\n\n| case | points | time | per point | 400 points at this rate (target < 1 s) |\n|---|---|---|---|---|");
-    for (name, v) in [
-        ("track, 100–450 km/h", track(&[])),
+    let single = crate::frc::FrcOptions {
+        search: crate::frc::BranchSearch::Single,
+        ..Default::default()
+    };
+    let every_branch = crate::frc::FrcOptions {
+        search: crate::frc::BranchSearch::All,
+        stability: None,
+    };
+    let _ = writeln!(md, "\n\n## Running speed\n\n`railvib speed` over 100–450 km/h and `railvib map`, on the default vehicle. Track: the 6.5 m slab profile with harmonics 1–3 (0.5, 0.2, 0.1 mm), whose axle delays switch the symmetry split off. Force: the paper's in-phase force read as a 6.5 m wavelength (split on). The speed-curve target (400 points with stability in < 1 s) is for the curve from the lowest speed (`--single`, with stability); the search for every branch is timed without stability. Medians of {reps} runs.\n\n| case | points | time | per point | 400 points at this rate |\n|---|---|---|---|---|");
+    for (name, v, opts, lo, hi) in [
         (
-            "force, 100–450 km/h",
-            crate::config::vehicle::load_vehicle_job(None, &[]).expect("default"),
+            "track, 100–450 km/h, --single, stability",
+            track(&[]),
+            &single,
+            100.0,
+            450.0,
         ),
-        ("track, 250–350 km/h", track(&[])),
+        (
+            "force, 100–450 km/h, --single, stability",
+            crate::config::vehicle::load_vehicle_job(None, &[]).expect("default"),
+            &single,
+            100.0,
+            450.0,
+        ),
+        (
+            "track, 250–350 km/h, --single, stability",
+            track(&[]),
+            &single,
+            250.0,
+            350.0,
+        ),
+        (
+            "track, 100–450 km/h, every branch, no stability",
+            track(&[]),
+            &every_branch,
+            100.0,
+            450.0,
+        ),
     ] {
-        let (lo, hi) = if name.contains("250") {
-            (250.0, 350.0)
-        } else {
-            (100.0, 450.0)
-        };
         let (t, pts) = timed(reps, || {
-            let r = crate::speed::run(&v, lo, hi, &opts, &mut Silent).expect("speed curve");
+            let r = crate::speed::run(&v, lo, hi, opts, &mut Silent).expect("speed curve");
             r.frc.branches.iter().map(|b| b.rows.len()).sum::<usize>()
         });
         let _ = writeln!(

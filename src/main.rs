@@ -238,7 +238,8 @@ enum Command {
         #[arg(long)]
         quick: bool,
         /// Run one section only and write it to `<out>/performance-<SECTION>.md` (no figure):
-        /// `stability` (the curves without and with stability).
+        /// `stability` (the curves without and with stability) or `speed` (running speed:
+        /// `speed` curves and a `map`).
         #[arg(long, value_name = "SECTION")]
         only: Option<String>,
         /// Directory of the report.
@@ -1211,10 +1212,16 @@ fn run_map(
 
 fn run_bench(quick: bool, only: Option<&str>, out: &Path) -> Result<Finish> {
     if let Some(section) = only {
-        if section != "stability" {
-            bail!("--only {section}: unknown section (the one section that runs alone is `stability`)");
-        }
-        let md = railvib::bench::stability_sections(quick, &|stage| eprintln!("bench: {stage}…"));
+        let md = match section {
+            "stability" => {
+                railvib::bench::stability_sections(quick, &|stage| eprintln!("bench: {stage}…"))
+            }
+            "speed" => railvib::bench::speed_cases(quick),
+            _ => bail!(
+                "--only {section}: unknown section (the sections that run alone are `stability` \
+                 and `speed`)"
+            ),
+        };
         let mut files = FileSet::new();
         files.add("performance-stability.md", md.into_bytes());
         std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
