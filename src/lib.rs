@@ -79,6 +79,7 @@ pub mod radau;
 pub mod receptance;
 pub mod response;
 pub mod shooting;
+pub mod sparse;
 pub mod speed;
 pub mod stability;
 pub mod sweep;

@@ -574,8 +574,20 @@ fn run_modes(c: &Common) -> Result<Finish> {
         }
         None => {
             println!(
-                "{:>5} {:>14} {:>14} {:>8}",
-                "mode", "ω (rad/s)", "f (Hz)", "ξ"
+                "eigensolver: {} ({} DOFs, {} modes computed, {} rigid); max |ΦᵀMΦ − I| = {:.2e} \
+                 over the retained modes",
+                match modes.solver {
+                    railvib::modal::EigenSolver::Sparse => "sparse shift-invert Lanczos",
+                    _ => "dense",
+                },
+                job.model.system.dofs(),
+                modes.dofs(),
+                modes.rigid,
+                modes.orthonormality
+            );
+            println!(
+                "{:>5} {:>14} {:>14} {:>8} {:>10}",
+                "mode", "ω (rad/s)", "f (Hz)", "ξ", "residual"
             );
             let mut w = csv::Writer::from_writer(Vec::new());
             w.write_record([
@@ -584,15 +596,18 @@ fn run_modes(c: &Common) -> Result<Finish> {
                 "frequency_hz",
                 "damping_ratio",
                 "retained",
+                "residual",
             ])?;
             for j in 0..modes.dofs() {
                 let hz = modes.omega[j] / (2.0 * std::f64::consts::PI);
+                let res = modes.residuals.get(j);
                 println!(
-                    "{:>5} {:>14.6} {:>14.6} {:>8.5}",
+                    "{:>5} {:>14.6} {:>14.6} {:>8.5} {:>10}",
                     j + 1,
                     modes.omega[j],
                     hz,
-                    modes.damping_ratio(j)
+                    modes.damping_ratio(j),
+                    res.map(|r| format!("{r:.2e}")).unwrap_or_default()
                 );
                 w.write_record([
                     (j + 1).to_string(),
@@ -600,6 +615,7 @@ fn run_modes(c: &Common) -> Result<Finish> {
                     frc_out::num(hz),
                     frc_out::num(modes.damping_ratio(j)),
                     u8::from(j < modes.retained).to_string(),
+                    res.map(|&r| frc_out::num(r)).unwrap_or_default(),
                 ])?;
             }
             files.add("modes.csv", w.into_inner()?);
@@ -608,6 +624,9 @@ fn run_modes(c: &Common) -> Result<Finish> {
                 "retained": modes.retained,
                 "rigid_body_modes": modes.rigid,
                 "omega_rad_s": modes.omega,
+                "eigensolver": modes.solver,
+                "residuals": modes.residuals,
+                "mass_orthonormality": modes.orthonormality,
             });
             files.add("modes.json", serde_json::to_vec_pretty(&json)?);
         }

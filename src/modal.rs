@@ -1,11 +1,15 @@
 //! Modal analysis: the generalized symmetric eigenproblem `K φ = ω² M φ` (paper Eq. 10–14).
 //!
 //! Modes are mass-normalised (`ΦᵀMΦ = I`, `ΦᵀKΦ = diag(ω²)`) and sorted by ascending
-//! frequency. All `n` modes are computed (a dense solve); the first `h` are *retained* for the
-//! modal receptance and the rest supply its static residual flexibility. Rigid-body modes
-//! (ω = 0) are detected and never divided by.
+//! frequency. The dense path computes all `n` modes; the first `h` are *retained* for the
+//! modal receptance and the rest supply its static residual flexibility. The sparse path
+//! ([`crate::sparse::eigen`], for FE-sized structures) computes only the retained modes, and
+//! the residual flexibility comes from sparse static solves
+//! ([`ModalBasis::truncated_flexibility`]). Which path runs is the structure's
+//! [`EigenSolver`]. Rigid-body modes (ω = 0) are detected and never divided by.
 
-use crate::system::{Damping, LinearSystem};
+pub use crate::system::EigenSolver;
+use crate::system::{Damping, LinearSystem, SPARSE_AUTO_DOFS};
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 use thiserror::Error;
@@ -59,14 +63,38 @@ pub enum ModalError {
     NoModesBelowCutoff { cutoff: f64 },
     #[error("the number of retained modes must be at least 1")]
     NoModes,
+    #[error(
+        "the sparse eigensolver computes the lowest modes only: give modal.modes or \
+         modal.cutoff (the structure has {dofs} DOFs)"
+    )]
+    SparseNeedsSelection { dofs: usize },
+    #[error(
+        "the sparse eigensolver needs more DOFs than {needed} for {modes} modes (the Lanczos \
+         basis), but the structure has {dofs}; use modal.eigensolver = \"dense\""
+    )]
+    SparseTooSmall {
+        modes: usize,
+        needed: usize,
+        dofs: usize,
+    },
+    #[error(
+        "the modes are not M-orthonormal: max |ΦᵀMΦ − I| = {deviation:e} (above {limit:e})"
+    )]
+    NotOrthonormal { deviation: f64, limit: f64 },
 }
+
+/// Largest accepted `max |ΦᵀMΦ − I|` of the retained modes. Both paths reach round-off
+/// (about 1e-14 for a thousand DOFs); 1e-8 flags a failed eigensolve without rejecting an
+/// ill-conditioned but usable one.
+pub const ORTHONORMALITY_LIMIT: f64 = 1e-8;
 
 /// The modes of a linear structure.
 #[derive(Debug, Clone)]
 pub struct ModalBasis {
     /// Natural frequencies ω_j (rad/s), ascending; exactly 0 for rigid-body modes.
     pub omega: Vec<f64>,
-    /// Mode shapes, one per column, mass-normalised (n × n).
+    /// Mode shapes, one per column, mass-normalised: n × n on the dense path, n × retained
+    /// on the sparse one ([`Self::complete`]).
     pub shapes: Mat<f64>,
     /// Modal damping coefficients `c_j = φ_jᵀ C φ_j = 2 ξ_j ω_j` (1/s), one per mode.
     pub modal_damping: Vec<f64>,
@@ -80,8 +108,58 @@ pub struct ModalBasis {
     /// is not proportional ([`Self::is_proportional`] false); `None` otherwise, where
     /// [`Self::modal_damping`] is all of it.
     pub damping_full: Option<Mat<f64>>,
+    /// True when every mode of the structure is here (the dense path); false when only the
+    /// retained ones are (the sparse path), whose residual flexibility then comes from
+    /// [`Self::truncated_flexibility`].
+    pub complete: bool,
+    /// Which eigensolver produced the modes ([`EigenSolver::Dense`] or
+    /// [`EigenSolver::Sparse`]).
+    pub solver: EigenSolver,
+    /// Relative residual of each retained mode: `‖Kφ − ω²Mφ‖ / ‖Kφ‖` for an elastic mode,
+    /// `‖Kφ‖ / ‖|K||φ|‖` for a rigid-body one (whose ‖Kφ‖ is round-off).
+    pub residuals: Vec<f64>,
+    /// `max |ΦᵀMΦ − I|` over the retained modes.
+    pub orthonormality: f64,
+    /// ω² of the first elastic mode ((rad/s)²), for the static solves of the sparse path.
+    pub first_elastic_lambda: Option<f64>,
 }
 
+/// Relative residuals and M-orthonormality of the columns of `phi` with eigenvalues `lambda`
+/// (see [`ModalBasis::residuals`]); `kphi`, `mphi` and `abs_kphi` are `Kφ`, `Mφ` and `|K||φ|`.
+fn mode_checks(
+    phi: faer::MatRef<'_, f64>,
+    kphi: &Mat<f64>,
+    mphi: &Mat<f64>,
+    abs_kphi: &Mat<f64>,
+    omega: &[f64],
+) -> (Vec<f64>, f64) {
+    let h = phi.ncols();
+    let res = (0..h)
+        .map(|j| {
+            let w2 = omega[j] * omega[j];
+            let r = (kphi.col(j) - mphi.col(j) * faer::Scale(w2)).norm_l2();
+            let d = if omega[j] > 0.0 {
+                kphi.col(j).norm_l2()
+            } else {
+                abs_kphi.col(j).norm_l2()
+            };
+            if d > 0.0 {
+                r / d
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let g = phi.transpose() * mphi;
+    let mut dev: f64 = 0.0;
+    for j in 0..h {
+        for i in 0..h {
+            let id = if i == j { 1.0 } else { 0.0 };
+            dev = dev.max((g[(i, j)] - id).abs());
+        }
+    }
+    (res, dev)
+}
 /// True when `|φᵀKφ| ≤ tol · |φ|ᵀ|K||φ|`: the quadratic form of `K` on `φ` vanishes to
 /// round-off in the size of its terms (a null vector of `K`, a rigid-body mode).
 pub fn is_null_mode(k: &Mat<f64>, phi: faer::ColRef<'_, f64>, tol: f64) -> bool {
@@ -104,7 +182,25 @@ pub fn is_null_mode(k: &Mat<f64>, phi: faer::ColRef<'_, f64>, tol: f64) -> bool 
 impl ModalBasis {
     /// Solves `K φ = ω² M φ` by the Cholesky reduction of the diagonally scaled pencil:
     /// with `D = diag(1/√M_ii)`, `DMD = L Lᵀ`, `L⁻¹ DKD L⁻ᵀ u = ω² u`, `φ = D L⁻ᵀ u`.
+    ///
+    /// Dispatches on [`LinearSystem::eigensolver`]: under [`EigenSolver::Auto`] a sparsely
+    /// stored structure of more than [`SPARSE_AUTO_DOFS`] DOFs goes to
+    /// [`ModalBasis::new_sparse`].
     pub fn new(system: &LinearSystem, selection: ModeSelection) -> Result<Self, ModalError> {
+        let n = system.dofs();
+        let sparse = match system.eigensolver() {
+            EigenSolver::Dense => false,
+            EigenSolver::Sparse => true,
+            EigenSolver::Auto => system.sparse().is_some() && n > SPARSE_AUTO_DOFS,
+        };
+        if sparse {
+            return Self::new_sparse(system, selection);
+        }
+        Self::new_dense(system, selection)
+    }
+
+    /// The dense path (every mode), the reference for the sparse one.
+    pub fn new_dense(system: &LinearSystem, selection: ModeSelection) -> Result<Self, ModalError> {
         let n = system.dofs();
         // Scale every DOF by 1/√M_ii first (a similarity that leaves the spectrum alone): the
         // rotational DOFs of a fine beam mesh carry masses ten orders of magnitude below the
@@ -247,6 +343,20 @@ impl ModalBasis {
             }
         };
 
+        let phi = shapes.subcols(0, retained);
+        let kphi = system.stiffness() * phi;
+        let mphi = system.mass() * phi;
+        let kabs = Mat::from_fn(n, n, |i, j| system.stiffness()[(i, j)].abs());
+        let phiabs = Mat::from_fn(n, rigid.min(retained), |i, j| shapes[(i, j)].abs());
+        let mut abs_kphi = Mat::<f64>::zeros(n, retained);
+        if rigid > 0 {
+            let a = &kabs * &phiabs;
+            for j in 0..a.ncols() {
+                abs_kphi.col_mut(j).copy_from(a.col(j));
+            }
+        }
+        let (residuals, orthonormality) = mode_checks(phi, &kphi, &mphi, &abs_kphi, &omega);
+        let first_elastic_lambda = omega.get(rigid).map(|w| w * w);
         Ok(Self {
             omega,
             shapes,
@@ -255,7 +365,199 @@ impl ModalBasis {
             retained,
             damping_coupling,
             damping_full,
+            complete: true,
+            solver: EigenSolver::Dense,
+            residuals,
+            orthonormality,
+            first_elastic_lambda,
         })
+    }
+
+    /// The sparse path: the lowest modes by shift-invert Lanczos on the sparse Cholesky factor
+    /// of `K + sM` ([`crate::sparse::eigen::lowest_modes`]); only the retained modes are kept.
+    /// A dense system is converted. Rigid-body modes are the leading modes that pass the
+    /// null-mode test of [`RIGID_TOLERANCE`], as on the dense path.
+    pub fn new_sparse(
+        system: &LinearSystem,
+        selection: ModeSelection,
+    ) -> Result<Self, ModalError> {
+        use crate::sparse::eigen;
+        let n = system.dofs();
+        let (m, k, c) = system.to_sparse_matrices();
+        let fits = |h: usize| h + (h / 5).max(4) + 33 < n;
+        let (lambda, shapes, retained) = match selection {
+            ModeSelection::All => return Err(ModalError::SparseNeedsSelection { dofs: n }),
+            ModeSelection::Count(0) => return Err(ModalError::NoModes),
+            ModeSelection::Count(h) => {
+                if !fits(h) {
+                    return Err(ModalError::SparseTooSmall {
+                        modes: h,
+                        needed: h + (h / 5).max(4) + 33,
+                        dofs: n,
+                    });
+                }
+                let (modes, _) = eigen::lowest_modes(&k, &m, h)?;
+                (modes.lambda, modes.shapes, h)
+            }
+            ModeSelection::Cutoff(cut) => {
+                let mut nev = 16;
+                loop {
+                    if !fits(nev) {
+                        return Err(ModalError::SparseTooSmall {
+                            modes: nev,
+                            needed: nev + (nev / 5).max(4) + 33,
+                            dofs: n,
+                        });
+                    }
+                    let (modes, _) = eigen::lowest_modes(&k, &m, nev)?;
+                    let below = modes.lambda.iter().filter(|&&l| l <= cut * cut).count();
+                    if below < nev {
+                        if below == 0 {
+                            return Err(ModalError::NoModesBelowCutoff { cutoff: cut });
+                        }
+                        break (modes.lambda, modes.shapes, below);
+                    }
+                    nev *= 2;
+                }
+            }
+        };
+        let mut omega = Vec::with_capacity(lambda.len());
+        let mut rigid = 0;
+        for (j, &lam) in lambda.iter().enumerate() {
+            if !lam.is_finite() {
+                return Err(ModalError::FrequencyOverflow {
+                    mode: j,
+                    value: lam,
+                });
+            }
+            if rigid == j && eigen::is_null_mode(&k, shapes.col(j), RIGID_TOLERANCE) {
+                omega.push(0.0);
+                rigid += 1;
+            } else if lam <= 0.0 {
+                return Err(ModalError::NegativeStiffness {
+                    mode: j,
+                    value: lam,
+                });
+            } else {
+                omega.push(lam.sqrt());
+            }
+        }
+        let first_elastic_lambda = lambda.get(rigid).copied();
+        let shapes = shapes.subcols(0, retained).to_owned();
+        omega.truncate(retained);
+        let mut damping_full = None;
+        let (modal_damping, damping_coupling) = match (&c, system.damping()) {
+            (Some(c), _) => {
+                let pcp = shapes.transpose() * crate::sparse::mul(c, shapes.as_ref());
+                let h = retained;
+                let diag: Vec<f64> = (0..h).map(|j| pcp[(j, j)]).collect();
+                let dmax = diag.iter().fold(0.0f64, |a, &x| a.max(x.abs()));
+                let mut off: f64 = 0.0;
+                for j in 0..h {
+                    for i in 0..h {
+                        if i != j {
+                            off = off.max(pcp[(i, j)].abs());
+                        }
+                    }
+                }
+                let coupling = if dmax > 0.0 {
+                    off / dmax
+                } else if off > 0.0 {
+                    f64::INFINITY
+                } else {
+                    0.0
+                };
+                if coupling > PROPORTIONAL_TOLERANCE {
+                    damping_full = Some(Mat::from_fn(h, h, |i, j| {
+                        0.5 * (pcp[(i, j)] + pcp[(j, i)])
+                    }));
+                }
+                (diag, coupling)
+            }
+            (None, Damping::Modal(md)) => (
+                (0..retained)
+                    .map(|j| 2.0 * md.ratio(j) * omega[j])
+                    .collect(),
+                0.0,
+            ),
+            (None, _) => (vec![0.0; retained], 0.0),
+        };
+        let kphi = crate::sparse::mul(&k, shapes.as_ref());
+        let mphi = crate::sparse::mul(&m, shapes.as_ref());
+        let mut abs_kphi = Mat::<f64>::zeros(n, retained);
+        for c in 0..rigid.min(retained) {
+            for j in 0..n {
+                let pj = shapes[(j, c)].abs();
+                for (&i, &v) in k.row_idx_of_col_raw(j).iter().zip(k.val_of_col(j)) {
+                    abs_kphi[(i, c)] += v.abs() * pj;
+                }
+            }
+        }
+        let (residuals, orthonormality) =
+            mode_checks(shapes.as_ref(), &kphi, &mphi, &abs_kphi, &omega);
+        if !(orthonormality <= ORTHONORMALITY_LIMIT) {
+            return Err(ModalError::NotOrthonormal {
+                deviation: orthonormality,
+                limit: ORTHONORMALITY_LIMIT,
+            });
+        }
+        Ok(Self {
+            omega,
+            shapes,
+            modal_damping,
+            rigid,
+            retained,
+            damping_coupling,
+            damping_full,
+            complete: false,
+            solver: EigenSolver::Sparse,
+            residuals,
+            orthonormality,
+            first_elastic_lambda,
+        })
+    }
+
+    /// `Σ_{j ≥ retained, ω_j > 0} φ_j φ_jᵀ R / ω_j²`, the static flexibility of the truncated
+    /// elastic modes applied to the columns of `rhs`. On the dense path this is the sum over
+    /// the truncated eigenvectors; on the sparse path it is `G R − Σ_{retained elastic}
+    /// φ_jφ_jᵀR/ω_j²` with `G R` from sparse static solves (inertia relief for a free–free
+    /// structure, [`crate::sparse::eigen::elastic_flexibility`]).
+    pub fn truncated_flexibility(
+        &self,
+        system: &LinearSystem,
+        rhs: &Mat<f64>,
+    ) -> Result<Mat<f64>, ModalError> {
+        let n = system.dofs();
+        let mut x = if self.complete {
+            Mat::<f64>::zeros(n, rhs.ncols())
+        } else {
+            let (m, k, _) = system.to_sparse_matrices();
+            let lam1 = self.first_elastic_lambda.ok_or(ModalError::EigenFailed)?;
+            crate::sparse::eigen::elastic_flexibility(
+                &k,
+                &m,
+                self.shapes.subcols(0, self.rigid),
+                lam1,
+                rhs,
+            )?
+        };
+        let (range, sign) = if self.complete {
+            (self.retained.max(self.rigid)..self.dofs(), 1.0)
+        } else {
+            (self.rigid..self.retained, -1.0)
+        };
+        for j in range {
+            let phi = self.shapes.col(j);
+            let w2 = self.omega[j] * self.omega[j];
+            let coef = phi.transpose() * rhs;
+            for c in 0..rhs.ncols() {
+                let f = sign * coef[c] / w2;
+                for i in 0..n {
+                    x[(i, c)] += phi[i] * f;
+                }
+            }
+        }
+        Ok(x)
     }
 
     /// Number of DOFs (and of modes).

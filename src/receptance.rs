@@ -125,6 +125,14 @@ pub enum ReceptanceError {
     RigidModesTruncated { retained: usize, rigid: usize },
     #[error("the dynamic stiffness is singular at Ω = {omega} rad/s (harmonic {harmonic})")]
     SingularDynamic { omega: f64, harmonic: usize },
+    #[error(
+        "the direct receptance needs every mode or a dense structure, but the modes come from \
+         the sparse eigensolver ({dofs} DOFs); use modal damping or a proportional damping \
+         matrix, or modal.eigensolver = \"dense\" where the structure fits"
+    )]
+    DirectNeedsDense { dofs: usize },
+    #[error("the static solve of the residual flexibility failed: {0}")]
+    Residual(#[from] crate::modal::ModalError),
 }
 
 /// `Bᵀ H(kΩ) B`, `Bᵀ H(kΩ) P_k` and their Ω-derivatives for `k = 0..=H`.
@@ -290,6 +298,9 @@ impl Receptance {
             }
         }
 
+        if !use_modal && !modes.complete {
+            return Err(ReceptanceError::DirectNeedsDense { dofs: n });
+        }
         let inner = if use_modal {
             let h = modes.retained;
             if h < modes.rigid {
@@ -323,7 +334,40 @@ impl Receptance {
             let mut res_ob = vec![0.0; no * ne];
             let mut res_bp = vec![vec![Complex64::new(0.0, 0.0); ne]; nl];
             let mut res_op = vec![vec![Complex64::new(0.0, 0.0); no]; nl];
-            if residual_correction {
+            if residual_correction && !modes.complete {
+                // Sparse path: G_res [B | Re P | Im P] from static solves.
+                let mut rhs = Mat::<f64>::zeros(n, ne + 2 * nl);
+                for l in 0..ne {
+                    rhs.col_mut(l).copy_from(b.col(l));
+                }
+                for c in 0..nl {
+                    for i in 0..n {
+                        rhs[(i, ne + 2 * c)] = p[(i, c)].re;
+                        rhs[(i, ne + 2 * c + 1)] = p[(i, c)].im;
+                    }
+                }
+                let x = modes.truncated_flexibility(system, &rhs)?;
+                let btx = b.transpose() * &x;
+                let otx = o.transpose() * &x;
+                for l in 0..ne {
+                    for m in 0..ne {
+                        res_bb[l * ne + m] = 0.5 * (btx[(l, m)] + btx[(m, l)]);
+                    }
+                    for c in 0..nl {
+                        res_bp[c][l] =
+                            Complex64::new(btx[(l, ne + 2 * c)], btx[(l, ne + 2 * c + 1)]);
+                    }
+                }
+                for oi in 0..no {
+                    for m in 0..ne {
+                        res_ob[oi * ne + m] = otx[(oi, m)];
+                    }
+                    for c in 0..nl {
+                        res_op[c][oi] =
+                            Complex64::new(otx[(oi, ne + 2 * c)], otx[(oi, ne + 2 * c + 1)]);
+                    }
+                }
+            } else if residual_correction {
                 for j in h..n {
                     let w2 = modes.omega[j] * modes.omega[j];
                     let bj: Vec<f64> = (0..ne)

@@ -3,7 +3,9 @@
 //!
 //! `M ẍ + C ẋ + K x = p(t) − Σ_l b_l f_l(b_lᵀx, b_lᵀẋ)`, all in SI units (kg, N/m, N·s/m).
 
+use faer::sparse::SparseColMat;
 use faer::Mat;
+use std::sync::OnceLock;
 use thiserror::Error;
 
 /// A sparse real vector `b` of length `len`, stored as `(index, weight)` pairs.
@@ -89,6 +91,26 @@ impl SparseVector {
     }
 }
 
+/// Which eigensolver the modal analysis of this structure uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EigenSolver {
+    /// Sparse when the structure is stored sparsely (a Matrix Market input) and has more than
+    /// [`SPARSE_AUTO_DOFS`] DOFs; dense otherwise.
+    #[default]
+    Auto,
+    /// The dense reduction of every mode (the reference).
+    Dense,
+    /// Shift-invert Lanczos on the sparse Cholesky factor, lowest modes only.
+    Sparse,
+}
+
+/// Above this many DOFs a sparsely stored structure is solved by the sparse eigensolver under
+/// [`EigenSolver::Auto`]. At 1000 DOFs the dense solve takes about a second on this machine
+/// (it grows as n³: 340 ms at 850 DOFs in docs/performance.md), while the sparse one of 50
+/// modes takes a fraction of that; below it the dense path, which gives every mode, is cheap.
+pub const SPARSE_AUTO_DOFS: usize = 1000;
+
 /// Modal damping ratios ξ_j, applied as `Φᵀ C Φ = diag(2 ξ_j ω_j)` (paper Eq. 14).
 #[derive(Debug, Clone, PartialEq)]
 pub enum ModalDamping {
@@ -152,6 +174,14 @@ pub enum SystemError {
         a: f64,
         b: f64,
     },
+    #[error(
+        "{matrix} matrix is {found}×{found}, but the stiffness matrix is {expected}×{expected}"
+    )]
+    SparseSizeMismatch {
+        matrix: &'static str,
+        expected: usize,
+        found: usize,
+    },
     #[error("mass matrix is not positive definite (its Cholesky factorisation failed)")]
     MassNotPositiveDefinite,
     #[error("the system has no degrees of freedom")]
@@ -161,11 +191,51 @@ pub enum SystemError {
 }
 
 /// A linear structure `M ẍ + C ẋ + K x`, validated on construction.
+///
+/// The matrices are stored densely ([`LinearSystem::new`]) or sparsely
+/// ([`LinearSystem::new_sparse`], what a Matrix Market input gives). A sparse system keeps
+/// M, K and C in compressed-column form from the file to the sparse modal analysis; the dense
+/// accessors ([`LinearSystem::mass`], …) build dense copies on first use, for the consumers
+/// that need them (time integration, Floquet, the full-order reference), and only where they
+/// fit in memory.
 #[derive(Debug, Clone)]
 pub struct LinearSystem {
+    storage: Storage,
+    damping: Damping,
+    eigensolver: EigenSolver,
+}
+
+#[derive(Debug, Clone)]
+enum Storage {
+    Dense {
+        mass: Mat<f64>,
+        stiffness: Mat<f64>,
+    },
+    Sparse {
+        mass: SparseColMat<usize, f64>,
+        stiffness: SparseColMat<usize, f64>,
+        damping: Option<SparseColMat<usize, f64>>,
+        dense: OnceLock<Box<DenseCopy>>,
+    },
+}
+
+#[derive(Debug, Clone)]
+struct DenseCopy {
     mass: Mat<f64>,
     stiffness: Mat<f64>,
     damping: Damping,
+}
+
+/// The sparse matrices of a sparse [`LinearSystem`], full storage (both triangles), exactly
+/// symmetric.
+#[derive(Debug, Clone, Copy)]
+pub struct SparseParts<'a> {
+    /// M (kg).
+    pub mass: &'a SparseColMat<usize, f64>,
+    /// K (N/m).
+    pub stiffness: &'a SparseColMat<usize, f64>,
+    /// C (N·s/m), when the damping is a matrix.
+    pub damping: Option<&'a SparseColMat<usize, f64>>,
 }
 
 /// Relative tolerance for symmetry: `|a_ij − a_ji| ≤ tol · max|a|`. It admits the round-off of
@@ -273,30 +343,205 @@ impl LinearSystem {
             return Err(SystemError::MassNotPositiveDefinite);
         }
         Ok(Self {
-            mass,
-            stiffness,
+            storage: Storage::Dense { mass, stiffness },
             damping,
+            eigensolver: EigenSolver::Auto,
+        })
+    }
+
+    /// Validates and builds a sparsely stored structure: M, K (and C) square, of the size of
+    /// K, finite and symmetric (`|a_ij − a_ji| ≤ SYMMETRY_TOLERANCE·max|a|`, then replaced by
+    /// `(A + Aᵀ)/2`), and M positive definite (its sparse Cholesky factorisation exists).
+    /// `damping` is `None` for no damping or modal ratios given in `modal`.
+    pub fn new_sparse(
+        mass: SparseColMat<usize, f64>,
+        stiffness: SparseColMat<usize, f64>,
+        damping: Option<SparseColMat<usize, f64>>,
+        modal: Damping,
+    ) -> Result<Self, SystemError> {
+        let n = stiffness.nrows();
+        let check = |name: &'static str, a: &SparseColMat<usize, f64>| {
+            if a.nrows() != a.ncols() {
+                return Err(SystemError::NotSquare {
+                    matrix: name,
+                    rows: a.nrows(),
+                    cols: a.ncols(),
+                });
+            }
+            if a.nrows() != n {
+                return Err(SystemError::SparseSizeMismatch {
+                    matrix: name,
+                    expected: n,
+                    found: a.nrows(),
+                });
+            }
+            crate::sparse::symmetric_part(name, a)
+        };
+        if n == 0 {
+            return Err(SystemError::Empty);
+        }
+        let stiffness = check("stiffness", &stiffness)?;
+        let mass = check("mass", &mass)?;
+        let damping = damping.map(|c| check("damping", &c)).transpose()?;
+        if let Damping::Modal(md) = &modal {
+            let ratios: Vec<f64> = match md {
+                ModalDamping::Uniform(x) => vec![*x],
+                ModalDamping::PerMode(v) => v.clone(),
+            };
+            for (mode, &value) in ratios.iter().enumerate() {
+                if !(value.is_finite() && (0.0..1.0).contains(&value)) {
+                    return Err(SystemError::BadDampingRatio { mode, value });
+                }
+            }
+        }
+        if !crate::sparse::is_positive_definite(&mass) {
+            return Err(SystemError::MassNotPositiveDefinite);
+        }
+        let modal = if damping.is_some() {
+            Damping::None
+        } else {
+            modal
+        };
+        Ok(Self {
+            storage: Storage::Sparse {
+                mass,
+                stiffness,
+                damping,
+                dense: OnceLock::new(),
+            },
+            damping: modal,
+            eigensolver: EigenSolver::Auto,
         })
     }
 
     /// Number of degrees of freedom.
     pub fn dofs(&self) -> usize {
-        self.mass.nrows()
+        match &self.storage {
+            Storage::Dense { mass, .. } => mass.nrows(),
+            Storage::Sparse { stiffness, .. } => stiffness.nrows(),
+        }
     }
 
-    /// Mass matrix M (kg).
+    /// The sparse matrices, for a sparsely stored system.
+    pub fn sparse(&self) -> Option<SparseParts<'_>> {
+        match &self.storage {
+            Storage::Dense { .. } => None,
+            Storage::Sparse {
+                mass,
+                stiffness,
+                damping,
+                ..
+            } => Some(SparseParts {
+                mass,
+                stiffness,
+                damping: damping.as_ref(),
+            }),
+        }
+    }
+
+    /// The sparse matrices, converting a dense system (its exact zeros dropped).
+    pub fn to_sparse_matrices(
+        &self,
+    ) -> (
+        SparseColMat<usize, f64>,
+        SparseColMat<usize, f64>,
+        Option<SparseColMat<usize, f64>>,
+    ) {
+        if let Some(p) = self.sparse() {
+            return (
+                p.mass.clone(),
+                p.stiffness.clone(),
+                p.damping.cloned(),
+            );
+        }
+        let c = match &self.damping {
+            Damping::Matrix(c) => Some(crate::sparse::from_dense(c)),
+            _ => None,
+        };
+        (
+            crate::sparse::from_dense(self.mass()),
+            crate::sparse::from_dense(self.stiffness()),
+            c,
+        )
+    }
+
+    fn dense_copy(&self) -> Option<&DenseCopy> {
+        match &self.storage {
+            Storage::Dense { .. } => None,
+            Storage::Sparse {
+                mass,
+                stiffness,
+                damping,
+                dense,
+            } => Some(dense.get_or_init(|| {
+                let n = stiffness.nrows();
+                if let Err(m) = crate::limits::check_dense_dofs(n) {
+                    panic!("a dense copy of the sparse structure was asked for, but it {m}");
+                }
+                Box::new(DenseCopy {
+                    mass: mass.to_dense(),
+                    stiffness: stiffness.to_dense(),
+                    damping: match damping {
+                        Some(c) => Damping::Matrix(c.to_dense()),
+                        None => self.damping.clone(),
+                    },
+                })
+            })),
+        }
+    }
+
+    /// Mass matrix M (kg), dense.
+    ///
+    /// # Panics
+    /// For a sparse system too large for a dense copy ([`crate::limits::max_dense_dofs`]):
+    /// the sparse paths use [`LinearSystem::sparse`] instead.
     pub fn mass(&self) -> &Mat<f64> {
-        &self.mass
+        match &self.storage {
+            Storage::Dense { mass, .. } => mass,
+            Storage::Sparse { .. } => &self.dense_copy().expect("sparse storage").mass,
+        }
     }
 
-    /// Stiffness matrix K (N/m).
+    /// Stiffness matrix K (N/m), dense.
+    ///
+    /// # Panics
+    /// As [`LinearSystem::mass`].
     pub fn stiffness(&self) -> &Mat<f64> {
-        &self.stiffness
+        match &self.storage {
+            Storage::Dense { stiffness, .. } => stiffness,
+            Storage::Sparse { .. } => &self.dense_copy().expect("sparse storage").stiffness,
+        }
     }
 
-    /// The damping as given.
+    /// The damping as given (a sparse C as a dense matrix: see [`LinearSystem::mass`] for
+    /// when that panics; [`LinearSystem::sparse`] gives it without a copy).
     pub fn damping(&self) -> &Damping {
-        &self.damping
+        match &self.storage {
+            Storage::Sparse {
+                damping: Some(_), ..
+            } => &self.dense_copy().expect("sparse storage").damping,
+            _ => &self.damping,
+        }
+    }
+
+    /// The eigensolver the modal analysis uses.
+    pub fn eigensolver(&self) -> EigenSolver {
+        self.eigensolver
+    }
+
+    /// Sets the eigensolver (the `modal.eigensolver` key).
+    pub fn set_eigensolver(&mut self, solver: EigenSolver) {
+        self.eigensolver = solver;
+    }
+
+    /// True when the damping is a matrix C (dense or sparse).
+    pub fn has_damping_matrix(&self) -> bool {
+        match &self.storage {
+            Storage::Sparse {
+                damping: Some(_), ..
+            } => true,
+            _ => matches!(self.damping, Damping::Matrix(_)),
+        }
     }
 }
 

@@ -47,7 +47,9 @@ use crate::modal::ModeSelection;
 use crate::model::{Model, Output};
 use crate::nonlinear::{NonlinearElement, NonlinearKind, StopSide};
 use crate::receptance::{HarmonicLoad, ReceptanceMethod};
-use crate::system::{Damping, LinearSystem, ModalDamping, SparseVector, SystemError};
+use crate::system::{
+    Damping, EigenSolver, LinearSystem, ModalDamping, SparseVector, SystemError,
+};
 use faer::Mat;
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
@@ -77,7 +79,16 @@ impl std::fmt::Display for ConfigError {
 
 impl std::error::Error for ConfigError {}
 
-/// A matrix given inline (rows) or as a path to a text file.
+impl MatrixSpec {
+    /// True for a path ending in `.mtx` (a Matrix Market file).
+    pub fn is_mtx(&self) -> bool {
+        matches!(self, MatrixSpec::File(p) if p.to_ascii_lowercase().ends_with(".mtx"))
+    }
+}
+
+/// A matrix given inline (rows), as a path to a whitespace-separated text file, or as a path
+/// to a Matrix Market coordinate file (`.mtx`, real, general or symmetric), which keeps the
+/// structure sparse from the file to the solver.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum MatrixSpec {
@@ -153,6 +164,9 @@ pub struct ModalSection {
     pub residual_correction: bool,
     /// "auto" (default), "modal" or "direct".
     pub receptance: ReceptanceMethod,
+    /// "auto" (default: sparse for a Matrix Market structure of more than
+    /// [`crate::system::SPARSE_AUTO_DOFS`] DOFs, dense otherwise), "dense" or "sparse".
+    pub eigensolver: EigenSolver,
 }
 
 impl Default for ModalSection {
@@ -162,6 +176,7 @@ impl Default for ModalSection {
             cutoff: None,
             residual_correction: true,
             receptance: ReceptanceMethod::Auto,
+            eigensolver: EigenSolver::Auto,
         }
     }
 }
@@ -556,6 +571,7 @@ fn system_error(e: SystemError, file: &str) -> ConfigError {
         | SystemError::SizeMismatch { matrix, .. }
         | SystemError::NonFinite { matrix, .. }
         | SystemError::NotSymmetric { matrix, .. } => format!("system.{matrix}"),
+        SystemError::SparseSizeMismatch { matrix, .. } => format!("system.{matrix}"),
         SystemError::MassNotPositiveDefinite | SystemError::Empty => "system.mass".into(),
         SystemError::BadDampingRatio { .. } => "system.modal_damping".into(),
     };
@@ -763,6 +779,13 @@ pub fn system_job(
     base: &Path,
     file: &str,
 ) -> Result<FrcJob, ConfigError> {
+    let sparse_input = [Some(&f.system.mass), Some(&f.system.stiffness), f.system.damping.as_ref()]
+        .into_iter()
+        .flatten()
+        .any(MatrixSpec::is_mtx);
+    if sparse_input {
+        return sparse_system_job(f, echo, base, file);
+    }
     let mass = matrix(&f.system.mass, base, file, "system.mass")?;
     let stiffness = matrix(&f.system.stiffness, base, file, "system.stiffness")?;
     let n = mass.nrows();
@@ -793,8 +816,129 @@ pub fn system_job(
         }
         (None, None) => Damping::None,
     };
-    let system = LinearSystem::new(mass, stiffness, damping).map_err(|e| system_error(e, file))?;
+    let mut system =
+        LinearSystem::new(mass, stiffness, damping).map_err(|e| system_error(e, file))?;
+    system.set_eigensolver(f.modal.eigensolver);
+    system_job_rest(f, system, echo, file)
+}
 
+/// A matrix key as a sparse matrix: a `.mtx` file is read as such, a dense text file or an
+/// inline matrix is converted. Returns the matrix and the file it came from (for messages).
+fn sparse_matrix(
+    spec: &MatrixSpec,
+    base: &Path,
+    file: &str,
+    key: &str,
+) -> Result<(faer::sparse::SparseColMat<usize, f64>, String), ConfigError> {
+    match spec {
+        MatrixSpec::File(p) if spec.is_mtx() => {
+            let path = base.join(p);
+            let m = crate::sparse::mtx::read_mtx(&path).map_err(|message| ConfigError {
+                file: file.into(),
+                key: key.into(),
+                message,
+            })?;
+            Ok((m.matrix, path.display().to_string()))
+        }
+        MatrixSpec::File(p) => Ok((
+            crate::sparse::from_dense(&matrix(spec, base, file, key)?),
+            base.join(p).display().to_string(),
+        )),
+        MatrixSpec::Rows(_) => Ok((
+            crate::sparse::from_dense(&matrix(spec, base, file, key)?),
+            "the inline matrix".into(),
+        )),
+    }
+}
+
+/// A general system whose matrices come (at least in part) from Matrix Market files: they
+/// stay sparse ([`LinearSystem::new_sparse`]).
+fn sparse_system_job(
+    f: &SystemFile,
+    echo: toml::Table,
+    base: &Path,
+    file: &str,
+) -> Result<FrcJob, ConfigError> {
+    let (stiffness, kfile) = sparse_matrix(&f.system.stiffness, base, file, "system.stiffness")?;
+    let (mass, mfile) = sparse_matrix(&f.system.mass, base, file, "system.mass")?;
+    let damping = f
+        .system
+        .damping
+        .as_ref()
+        .map(|c| sparse_matrix(c, base, file, "system.damping"))
+        .transpose()?;
+    let n = stiffness.nrows();
+    let size_err = |key: &str, what: &str, a: usize, b: usize| ConfigError {
+        file: file.into(),
+        key: key.into(),
+        message: format!(
+            "{what} is {a}×{b}, but the stiffness matrix ({kfile}) is {n}×{n}: the matrices \
+             must all have the same size"
+        ),
+    };
+    if stiffness.ncols() != n {
+        return Err(ConfigError {
+            file: file.into(),
+            key: "system.stiffness".into(),
+            message: format!("{kfile} is {n}×{}: it must be square", stiffness.ncols()),
+        });
+    }
+    if mass.nrows() != n || mass.ncols() != n {
+        return Err(size_err(
+            "system.mass",
+            &format!("the mass matrix ({mfile})"),
+            mass.nrows(),
+            mass.ncols(),
+        ));
+    }
+    if let Some((c, cfile)) = &damping {
+        if c.nrows() != n || c.ncols() != n {
+            return Err(size_err(
+                "system.damping",
+                &format!("the damping matrix ({cfile})"),
+                c.nrows(),
+                c.ncols(),
+            ));
+        }
+    }
+    let modal = match (&f.system.damping, &f.system.modal_damping) {
+        (Some(_), Some(_)) => {
+            return Err(ConfigError {
+                file: file.into(),
+                key: "system.modal_damping".into(),
+                message: "give either damping (a matrix) or modal_damping (ratios), not both"
+                    .into(),
+            })
+        }
+        (None, Some(RatioSpec::Uniform(x))) => Damping::Modal(ModalDamping::Uniform(*x)),
+        (None, Some(RatioSpec::PerMode(v))) => Damping::Modal(ModalDamping::PerMode(v.clone())),
+        _ => Damping::None,
+    };
+    let mut system = LinearSystem::new_sparse(mass, stiffness, damping.map(|d| d.0), modal)
+        .map_err(|e| {
+            let mut ce = system_error(e, file);
+            let which = match ce.key.as_str() {
+                "system.mass" => Some(&mfile),
+                "system.stiffness" => Some(&kfile),
+                _ => None,
+            };
+            if let Some(w) = which {
+                ce.message = format!("{w}: {}", ce.message);
+            }
+            ce
+        })?;
+    system.set_eigensolver(f.modal.eigensolver);
+    system_job_rest(f, system, echo, file)
+}
+
+/// The loads, elements, outputs and settings of a general system, on a built structure.
+fn system_job_rest(
+    f: &SystemFile,
+    system: LinearSystem,
+    echo: toml::Table,
+    file: &str,
+) -> Result<FrcJob, ConfigError> {
+    let n = system.dofs();
     let mut loads = Vec::new();
     for (i, fs) in f.force.iter().enumerate() {
         let key = |k: &str| format!("force[{i}].{k}");
@@ -1016,6 +1160,10 @@ impl FrcJob {
         let key = match e {
             B::Modal(M::TooManyModes { .. }) | B::Modal(M::NoModes) => "modal.modes",
             B::Modal(M::NoModesBelowCutoff { .. }) => "modal.cutoff",
+            B::Modal(M::SparseNeedsSelection { .. }) => "modal.modes",
+            B::Modal(M::SparseTooSmall { .. }) | B::Modal(M::NotOrthonormal { .. }) => {
+                "modal.eigensolver"
+            }
             B::Modal(M::EigenFailed)
             | B::Modal(M::NegativeStiffness { .. })
             | B::Modal(M::FrequencyOverflow { .. }) => {
@@ -1029,6 +1177,8 @@ impl FrcJob {
             B::Receptance(R::RigidModesTruncated { .. }) => "modal.modes",
             B::Receptance(R::RigidBodyLoad { .. }) => "force",
             B::Receptance(R::SingularDynamic { .. }) => "continuation.omega_start",
+            B::Receptance(R::DirectNeedsDense { .. }) => "modal.receptance",
+            B::Receptance(R::Residual(_)) => "modal.residual_correction",
             B::Aft(_) => "harmonic_balance.time_samples",
             B::LoadAboveHarmonics { .. } => "harmonic_balance.harmonics",
         };
