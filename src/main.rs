@@ -67,6 +67,23 @@ enum Command {
         #[command(flatten)]
         common: Common,
     },
+    /// Write an FE example: a 3-D beam-frame car body at about --dofs DOFs as mass.mtx and
+    /// stiffness.mtx (Matrix Market), and fe.toml, a configuration with cubic springs at the
+    /// four supports that uses them (docs/fe-scale.md).
+    Fe {
+        /// Approximate number of DOFs (16 nodes per ring, 6 DOFs per node).
+        #[arg(long, default_value_t = 1056)]
+        dofs: usize,
+        /// Retained modes in fe.toml.
+        #[arg(long, default_value_t = 50)]
+        modes: usize,
+        /// Leave the support springs out of K (a free-free body, six rigid-body modes).
+        #[arg(long)]
+        free: bool,
+        /// Output directory.
+        #[arg(long, default_value = "out/fe")]
+        out: PathBuf,
+    },
     /// Trace one curve per point of a parameter grid, in parallel, and overlay them
     /// (sweep.csv, sweep.json, sweep.svg, sweep.png, manifest.json; one result per point in
     /// points/). With --shard, run one shard only and leave the merge to `railvib merge`.
@@ -519,6 +536,27 @@ fn run_folds(
             Ok(Finish::Partial)
         }
     }
+}
+
+fn run_fe(dofs: usize, modes: usize, free: bool, out: &Path) -> Result<Finish> {
+    use railvib::sparse::fe::{write_example, FrameBody};
+    if !(96..=railvib::sparse::mtx::MAX_MTX_DIM).contains(&dofs) {
+        anyhow::bail!(
+            "--dofs {dofs} is out of range 96..={}",
+            railvib::sparse::mtx::MAX_MTX_DIM
+        );
+    }
+    let body = FrameBody {
+        free,
+        ..FrameBody::with_dofs(dofs)
+    };
+    write_example(out, &body, modes, 0.02, 1.0e4)?;
+    println!(
+        "wrote {}/mass.mtx, stiffness.mtx and fe.toml ({} DOFs)",
+        out.display(),
+        body.dofs()
+    );
+    Ok(Finish::Complete)
 }
 
 fn run_modes(c: &Common) -> Result<Finish> {
@@ -1236,6 +1274,12 @@ fn main() -> ExitCode {
             no_stability,
         } => run_frc(common, *single, !*no_stability),
         Command::Modes { common } => run_modes(common),
+        Command::Fe {
+            dofs,
+            modes,
+            free,
+            out,
+        } => run_fe(*dofs, *modes, *free, out),
         Command::Sweep {
             common,
             param,

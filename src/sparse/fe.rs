@@ -347,3 +347,70 @@ mod tests {
         }
     }
 }
+
+/// Writes `mass.mtx`, `stiffness.mtx` and `fe.toml` (a frequency-response configuration that
+/// uses them) into `dir`: a vertical force of `force` N (harmonic 1) at the centre node,
+/// the four cubic support springs as nonlinear elements, modal damping `xi`, `modes` retained
+/// modes, H = 3, Ω over the band of the bounce and pitch modes on the supports.
+pub fn write_example(
+    dir: &std::path::Path,
+    body: &FrameBody,
+    modes: usize,
+    xi: f64,
+    force: f64,
+) -> std::io::Result<FrameModel> {
+    std::fs::create_dir_all(dir)?;
+    let model = body.assemble();
+    let what = format!(
+        "railvib fe: 3-D beam-frame car body, {} rings x {} nodes, {} DOFs (6 per node), \
+         {} m x {} m x {} m, supports {}",
+        body.rings,
+        body.around,
+        body.dofs(),
+        body.length,
+        body.width,
+        body.height,
+        if body.free { "free (not in K)" } else { "in K" }
+    );
+    super::mtx::write_mtx_symmetric(&dir.join("mass.mtx"), &model.mass, &format!("{what}\nmass (kg)"))?;
+    super::mtx::write_mtx_symmetric(
+        &dir.join("stiffness.mtx"),
+        &model.stiffness,
+        &format!("{what}\nstiffness (N/m)"),
+    )?;
+    let mut t = String::new();
+    t.push_str(&format!("# {what}.\n"));
+    t.push_str("# Written by `railvib fe`; the matrices are in Matrix Market form beside this file.\n");
+    t.push_str("# A vertical force at the centre of the floor, cubic springs at the four supports.\n\n");
+    t.push_str("[system]\nmass = \"mass.mtx\"\nstiffness = \"stiffness.mtx\"\n");
+    t.push_str(&format!("modal_damping = {xi:?}\n\n"));
+    t.push_str(&format!(
+        "[modal]\nmodes = {modes}\neigensolver = \"auto\"   # sparse above {} DOFs\n\n",
+        crate::system::SPARSE_AUTO_DOFS
+    ));
+    t.push_str(&format!(
+        "[[force]]\ndof = {}\namplitude = {force:?}\nname = \"centre\"\n\n",
+        model.centre
+    ));
+    for (i, &d) in model.supports.iter().enumerate() {
+        t.push_str(&format!(
+            "[[nonlinear]]\nkind = \"cubic\"\ndofs = [{d}]\ncoefficient = {:?}\nname = \"support{}\"\n\n",
+            body.support_cubic,
+            i + 1
+        ));
+    }
+    t.push_str(&format!(
+        "[[output]]\nname = \"centre\"\ndof = {}\n\n[[output]]\nname = \"support1\"\ndof = {}\n\n",
+        model.centre, model.supports[0]
+    ));
+    // Bounce on the four supports: ω = √(4k/m).
+    let wb = (4.0 * body.support_stiffness / total_mass(&model)).sqrt();
+    t.push_str("[harmonic_balance]\nharmonics = 3\n\n");
+    t.push_str(&format!(
+        "[continuation]\nomega_start = {:?}\nomega_end = {:?}\n",
+        (0.5 * wb * 1e3).round() / 1e3,
+        (2.0 * wb * 1e3).round() / 1e3
+    ));
+    std::fs::write(dir.join("fe.toml"), t)?;
+    Ok(model)
+}

@@ -1,0 +1,236 @@
+//! The sparse path (Matrix Market input, shift-invert Lanczos, residual flexibility by sparse
+//! static solves) against the dense path, its oracle, on the beam-frame car body of
+//! `railvib fe` (issue 12's targets: eigenvalues 1e-10 relative, receptances 1e-10, curves
+//! 1e-9, on models up to 2000 DOFs); and the errors of bad `.mtx` input.
+
+use railvib::config;
+use railvib::continuation::Silent;
+use railvib::frc::{self, BranchSearch, FrcOptions};
+use railvib::modal::{EigenSolver, ModalBasis, ModeSelection};
+use railvib::receptance::{CondensedBlocks, OutputBlocks, Receptance, ReceptanceMethod};
+use railvib::sparse::fe::{write_example, FrameBody};
+use railvib::system::LinearSystem;
+use std::path::{Path, PathBuf};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("railvib-sparse-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn job(dir: &Path, overrides: &[&str]) -> config::FrcJob {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    config::load_system_job(&dir.join("fe.toml"), &o).unwrap()
+}
+
+/// Both bases of one structure, the dense one as the oracle.
+fn both(system: &LinearSystem, sel: ModeSelection) -> (ModalBasis, ModalBasis) {
+    let d = ModalBasis::new_dense(system, sel).unwrap();
+    let s = ModalBasis::new_sparse(system, sel).unwrap();
+    assert_eq!(d.solver, EigenSolver::Dense);
+    assert_eq!(s.solver, EigenSolver::Sparse);
+    assert!(!s.complete && d.complete);
+    (d, s)
+}
+
+/// Eigenvalues agree to 1e-10 relative, the rigid-body modes are found (three for the body on
+/// four vertical springs: x, y and yaw; six for the free body), the modes are M-orthonormal
+/// and each residual ‖Kφ − ω²Mφ‖/‖Kφ‖ is at round-off (the dense reduction refines its low
+/// modes by subspace iteration, so both sides are accurate far below the 1e-10 asked).
+#[test]
+fn eigenvalues_match_dense() {
+    for (free, rigid, dofs, h) in [(false, 3, 1000, 50), (true, 6, 1000, 30), (false, 3, 2000, 40)]
+    {
+        let body = FrameBody {
+            free,
+            ..FrameBody::with_dofs(dofs)
+        };
+        let dir = tmp(&format!("eig-{free}-{dofs}"));
+        write_example(&dir, &body, h, 0.02, 1e4).unwrap();
+        let j = job(&dir, &[]);
+        assert!(j.model.system.sparse().is_some());
+        let (d, s) = both(&j.model.system, ModeSelection::Count(h));
+        assert_eq!(d.rigid, rigid, "dense rigid modes");
+        assert_eq!(s.rigid, rigid, "sparse rigid modes");
+        assert_eq!(s.retained, h);
+        for k in rigid..h {
+            let (a, b) = (d.omega[k].powi(2), s.omega[k].powi(2));
+            assert!(
+                (a - b).abs() <= 1e-10 * a,
+                "{dofs} DOFs free={free} mode {k}: ω² dense {a:e} sparse {b:e}"
+            );
+        }
+        assert!(s.orthonormality <= 1e-12, "{}", s.orthonormality);
+        for (k, r) in s.residuals.iter().enumerate() {
+            assert!(*r <= 1e-8, "mode {k}: residual {r:e}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+fn max_abs(b: &CondensedBlocks) -> f64 {
+    b.bb.iter()
+        .chain(&b.bp)
+        .flatten()
+        .fold(0.0f64, |m, z| m.max(z.norm()))
+}
+
+/// The condensed receptance with the residual flexibility of the truncated modes: the dense
+/// path sums the truncated eigenvectors, the sparse one solves K (or, free–free, the
+/// inertia-relief iteration) — two independent routes to the same G_res. Agreement to 1e-10 of
+/// the largest block entry, at Ω below, between and above the retained modes, for all
+/// harmonics, with and without rigid-body modes.
+#[test]
+fn receptances_match_dense() {
+    for free in [false, true] {
+        let body = FrameBody {
+            free,
+            ..FrameBody::with_dofs(1000)
+        };
+        let dir = tmp(&format!("rec-{free}"));
+        write_example(&dir, &body, 20, 0.02, 1e4).unwrap();
+        let j = job(&dir, &[]);
+        let sys = &j.model.system;
+        let (d, s) = both(sys, ModeSelection::Count(20));
+        let att = j.model.attachments();
+        let h = 3;
+        let rd = Receptance::new(sys, &d, &att, h, ReceptanceMethod::Modal, true).unwrap();
+        let rs = Receptance::new(sys, &s, &att, h, ReceptanceMethod::Modal, true).unwrap();
+        let ne = att.elements.len();
+        let no = att.outputs.len();
+        for omega in [3.0, 17.0, 0.5 * (d.omega[10] + d.omega[11]), 2.0 * d.omega[19]] {
+            let (mut a, mut b) = (CondensedBlocks::new(h, ne), CondensedBlocks::new(h, ne));
+            rd.condensed(omega, &mut a).unwrap();
+            rs.condensed(omega, &mut b).unwrap();
+            let scale = max_abs(&a);
+            for (x, y) in a.bb.iter().flatten().zip(b.bb.iter().flatten()) {
+                assert!((x - y).norm() <= 1e-10 * scale, "free={free} Ω={omega}: {x} vs {y}");
+            }
+            for (x, y) in a.bp.iter().flatten().zip(b.bp.iter().flatten()) {
+                assert!((x - y).norm() <= 1e-10 * scale, "free={free} Ω={omega}: {x} vs {y}");
+            }
+            let (mut oa, mut ob) = (OutputBlocks::new(h, ne, no), OutputBlocks::new(h, ne, no));
+            rd.output_blocks(omega, &mut oa).unwrap();
+            rs.output_blocks(omega, &mut ob).unwrap();
+            let va: Vec<_> = oa.ob.iter().chain(&oa.op).flatten().collect();
+            let vb: Vec<_> = ob.ob.iter().chain(&ob.op).flatten().collect();
+            let so = va.iter().fold(0.0f64, |m, z| m.max(z.norm()));
+            for (x, y) in va.iter().zip(&vb) {
+                assert!((*x - *y).norm() <= 1e-10 * so, "free={free} Ω={omega}: {x} vs {y}");
+            }
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+/// The whole frequency-response curve of the car body on its four cubic supports, sparse
+/// (the `auto` choice above 1000 DOFs) against `modal.eigensolver = "dense"`: the same points
+/// (the continuation takes the same steps), every harmonic coefficient of every output within
+/// 1e-9 of the largest.
+#[test]
+fn curves_match_dense() {
+    let body = FrameBody::with_dofs(1100);
+    let dir = tmp("curve");
+    write_example(&dir, &body, 30, 0.02, 1e4).unwrap();
+    let opts = FrcOptions {
+        search: BranchSearch::Single,
+        stability: None,
+    };
+    let js = job(&dir, &[]);
+    let jd = job(&dir, &["modal.eigensolver=\"dense\""]);
+    let rs = frc::run(&js, &opts, &mut Silent).unwrap();
+    let rd = frc::run(&jd, &opts, &mut Silent).unwrap();
+    let pts = |r: &frc::FrcResult| r.rows().map(|(_, p)| p.clone()).collect::<Vec<_>>();
+    let (a, b) = (pts(&rd), pts(&rs));
+    assert!(a.len() > 20, "{} points", a.len());
+    assert_eq!(a.len(), b.len());
+    let scale = a
+        .iter()
+        .flat_map(|p| p.outputs.iter().flat_map(|o| o.coefficients.iter()))
+        .fold(0.0f64, |m, &x| m.max(x.abs()));
+    for (p, q) in a.iter().zip(&b) {
+        assert!((p.omega - q.omega).abs() <= 1e-9 * p.omega);
+        for (x, y) in p.outputs.iter().zip(&q.outputs) {
+            for (u, v) in x.coefficients.iter().zip(&y.coefficients) {
+                assert!((u - v).abs() <= 1e-9 * scale, "Ω={}: {u} vs {v}", p.omega);
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+const BIN: &str = env!("CARGO_BIN_EXE_railvib");
+
+/// Each bad input is refused with an error that names the configuration key and the matrix
+/// file, and `railvib modes` writes nothing.
+#[test]
+fn bad_mtx_input_is_refused() {
+    let dir = tmp("bad");
+    let good_m = "%%MatrixMarket matrix coordinate real symmetric\n3 3 3\n1 1 1\n2 2 1\n3 3 1\n";
+    let good_k =
+        "%%MatrixMarket matrix coordinate real symmetric\n3 3 5\n1 1 2\n2 1 -1\n2 2 2\n3 2 -1\n3 3 2\n";
+    let cases: [(&str, &str, &str, &[&str]); 6] = [
+        (
+            "%%MatrixMarket matrix array real general\n3 3\n1\n0\n0\n0\n1\n0\n0\n0\n1\n",
+            good_k,
+            "system.mass",
+            &["only `coordinate`"],
+        ),
+        (
+            good_m,
+            "%%MatrixMarket matrix coordinate real symmetric\n3 3 2\n1 1 2\n4 1 -1\n",
+            "system.stiffness",
+            &["row index 4 is out of range 1..=3", "K.mtx"],
+        ),
+        (
+            good_m,
+            "%%MatrixMarket matrix coordinate real symmetric\n3 3 4\n1 1 2\n2 1 -1\n1 2 -2\n3 3 2\n",
+            "system.stiffness",
+            &["declared symmetric", "K.mtx"],
+        ),
+        (
+            good_m,
+            "%%MatrixMarket matrix coordinate real general\n3 3 4\n1 1 2\n2 1 -1\n2 2 2\n3 3 2\n",
+            "system.stiffness",
+            &["not symmetric", "K.mtx"],
+        ),
+        (
+            "%%MatrixMarket matrix coordinate real symmetric\n2 2 2\n1 1 1\n2 2 1\n",
+            good_k,
+            "system.mass",
+            &["M.mtx", "2×2", "3×3"],
+        ),
+        (
+            "%%MatrixMarket matrix coordinate real symmetric\n3 3 3\n1 1 1\n2 2 -1\n3 3 1\n",
+            good_k,
+            "system.mass",
+            &["not positive definite", "M.mtx"],
+        ),
+    ];
+    for (i, (m, k, key, wants)) in cases.iter().enumerate() {
+        std::fs::write(dir.join("M.mtx"), m).unwrap();
+        std::fs::write(dir.join("K.mtx"), k).unwrap();
+        let cfg = dir.join("c.toml");
+        std::fs::write(
+            &cfg,
+            "[system]\nmass = \"M.mtx\"\nstiffness = \"K.mtx\"\nmodal_damping = 0.01\n\
+             [[force]]\ndof = 0\namplitude = 1.0\n[[output]]\nname = \"x\"\ndof = 0\n\
+             [continuation]\nomega_start = 0.5\nomega_end = 1.5\n",
+        )
+        .unwrap();
+        let out = dir.join(format!("out{i}"));
+        let r = std::process::Command::new(BIN)
+            .args(["modes", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_ne!(r.status.code(), Some(0), "case {i} accepted");
+        assert!(err.contains(key), "case {i}: {err} does not name {key}");
+        for w in *wants {
+            assert!(err.contains(w), "case {i}: {err} does not contain {w}");
+        }
+        assert!(!out.exists(), "case {i} wrote {}", out.display());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
