@@ -255,6 +255,10 @@ enum Command {
         /// Directory of the report.
         #[arg(long, default_value = "docs")]
         out: PathBuf,
+        /// Run one section only: `fe` (the FE-scale car body at 10³, 10⁴, 10⁵ DOFs, written
+        /// to fe-bench.md in --out, performance.md left alone).
+        #[arg(long, value_parser = ["fe"])]
+        only: Option<String>,
     },
     /// Regenerate the paper's Figs 3–10 on the `paper` preset (figNN.csv, figNN.svg,
     /// figNN.png) and summary.json with the numbers the paper states.
@@ -1236,6 +1240,24 @@ fn run_map(
     })
 }
 
+fn run_bench_fe(quick: bool, out: &Path) -> Result<Finish> {
+    use railvib::sparse::bench;
+    let sizes: &[usize] = if quick {
+        &[1_000, 10_000]
+    } else {
+        &[1_000, 10_000, 100_000]
+    };
+    let reps = if quick { 3 } else { 5 };
+    let rows = bench::measure(sizes, 2_000, reps, &|s| eprintln!("bench: {s}…"));
+    let md = bench::markdown(&rows, reps);
+    print!("{md}");
+    let mut files = FileSet::new();
+    files.add("fe-bench.md", md.into_bytes());
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    commit(files, out)?;
+    Ok(Finish::Complete)
+}
+
 fn run_bench(quick: bool, out: &Path) -> Result<Finish> {
     let report = railvib::bench::run(quick, &|stage| eprintln!("bench: {stage}…"));
     let mut files = FileSet::new();
@@ -1364,7 +1386,10 @@ fn main() -> ExitCode {
             measure,
             *jobs,
         ),
-        Command::Bench { quick, out } => run_bench(*quick, out),
+        Command::Bench { quick, out, only } => match only.as_deref() {
+            Some("fe") => run_bench_fe(*quick, out),
+            _ => run_bench(*quick, out),
+        },
         Command::Paper {
             out,
             set,

@@ -77,9 +77,7 @@ pub enum ModalError {
         needed: usize,
         dofs: usize,
     },
-    #[error(
-        "the modes are not M-orthonormal: max |ΦᵀMΦ − I| = {deviation:e} (above {limit:e})"
-    )]
+    #[error("the modes are not M-orthonormal: max |ΦᵀMΦ − I| = {deviation:e} (above {limit:e})")]
     NotOrthonormal { deviation: f64, limit: f64 },
 }
 
@@ -377,10 +375,7 @@ impl ModalBasis {
     /// of `K + sM` ([`crate::sparse::eigen::lowest_modes`]); only the retained modes are kept.
     /// A dense system is converted. Rigid-body modes are the leading modes that pass the
     /// null-mode test of [`RIGID_TOLERANCE`], as on the dense path.
-    pub fn new_sparse(
-        system: &LinearSystem,
-        selection: ModeSelection,
-    ) -> Result<Self, ModalError> {
+    pub fn new_sparse(system: &LinearSystem, selection: ModeSelection) -> Result<Self, ModalError> {
         use crate::sparse::eigen;
         let n = system.dofs();
         let (m, k, c) = system.to_sparse_matrices();
@@ -468,9 +463,8 @@ impl ModalBasis {
                     0.0
                 };
                 if coupling > PROPORTIONAL_TOLERANCE {
-                    damping_full = Some(Mat::from_fn(h, h, |i, j| {
-                        0.5 * (pcp[(i, j)] + pcp[(j, i)])
-                    }));
+                    damping_full =
+                        Some(Mat::from_fn(h, h, |i, j| 0.5 * (pcp[(i, j)] + pcp[(j, i)])));
                 }
                 (diag, coupling)
             }
@@ -519,39 +513,34 @@ impl ModalBasis {
 
     /// `Σ_{j ≥ retained, ω_j > 0} φ_j φ_jᵀ R / ω_j²`, the static flexibility of the truncated
     /// elastic modes applied to the columns of `rhs`. On the dense path this is the sum over
-    /// the truncated eigenvectors; on the sparse path it is `G R − Σ_{retained elastic}
-    /// φ_jφ_jᵀR/ω_j²` with `G R` from sparse static solves (inertia relief for a free–free
-    /// structure, [`crate::sparse::eigen::elastic_flexibility`]).
+    /// the truncated eigenvectors; on the sparse path it comes from sparse static solves of
+    /// the load deflated of the retained modes (inertia relief for a free–free structure,
+    /// [`crate::sparse::eigen::truncated_flexibility`]).
     pub fn truncated_flexibility(
         &self,
         system: &LinearSystem,
         rhs: &Mat<f64>,
     ) -> Result<Mat<f64>, ModalError> {
         let n = system.dofs();
-        let mut x = if self.complete {
-            Mat::<f64>::zeros(n, rhs.ncols())
-        } else {
+        if !self.complete {
             let (m, k, _) = system.to_sparse_matrices();
             let lam1 = self.first_elastic_lambda.ok_or(ModalError::EigenFailed)?;
-            crate::sparse::eigen::elastic_flexibility(
+            return crate::sparse::eigen::truncated_flexibility(
                 &k,
                 &m,
-                self.shapes.subcols(0, self.rigid),
+                self.shapes.subcols(0, self.retained),
+                self.rigid,
                 lam1,
                 rhs,
-            )?
-        };
-        let (range, sign) = if self.complete {
-            (self.retained.max(self.rigid)..self.dofs(), 1.0)
-        } else {
-            (self.rigid..self.retained, -1.0)
-        };
-        for j in range {
+            );
+        }
+        let mut x = Mat::<f64>::zeros(n, rhs.ncols());
+        for j in self.retained.max(self.rigid)..self.dofs() {
             let phi = self.shapes.col(j);
             let w2 = self.omega[j] * self.omega[j];
             let coef = phi.transpose() * rhs;
             for c in 0..rhs.ncols() {
-                let f = sign * coef[c] / w2;
+                let f = coef[c] / w2;
                 for i in 0..n {
                     x[(i, c)] += phi[i] * f;
                 }

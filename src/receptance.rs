@@ -812,7 +812,7 @@ impl Receptance {
     }
 }
 
-/// Relative size below which `|bᵀφ_r|` counts as zero, against `Σ|b_i φ_ri|`. The rigid-body
+/// Relative size below which `|bᵀφ_r|` counts as zero, against `max(Σ|b_i φ_ri|, Σ|b_i|·max|φ_r|)`. The rigid-body
 /// modes of a stiff assembly (a cluster of zero eigenvalues beside ω² of 1e8 and more) come out
 /// of the eigensolver accurate to about 1e-8 relative, not to ε; a load that really is not
 /// self-equilibrated gives a ratio of order one.
@@ -823,9 +823,14 @@ fn check_rigid_orthogonality(
     attachments: &Attachments,
 ) -> Result<(), ReceptanceError> {
     for r in 0..modes.rigid {
+        // The size a projection would have on a DOF the mode moves: a vertical element on a
+        // body whose rigid mode is a horizontal translation sees only the mode's round-off
+        // there, which must not count against the round-off itself.
+        let mode_size = modes.shapes.col(r).norm_max();
         for (l, b) in attachments.elements.iter().enumerate() {
             let projection = b.dot_col(&modes.shapes, r).abs();
-            let scale = b.abs_dot_col(&modes.shapes, r);
+            let weights: f64 = b.entries().iter().map(|e| e.1.abs()).sum();
+            let scale = b.abs_dot_col(&modes.shapes, r).max(weights * mode_size);
             if projection > ORTHOGONALITY_TOLERANCE * scale.max(f64::MIN_POSITIVE) {
                 return Err(ReceptanceError::RigidBodyLoad {
                     what: format!("nonlinear element '{}'", attachments.element_names[l]),
@@ -846,7 +851,8 @@ fn check_rigid_orthogonality(
                 .vector
                 .iter()
                 .map(|&(i, v)| (v * modes.shapes[(i, r)]).norm())
-                .sum();
+                .sum::<f64>()
+                .max(load.vector.iter().map(|e| e.1.norm()).sum::<f64>() * mode_size);
             if projection > ORTHOGONALITY_TOLERANCE * scale.max(f64::MIN_POSITIVE) {
                 return Err(ReceptanceError::RigidBodyLoad {
                     what: format!("static load '{}'", load.name),

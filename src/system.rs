@@ -448,11 +448,7 @@ impl LinearSystem {
         Option<SparseColMat<usize, f64>>,
     ) {
         if let Some(p) = self.sparse() {
-            return (
-                p.mass.clone(),
-                p.stiffness.clone(),
-                p.damping.cloned(),
-            );
+            return (p.mass.clone(), p.stiffness.clone(), p.damping.cloned());
         }
         let c = match &self.damping {
             Damping::Matrix(c) => Some(crate::sparse::from_dense(c)),

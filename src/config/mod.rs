@@ -47,9 +47,7 @@ use crate::modal::ModeSelection;
 use crate::model::{Model, Output};
 use crate::nonlinear::{NonlinearElement, NonlinearKind, StopSide};
 use crate::receptance::{HarmonicLoad, ReceptanceMethod};
-use crate::system::{
-    Damping, EigenSolver, LinearSystem, ModalDamping, SparseVector, SystemError,
-};
+use crate::system::{Damping, EigenSolver, LinearSystem, ModalDamping, SparseVector, SystemError};
 use faer::Mat;
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
@@ -779,10 +777,14 @@ pub fn system_job(
     base: &Path,
     file: &str,
 ) -> Result<FrcJob, ConfigError> {
-    let sparse_input = [Some(&f.system.mass), Some(&f.system.stiffness), f.system.damping.as_ref()]
-        .into_iter()
-        .flatten()
-        .any(MatrixSpec::is_mtx);
+    let sparse_input = [
+        Some(&f.system.mass),
+        Some(&f.system.stiffness),
+        f.system.damping.as_ref(),
+    ]
+    .into_iter()
+    .flatten()
+    .any(MatrixSpec::is_mtx);
     if sparse_input {
         return sparse_system_job(f, echo, base, file);
     }

@@ -19,16 +19,17 @@
 //! (safely positive definite, any rigid modes at the top) locates the lowest elastic
 //! eigenvalue `λ₁`; the run that gives the modes uses `s = λ₁/2`, so that the rigid modes sit
 //! at `θ = 2/λ₁`, three times above the first elastic one, and the Lanczos tolerance, absolute
-//! in faer, can be set relative to the wanted θ. One Rayleigh–Ritz step of subspace iteration
+//! in faer, can be set relative to the wanted θ. Two Rayleigh–Ritz steps of subspace iteration
 //! with the exact K and M (`X = A⁻¹ M Φ`, `XᵀKX v = λ XᵀMX v`; Bathe, *Finite Element
 //! Procedures*, §11.6) then polishes the pairs and makes `ΦᵀMΦ = I` to round-off.
 //!
-//! **Static solves.** The elastic flexibility `G = Σ_{ω_j>0} φ_j φ_jᵀ / ω_j²` applied to a
-//! load `r` is `K⁻¹ r` when K is regular. For a free–free structure (rigid modes `Φ_r`), the
-//! load is first projected onto the elastic modes (inertia relief, `r̃ = (I − MΦ_rΦ_rᵀ) r`),
-//! and `x = G r̃` is the fixed point of `x ← A⁻¹(r̃ + s M x)` with `A = K + sM`: on an elastic
-//! mode the iteration contracts by `s/(ω_j² + s)`, so with `s = 10⁻³ ω₁²` each step gains
-//! three digits. The rigid component of `x` is removed at every step.
+//! **Static solves.** The flexibility of the truncated modes `G_res = Σ_{j>h, ω_j>0} φ_j φ_jᵀ /
+//! ω_j²` applied to a load `r` is `K⁻¹ r̃` with the load deflated of the retained modes,
+//! `r̃ = (I − MΦ_hΦ_hᵀ) r`, when K is regular. For a free–free structure the rigid-body modes
+//! are among the deflated ones (inertia relief), and `x` is the fixed point of
+//! `x ← x + A⁻¹(r̃ − Kx)` with `A = K + sM`: on a truncated mode the iteration contracts by
+//! `s/(ω_j² + s)`, so with `s = 10⁻³ ω₁²` each step gains three digits or more. The retained
+//! modes' component of `x` is removed at every step ([`truncated_flexibility`]).
 
 use crate::modal::ModalError;
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -91,7 +92,6 @@ impl SparseCholesky {
             symbolic,
             values,
             fwd,
-
         })
     }
 
@@ -138,8 +138,12 @@ impl SparseCholesky {
     /// `X ← L⁻ᵀ X` (permuted coordinates).
     fn lt_solve(&self, x: MatMut<'_, f64>) {
         let mut mem = self.scratch(x.ncols());
-        self.supernodal()
-            .l_transpose_solve_with_conj(Conj::No, x, Par::Seq, MemStack::new(&mut mem));
+        self.supernodal().l_transpose_solve_with_conj(
+            Conj::No,
+            x,
+            Par::Seq,
+            MemStack::new(&mut mem),
+        );
     }
 }
 
@@ -349,7 +353,10 @@ pub fn lowest_modes(
     nev: usize,
 ) -> Result<(SparseModes, SparseCholesky), ModalError> {
     let n = k.nrows();
-    assert!(nev > 0 && nev + 32 < n, "sparse eigensolve of {nev} modes of {n}");
+    assert!(
+        nev > 0 && nev + 32 < n,
+        "sparse eigensolve of {nev} modes of {n}"
+    );
     let diag = |a: &SparseColMat<usize, f64>, j: usize| {
         let rows = a.row_idx_of_col_raw(j);
         rows.binary_search(&j)
@@ -393,11 +400,17 @@ pub fn lowest_modes(
     if lam.len() < nev {
         return Err(ModalError::EigenFailed);
     }
-    // Rayleigh–Ritz polish with X = A⁻¹ M Φ.
-    let mut x = super::mul(m, phi.as_ref());
-    factor.solve_in_place(x.as_mut());
-    let (lam_r, phi_r) = rayleigh_ritz(k, m, &x)?;
+    // Rayleigh–Ritz polish with X = A⁻¹ M Φ, twice (as the dense path refines its low modes).
     let _ = lam;
+    let mut phi_r = phi;
+    let mut lam_r = Vec::new();
+    for _ in 0..2 {
+        let mut x = super::mul(m, phi_r.as_ref());
+        factor.solve_in_place(x.as_mut());
+        let (l, p) = rayleigh_ritz(k, m, &x)?;
+        lam_r = l;
+        phi_r = p;
+    }
     let lambda: Vec<f64> = lam_r[..nev].to_vec();
     let shapes = phi_r.subcols(0, nev).to_owned();
     let factor_entries = factor.factor_entries();
@@ -413,55 +426,53 @@ pub fn lowest_modes(
     ))
 }
 
-/// `G R = Σ_{ω_j>0} φ_j φ_jᵀ R / ω_j²` for the columns of `rhs`, by sparse static solves (see
-/// the module documentation). `rigid` holds the M-normalised rigid-body modes (n × r, may be
-/// empty), `first_elastic` is ω₁² of the first elastic mode ((rad/s)²).
-pub fn elastic_flexibility(
+/// `G_res R = Σ_{j>h, ω_j>0} φ_j φ_jᵀ R / ω_j²` for the columns of `rhs`, the static
+/// flexibility of the modes beyond the retained ones `Φ_h` (n × h, M-normalised, rigid-body
+/// modes first, `rigid` of them), by sparse static solves (see the module documentation).
+///
+/// The load is deflated before the solve, `R̃ = (I − MΦ_hΦ_hᵀ) R`, and the solution after it,
+/// `x ← (I − Φ_hΦ_hᵀM) x`, so that no cancellation between `K⁻¹R` and the retained modes' part
+/// loses digits. The solve is iterative refinement preconditioned by `A = K + sM`:
+/// `x ← x + (I − Φ_hΦ_hᵀM) A⁻¹ (I − MΦ_hΦ_hᵀ)(R̃ − Kx)`, with `s = 0` (A = K) when there are no
+/// rigid-body modes and `s = 10⁻³ first_elastic` otherwise (inertia relief: the iteration
+/// contracts by `s/(ω_j² + s)` on the truncated modes); it stops when a correction is below
+/// 1e-16 of the solution, or after 60 steps.
+pub fn truncated_flexibility(
     k: &SparseColMat<usize, f64>,
     m: &SparseColMat<usize, f64>,
-    rigid: MatRef<'_, f64>,
+    retained: MatRef<'_, f64>,
+    rigid: usize,
     first_elastic: f64,
     rhs: &Mat<f64>,
 ) -> Result<Mat<f64>, ModalError> {
-    let project = |x: &mut Mat<f64>, by_mass: bool| {
-        if rigid.ncols() == 0 {
-            return;
-        }
-        // by_mass: x ← x − Φ_r Φ_rᵀ M x (remove the rigid motion of a displacement);
-        // otherwise x ← x − M Φ_r Φ_rᵀ x (remove the rigid-body resultant of a load).
-        if by_mass {
-            let mx = super::mul(m, x.as_ref());
-            let c = rigid.transpose() * &mx;
-            *x -= rigid * &c;
-        } else {
-            let c = rigid.transpose() * &*x;
-            let mphi = super::mul(m, rigid);
-            *x -= &mphi * &c;
-        }
+    let mphi = super::mul(m, retained);
+    // Load deflation: r ← r − MΦ (Φᵀ r).
+    let deflate_load = |r: &mut Mat<f64>| {
+        let c = retained.transpose() * &*r;
+        *r -= &mphi * &c;
     };
-    if rigid.ncols() == 0 {
-        let f = SparseCholesky::new(k).ok_or(ModalError::EigenFailed)?;
-        let mut x = rhs.clone();
-        f.solve_in_place(x.as_mut());
-        return Ok(x);
+    // Displacement deflation: x ← x − Φ (Φᵀ M x) = x − Φ ((MΦ)ᵀ x).
+    let deflate_disp = |x: &mut Mat<f64>| {
+        let c = mphi.transpose() * &*x;
+        *x -= retained * &c;
+    };
+    let s = if rigid > 0 { 1e-3 * first_elastic } else { 0.0 };
+    let f = if s > 0.0 {
+        SparseCholesky::new(&add_scaled(k, m, s))
+    } else {
+        SparseCholesky::new(k)
     }
-    let s = 1e-3 * first_elastic;
-    let f = SparseCholesky::new(&add_scaled(k, m, s)).ok_or(ModalError::EigenFailed)?;
+    .ok_or(ModalError::EigenFailed)?;
     let mut r = rhs.clone();
-    project(&mut r, false);
-    let mut x = r.clone();
-    f.solve_in_place(x.as_mut());
-    project(&mut x, true);
-    for _ in 0..60 {
-        let mut next = super::mul(m, x.as_ref());
-        next *= faer::Scale(s);
-        next += &r;
-        f.solve_in_place(next.as_mut());
-        project(&mut next, true);
-        let change = (&next - &x).norm_l2();
-        let size = next.norm_l2();
-        x = next;
-        if change <= 1e-15 * size {
+    deflate_load(&mut r);
+    let mut x = Mat::<f64>::zeros(rhs.nrows(), rhs.ncols());
+    for it in 0..60 {
+        let mut d = &r - super::mul(k, x.as_ref());
+        deflate_load(&mut d);
+        f.solve_in_place(d.as_mut());
+        deflate_disp(&mut d);
+        x += &d;
+        if it >= 1 && d.norm_l2() <= 1e-16 * x.norm_l2() {
             break;
         }
     }

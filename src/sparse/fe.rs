@@ -146,7 +146,10 @@ impl FrameBody {
         let mut mt = Vec::with_capacity(members.len() * 144);
         for &(a, b) in &members {
             let (ke, me) = self.element(nodes[a], nodes[b]);
-            let dofs: Vec<usize> = (0..6).map(|d| 6 * a + d).chain((0..6).map(|d| 6 * b + d)).collect();
+            let dofs: Vec<usize> = (0..6)
+                .map(|d| 6 * a + d)
+                .chain((0..6).map(|d| 6 * b + d))
+                .collect();
             for i in 0..12 {
                 for j in 0..12 {
                     if ke[i][j] != 0.0 {
@@ -216,12 +219,13 @@ impl FrameBody {
         );
         let mut k = [[0.0; 12]; 12];
         let mut m = [[0.0; 12]; 12];
-        let put2 = |mat: &mut [[f64; 12]; 12], i0: usize, i1: usize, c: f64, diag: f64, off: f64| {
-            mat[i0][i0] += c * diag;
-            mat[i1][i1] += c * diag;
-            mat[i0][i1] += c * off;
-            mat[i1][i0] += c * off;
-        };
+        let put2 =
+            |mat: &mut [[f64; 12]; 12], i0: usize, i1: usize, c: f64, diag: f64, off: f64| {
+                mat[i0][i0] += c * diag;
+                mat[i1][i1] += c * diag;
+                mat[i0][i1] += c * off;
+                mat[i1][i0] += c * off;
+            };
         put2(&mut k, 0, 6, e * a / l, 1.0, -1.0);
         put2(&mut k, 3, 9, g * j / l, 1.0, -1.0);
         put2(&mut m, 0, 6, rho * a * l / 6.0, 2.0, 1.0);
@@ -372,7 +376,11 @@ pub fn write_example(
         body.height,
         if body.free { "free (not in K)" } else { "in K" }
     );
-    super::mtx::write_mtx_symmetric(&dir.join("mass.mtx"), &model.mass, &format!("{what}\nmass (kg)"))?;
+    super::mtx::write_mtx_symmetric(
+        &dir.join("mass.mtx"),
+        &model.mass,
+        &format!("{what}\nmass (kg)"),
+    )?;
     super::mtx::write_mtx_symmetric(
         &dir.join("stiffness.mtx"),
         &model.stiffness,
@@ -380,8 +388,12 @@ pub fn write_example(
     )?;
     let mut t = String::new();
     t.push_str(&format!("# {what}.\n"));
-    t.push_str("# Written by `railvib fe`; the matrices are in Matrix Market form beside this file.\n");
-    t.push_str("# A vertical force at the centre of the floor, cubic springs at the four supports.\n\n");
+    t.push_str(
+        "# Written by `railvib fe`; the matrices are in Matrix Market form beside this file.\n",
+    );
+    t.push_str(
+        "# A vertical force at the centre of the floor, cubic springs at the four supports.\n\n",
+    );
     t.push_str("[system]\nmass = \"mass.mtx\"\nstiffness = \"stiffness.mtx\"\n");
     t.push_str(&format!("modal_damping = {xi:?}\n\n"));
     t.push_str(&format!(

@@ -5,6 +5,7 @@
 //! Sparse matrices are `faer::sparse::SparseColMat<usize, f64>` in full storage (both
 //! triangles), exactly symmetric after [`symmetric_part`].
 
+pub mod bench;
 pub mod eigen;
 pub mod fe;
 pub mod mtx;
@@ -74,8 +75,10 @@ pub fn symmetric_part(
             }
         }
     }
-    Ok(SparseColMat::try_new_from_triplets(a.nrows(), a.ncols(), &triplets)
-        .expect("indices of a valid matrix"))
+    Ok(
+        SparseColMat::try_new_from_triplets(a.nrows(), a.ncols(), &triplets)
+            .expect("indices of a valid matrix"),
+    )
 }
 
 /// True when the symmetric `a` has a sparse Cholesky factorisation `A = LLᵀ` (positive

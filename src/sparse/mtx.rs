@@ -117,7 +117,8 @@ pub fn parse_mtx(text: &str) -> Result<MtxMatrix, String> {
     let n = rows;
     // Entries: sum repeats at one position; in a symmetric file, a pair given in both
     // triangles must agree.
-    let mut entries: HashMap<(usize, usize), (f64, bool)> = HashMap::with_capacity(nnz.min(1 << 24));
+    let mut entries: HashMap<(usize, usize), (f64, bool)> =
+        HashMap::with_capacity(nnz.min(1 << 24));
     let mut count = 0usize;
     for (ln, line) in lines {
         let t = line.trim();
@@ -139,9 +140,9 @@ pub fn parse_mtx(text: &str) -> Result<MtxMatrix, String> {
             ));
         }
         let idx = |s: &str, what: &str| -> Result<usize, String> {
-            let v: usize = s.parse().map_err(|_| {
-                format!("line {}: {what} `{s}` is not a positive integer", ln + 1)
-            })?;
+            let v: usize = s
+                .parse()
+                .map_err(|_| format!("line {}: {what} `{s}` is not a positive integer", ln + 1))?;
             if v == 0 || v > n {
                 return Err(format!(
                     "line {}: {what} index {v} is out of range 1..={n} (indices are 1-based)",
@@ -224,11 +225,7 @@ pub fn write_mtx_symmetric(
     }
     writeln!(w, "{} {} {lower}", a.nrows(), a.ncols())?;
     for j in 0..a.ncols() {
-        for (&i, &v) in a
-            .row_idx_of_col_raw(j)
-            .iter()
-            .zip(a.val_of_col(j).iter())
-        {
+        for (&i, &v) in a.row_idx_of_col_raw(j).iter().zip(a.val_of_col(j).iter()) {
             if i >= j {
                 writeln!(w, "{} {} {v:?}", i + 1, j + 1)?;
             }

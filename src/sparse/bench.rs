@@ -1,0 +1,154 @@
+//! The FE-scale benchmark (`railvib bench --only fe`, and a section of the full bench): the
+//! beam-frame car body of [`super::fe`] at 10³, 10⁴ and 10⁵ DOFs, from its Matrix Market files
+//! to a traced curve. For each size: the set-up (reading the `.mtx` files, the sparse
+//! eigensolve of 50 modes, the residual flexibility), its peak memory, and the cost per
+//! continuation point; the dense path beside it where it fits.
+
+use crate::continuation::{trace, ContinuationSettings, Silent};
+use crate::hb::{build_condensed, HbProblem};
+use std::fmt::Write;
+use std::time::Instant;
+
+/// Peak resident memory of this process since the last [`reset_peak`] (bytes): `VmHWM` of
+/// `/proc/self/status`; `None` where that cannot be read.
+pub fn peak_memory() -> Option<u64> {
+    let t = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: u64 = t
+        .lines()
+        .find(|l| l.starts_with("VmHWM:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()?;
+    Some(kb * 1024)
+}
+
+/// Resets the peak resident memory to the current one (`5` into `/proc/self/clear_refs`,
+/// Linux ≥ 4.0). Returns false where that is not possible, and the peaks are then cumulative.
+pub fn reset_peak() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
+/// One measured size.
+#[derive(Debug, Clone)]
+pub struct FeBenchRow {
+    pub dofs: usize,
+    pub solver: &'static str,
+    /// Reading the configuration and its `.mtx` files (s).
+    pub read: f64,
+    /// Modal analysis and condensed receptance (s).
+    pub condense: f64,
+    /// Peak resident memory of the set-up (bytes), if measured.
+    pub peak: Option<u64>,
+    /// Median cost per continuation point (s) and the points of the curve.
+    pub per_point: f64,
+    pub points: usize,
+    /// Stored entries of the matrices (K).
+    pub nnz: usize,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Measures the body at each size of `sizes` (ascending); the dense path too where
+/// `dense_max ≥ n`. `reps` curve repetitions for the per-point median.
+pub fn measure(
+    sizes: &[usize],
+    dense_max: usize,
+    reps: usize,
+    progress: &dyn Fn(&str),
+) -> Vec<FeBenchRow> {
+    let mut rows = Vec::new();
+    for &n in sizes {
+        let body = super::fe::FrameBody::with_dofs(n);
+        let dir = std::env::temp_dir().join(format!("railvib-fe-bench-{}-{n}", std::process::id()));
+        super::fe::write_example(&dir, &body, 50, 0.02, 1e4).expect("temporary files");
+        let mut solvers = vec![("sparse", "\"sparse\"")];
+        if body.dofs() <= dense_max {
+            solvers.push(("dense", "\"dense\""));
+        }
+        for (name, value) in solvers {
+            progress(&format!("fe {} DOFs, {name}", body.dofs()));
+            reset_peak();
+            let t0 = Instant::now();
+            let job = crate::config::load_system_job(
+                &dir.join("fe.toml"),
+                &[format!("modal.eigensolver={value}")],
+            )
+            .expect("the generated configuration loads");
+            let read = t0.elapsed().as_secs_f64();
+            let nnz = job
+                .model
+                .system
+                .sparse()
+                .map(|p| p.stiffness.compute_nnz())
+                .unwrap_or(0);
+            let t1 = Instant::now();
+            let (mut prob, _modes) =
+                build_condensed(&job.model, &job.hb).expect("the generated model condenses");
+            let condense = t1.elapsed().as_secs_f64();
+            let peak = peak_memory();
+            let c =
+                ContinuationSettings::new(job.continuation.omega_start, job.continuation.omega_end);
+            let mut per = Vec::new();
+            let mut points = 0;
+            for _ in 0..reps.max(1) {
+                let t = Instant::now();
+                let b = trace(&mut prob, &c, &mut Silent).expect("the curve traces");
+                points = b.points.len();
+                per.push(t.elapsed().as_secs_f64() / points as f64);
+            }
+            let _ = prob.unknowns();
+            rows.push(FeBenchRow {
+                dofs: body.dofs(),
+                solver: name,
+                read,
+                condense,
+                peak,
+                per_point: median(per),
+                points,
+                nnz,
+            });
+            drop(job);
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    rows
+}
+
+/// The rows as a Markdown section.
+pub fn markdown(rows: &[FeBenchRow], reps: usize) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "## FE scale: the beam-frame car body from Matrix Market files\n\n`railvib fe` body \
+         (16 nodes per ring, 6 DOFs per node), 50 modes with residual correction, 4 cubic \
+         supports, H = 3, one thread. Set-up = reading the `.mtx` files + modal analysis + \
+         condensed receptance; peak = VmHWM of the set-up; per point = median over {reps} \
+         curves of the curve time over its points.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| DOFs | nnz(K) | eigensolver | read | modes + receptance | set-up | peak memory | per point | points |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    for r in rows {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:.3} s | {:.3} s | {:.3} s | {} | {:.1} µs | {} |",
+            r.dofs,
+            r.nnz,
+            r.solver,
+            r.read,
+            r.condense,
+            r.read + r.condense,
+            r.peak
+                .map(|b| format!("{:.0} MiB", b as f64 / (1u64 << 20) as f64))
+                .unwrap_or_else(|| "n/a".into()),
+            r.per_point * 1e6,
+            r.points
+        );
+    }
+    md
+}
