@@ -489,7 +489,7 @@ impl ModalBasis {
         }
         let (residuals, orthonormality) =
             mode_checks(shapes.as_ref(), &kphi, &mphi, &abs_kphi, &omega);
-        if !(orthonormality <= ORTHONORMALITY_LIMIT) {
+        if orthonormality.is_nan() || orthonormality > ORTHONORMALITY_LIMIT {
             return Err(ModalError::NotOrthonormal {
                 deviation: orthonormality,
                 limit: ORTHONORMALITY_LIMIT,

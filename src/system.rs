@@ -205,6 +205,8 @@ pub struct LinearSystem {
     eigensolver: EigenSolver,
 }
 
+// One storage per structure: the size of the variants does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 enum Storage {
     Dense {
@@ -225,6 +227,13 @@ struct DenseCopy {
     stiffness: Mat<f64>,
     damping: Damping,
 }
+
+/// `(M, K, C)` as sparse matrices (C when the damping is a matrix).
+pub type SparseTriple = (
+    SparseColMat<usize, f64>,
+    SparseColMat<usize, f64>,
+    Option<SparseColMat<usize, f64>>,
+);
 
 /// The sparse matrices of a sparse [`LinearSystem`], full storage (both triangles), exactly
 /// symmetric.
@@ -440,13 +449,7 @@ impl LinearSystem {
     }
 
     /// The sparse matrices, converting a dense system (its exact zeros dropped).
-    pub fn to_sparse_matrices(
-        &self,
-    ) -> (
-        SparseColMat<usize, f64>,
-        SparseColMat<usize, f64>,
-        Option<SparseColMat<usize, f64>>,
-    ) {
+    pub fn to_sparse_matrices(&self) -> SparseTriple {
         if let Some(p) = self.sparse() {
             return (p.mass.clone(), p.stiffness.clone(), p.damping.cloned());
         }

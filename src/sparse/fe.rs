@@ -305,53 +305,6 @@ pub fn total_mass(model: &FrameModel) -> f64 {
     s
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The consistent mass carries the members' mass exactly in each translation: 1ᵀM1 over
-    /// the x DOFs equals ρA·(total member length). Members: `rings` perimeters of 2(W+H) and
-    /// `around` stringers of the body length.
-    #[test]
-    fn mass_is_member_mass() {
-        let b = FrameBody::default();
-        let model = b.assemble();
-        let length = b.rings as f64 * 2.0 * (b.width + b.height) + b.around as f64 * b.length;
-        let expect = b.density * b.area * length;
-        assert!((total_mass(&model) - expect).abs() <= 1e-12 * expect);
-    }
-
-    /// A free body: K annihilates the six rigid-body motions (the exact null space of a frame
-    /// assembly), here a translation in y and a rotation about x.
-    #[test]
-    fn free_body_rigid_motions_cost_nothing() {
-        let b = FrameBody {
-            free: true,
-            ..FrameBody::default()
-        };
-        let model = b.assemble();
-        let n = b.dofs();
-        let mut ty = faer::Mat::<f64>::zeros(n, 1);
-        let mut rx = faer::Mat::<f64>::zeros(n, 1);
-        for (i, p) in model.nodes.iter().enumerate() {
-            ty[(6 * i + 1, 0)] = 1.0;
-            // rotation θ about x: v = −θ z, w = θ y, θx = θ
-            rx[(6 * i + 1, 0)] = -p[2];
-            rx[(6 * i + 2, 0)] = p[1];
-            rx[(6 * i + 3, 0)] = 1.0;
-        }
-        let kmax = model
-            .stiffness
-            .val()
-            .iter()
-            .fold(0.0f64, |a, &v| a.max(v.abs()));
-        for x in [ty, rx] {
-            let kx = crate::sparse::mul(&model.stiffness, x.as_ref());
-            assert!(kx.norm_max() <= 1e-12 * kmax * x.norm_max());
-        }
-    }
-}
-
 /// Writes `mass.mtx`, `stiffness.mtx` and `fe.toml` (a frequency-response configuration that
 /// uses them) into `dir`: a vertical force of `force` N (harmonic 1) at the centre node,
 /// the four cubic support springs as nonlinear elements, modal damping `xi`, `modes` retained
@@ -425,4 +378,51 @@ pub fn write_example(
     ));
     std::fs::write(dir.join("fe.toml"), t)?;
     Ok(model)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The consistent mass carries the members' mass exactly in each translation: 1ᵀM1 over
+    /// the x DOFs equals ρA·(total member length). Members: `rings` perimeters of 2(W+H) and
+    /// `around` stringers of the body length.
+    #[test]
+    fn mass_is_member_mass() {
+        let b = FrameBody::default();
+        let model = b.assemble();
+        let length = b.rings as f64 * 2.0 * (b.width + b.height) + b.around as f64 * b.length;
+        let expect = b.density * b.area * length;
+        assert!((total_mass(&model) - expect).abs() <= 1e-12 * expect);
+    }
+
+    /// A free body: K annihilates the six rigid-body motions (the exact null space of a frame
+    /// assembly), here a translation in y and a rotation about x.
+    #[test]
+    fn free_body_rigid_motions_cost_nothing() {
+        let b = FrameBody {
+            free: true,
+            ..FrameBody::default()
+        };
+        let model = b.assemble();
+        let n = b.dofs();
+        let mut ty = faer::Mat::<f64>::zeros(n, 1);
+        let mut rx = faer::Mat::<f64>::zeros(n, 1);
+        for (i, p) in model.nodes.iter().enumerate() {
+            ty[(6 * i + 1, 0)] = 1.0;
+            // rotation θ about x: v = −θ z, w = θ y, θx = θ
+            rx[(6 * i + 1, 0)] = -p[2];
+            rx[(6 * i + 2, 0)] = p[1];
+            rx[(6 * i + 3, 0)] = 1.0;
+        }
+        let kmax = model
+            .stiffness
+            .val()
+            .iter()
+            .fold(0.0f64, |a, &v| a.max(v.abs()));
+        for x in [ty, rx] {
+            let kx = crate::sparse::mul(&model.stiffness, x.as_ref());
+            assert!(kx.norm_max() <= 1e-12 * kmax * x.norm_max());
+        }
+    }
 }
