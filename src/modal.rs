@@ -81,6 +81,9 @@ pub enum ModalError {
     NotOrthonormal { deviation: f64, limit: f64 },
 }
 
+/// Modes whose residual and M-orthonormality the dense path checks (the first ones retained).
+pub const DENSE_CHECKED_MODES: usize = 64;
+
 /// Largest accepted `max |ΦᵀMΦ − I|` of the retained modes. Both paths reach round-off
 /// (about 1e-14 for a thousand DOFs); 1e-8 flags a failed eigensolve without rejecting an
 /// ill-conditioned but usable one.
@@ -113,10 +116,11 @@ pub struct ModalBasis {
     /// Which eigensolver produced the modes ([`EigenSolver::Dense`] or
     /// [`EigenSolver::Sparse`]).
     pub solver: EigenSolver,
-    /// Relative residual of each retained mode: `‖Kφ − ω²Mφ‖ / ‖Kφ‖` for an elastic mode,
-    /// `‖Kφ‖ / ‖|K||φ|‖` for a rigid-body one (whose ‖Kφ‖ is round-off).
+    /// Relative residual of each retained mode (the first [`DENSE_CHECKED_MODES`] on the dense
+    /// path): `‖Kφ − ω²Mφ‖ / ‖Kφ‖` for an elastic mode, `‖Kφ‖ / ‖|K||φ|‖` for a rigid-body one
+    /// (whose ‖Kφ‖ is round-off).
     pub residuals: Vec<f64>,
-    /// `max |ΦᵀMΦ − I|` over the retained modes.
+    /// `max |ΦᵀMΦ − I|` over the modes of [`Self::residuals`].
     pub orthonormality: f64,
     /// ω² of the first elastic mode ((rad/s)²), for the static solves of the sparse path.
     pub first_elastic_lambda: Option<f64>,
@@ -341,13 +345,16 @@ impl ModalBasis {
             }
         };
 
-        let phi = shapes.subcols(0, retained);
+        // Checked: the first DENSE_CHECKED_MODES retained modes, so that the check costs
+        // O(n²) and not the O(n³) of the solve itself when every mode is retained.
+        let checked = retained.min(DENSE_CHECKED_MODES);
+        let phi = shapes.subcols(0, checked);
         let kphi = system.stiffness() * phi;
         let mphi = system.mass() * phi;
-        let kabs = Mat::from_fn(n, n, |i, j| system.stiffness()[(i, j)].abs());
-        let phiabs = Mat::from_fn(n, rigid.min(retained), |i, j| shapes[(i, j)].abs());
-        let mut abs_kphi = Mat::<f64>::zeros(n, retained);
+        let phiabs = Mat::from_fn(n, rigid.min(checked), |i, j| shapes[(i, j)].abs());
+        let mut abs_kphi = Mat::<f64>::zeros(n, checked);
         if rigid > 0 {
+            let kabs = Mat::from_fn(n, n, |i, j| system.stiffness()[(i, j)].abs());
             let a = &kabs * &phiabs;
             for j in 0..a.ncols() {
                 abs_kphi.col_mut(j).copy_from(a.col(j));
