@@ -69,6 +69,23 @@ enum Command {
         #[command(flatten)]
         common: Common,
     },
+    /// Write an FE example: a 3-D beam-frame car body at about --dofs DOFs as mass.mtx and
+    /// stiffness.mtx (Matrix Market), and fe.toml, a configuration with cubic springs at the
+    /// four supports that uses them (docs/fe-scale.md).
+    Fe {
+        /// Approximate number of DOFs (16 nodes per ring, 6 DOFs per node).
+        #[arg(long, default_value_t = 1056)]
+        dofs: usize,
+        /// Retained modes in fe.toml.
+        #[arg(long, default_value_t = 50)]
+        modes: usize,
+        /// Leave the support springs out of K (a free-free body, six rigid-body modes).
+        #[arg(long)]
+        free: bool,
+        /// Output directory.
+        #[arg(long, default_value = "out/fe")]
+        out: PathBuf,
+    },
     /// Trace one curve per point of a parameter grid, in parallel, and overlay them
     /// (sweep.csv, sweep.json, sweep.svg, sweep.png, manifest.json; one result per point in
     /// points/). With --shard, run one shard only and leave the merge to `railvib merge`.
@@ -238,8 +255,9 @@ enum Command {
         #[arg(long)]
         quick: bool,
         /// Run one section only and write it to `<out>/performance-<SECTION>.md` (no figure):
-        /// `stability` (the curves without and with stability) or `speed` (running speed:
-        /// `speed` curves and a `map`).
+        /// `stability` (the curves without and with stability), `speed` (running speed:
+        /// `speed` curves and a `map`) or `fe` (the FE-scale car body at 10³, 10⁴, 10⁵ DOFs,
+        /// written to `<out>/fe-bench.md`); performance.md is left alone.
         #[arg(long, value_name = "SECTION")]
         only: Option<String>,
         /// Directory of the report.
@@ -533,6 +551,27 @@ fn run_folds(
     }
 }
 
+fn run_fe(dofs: usize, modes: usize, free: bool, out: &Path) -> Result<Finish> {
+    use railvib::sparse::fe::{write_example, FrameBody};
+    if !(96..=railvib::sparse::mtx::MAX_MTX_DIM).contains(&dofs) {
+        anyhow::bail!(
+            "--dofs {dofs} is out of range 96..={}",
+            railvib::sparse::mtx::MAX_MTX_DIM
+        );
+    }
+    let body = FrameBody {
+        free,
+        ..FrameBody::with_dofs(dofs)
+    };
+    write_example(out, &body, modes, 0.02, 1.0e4)?;
+    println!(
+        "wrote {}/mass.mtx, stiffness.mtx and fe.toml ({} DOFs)",
+        out.display(),
+        body.dofs()
+    );
+    Ok(Finish::Complete)
+}
+
 fn run_modes(c: &Common) -> Result<Finish> {
     let loaded = config::load(c.config.as_deref(), &c.set)?;
     let job = loaded.job();
@@ -605,8 +644,20 @@ fn run_modes(c: &Common) -> Result<Finish> {
         }
         None => {
             println!(
-                "{:>5} {:>14} {:>14} {:>8}",
-                "mode", "ω (rad/s)", "f (Hz)", "ξ"
+                "eigensolver: {} ({} DOFs, {} modes computed, {} rigid); max |ΦᵀMΦ − I| = {:.2e} \
+                 over the retained modes",
+                match modes.solver {
+                    railvib::modal::EigenSolver::Sparse => "sparse shift-invert Lanczos",
+                    _ => "dense",
+                },
+                job.model.system.dofs(),
+                modes.dofs(),
+                modes.rigid,
+                modes.orthonormality
+            );
+            println!(
+                "{:>5} {:>14} {:>14} {:>8} {:>10}",
+                "mode", "ω (rad/s)", "f (Hz)", "ξ", "residual"
             );
             let mut w = csv::Writer::from_writer(Vec::new());
             w.write_record([
@@ -615,15 +666,18 @@ fn run_modes(c: &Common) -> Result<Finish> {
                 "frequency_hz",
                 "damping_ratio",
                 "retained",
+                "residual",
             ])?;
             for j in 0..modes.dofs() {
                 let hz = modes.omega[j] / (2.0 * std::f64::consts::PI);
+                let res = modes.residuals.get(j);
                 println!(
-                    "{:>5} {:>14.6} {:>14.6} {:>8.5}",
+                    "{:>5} {:>14.6} {:>14.6} {:>8.5} {:>10}",
                     j + 1,
                     modes.omega[j],
                     hz,
-                    modes.damping_ratio(j)
+                    modes.damping_ratio(j),
+                    res.map(|r| format!("{r:.2e}")).unwrap_or_default()
                 );
                 w.write_record([
                     (j + 1).to_string(),
@@ -631,6 +685,7 @@ fn run_modes(c: &Common) -> Result<Finish> {
                     frc_out::num(hz),
                     frc_out::num(modes.damping_ratio(j)),
                     u8::from(j < modes.retained).to_string(),
+                    res.map(|&r| frc_out::num(r)).unwrap_or_default(),
                 ])?;
             }
             files.add("modes.csv", w.into_inner()?);
@@ -639,6 +694,9 @@ fn run_modes(c: &Common) -> Result<Finish> {
                 "retained": modes.retained,
                 "rigid_body_modes": modes.rigid,
                 "omega_rad_s": modes.omega,
+                "eigensolver": modes.solver,
+                "residuals": modes.residuals,
+                "mass_orthonormality": modes.orthonormality,
             });
             files.add("modes.json", serde_json::to_vec_pretty(&json)?);
         }
@@ -874,6 +932,18 @@ fn run_verify(c: &Common, a: &VerifyArgs) -> Result<Finish> {
         .unwrap_or(1.0);
     let (mut problem, modes) =
         railvib::hb::build_condensed(&job.model, &job.hb).map_err(|e| job.setup_error(&e))?;
+    if !modes.complete {
+        bail!(
+            "{}: verify rebuilds every DOF's response and integrates the full model in time, \
+             which needs every mode of the structure, but the sparse eigensolver computed only \
+             the lowest {} of its {} DOFs; set [modal] eigensolver = \"dense\" (up to {} DOFs \
+             on this machine) to verify it",
+            job.source,
+            modes.omega.len(),
+            job.model.system.dofs(),
+            railvib::limits::max_dense_dofs()
+        );
+    }
     let mut progress = Progress::new(c.quiet);
     let mut traced = railvib::frc::trace_branches(
         &mut problem,
@@ -1210,6 +1280,24 @@ fn run_map(
     })
 }
 
+fn run_bench_fe(quick: bool, out: &Path) -> Result<Finish> {
+    use railvib::sparse::bench;
+    let sizes: &[usize] = if quick {
+        &[1_000, 10_000]
+    } else {
+        &[1_000, 10_000, 100_000]
+    };
+    let reps = if quick { 3 } else { 5 };
+    let rows = bench::measure(sizes, 2_000, reps, &|s| eprintln!("bench: {s}…"));
+    let md = bench::markdown(&rows, reps);
+    print!("{md}");
+    let mut files = FileSet::new();
+    files.add("fe-bench.md", md.into_bytes());
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    commit(files, out)?;
+    Ok(Finish::Complete)
+}
+
 fn run_bench(quick: bool, only: Option<&str>, out: &Path) -> Result<Finish> {
     if let Some(section) = only {
         let md = match section {
@@ -1217,13 +1305,14 @@ fn run_bench(quick: bool, only: Option<&str>, out: &Path) -> Result<Finish> {
                 railvib::bench::stability_sections(quick, &|stage| eprintln!("bench: {stage}…"))
             }
             "speed" => railvib::bench::speed_cases(quick),
+            "fe" => return run_bench_fe(quick, out),
             _ => bail!(
-                "--only {section}: unknown section (the sections that run alone are `stability` \
-                 and `speed`)"
+                "--only {section}: unknown section (the sections that run alone are `stability`, \
+                 `speed` and `fe`)"
             ),
         };
         let mut files = FileSet::new();
-        files.add("performance-stability.md", md.into_bytes());
+        files.add(format!("performance-{section}.md"), md.into_bytes());
         std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
         commit(files, out)?;
         return Ok(Finish::Complete);
@@ -1273,6 +1362,12 @@ fn main() -> ExitCode {
             no_stability,
         } => run_frc(common, *single, !*no_stability),
         Command::Modes { common } => run_modes(common),
+        Command::Fe {
+            dofs,
+            modes,
+            free,
+            out,
+        } => run_fe(*dofs, *modes, *free, out),
         Command::Sweep {
             common,
             param,
