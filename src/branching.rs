@@ -134,7 +134,7 @@ const SAME_ELEMENT: f64 = 1e-6;
 /// it; a load or a receptance that differs between the elements gives an O(1) mismatch.
 const EQUIVARIANT: f64 = 1e-8;
 
-/// A non-trivial permutation `σ` of the elements (σ[l] = the element that l is exchanged
+/// A non-trivial permutation `σ` of the elements (`σ[l]` = the element that l is exchanged
 /// with) such that every point of `branch` is fixed by it (σQ = Q) and the residual is
 /// equivariant, `R(σQ; Ω) = σR(Q; Ω)` (checked at a point Q with no symmetry). Elements equal
 /// along the whole branch are grouped into classes, in element order; the candidates exchange
