@@ -28,6 +28,34 @@ pub const RIGID_TOLERANCE: f64 = 1e-11;
 /// damping non-proportional (it couples the modes).
 pub const PROPORTIONAL_TOLERANCE: f64 = 1e-8;
 
+/// The modal damping of a projected damping matrix `ΦᵀCΦ` (h × h): its diagonal (N·s/m per
+/// unit modal mass, `2ξ_jω_j` for proportional damping), the coupling `max_{i≠j}|·| / max|diag|`
+/// (∞ for a zero diagonal with off-diagonal terms), and, when the coupling exceeds
+/// [`PROPORTIONAL_TOLERANCE`], the symmetrised full matrix `(P + Pᵀ)/2`.
+fn projected_damping(pcp: Mat<f64>) -> (Vec<f64>, f64, Option<Mat<f64>>) {
+    let h = pcp.nrows();
+    let diag: Vec<f64> = (0..h).map(|j| pcp[(j, j)]).collect();
+    let dmax = diag.iter().fold(0.0f64, |m, &x| m.max(x.abs()));
+    let mut off: f64 = 0.0;
+    for j in 0..h {
+        for i in 0..h {
+            if i != j {
+                off = off.max(pcp[(i, j)].abs());
+            }
+        }
+    }
+    let coupling = if dmax > 0.0 {
+        off / dmax
+    } else if off > 0.0 {
+        f64::INFINITY
+    } else {
+        0.0
+    };
+    let full = (coupling > PROPORTIONAL_TOLERANCE)
+        .then(|| Mat::from_fn(h, h, |i, j| 0.5 * (pcp[(i, j)] + pcp[(j, i)])));
+    (diag, coupling, full)
+}
+
 /// Which modes the modal receptance keeps.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ModeSelection {
@@ -312,35 +340,8 @@ impl ModalBasis {
             Damping::None => (vec![0.0; n], 0.0),
             Damping::Modal(md) => ((0..n).map(|j| 2.0 * md.ratio(j) * omega[j]).collect(), 0.0),
             Damping::Matrix(c) => {
-                let pcp = shapes.transpose() * c * &shapes;
-                let diag: Vec<f64> = (0..n).map(|j| pcp[(j, j)]).collect();
-                let dmax = diag.iter().fold(0.0f64, |m, &x| m.max(x.abs()));
-                let mut off: f64 = 0.0;
-                for j in 0..n {
-                    for i in 0..n {
-                        if i != j {
-                            off = off.max(pcp[(i, j)].abs());
-                        }
-                    }
-                }
-                let coupling = if dmax > 0.0 {
-                    off / dmax
-                } else if off > 0.0 {
-                    f64::INFINITY
-                } else {
-                    0.0
-                };
-                if coupling > PROPORTIONAL_TOLERANCE {
-                    let mut sym = pcp;
-                    for j in 0..n {
-                        for i in 0..j {
-                            let v = 0.5 * (sym[(i, j)] + sym[(j, i)]);
-                            sym[(i, j)] = v;
-                            sym[(j, i)] = v;
-                        }
-                    }
-                    damping_full = Some(sym);
-                }
+                let (diag, coupling, full) = projected_damping(shapes.transpose() * c * &shapes);
+                damping_full = full;
                 (diag, coupling)
             }
         };
@@ -450,29 +451,9 @@ impl ModalBasis {
         let mut damping_full = None;
         let (modal_damping, damping_coupling) = match (&c, system.damping()) {
             (Some(c), _) => {
-                let pcp = shapes.transpose() * crate::sparse::mul(c, shapes.as_ref());
-                let h = retained;
-                let diag: Vec<f64> = (0..h).map(|j| pcp[(j, j)]).collect();
-                let dmax = diag.iter().fold(0.0f64, |a, &x| a.max(x.abs()));
-                let mut off: f64 = 0.0;
-                for j in 0..h {
-                    for i in 0..h {
-                        if i != j {
-                            off = off.max(pcp[(i, j)].abs());
-                        }
-                    }
-                }
-                let coupling = if dmax > 0.0 {
-                    off / dmax
-                } else if off > 0.0 {
-                    f64::INFINITY
-                } else {
-                    0.0
-                };
-                if coupling > PROPORTIONAL_TOLERANCE {
-                    damping_full =
-                        Some(Mat::from_fn(h, h, |i, j| 0.5 * (pcp[(i, j)] + pcp[(j, i)])));
-                }
+                let (diag, coupling, full) =
+                    projected_damping(shapes.transpose() * crate::sparse::mul(c, shapes.as_ref()));
+                damping_full = full;
                 (diag, coupling)
             }
             (None, Damping::Modal(md)) => (

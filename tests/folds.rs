@@ -216,29 +216,45 @@ fn duffing_cusp_in_the_damping_ratio_meets_the_closed_form() {
     assert!(ev.abs() <= 1e-6 && ew.abs() <= 1e-6, "{ev:e} {ew:e}");
 }
 
-/// The folds `frc` locates at `p` (by the sign change of the tangent's Ω part along the
-/// frequency response).
-fn frc_folds(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64) -> Vec<f64> {
+/// `frc`'s whole search (every branch, no stability) at `p`, with its job.
+fn frc_at(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64) -> (FrcJob, frc::FrcResult) {
     let job = build(p).unwrap();
     let opts = FrcOptions {
         search: BranchSearch::All,
         stability: None,
     };
     let r = frc::run(&job, &opts, &mut Silent).unwrap();
+    (job, r)
+}
+
+/// The folds `frc` locates at `p` (by the sign change of the tangent's Ω part along the
+/// frequency response) on the branches it switched onto at branch points (`switched`), or on
+/// those from the ends and the resonances.
+fn frc_folds_on(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64, switched: bool) -> Vec<f64> {
+    let (_, r) = frc_at(build, p);
     r.branches
         .iter()
         .filter(|b| {
-            matches!(
-                b.origin,
-                frc::BranchOrigin::LowEnd { .. }
-                    | frc::BranchOrigin::HighEnd { .. }
-                    | frc::BranchOrigin::Resonance { .. }
-            )
+            if switched {
+                matches!(b.origin, frc::BranchOrigin::BranchPoint { .. })
+            } else {
+                matches!(
+                    b.origin,
+                    frc::BranchOrigin::LowEnd { .. }
+                        | frc::BranchOrigin::HighEnd { .. }
+                        | frc::BranchOrigin::Resonance { .. }
+                )
+            }
         })
         .flat_map(|b| b.branch.points.iter())
         .filter(|q| q.kind == PointKind::Fold)
         .map(|q| q.omega)
         .collect()
+}
+
+/// The folds `frc` locates at `p` on the branches from the ends and the resonances.
+fn frc_folds(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64) -> Vec<f64> {
+    frc_folds_on(build, p, false)
 }
 
 /// Issue 13's check: every fold of `frc` at a few parameter values lies on a fold curve, to
@@ -697,12 +713,7 @@ fn cli_stopped_early_writes_its_points_and_the_reason() {
 /// from the ends and the resonances (before switching onto the new branches): the sign change
 /// of an antisymmetric block's determinant along a symmetric branch, then regula falsi.
 fn frc_branch_points(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64) -> Vec<f64> {
-    let job = build(p).unwrap();
-    let opts = FrcOptions {
-        search: BranchSearch::All,
-        stability: None,
-    };
-    let r = frc::run(&job, &opts, &mut Silent).unwrap();
+    let (job, r) = frc_at(build, p);
     let (mut problem, _) = build_condensed(&job.model, &job.hb).unwrap();
     let mut w = Vec::new();
     for b in r
@@ -814,17 +825,5 @@ fn frc_branch_points_lie_on_the_vehicle_branch_point_curve_in_beta() {
 
 /// The folds `frc` locates at `p` on the branches it switched onto at branch points.
 fn frc_switched_folds(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64) -> Vec<f64> {
-    let job = build(p).unwrap();
-    let opts = FrcOptions {
-        search: BranchSearch::All,
-        stability: None,
-    };
-    let r = frc::run(&job, &opts, &mut Silent).unwrap();
-    r.branches
-        .iter()
-        .filter(|b| matches!(b.origin, frc::BranchOrigin::BranchPoint { .. }))
-        .flat_map(|b| b.branch.points.iter())
-        .filter(|q| q.kind == PointKind::Fold)
-        .map(|q| q.omega)
-        .collect()
+    frc_folds_on(build, p, true)
 }
