@@ -56,6 +56,48 @@ fn projected_damping(pcp: Mat<f64>) -> (Vec<f64>, f64, Option<Mat<f64>>) {
     (diag, coupling, full)
 }
 
+/// The dense generalized symmetric eigenproblem `K φ = λ M φ` (M positive definite): every
+/// λ ascending, with M-normalised φ. Every DOF is scaled by `d_i = 1/√M_ii` first (a
+/// similarity that leaves the spectrum alone: the rotational DOFs of a fine beam mesh carry
+/// masses ten orders of magnitude below the car body's, and the scaled M is well conditioned
+/// for its Cholesky factor `L`); then `A = L⁻¹ K L⁻ᵀ` (symmetrised), `A = U Λ Uᵀ` and
+/// `φ = D L⁻ᵀ u`. Both matrices are symmetrised as they are read.
+pub fn generalized_eigen(m: &Mat<f64>, k: &Mat<f64>) -> Result<(Vec<f64>, Mat<f64>), ModalError> {
+    let n = m.nrows();
+    let d: Vec<f64> = (0..n).map(|i| 1.0 / m[(i, i)].sqrt()).collect();
+    let sym = |a: &Mat<f64>, i: usize, j: usize| 0.5 * (a[(i, j)] + a[(j, i)]);
+    let ms = Mat::from_fn(n, n, |i, j| d[i] * sym(m, i, j) * d[j]);
+    let kscaled = Mat::from_fn(n, n, |i, j| d[i] * sym(k, i, j) * d[j]);
+    let llt = ms.llt(Side::Lower).map_err(|_| ModalError::EigenFailed)?;
+    let l = llt.L();
+    // A = L⁻¹ K L⁻ᵀ: solve L Y = K, then L Aᵀ = Yᵀ.
+    let mut y = kscaled;
+    l.solve_lower_triangular_in_place(y.as_mut());
+    let mut a = y.transpose().to_owned();
+    l.solve_lower_triangular_in_place(a.as_mut());
+    for j in 0..n {
+        for i in 0..j {
+            let v = 0.5 * (a[(i, j)] + a[(j, i)]);
+            a[(i, j)] = v;
+            a[(j, i)] = v;
+        }
+    }
+    let evd = a
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|_| ModalError::EigenFailed)?;
+    let lambda: Vec<f64> = (0..n).map(|j| evd.S()[j]).collect();
+    // φ = D L⁻ᵀ u: solve Lᵀ ψ = u, then undo the scaling.
+    let mut shapes = evd.U().to_owned();
+    l.transpose()
+        .solve_upper_triangular_in_place(shapes.as_mut());
+    for c in 0..n {
+        for i in 0..n {
+            shapes[(i, c)] *= d[i];
+        }
+    }
+    Ok((lambda, shapes))
+}
+
 /// Which modes the modal receptance keeps.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ModeSelection {
@@ -232,43 +274,7 @@ impl ModalBasis {
     /// The dense path (every mode), the reference for the sparse one.
     pub fn new_dense(system: &LinearSystem, selection: ModeSelection) -> Result<Self, ModalError> {
         let n = system.dofs();
-        // Scale every DOF by 1/√M_ii first (a similarity that leaves the spectrum alone): the
-        // rotational DOFs of a fine beam mesh carry masses ten orders of magnitude below the
-        // car body's, and the scaled mass matrix is well conditioned for the Cholesky factor.
-        let d: Vec<f64> = (0..n).map(|i| 1.0 / system.mass()[(i, i)].sqrt()).collect();
-        let ms = Mat::from_fn(n, n, |i, j| d[i] * system.mass()[(i, j)] * d[j]);
-        let kscaled = Mat::from_fn(n, n, |i, j| d[i] * system.stiffness()[(i, j)] * d[j]);
-        let llt = ms
-            .llt(Side::Lower)
-            .expect("LinearSystem guarantees a positive definite mass matrix");
-        let l = llt.L();
-        // A = L⁻¹ K L⁻ᵀ: solve L Y = K, then L Aᵀ = Yᵀ.
-        let mut y = kscaled;
-        l.solve_lower_triangular_in_place(y.as_mut());
-        let mut a = y.transpose().to_owned();
-        l.solve_lower_triangular_in_place(a.as_mut());
-        for j in 0..n {
-            for i in 0..j {
-                let v = 0.5 * (a[(i, j)] + a[(j, i)]);
-                a[(i, j)] = v;
-                a[(j, i)] = v;
-            }
-        }
-        let evd = a
-            .self_adjoint_eigen(Side::Lower)
-            .map_err(|_| ModalError::EigenFailed)?;
-        let lambda: Vec<f64> = (0..n).map(|j| evd.S()[j]).collect();
-        // φ = D L⁻ᵀ u: solve Lᵀ ψ = u, then undo the scaling.
-        let mut shapes = evd.U().to_owned();
-        l.transpose()
-            .solve_upper_triangular_in_place(shapes.as_mut());
-        for c in 0..n {
-            for i in 0..n {
-                shapes[(i, c)] *= d[i];
-            }
-        }
-
-        let mut lambda = lambda;
+        let (mut lambda, mut shapes) = generalized_eigen(system.mass(), system.stiffness())?;
         // The dense reduction is accurate to about ε·max ω² times the conditioning of M in
         // absolute terms: for a fine beam mesh (max ω² ~ 1e13) that is more than the car body's
         // lowest ω². The low modes, the ones the receptance keeps, are therefore refined by

@@ -283,46 +283,12 @@ pub fn rayleigh_ritz(
     m: &SparseColMat<usize, f64>,
     x: &Mat<f64>,
 ) -> Result<(Vec<f64>, Mat<f64>), ModalError> {
-    let p = x.ncols();
     let kx = super::mul(k, x.as_ref());
     let mx = super::mul(m, x.as_ref());
     let kr = x.transpose() * &kx;
     let mr = x.transpose() * &mx;
-    let d: Vec<f64> = (0..p).map(|i| 1.0 / mr[(i, i)].sqrt()).collect();
-    let mrs = Mat::from_fn(p, p, |i, j| {
-        let v = 0.5 * (mr[(i, j)] + mr[(j, i)]);
-        d[i] * v * d[j]
-    });
-    let krs = Mat::from_fn(p, p, |i, j| {
-        let v = 0.5 * (kr[(i, j)] + kr[(j, i)]);
-        d[i] * v * d[j]
-    });
-    let lr = mrs.llt(Side::Lower).map_err(|_| ModalError::EigenFailed)?;
-    let l = lr.L();
-    let mut y = krs;
-    l.solve_lower_triangular_in_place(y.as_mut());
-    let mut a = y.transpose().to_owned();
-    l.solve_lower_triangular_in_place(a.as_mut());
-    for j in 0..p {
-        for i in 0..j {
-            let v = 0.5 * (a[(i, j)] + a[(j, i)]);
-            a[(i, j)] = v;
-            a[(j, i)] = v;
-        }
-    }
-    let evd = a
-        .self_adjoint_eigen(Side::Lower)
-        .map_err(|_| ModalError::EigenFailed)?;
-    let mut v = evd.U().to_owned();
-    l.transpose().solve_upper_triangular_in_place(v.as_mut());
-    for c in 0..p {
-        for i in 0..p {
-            v[(i, c)] *= d[i];
-        }
-    }
-    let phi = x * &v;
-    let lam = (0..p).map(|j| evd.S()[j]).collect();
-    Ok((lam, phi))
+    let (lam, v) = crate::modal::generalized_eigen(&mr, &kr)?;
+    Ok((lam, x * &v))
 }
 
 /// True when `|φᵀKφ| ≤ tol·|φ|ᵀ|K||φ|` (see [`crate::modal::RIGID_TOLERANCE`]).
