@@ -53,6 +53,7 @@
 // Dense numerical kernels index several arrays with one loop variable; iterator chains would
 // hide the algebra.
 #![allow(clippy::needless_range_loop)]
+#![warn(missing_docs)]
 
 pub mod aft;
 pub mod bench;

@@ -47,6 +47,7 @@ omega_start = 0.5
 omega_end = 1.6
 "#;
 
+#[expect(clippy::float_cmp, reason = "the fold column is a 0/1 flag")]
 #[test]
 fn duffing_example_writes_every_file() {
     let dir = tmpdir("duffing");
@@ -114,6 +115,7 @@ fn duffing_example_writes_every_file() {
     );
 }
 
+#[expect(clippy::float_cmp, reason = "the last point of a range is its end, written and read back exactly (float_roundtrip)")]
 #[test]
 fn overrides_apply_and_are_echoed() {
     let dir = tmpdir("set");
@@ -456,6 +458,7 @@ fn paper_preset_modes_reproduce_table1() {
     }
 }
 
+#[expect(clippy::float_cmp, reason = "grid values written and read back exactly (float_roundtrip)")]
 #[test]
 fn sweep_overlays_curves() {
     let dir = tmpdir("sweep");
