@@ -139,7 +139,10 @@ mod tests {
     /// |1 + 0.0625i|/|0.99609 + 0.09921i| = 1.00195/1.00102 = 1.00093, step
     /// |5.25 + 3.125i|/|15 + 5i| · 2.56 = 6.1096/15.8114 · 2.56 = 0.98918: |Wb| = 0.39108.
     /// The tolerance is the 5–6 digits of these hand values.
-    #[expect(clippy::float_cmp, reason = "a zero signal has exactly zero weighted r.m.s.")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "a zero signal has exactly zero weighted r.m.s."
+    )]
     #[test]
     fn wb_by_hand() {
         assert!(

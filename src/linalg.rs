@@ -78,7 +78,10 @@ fn hessenberg(a: &mut [f64], n: usize) {
 ///
 /// # Panics
 /// If `m` is not square.
-#[expect(clippy::float_cmp, reason = "the standard deflation test: the subdiagonal is negligible when adding it does not change s in floating point")]
+#[expect(
+    clippy::float_cmp,
+    reason = "the standard deflation test: the subdiagonal is negligible when adding it does not change s in floating point"
+)]
 pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
     let n = m.nrows();
     assert_eq!(n, m.ncols(), "eigenvalues of a non-square matrix");

@@ -373,7 +373,10 @@ pub fn row_job(vjob: &VehicleJob, rows: &MapRows, i: usize) -> Result<VehicleJob
 /// each branch's points `(Ω, value)`. Each segment holds its first end; a branch's own two
 /// ends count within [`END_TOLERANCE`]·|Ω|, since a continuation's first and last points
 /// land on the range's ends only to rounding (the first speed of a map is a cell, too).
-#[expect(clippy::float_cmp, reason = "guards the division by wb − wa against exactly zero")]
+#[expect(
+    clippy::float_cmp,
+    reason = "guards the division by wb − wa against exactly zero"
+)]
 fn solutions_at(branches: &[Vec<(f64, f64)>], omega: f64) -> Vec<(usize, usize, f64)> {
     let tol = END_TOLERANCE * omega.abs();
     let mut out = Vec::new();

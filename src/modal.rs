@@ -722,7 +722,10 @@ mod tests {
     }
 
     /// Two free masses joined by a spring: one rigid mode, one at ω² = k(1/m1 + 1/m2).
-    #[expect(clippy::float_cmp, reason = "a free mode's frequency and damping are set to exactly zero")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "a free mode's frequency and damping are set to exactly zero"
+    )]
     #[test]
     fn free_free_pair_has_one_rigid_mode() {
         let m = Mat::from_fn(2, 2, |i, j| if i == j { [1.0, 3.0][i] } else { 0.0 });

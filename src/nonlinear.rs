@@ -174,7 +174,10 @@ mod tests {
         }
     }
 
-    #[expect(clippy::float_cmp, reason = "small integers: the element law is exact in floating point here")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "small integers: the element law is exact in floating point here"
+    )]
     #[test]
     fn polynomial_values() {
         let k = NonlinearKind::Polynomial {

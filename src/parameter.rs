@@ -60,7 +60,10 @@ pub struct ParamRange {
 
 impl std::str::FromStr for ParamRange {
     type Err = String;
-    #[expect(clippy::float_cmp, reason = "an empty range is one whose two ends are the same number")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "an empty range is one whose two ends are the same number"
+    )]
     fn from_str(s: &str) -> Result<Self, String> {
         let (key, range) = s
             .split_once('=')
@@ -401,7 +404,10 @@ impl<'a> RebuildLens<'a> {
             .map_err(|e| err(e.to_string()))
     }
 
-    #[expect(clippy::float_cmp, reason = "a cache keyed by the exact parameter value it was built at")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "a cache keyed by the exact parameter value it was built at"
+    )]
     fn at(&mut self, p: f64) -> Result<&mut CondensedHb, HbError> {
         if self.cache.as_ref().is_none_or(|(q, _)| *q != p) {
             let c = self.build_at(p)?;
@@ -494,7 +500,10 @@ fn model_at(
 
 /// Runs the job: chooses the lens, traces the branch from `range.start` to `range.end` at Ω,
 /// then evaluates the outputs and the Floquet multipliers at every point (in parallel).
-#[expect(clippy::float_cmp, reason = "`p_ref` is one of p0, p1, copied: identity, not closeness")]
+#[expect(
+    clippy::float_cmp,
+    reason = "`p_ref` is one of p0, p1, copied: identity, not closeness"
+)]
 pub fn run(
     job: &ContinueJob<'_>,
     observer: &mut dyn ContinuationObserver,

@@ -154,7 +154,10 @@ mod tests {
     /// off by O(h⁴) ≈ 1e-3). At a fold the branch turns back in x: along x = 1 − s²,
     /// y = 1 − (s − 0.05)² sampled at s = −0.2, 0, 0.2 the top is y = 1 at x = 0.9975; the chord
     /// length is s to O(s³), so the vertex comes within a few 1e-3.
-    #[expect(clippy::float_cmp, reason = "the end point's value is the input's 1.0, copied")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "the end point's value is the input's 1.0, copied"
+    )]
     #[test]
     fn through_a_turn_and_at_an_end() {
         let pts: Vec<(f64, f64)> = [80.0f64, 95.0, 110.0, 100.0]

@@ -583,7 +583,10 @@ fn scaled_norm(e: MatRef<'_, f64>, scales: &[(f64, f64)], n: usize, tol: f64) ->
 /// returns the last proposed one (to carry into the next call); `rate` is the rate `ω_s`
 /// (rad/s) that relates the displacement and velocity blocks in the error norm (the
 /// excitation frequency, say).
-#[expect(clippy::float_cmp, reason = "the constant part is rebuilt when the step changes at all")]
+#[expect(
+    clippy::float_cmp,
+    reason = "the constant part is rebuilt when the step changes at all"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn integrate(
     s: &Structure,

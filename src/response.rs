@@ -143,7 +143,10 @@ fn evaluate_rotated(q: &[f64], c1: f64, s1: f64) -> f64 {
 mod tests {
     use super::*;
 
-    #[expect(clippy::float_cmp, reason = "a DOF with no load has exactly zero response")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "a DOF with no load has exactly zero response"
+    )]
     #[test]
     fn amplitude_phase_and_peak() {
         // x = 0.1 + 3 cos(τ + 0.4) + 0.5 sin 3τ

@@ -34,7 +34,10 @@ pub enum SpeedError {
 }
 
 /// Checks a speed range (km/h): both finite and > 0, and `from` ≠ `to`.
-#[expect(clippy::float_cmp, reason = "an empty range is one whose two ends are the same number")]
+#[expect(
+    clippy::float_cmp,
+    reason = "an empty range is one whose two ends are the same number"
+)]
 pub fn check_range(from_kmh: f64, to_kmh: f64) -> Result<(), SpeedError> {
     for (key, v) in [("--from", from_kmh), ("--to", to_kmh)] {
         if !(v.is_finite() && v > 0.0) {

@@ -571,7 +571,10 @@ mod tests {
         assert!(matches!(e, SystemError::NonFinite { row: 1, col: 1, .. }));
     }
 
-    #[expect(clippy::float_cmp, reason = "small integers: the dot product is exact in floating point")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "small integers: the dot product is exact in floating point"
+    )]
     #[test]
     fn sparse_vector_merges_and_sorts() {
         let b = SparseVector::new(4, [(3, 1.0), (1, -1.0), (3, 0.5)]);

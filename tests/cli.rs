@@ -115,7 +115,10 @@ fn duffing_example_writes_every_file() {
     );
 }
 
-#[expect(clippy::float_cmp, reason = "the last point of a range is its end, written and read back exactly (float_roundtrip)")]
+#[expect(
+    clippy::float_cmp,
+    reason = "the last point of a range is its end, written and read back exactly (float_roundtrip)"
+)]
 #[test]
 fn overrides_apply_and_are_echoed() {
     let dir = tmpdir("set");
@@ -458,7 +461,10 @@ fn paper_preset_modes_reproduce_table1() {
     }
 }
 
-#[expect(clippy::float_cmp, reason = "grid values written and read back exactly (float_roundtrip)")]
+#[expect(
+    clippy::float_cmp,
+    reason = "grid values written and read back exactly (float_roundtrip)"
+)]
 #[test]
 fn sweep_overlays_curves() {
     let dir = tmpdir("sweep");

@@ -176,7 +176,10 @@ fn branches_stay_inside_the_range() {
 /// Issue 16 item 8: every end point is a converged solution at the boundary: its residual is
 /// at the corrector's tolerance (1e-10 of the scale, 1e-8 allowing for the end solve's own
 /// scaling), never the overshooting point's residual at the boundary.
-#[expect(clippy::float_cmp, reason = "the last point of a range is its end, copied")]
+#[expect(
+    clippy::float_cmp,
+    reason = "the last point of a range is its end, copied"
+)]
 #[test]
 fn end_points_are_converged() {
     for (start, end) in [(0.5, 1.6), (1.6, 0.5)] {

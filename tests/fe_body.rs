@@ -130,7 +130,10 @@ fn table(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
     )
 }
 
-#[expect(clippy::float_cmp, reason = "the reader computes ω = 2πf by this same expression")]
+#[expect(
+    clippy::float_cmp,
+    reason = "the reader computes ω = 2πf by this same expression"
+)]
 #[test]
 fn an_fe_style_export_is_read_back_to_the_same_body() {
     let dir = scratch("fe-style");

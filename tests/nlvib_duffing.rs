@@ -29,7 +29,10 @@ fn nlvib_settings() -> HbSettings {
 /// For each reference Ω, every solution on our branch at that Ω; the one whose first-harmonic
 /// amplitude is closest to the reference must agree to 1e-6 relative, and its full set of
 /// Fourier coefficients must agree to 1e-6 of that amplitude.
-#[expect(clippy::float_cmp, reason = "the Ω grid is read from NLvib's file and used as is")]
+#[expect(
+    clippy::float_cmp,
+    reason = "the Ω grid is read from NLvib's file and used as is"
+)]
 #[test]
 fn first_harmonic_and_all_coefficients_match_nlvib() {
     let (mut p, _) = build_condensed(&duffing(0.1), &nlvib_settings()).unwrap();

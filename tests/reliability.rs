@@ -219,7 +219,10 @@ fn non_finite_output_weights_are_rejected() {
 /// An undamped two-DOF structure whose second mode (3 rad/s) is touched by neither the load nor
 /// the element: at Ω = 1.5 its receptance at 2Ω is infinite, yet it contributes exactly nothing,
 /// so every harmonic of the output on that DOF is 0 and every value written is finite.
-#[expect(clippy::float_cmp, reason = "the first point is at 2Ω = ω_2 exactly, by construction")]
+#[expect(
+    clippy::float_cmp,
+    reason = "the first point is at 2Ω = ω_2 exactly, by construction"
+)]
 #[test]
 fn an_untouched_undamped_mode_at_twice_omega_gives_finite_zero_harmonics() {
     let text = "[system]\nmass = [[1.0, 0.0], [0.0, 1.0]]\nstiffness = [[1.0, 0.0], [0.0, 9.0]]\n\
@@ -469,7 +472,10 @@ fn set_up_errors_name_the_file_and_the_key_once() {
     }
 }
 
-#[expect(clippy::float_cmp, reason = "a value set from the command line, parsed from the same text")]
+#[expect(
+    clippy::float_cmp,
+    reason = "a value set from the command line, parsed from the same text"
+)]
 #[test]
 fn paper_accepts_the_short_vehicle_keys_as_frc_does() {
     let figs = railvib::paper::figure_specs();
@@ -518,7 +524,10 @@ fn residual_within_own_bound(
 /// The softening Duffing oscillator (γ = −1 on examples/duffing.toml), one of the issue's three
 /// first points that failed as bad input: it starts, and its first point meets the corrector's
 /// own bound (tests/continuation.rs covers the other two, γ = 1e6 and P = 1e3).
-#[expect(clippy::float_cmp, reason = "the first point is the range start, copied")]
+#[expect(
+    clippy::float_cmp,
+    reason = "the first point is the range start, copied"
+)]
 #[test]
 fn a_softening_first_point_starts() {
     let text = duffing(OUTPUT, "").replace("coefficient = 0.1", "coefficient = -1.0");

@@ -193,7 +193,10 @@ impl<'s, L: ContinuationProblem> Driver<'s, L> {
         }
     }
 
-    #[expect(clippy::float_cmp, reason = "`boundary` is one of the two range ends, copied: identity, not closeness")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "`boundary` is one of the two range ends, copied: identity, not closeness"
+    )]
     fn try_step(
         &mut self,
         state: &mut BranchState,

@@ -491,7 +491,10 @@ impl<'s, L: ContinuationProblem> PseudoArclength<'s, L> {
     /// reached from `a` along `direction`: the root of `t_p(s)` on the arclength
     /// `s ∈ (0, s_b)`, each trial corrected on the hyperplane at `s` from the chord between
     /// the bracket's points.
-    #[expect(clippy::float_cmp, reason = "guards the division by hi.s − lo.s against exactly zero")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "guards the division by hi.s − lo.s against exactly zero"
+    )]
     pub fn locate_fold(
         &mut self,
         a: &Corrected,

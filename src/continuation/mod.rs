@@ -265,7 +265,10 @@ pub fn solve_at<P: HbProblem>(
 
 /// Every solution of the branch at frequency `omega`: for each stretch of consecutive points
 /// that brackets `omega`, a fixed-Ω Newton solve from the interpolated unknowns.
-#[expect(clippy::float_cmp, reason = "skips a segment of zero length (exactly equal ends), whose interpolation divides by zero")]
+#[expect(
+    clippy::float_cmp,
+    reason = "skips a segment of zero length (exactly equal ends), whose interpolation divides by zero"
+)]
 pub fn solutions_at<P: HbProblem>(
     problem: &mut P,
     branch: &Branch,

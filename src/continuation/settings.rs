@@ -102,7 +102,10 @@ impl ContinuationSettings {
     }
 
     /// Checks every value; the error names the key and the allowed range.
-    #[expect(clippy::float_cmp, reason = "an empty range is one whose two ends are the same number")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "an empty range is one whose two ends are the same number"
+    )]
     pub fn validate(&self) -> Result<(), SettingsError> {
         let err = |key: &'static str, message: String| Err(SettingsError { key, message });
         for (key, v) in [

@@ -104,7 +104,10 @@ impl ScaledFamily {
     }
 
     /// `g(Ω)` and `g'(Ω)`, cached for the last Ω.
-    #[expect(clippy::float_cmp, reason = "a cache keyed by the exact Ω it was computed at")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "a cache keyed by the exact Ω it was computed at"
+    )]
     fn linear_at(&mut self, omega: f64) -> Result<(), HbError> {
         if self.linear.as_ref().is_some_and(|(w, _, _)| *w == omega) {
             return Ok(());
@@ -225,7 +228,10 @@ impl<'a> RebuildFamily<'a> {
         }
     }
 
-    #[expect(clippy::float_cmp, reason = "a cache keyed by the exact parameter value it was built at")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "a cache keyed by the exact parameter value it was built at"
+    )]
     fn at(&mut self, p: f64) -> Result<&mut CondensedHb, HbError> {
         match self.cache.iter().position(|(q, _)| *q == p) {
             Some(i) => {

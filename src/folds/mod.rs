@@ -375,7 +375,10 @@ struct Setup<'a> {
 }
 
 impl<'a> Setup<'a> {
-    #[expect(clippy::float_cmp, reason = "an empty range is one whose two ends are the same number; `p_ref` is one of p0, p1, copied: identity, not closeness")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "an empty range is one whose two ends are the same number; `p_ref` is one of p0, p1, copied: identity, not closeness"
+    )]
     fn new(job: &FoldsJob<'a>) -> Result<Self, FoldsError> {
         let key = job.range.key.clone();
         let (p0, p1) = (job.range.start, job.range.end);
@@ -454,7 +457,10 @@ impl<'a> Setup<'a> {
     }
 
     /// The condensed problem at `p`.
-    #[expect(clippy::float_cmp, reason = "the reference problem is kept for the exact value it was built at")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "the reference problem is kept for the exact value it was built at"
+    )]
     fn problem_at(&self, p: f64) -> Result<CondensedHb, HbError> {
         if p == self.p_ref {
             return Ok(self.problem.clone());
@@ -648,7 +654,10 @@ fn converge_seed<F: Family>(
 /// subspaces): for each pair of neighbouring points that brackets `p`, Newton at fixed `p`
 /// from the interpolated state. Returns `(curve, Ω)` of each distinct solution, and the
 /// states.
-#[expect(clippy::float_cmp, reason = "guards the division by pb − pa against exactly zero")]
+#[expect(
+    clippy::float_cmp,
+    reason = "guards the division by pb − pa against exactly zero"
+)]
 fn states_at<F: Family>(
     system: &mut FoldSystem<F>,
     settings: &ContinuationSettings,
@@ -732,7 +741,10 @@ struct RawPoint {
 
 /// Traces one fold curve from the converged seed state `z` at `p` (in the system's current
 /// subspaces), both ways from an interior seed; returns its points unpacked.
-#[expect(clippy::float_cmp, reason = "the seed sits on a range end when it is that number, copied")]
+#[expect(
+    clippy::float_cmp,
+    reason = "the seed sits on a range end when it is that number, copied"
+)]
 fn trace_curve<F: Family>(
     system: &mut FoldSystem<F>,
     setup: &Setup<'_>,

@@ -556,7 +556,10 @@ mod tests {
         assert!(!in_phase(std::slice::from_ref(l), [0, 1, 2, 3]));
     }
 
-    #[expect(clippy::float_cmp, reason = "the phases are computed by the same expression and must agree bit for bit")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "the phases are computed by the same expression and must agree bit for bit"
+    )]
     #[test]
     fn wheel_orders_share_a_base_frequency() {
         let p = ExcitationParams {

@@ -100,7 +100,10 @@ pub fn branch_series(
 /// Markers (purple triangles) at the bifurcations other than folds — branch points, period
 /// doublings, Neimark–Sacker points — of every branch; `map` turns a row into a plotted point
 /// and is interpolated to the crossing.
-#[expect(clippy::float_cmp, reason = "guards the division by the Ω difference against exactly zero")]
+#[expect(
+    clippy::float_cmp,
+    reason = "guards the division by the Ω difference against exactly zero"
+)]
 pub fn bifurcation_markers(
     result: &FrcResult,
     map: impl Fn(&crate::frc::FrcRow) -> (f64, f64),

@@ -51,7 +51,10 @@ pub fn colour(t: f64) -> RGBColor {
 
 /// The colour scale's range (lo, hi), both > 0: the largest value and the smallest positive
 /// one, at most `DECADES` below it.
-#[expect(clippy::float_cmp, reason = "a constant field (every value the same number) gets a fixed colour range")]
+#[expect(
+    clippy::float_cmp,
+    reason = "a constant field (every value the same number) gets a fixed colour range"
+)]
 pub fn value_range(map: &HeatMap) -> Option<(f64, f64)> {
     let vals = map
         .values

@@ -129,7 +129,10 @@ pub(crate) fn register_fonts() {
 /// An `(x, y)` pair of axis ranges.
 type Ranges = ((f64, f64), (f64, f64));
 
-#[expect(clippy::float_cmp, reason = "an axis range of zero width (equal ends) is widened")]
+#[expect(
+    clippy::float_cmp,
+    reason = "an axis range of zero width (equal ends) is widened"
+)]
 fn ranges(fig: &Figure) -> Result<Ranges, PlotError> {
     let mut xs = (f64::INFINITY, f64::NEG_INFINITY);
     let mut ys = (f64::INFINITY, f64::NEG_INFINITY);

@@ -122,7 +122,10 @@ pub fn mul(a: &SparseColMat<usize, f64>, x: faer::MatRef<'_, f64>) -> Mat<f64> {
 mod tests {
     use super::*;
 
-    #[expect(clippy::float_cmp, reason = "symmetric storage returns the same stored number for (i, j) and (j, i)")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "symmetric storage returns the same stored number for (i, j) and (j, i)"
+    )]
     #[test]
     fn symmetric_part_checks_and_symmetrises() {
         let t = [

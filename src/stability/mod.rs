@@ -1344,7 +1344,10 @@ pub fn bifurcation_between(a: &Floquet, b: &Floquet) -> Vec<(BifurcationKind, us
 /// Where between two points a multiplier reaches the unit circle: the fraction `f ∈ [0, 1]`
 /// of the way from `a` to `b`, by linear interpolation of the multiplier closest to the
 /// crossing (+1, −1, or |μ| = 1 for a complex pair).
-#[expect(clippy::float_cmp, reason = "equal test-function values (including both exactly zero) give no crossing to interpolate")]
+#[expect(
+    clippy::float_cmp,
+    reason = "equal test-function values (including both exactly zero) give no crossing to interpolate"
+)]
 pub fn crossing_fraction(a: &Floquet, b: &Floquet, kind: BifurcationKind) -> f64 {
     let key = |f: &Floquet| -> f64 {
         let it = f.multipliers.iter();

@@ -108,7 +108,10 @@ pub fn parse_axis(spec: &str, resolve: impl Fn(&str) -> String) -> Result<Axis, 
     Ok(Axis { key, values })
 }
 
-#[expect(clippy::float_cmp, reason = "a one-value grid must be given as a = b, the same number")]
+#[expect(
+    clippy::float_cmp,
+    reason = "a one-value grid must be given as a = b, the same number"
+)]
 fn range(key: &str, spec: &str, a: &str, b: &str, n: &str) -> Result<Vec<String>, GridError> {
     let err = |message: String| GridError::Range {
         key: key.to_string(),
