@@ -50,9 +50,13 @@ pub struct ProblemInfo {
 /// One post-processed point.
 #[derive(Debug, Clone)]
 pub struct FrcRow {
+    /// The excitation frequency Ω (rad/s).
     pub omega: f64,
+    /// Regular point, start, end, or a fold (turning point in Ω).
     pub kind: PointKind,
+    /// Newton iterations of the corrector at this point.
     pub iterations: usize,
+    /// `‖R‖₂` at the point, in the units of the element coordinates.
     pub residual: f64,
     /// One response per output, in the order of the model's outputs.
     pub outputs: Vec<PeriodicResponse>,
@@ -65,23 +69,41 @@ pub struct FrcRow {
 #[serde(tag = "start", rename_all = "snake_case")]
 pub enum BranchOrigin {
     /// From `omega_start` towards `omega_end`.
-    LowEnd { omega: f64 },
+    LowEnd {
+        /// The start frequency `omega_start` (rad/s).
+        omega: f64,
+    },
     /// From `omega_end` back towards `omega_start`.
-    HighEnd { omega: f64 },
+    HighEnd {
+        /// The start frequency `omega_end` (rad/s).
+        omega: f64,
+    },
     /// From the solution at a resonance of the linear structure, traced both ways.
-    Resonance { omega: f64 },
+    Resonance {
+        /// The linear natural frequency it started at (rad/s).
+        omega: f64,
+    },
     /// Switched onto at a branch point of another branch, along the null vector; `block` names
     /// the symmetry subspace it breaks into, when known.
     BranchPoint {
+        /// Ω of the branch point (rad/s).
         omega: f64,
+        /// The symmetry block the new branch breaks into, when known.
         block: Option<String>,
+        /// Index of the branch it was switched from, among the branches found before.
         parent: usize,
+        /// Direction along the null vector: +1 or −1.
         sign: i8,
     },
     /// On a problem without symmetry: started one step off branch `parent` where another
     /// sheet of solutions passes within a step of it (a sign change of the bordered
     /// determinant there, which is no branch point), and traced both ways.
-    NearSheet { omega: f64, parent: usize },
+    NearSheet {
+        /// Ω of the first point of the new branch (rad/s).
+        omega: f64,
+        /// Index of the branch it was started beside, among the branches found before.
+        parent: usize,
+    },
 }
 
 impl BranchOrigin {
@@ -129,8 +151,11 @@ pub struct Bifurcation {
 /// A traced branch with its post-processed rows.
 #[derive(Debug, Clone)]
 pub struct BranchResult {
+    /// How the branch was started.
     pub origin: BranchOrigin,
+    /// The traced branch: its points in the condensed unknowns, and how it ended.
     pub branch: Branch,
+    /// One row per point of `branch`, in order.
     pub rows: Vec<FrcRow>,
     /// Bifurcations found from the multipliers (empty without stability).
     pub bifurcations: Vec<Bifurcation>,
@@ -139,8 +164,11 @@ pub struct BranchResult {
 /// The result of a frequency-response job.
 #[derive(Debug, Clone)]
 pub struct FrcResult {
+    /// The traced branches, in the order they were found.
     pub branches: Vec<BranchResult>,
+    /// Names of the model's outputs, in the order of each row's `outputs`.
     pub output_names: Vec<String>,
+    /// Sizes and modal facts of the solved problem.
     pub info: ProblemInfo,
     /// Seconds spent building the problem and tracing, post-processing included.
     pub wall_time: f64,
@@ -167,6 +195,7 @@ impl FrcResult {
 /// How a job is run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrcOptions {
+    /// Which branches to trace (default: all).
     pub search: BranchSearch,
     /// Floquet stability of every point, or `None` to skip it.
     pub stability: Option<StabilitySettings>,
@@ -193,10 +222,14 @@ pub enum BranchSearch {
 /// Why a job produced no branch at all.
 #[derive(Debug, Error)]
 pub enum FrcError {
+    /// Building the condensed harmonic-balance problem failed.
     #[error("cannot set up the problem: {0}")]
     Build(#[from] BuildError),
+    /// The continuation failed before it gave a branch (at its first point, or locating branch
+    /// points).
     #[error(transparent)]
     Continuation(#[from] ContinuationError),
+    /// Computing the outputs at the points failed.
     #[error("post-processing failed: {0}")]
     Post(#[from] HbError),
     /// A set-up error traced to the key of the configuration that causes it.

@@ -112,13 +112,20 @@ pub enum ModeSelection {
 /// Errors of the modal analysis.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ModalError {
+    /// The dense or sparse eigenvalue solver did not converge.
     #[error("the eigenvalue solver failed to converge")]
     EigenFailed,
+    /// A mode has ω² ≤ 0 but is not a rigid-body mode: K is not positive semi-definite.
     #[error(
         "stiffness matrix is not positive semi-definite: mode {mode} has ω² = {value:e} (rad/s)², \
          which is not a rigid-body mode (Kφ does not vanish); a structure needs K ≥ 0"
     )]
-    NegativeStiffness { mode: usize, value: f64 },
+    NegativeStiffness {
+        /// Index of the mode (0-based, in ascending order of ω²).
+        mode: usize,
+        /// Its eigenvalue ω² ((rad/s)²).
+        value: f64,
+    },
     /// ω² of a mode is not a finite f64 (above 1.8e308 (rad/s)², or NaN from such a term):
     /// the stiffness and mass matrices' units are too far apart to be represented.
     #[error(
@@ -126,29 +133,59 @@ pub enum ModalError {
          stiffness and mass matrices are in units too far apart (K/M); express them in other \
          units"
     )]
-    FrequencyOverflow { mode: usize, value: f64 },
+    FrequencyOverflow {
+        /// Index of the mode (0-based, in ascending order of ω²).
+        mode: usize,
+        /// Its eigenvalue ω² ((rad/s)², infinite or NaN).
+        value: f64,
+    },
+    /// More modes requested than the structure has DOFs.
     #[error("{requested} modes requested, but the system has only {available} DOFs")]
-    TooManyModes { requested: usize, available: usize },
+    TooManyModes {
+        /// Modes requested.
+        requested: usize,
+        /// DOFs of the structure.
+        available: usize,
+    },
+    /// The cut-off frequency is below the lowest mode.
     #[error("no mode lies below the cut-off of {cutoff} rad/s")]
-    NoModesBelowCutoff { cutoff: f64 },
+    NoModesBelowCutoff {
+        /// The cut-off frequency (rad/s).
+        cutoff: f64,
+    },
+    /// Zero modes were requested.
     #[error("the number of retained modes must be at least 1")]
     NoModes,
+    /// The sparse eigensolver was asked for every mode.
     #[error(
         "the sparse eigensolver computes the lowest modes only: give modal.modes or \
          modal.cutoff (the structure has {dofs} DOFs)"
     )]
-    SparseNeedsSelection { dofs: usize },
+    SparseNeedsSelection {
+        /// DOFs of the structure.
+        dofs: usize,
+    },
+    /// The structure is too small for the Lanczos basis the sparse eigensolver needs.
     #[error(
         "the sparse eigensolver needs more DOFs than {needed} for {modes} modes (the Lanczos \
          basis), but the structure has {dofs}; use modal.eigensolver = \"dense\""
     )]
     SparseTooSmall {
+        /// Modes to be computed.
         modes: usize,
+        /// Lanczos basis size for them, `modes + max(modes/5, 4) + 33`; DOFs must exceed it.
         needed: usize,
+        /// DOFs of the structure.
         dofs: usize,
     },
+    /// The computed modes fail the check `max |ΦᵀMΦ − I| ≤ ORTHONORMALITY_LIMIT`.
     #[error("the modes are not M-orthonormal: max |ΦᵀMΦ − I| = {deviation:e} (above {limit:e})")]
-    NotOrthonormal { deviation: f64, limit: f64 },
+    NotOrthonormal {
+        /// `max |ΦᵀMΦ − I|` found (dimensionless).
+        deviation: f64,
+        /// The limit it exceeded (`ORTHONORMALITY_LIMIT`).
+        limit: f64,
+    },
 }
 
 /// Modes whose residual and M-orthonormality the dense path checks (the first ones retained).

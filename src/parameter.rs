@@ -53,8 +53,11 @@ pub enum LensKind {
 /// `--param KEY=START:END`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParamRange {
+    /// The configuration key `p`, dotted (`primary.beta`).
     pub key: String,
+    /// First value of `p`, where the continuation starts, in the key's units (finite).
     pub start: f64,
+    /// Last value of `p`, in the key's units (finite, not equal to `start`).
     pub end: f64,
 }
 
@@ -100,26 +103,37 @@ pub type Rebuilder<'a> = dyn Fn(f64) -> Result<FrcJob, String> + Sync + 'a;
 /// Why a `continue` job produced nothing.
 #[derive(Debug, Error)]
 pub enum ContinueError {
+    /// The job cannot be built at a value of the range.
     #[error("cannot set up the problem with {key} = {value}: {message}")]
     Setup {
+        /// The configuration key `p`.
         key: String,
+        /// The value of `p` at which the build failed, in the key's units.
         value: f64,
+        /// Why the build failed, as the configuration reported it.
         message: String,
     },
+    /// Building the condensed harmonic-balance problem failed.
     #[error("cannot set up the problem: {0}")]
     Build(#[from] BuildError),
+    /// The first point, solved at `start` from the linear response, did not converge.
     #[error(
         "{source}\nhint: the first point is solved at {key} = {value} from the linear response; \
          start the range where the response is mildly nonlinear (a smaller nonlinear \
          coefficient or load), or continue in that parameter up to the value wanted"
     )]
     Start {
+        /// The configuration key `p`.
         key: String,
+        /// The value `start` of `p`, in the key's units.
         value: f64,
+        /// The continuation's error.
         source: ContinuationError,
     },
+    /// The continuation failed.
     #[error(transparent)]
     Continuation(#[from] ContinuationError),
+    /// Computing the outputs at the points failed.
     #[error("post-processing failed: {0}")]
     Post(#[from] HbError),
 }
@@ -129,26 +143,36 @@ pub enum ContinueError {
 pub struct ContinueRow {
     /// The parameter's value.
     pub value: f64,
+    /// Regular point, start, end, or a fold (turning point in `p`).
     pub kind: PointKind,
+    /// Newton iterations of the corrector at this point.
     pub iterations: usize,
+    /// `‖R‖₂` at the point, in the units of the element coordinates.
     pub residual: f64,
     /// One response per output, in the order of the model's outputs (at Ω).
     pub outputs: Vec<PeriodicResponse>,
+    /// Floquet multipliers and stability at the point, when asked for.
     pub floquet: Option<Floquet>,
 }
 
 /// The result of a `continue` job.
 #[derive(Debug, Clone)]
 pub struct ContinueResult {
+    /// The configuration key `p`.
     pub key: String,
     /// Ω (rad/s).
     pub omega: f64,
+    /// How the continuation saw `p`.
     pub lens: LensKind,
+    /// The traced branch, in the continuation's unknowns (`omega` holds `p`).
     pub branch: Branch,
+    /// One row per point of `branch`, in order.
     pub rows: Vec<ContinueRow>,
+    /// Names of the model's outputs, in the order of each row's `outputs`.
     pub output_names: Vec<String>,
     /// Seconds spent tracing the branch (without post-processing and stability).
     pub trace_time: f64,
+    /// Seconds for the whole job.
     pub wall_time: f64,
 }
 
@@ -465,12 +489,15 @@ impl ContinuationProblem for RebuildLens<'_> {
 
 /// A `continue` job: the key and its range, Ω, and how to build the model at a value.
 pub struct ContinueJob<'a> {
+    /// The configuration key `p` and its range.
     pub range: ParamRange,
     /// Ω (rad/s).
     pub omega: f64,
+    /// Builds the job (model, settings) at a value of `p`.
     pub build: &'a Rebuilder<'a>,
     /// Force the generic lens (for checking the analytic ones).
     pub force_rebuild: bool,
+    /// Floquet settings; `None` skips the stability analysis.
     pub stability: Option<StabilitySettings>,
 }
 

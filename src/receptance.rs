@@ -101,36 +101,63 @@ pub fn recip(z: Complex64) -> Complex64 {
 /// Errors in building the receptance.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ReceptanceError {
+    /// A static (harmonic-0) load or a nonlinear element is not orthogonal to a rigid-body mode.
     #[error(
         "{what} is not orthogonal to rigid-body mode {mode} (|bᵀφ| = {projection:e} against a \
          scale of {scale:e}); a static (harmonic-0) load on a free structure has no steady state. \
          Connect the structure to ground or make the load self-equilibrated"
     )]
     RigidBodyLoad {
+        /// The load or element, named (`static load 'x'`, `nonlinear element 'y'`).
         what: String,
+        /// Index of the rigid-body mode (0-based).
         mode: usize,
+        /// `|bᵀφ_r|`, in the load's or weight's units times those of the M-normalised mode.
         projection: f64,
+        /// The size `|bᵀφ_r|` is measured against (same units); the tolerance is 1e-6 of it.
         scale: f64,
     },
+    /// The modal receptance was asked for with a damping matrix that couples the modes.
     #[error(
         "the damping matrix is not proportional (ΦᵀCΦ has off-diagonal terms up to {coupling:e} \
          of its diagonal), so the modal receptance would drop the modal coupling; use the direct \
          receptance (receptance = \"direct\" or \"auto\")"
     )]
-    NonProportionalDamping { coupling: f64 },
+    NonProportionalDamping {
+        /// `max |(ΦᵀCΦ)_ij, i≠j| / max |(ΦᵀCΦ)_jj|` (dimensionless).
+        coupling: f64,
+    },
+    /// Fewer modes are retained than the structure has rigid-body modes.
     #[error(
         "only {retained} modes are retained but the structure has {rigid} rigid-body modes; \
          retain at least every rigid-body mode"
     )]
-    RigidModesTruncated { retained: usize, rigid: usize },
+    RigidModesTruncated {
+        /// Modes retained.
+        retained: usize,
+        /// Rigid-body modes of the structure.
+        rigid: usize,
+    },
+    /// The dynamic stiffness `K − (kΩ)²M + ikΩC` of the direct receptance (or the condensed
+    /// linear system, reported as harmonic 0) is singular.
     #[error("the dynamic stiffness is singular at Ω = {omega} rad/s (harmonic {harmonic})")]
-    SingularDynamic { omega: f64, harmonic: usize },
+    SingularDynamic {
+        /// The excitation frequency Ω (rad/s).
+        omega: f64,
+        /// The harmonic `k`, so the frequency is `kΩ`.
+        harmonic: usize,
+    },
+    /// The direct receptance was asked for with modes from the sparse eigensolver.
     #[error(
         "the direct receptance needs every mode or a dense structure, but the modes come from \
          the sparse eigensolver ({dofs} DOFs); use modal damping or a proportional damping \
          matrix, or modal.eigensolver = \"dense\" where the structure fits"
     )]
-    DirectNeedsDense { dofs: usize },
+    DirectNeedsDense {
+        /// DOFs of the structure.
+        dofs: usize,
+    },
+    /// The static solve of the residual flexibility failed.
     #[error("the static solve of the residual flexibility failed: {0}")]
     Residual(#[from] crate::modal::ModalError),
 }
@@ -142,9 +169,13 @@ pub enum ReceptanceError {
 /// that is `k·H'(kΩ)`.
 #[derive(Debug, Clone)]
 pub struct CondensedBlocks {
+    /// `Bᵀ H(kΩ) B` per harmonic `k`, element × element, row-major (m/N).
     pub bb: Vec<Vec<Complex64>>,
+    /// `Bᵀ H(kΩ) P_k` per harmonic `k`, one entry per element (m).
     pub bp: Vec<Vec<Complex64>>,
+    /// `d/dΩ` of `bb` at fixed `k` (m/N per rad/s).
     pub d_bb: Vec<Vec<Complex64>>,
+    /// `d/dΩ` of `bp` at fixed `k` (m per rad/s).
     pub d_bp: Vec<Vec<Complex64>>,
 }
 
@@ -164,7 +195,9 @@ impl CondensedBlocks {
 /// `Oᵀ H(kΩ) B` (`ob[k][o·n_e + l]`) and `Oᵀ H(kΩ) P_k` (`op[k][o]`) for `k = 0..=H`.
 #[derive(Debug, Clone)]
 pub struct OutputBlocks {
+    /// `Oᵀ H(kΩ) B` per harmonic `k`, output × element, row-major (m/N).
     pub ob: Vec<Vec<Complex64>>,
+    /// `Oᵀ H(kΩ) P_k` per harmonic `k`, one entry per output (m).
     pub op: Vec<Vec<Complex64>>,
 }
 

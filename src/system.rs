@@ -145,49 +145,80 @@ pub enum Damping {
 /// Errors in the definition of the linear structure.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum SystemError {
+    /// A matrix is not square.
     #[error("{matrix} matrix is {rows}×{cols}, but it must be square")]
     NotSquare {
+        /// Which matrix (`mass`, `stiffness` or `damping`).
         matrix: &'static str,
+        /// Its number of rows.
         rows: usize,
+        /// Its number of columns.
         cols: usize,
     },
+    /// A dense matrix's size differs from the mass matrix's.
     #[error("{matrix} matrix is {found}×{found}, but the mass matrix is {expected}×{expected}")]
     SizeMismatch {
+        /// Which matrix (`stiffness` or `damping`).
         matrix: &'static str,
+        /// Size of the mass matrix (DOFs).
         expected: usize,
+        /// Size of the offending matrix.
         found: usize,
     },
+    /// A matrix entry is NaN or infinite.
     #[error("{matrix} matrix has a non-finite entry ({value}) at row {row}, column {col}")]
     NonFinite {
+        /// Which matrix (`mass`, `stiffness` or `damping`).
         matrix: &'static str,
+        /// Row of the entry (0-based).
         row: usize,
+        /// Column of the entry (0-based).
         col: usize,
+        /// The non-finite value.
         value: f64,
     },
+    /// `|a_ij − a_ji|` exceeds `SYMMETRY_TOLERANCE`·max|a|.
     #[error(
         "{matrix} matrix is not symmetric: entry ({row},{col}) = {a:e} but ({col},{row}) = {b:e}"
     )]
     NotSymmetric {
+        /// Which matrix (`mass`, `stiffness` or `damping`).
         matrix: &'static str,
+        /// Row i of the entry (0-based).
         row: usize,
+        /// Column j of the entry (0-based).
         col: usize,
+        /// Entry a_ij, in the matrix's units.
         a: f64,
+        /// Entry a_ji, in the matrix's units.
         b: f64,
     },
+    /// A sparse matrix's size differs from the stiffness matrix's.
     #[error(
         "{matrix} matrix is {found}×{found}, but the stiffness matrix is {expected}×{expected}"
     )]
     SparseSizeMismatch {
+        /// Which matrix (`mass` or `damping`).
         matrix: &'static str,
+        /// Size of the stiffness matrix (DOFs).
         expected: usize,
+        /// Size of the offending matrix.
         found: usize,
     },
+    /// The Cholesky factorisation of M failed: M is not symmetric positive definite.
     #[error("mass matrix is not positive definite (its Cholesky factorisation failed)")]
     MassNotPositiveDefinite,
+    /// The matrices have zero rows.
     #[error("the system has no degrees of freedom")]
     Empty,
+    /// A modal damping ratio is NaN or outside [0, 1).
     #[error("modal damping ratio {value} for mode {mode} is outside the allowed range [0, 1)")]
-    BadDampingRatio { mode: usize, value: f64 },
+    BadDampingRatio {
+        /// Mode index (0-based; 0 for a uniform ratio).
+        mode: usize,
+        /// The ratio given (dimensionless).
+        value: f64,
+    },
 }
 
 /// A linear structure `M ẍ + C ẋ + K x`, validated on construction.

@@ -90,7 +90,9 @@ impl MatrixSpec {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum MatrixSpec {
+    /// The rows of the matrix, written inline in the file.
     Rows(Vec<Vec<f64>>),
+    /// Path of a text or Matrix Market (`.mtx`) file, relative to the configuration file.
     File(String),
 }
 
@@ -136,7 +138,9 @@ impl<'de> Deserialize<'de> for MatrixSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum RatioSpec {
+    /// One modal damping ratio ξ for every mode (dimensionless, 0 ≤ ξ < 1).
     Uniform(f64),
+    /// One modal damping ratio ξ_j per mode, lowest mode first (dimensionless, each 0 ≤ ξ_j < 1).
     PerMode(Vec<f64>),
 }
 
@@ -144,9 +148,13 @@ pub enum RatioSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SystemSection {
+    /// Mass matrix M (kg, or the file's consistent units); symmetric positive definite.
     pub mass: MatrixSpec,
+    /// Stiffness matrix K (N/m, or the file's consistent units); symmetric.
     pub stiffness: MatrixSpec,
+    /// Viscous damping matrix C (N·s/m); exclusive with `modal_damping`.
     pub damping: Option<MatrixSpec>,
+    /// Modal damping ratios ξ_j, which set ΦᵀCΦ = diag(2 ξ_j ω_j); exclusive with `damping`.
     pub modal_damping: Option<RatioSpec>,
 }
 
@@ -187,12 +195,17 @@ fn one() -> i64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ForceSection {
+    /// Index of the loaded DOF (0-based, below the number of DOFs).
     pub dof: i64,
+    /// Force amplitude (N, or the model's force unit); finite.
     pub amplitude: f64,
+    /// Harmonic n of the excitation frequency Ω at which the force acts (default 1; ≥ 0, 0 is a constant force; at most `harmonic_balance.harmonics`).
     #[serde(default = "one")]
     pub harmonic: i64,
+    /// Phase φ of `amplitude·cos(harmonic·Ω·t + φ)` (rad, default 0).
     #[serde(default)]
     pub phase: f64,
+    /// Label of the load in the results (default `force[i]`).
     pub name: Option<String>,
 }
 
@@ -200,14 +213,23 @@ pub struct ForceSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NonlinearSection {
+    /// Element law: `cubic`, `polynomial`, `viscous`, `cubic_damper` or `stop`.
     pub kind: String,
+    /// DOFs (0-based) whose weighted sum is the element coordinate q = Σ w_i x_i; at least one.
     pub dofs: Vec<i64>,
+    /// Weights w_i of `dofs` (dimensionless; default `[1]` for one DOF, `[1, −1]` for two, required for more).
     pub weights: Option<Vec<f64>>,
+    /// Label of the element in the results (default `nonlinear[i]`).
     pub name: Option<String>,
+    /// Coefficient of `cubic` (N/m³), `viscous` (N·s/m) or `cubic_damper` (N·s³/m³); finite.
     pub coefficient: Option<f64>,
+    /// Coefficients c_1, c_2, … of `polynomial`, f = Σ c_p q^p (N/m^p); 1 to 12 entries.
     pub coefficients: Option<Vec<f64>>,
+    /// Contact stiffness of a `stop` (N/m).
     pub stiffness: Option<f64>,
+    /// Clearance of a `stop` before contact (m, ≥ 0).
     pub gap: Option<f64>,
+    /// Which side of a `stop` makes contact (default `both`).
     pub side: Option<StopSide>,
 }
 
@@ -215,9 +237,13 @@ pub struct NonlinearSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSection {
+    /// Name of the output in the results (non-empty; letters, digits, `_` and `-`; unique).
     pub name: String,
+    /// Single DOF (0-based) observed; exclusive with `dofs`.
     pub dof: Option<i64>,
+    /// DOFs (0-based) of a weighted output y = Σ w_i x_i; exclusive with `dof`.
     pub dofs: Option<Vec<i64>>,
+    /// Weights w_i of `dofs` (dimensionless, default all 1); only with `dofs`.
     pub weights: Option<Vec<f64>>,
 }
 
@@ -249,17 +275,24 @@ impl Default for HbSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SystemFile {
+    /// `[system]`: the matrices and damping.
     pub system: SystemSection,
+    /// `[modal]`: mode selection and receptance (default: every mode, residual correction on).
     #[serde(default)]
     pub modal: ModalSection,
+    /// `[[force]]`: the harmonic loads.
     #[serde(default)]
     pub force: Vec<ForceSection>,
+    /// `[[nonlinear]]`: the nonlinear elements.
     #[serde(default)]
     pub nonlinear: Vec<NonlinearSection>,
+    /// `[[output]]`: the output coordinates (at least one).
     #[serde(default)]
     pub output: Vec<OutputSection>,
+    /// `[harmonic_balance]`: harmonics and AFT samples.
     #[serde(default)]
     pub harmonic_balance: HbSection,
+    /// `[continuation]`: frequency range and step control.
     pub continuation: ContinuationSettings,
 }
 

@@ -66,6 +66,7 @@ fn times(m: &Mat<f64>, u: &[f64]) -> Vec<f64> {
 /// are the folds of the symmetric branch, with an antisymmetric block its branch points.
 /// Without restriction both are the identity.
 pub struct FoldSystem<F> {
+    /// The family `R(x; Ω, p)` whose folds are sought.
     pub family: F,
     n: usize,
     /// `s_x`, the scale of the unknowns.

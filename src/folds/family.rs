@@ -33,9 +33,13 @@ use faer::Mat;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FamilyKind {
+    /// Every element coefficient ∝ `p`: exact, from the problem at the reference value.
     Elements,
+    /// Every load ∝ `p`: exact, from the problem at the reference value.
     Loads,
+    /// Every modal damping coefficient ∝ `p`: the mode shapes kept, the condensed problem rebuilt.
     Damping,
+    /// Any other key: the model rebuilt at each `p`, `∂R/∂p` by central differences.
     Rebuild,
 }
 

@@ -60,27 +60,49 @@ pub enum FoldsError {
         "--param {key}={start}:{end}: cannot set up the problem at {key} = {value}: {message}"
     )]
     Setup {
+        /// The configuration key `p` (dotted, as given to `--param`).
         key: String,
+        /// Start of the range of `p`, in the key's units.
         start: f64,
+        /// End of the range of `p`, in the key's units.
         end: f64,
+        /// The value of `p` at which the build failed, in the key's units.
         value: f64,
+        /// Why the build failed, as the configuration reported it.
         message: String,
     },
     /// The range is not two distinct finite values.
     #[error("--param {key}={start}:{end}: the range must be two distinct finite values")]
-    Range { key: String, start: f64, end: f64 },
+    Range {
+        /// The configuration key `p`.
+        key: String,
+        /// Start of the range, as given.
+        start: f64,
+        /// End of the range, as given.
+        end: f64,
+    },
+    /// Building the condensed harmonic-balance problem failed.
     #[error("cannot set up the problem: {0}")]
     Build(#[from] BuildError),
+    /// Evaluating the harmonic-balance residual or Jacobian failed.
     #[error("evaluation failed: {0}")]
     Evaluation(#[from] HbError),
+    /// Fewer than 2 seed values were asked for.
     #[error("{key}: at least 2 seed values are needed (the range's ends), got {seeds}")]
-    Seeds { key: String, seeds: usize },
+    Seeds {
+        /// The configuration key `p`.
+        key: String,
+        /// The number of seeds asked for.
+        seeds: usize,
+    },
 }
 
 /// A `folds` job: the key and its range, how to build the model at a value, and where to look
 /// for folds.
 pub struct FoldsJob<'a> {
+    /// The key `p` and its range.
     pub range: ParamRange,
+    /// Builds the job (model, settings) at a value of `p`.
     pub build: &'a Rebuilder<'a>,
     /// Values of `p` at which the frequency response is traced for folds: the two ends and
     /// `seeds − 2` evenly spaced values between (at least 2).
@@ -99,7 +121,10 @@ pub enum CurveStop {
     /// or `max_points`.
     Finished(StopReason),
     /// The curve left the frequency band at Ω (rad/s).
-    LeftBand { omega: f64 },
+    LeftBand {
+        /// Ω (rad/s) of the point found outside the band.
+        omega: f64,
+    },
     /// The continuation failed; the points before are kept.
     Failed(ContinuationError),
 }
@@ -145,7 +170,9 @@ pub struct FoldPoint {
     pub omega_rate: f64,
     /// Regular, start, end; `Fold` marks a turning point of the curve in `p`.
     pub kind: PointKind,
+    /// Newton iterations of the corrector at this point.
     pub iterations: usize,
+    /// `‖R‖₂` of the extended fold system at the point, as the driver reports it.
     pub residual: f64,
     /// One response per output at the fold.
     pub outputs: Vec<PeriodicResponse>,
@@ -164,10 +191,12 @@ pub struct FoldCurve {
     pub block: Option<String>,
     /// Its subspaces `(P_x, P_v)`.
     pub subspaces: Option<(Mat<f64>, Mat<f64>)>,
+    /// The points, in order along the curve (a backward half is reversed and put first).
     pub points: Vec<FoldPoint>,
     /// How each half ended: one entry when it was traced one way from an end of the range,
     /// two (backward first) from an interior seed.
     pub stops: Vec<CurveStop>,
+    /// Continuation counters summed over both halves.
     pub stats: ContinuationStats,
 }
 
@@ -185,10 +214,13 @@ pub enum TurnKind {
 /// A located turning point of a fold curve in `p`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Cusp {
+    /// Cusp or smooth turning point.
     pub kind: TurnKind,
     /// Index of the curve and of the point on it.
     pub curve: usize,
+    /// Index of the point on that curve.
     pub point: usize,
+    /// The parameter's value `p` there, in the key's units.
     pub value: f64,
     /// Ω (rad/s).
     pub omega: f64,
@@ -199,6 +231,7 @@ pub struct Cusp {
 /// What the frequency response at one seed value gave.
 #[derive(Debug, Clone)]
 pub struct SeedReport {
+    /// The parameter's value `p` of this seed, in the key's units.
     pub value: f64,
     /// Folds `frc` located there.
     pub folds: usize,
@@ -219,19 +252,28 @@ pub struct SeedReport {
 /// The result of a `folds` job.
 #[derive(Debug, Clone)]
 pub struct FoldsResult {
+    /// The configuration key `p`.
     pub key: String,
+    /// `(start, end)` of the range of `p`, in the key's units.
     pub range: (f64, f64),
+    /// How the family sees `p` (exact scaling or rebuild).
     pub family: FamilyKind,
     /// The frequency band (rad/s) of the configuration.
     pub band: (f64, f64),
+    /// One report per seed value traced, from the start of the range to its end (fewer when
+    /// interrupted).
     pub seeds: Vec<SeedReport>,
+    /// The traced fold and branch-point curves.
     pub curves: Vec<FoldCurve>,
+    /// The turning points of the fold curves in `p` (cusps and turnings).
     pub cusps: Vec<Cusp>,
+    /// Names of the model's outputs, in the order of each point's `outputs`.
     pub output_names: Vec<String>,
     /// True when the run was stopped by the observer (an interrupt).
     pub interrupted: bool,
     /// Seconds tracing the fold curves (without the seeds' frequency responses).
     pub trace_time: f64,
+    /// Seconds for the whole job.
     pub wall_time: f64,
 }
 

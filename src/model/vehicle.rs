@@ -227,18 +227,25 @@ fn default_gravity() -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleParams {
+    /// `[vehicle.body]`: the car body.
     #[serde(default)]
     pub body: BodyParams,
+    /// `[vehicle.bogie]`: the two bogies.
     #[serde(default)]
     pub bogie: BogieParams,
+    /// `[vehicle.wheelset]`: the four wheelsets and their contact.
     #[serde(default)]
     pub wheelset: WheelsetParams,
+    /// `[vehicle.primary]`: the primary suspension springs.
     #[serde(default)]
     pub primary: PrimaryParams,
+    /// `[vehicle.secondary]`: the secondary suspension.
     #[serde(default)]
     pub secondary: SecondaryParams,
+    /// `[vehicle.excitation]`: the load on the wheelsets.
     #[serde(default)]
     pub excitation: ExcitationParams,
+    /// `[vehicle.damping]`: modal or physical damping.
     #[serde(default)]
     pub damping: DampingParams,
     /// Gravitational acceleration g (m/s²). Default 9.81.
@@ -276,6 +283,7 @@ pub const TABLE1_RATIOS: [f64; 5] = [0.33, 0.66, 1.0, 1.41, 1.98];
 pub struct VehicleError {
     /// Dotted key under `[vehicle]`, such as `primary.omega_s`.
     pub key: String,
+    /// What is wrong and the allowed range.
     pub message: String,
 }
 
@@ -484,8 +492,11 @@ pub enum BodyModel {
     /// Modal coordinates `[bounce, pitch, B1, …]`; `shapes` holds the mass-normalised beam mode
     /// shapes that give the displacement at a point.
     Modal {
+        /// The beam the mode shapes come from.
         beam: Beam,
+        /// Mass-normalised beam mode shapes `[bounce, pitch, B1, …]`, beam DOFs × modes.
         shapes: Mat<f64>,
+        /// Free–free bending frequencies ω of B1, B2, … (rad/s, from the Hz given).
         frequencies: Vec<f64>,
     },
     /// Modal coordinates `[bounce, pitch, elastic…]` of FE modal data, known at the pivots and
@@ -496,8 +507,11 @@ pub enum BodyModel {
 /// The points where the vehicle attaches to the car body or observes it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BodyPoint {
+    /// The front secondary-suspension point (pivot) of the car body.
     FrontPivot,
+    /// The rear secondary-suspension point (pivot) of the car body.
     RearPivot,
+    /// The car body's mid-length point.
     Centre,
 }
 
@@ -550,10 +564,15 @@ pub struct DofMap {
 /// A built vehicle: the solver's model plus everything needed to interpret it.
 #[derive(Debug, Clone)]
 pub struct Vehicle {
+    /// The parameters it was built from, as validated.
     pub params: VehicleParams,
+    /// The solver's model: structure, nonlinear elements, loads and outputs.
     pub model: Model,
+    /// Quantities derived from the parameters (x0, m_s, K_p3, ω_c3, …).
     pub derived: Derived,
+    /// Where each part sits in the DOF vector.
     pub dofs: DofMap,
+    /// How the car body is represented.
     pub body: BodyModel,
     /// Car-body free–free mode shapes over the body DOFs, mass-normalised:
     /// `[bounce, pitch, B1, B2, …]` (for the modal body these are unit vectors).
@@ -833,10 +852,13 @@ fn derived(key: &str, what: &str, v: f64, zero_ok: bool) -> Result<f64, VehicleE
 pub struct EnergyShares {
     /// Car-body rigid bounce, rigid pitch, and each free–free bending shape B1, B2, ….
     pub body_bounce: f64,
+    /// Car-body rigid pitch (dimensionless share, 0 to 1).
     pub body_pitch: f64,
+    /// Each free–free bending shape B1, B2, … (dimensionless shares).
     pub body_bending: Vec<f64>,
     /// Bogie bounce and pitch (both bogies together).
     pub bogie_bounce: f64,
+    /// Bogie pitch, both bogies (dimensionless share).
     pub bogie_pitch: f64,
     /// Wheelsets together.
     pub wheelsets: f64,

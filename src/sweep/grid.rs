@@ -30,8 +30,11 @@ pub enum GridError {
     /// A bad `a:b:n` range.
     #[error("--param {key}={spec}: {message}")]
     Range {
+        /// The key.
         key: String,
+        /// The range as given (`a:b:n`).
         spec: String,
+        /// What is wrong and what is allowed.
         message: String,
     },
     /// The same key twice.
@@ -45,7 +48,12 @@ pub enum GridError {
     Nothing,
     /// A bad points file.
     #[error("{file}: {message}")]
-    Csv { file: String, message: String },
+    Csv {
+        /// The points file.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
     /// A bad `--shard`.
     #[error("--shard must be i/n with 0 ≤ i < n (got `{0}`)")]
     Shard(String),
@@ -54,7 +62,9 @@ pub enum GridError {
 /// One parameter and its values, as text (each is applied as the override `key=value`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Axis {
+    /// The configuration key, dotted (`primary.beta`).
     pub key: String,
+    /// Its values, as text, in sweep order.
     pub values: Vec<String>,
 }
 
@@ -70,7 +80,9 @@ pub enum Combine {
 /// The points of a study: one value per key per point, in the documented order.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Grid {
+    /// The swept keys, in the order of each point's values.
     pub keys: Vec<String>,
+    /// One row per point, one value (text) per key.
     pub points: Vec<Vec<String>>,
 }
 
@@ -322,7 +334,9 @@ fn check_unique<'a>(keys: impl Iterator<Item = &'a str>) -> Result<(), GridError
 /// The i-th of n shards (0-based).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Shard {
+    /// Which shard, 0-based (`i` of `i/n`, below `count`).
     pub index: usize,
+    /// Number of shards (`n` of `i/n`, ≥ 1).
     pub count: usize,
 }
 

@@ -76,9 +76,11 @@ pub fn host() -> String {
 /// Where a result came from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Provenance {
+    /// railvib's version (`CARGO_PKG_VERSION`).
     pub railvib_version: String,
     /// `None` when built outside a checkout.
     pub git_commit: Option<String>,
+    /// The host name the point was computed on (see `host`).
     pub host: String,
     /// The configuration file (`default vehicle` for the embedded one).
     pub config_file: String,
@@ -114,17 +116,25 @@ impl PointStatus {
 /// The result file of one point.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PointRecord {
+    /// Version of the result-file format (`FORMAT`).
     pub format: u32,
+    /// Index of the point in grid order (0-based).
     pub index: usize,
+    /// The swept configuration keys, in grid order.
     pub keys: Vec<String>,
+    /// The point's value of each key, as text, in the order of `keys`.
     pub values: Vec<String>,
+    /// How the point ended.
     pub status: PointStatus,
+    /// The exit status a run of this point alone gives (0, 2 or 1; see `PointStatus::exit_status`).
     pub exit_status: u8,
     /// `complete`, `stopped early: …` or `failed: …`.
     pub stop_reason: String,
     /// Seconds from loading the configuration to the finished curve.
     pub wall_time_s: f64,
+    /// 64-bit FNV-1a of the configuration and stability option, 16 hex digits (see the module docs).
     pub config_hash: String,
+    /// Where the result came from.
     pub provenance: Provenance,
     /// The plot title (the configuration's file stem).
     pub title: String,
@@ -154,28 +164,45 @@ impl PointRecord {
 /// Bad input, an I/O failure or an incomplete study.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
+    /// An invalid `--param`, `--points` or `--shard`.
     #[error(transparent)]
     Grid(#[from] GridError),
     /// A point's configuration is invalid.
     #[error("point {index} ({label}): {error}")]
     Config {
+        /// Index of the point (0-based).
         index: usize,
+        /// `key = value, …` of the point.
         label: String,
+        /// The configuration error.
         error: ConfigError,
     },
+    /// Reading or writing a file failed.
     #[error("{path}: {error}")]
-    Io { path: String, error: std::io::Error },
+    Io {
+        /// The file or directory.
+        path: String,
+        /// The I/O error.
+        error: std::io::Error,
+    },
     /// A file that is not what it should be.
     #[error("{path}: {message}")]
-    Corrupt { path: String, message: String },
+    Corrupt {
+        /// The file.
+        path: String,
+        /// What is wrong with it.
+        message: String,
+    },
     /// Directories of different studies given to one merge.
     #[error("{0}")]
     Mismatch(String),
     /// Points missing or failed.
     #[error("{0}")]
     Incomplete(Incomplete),
+    /// Writing the merged plot failed.
     #[error(transparent)]
     Plot(#[from] crate::output::plot::PlotError),
+    /// The rayon thread pool could not be built.
     #[error("cannot start the thread pool: {0}")]
     Pool(String),
 }
@@ -184,8 +211,11 @@ pub enum SweepError {
 /// when failed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Incomplete {
+    /// Number of points in the grid.
     pub total: usize,
+    /// Missing points: (index, `key = value, …`).
     pub missing: Vec<(usize, String)>,
+    /// Failed points: (index, `key = value, …`, stop reason).
     pub failed: Vec<(usize, String, String)>,
 }
 
@@ -247,9 +277,13 @@ fn pretty(v: &impl Serialize) -> Vec<u8> {
 /// every point, the grid, and whether stability is computed.
 #[derive(Debug, Clone)]
 pub struct Study {
+    /// The configuration file; `None` for the embedded default vehicle.
     pub config: Option<PathBuf>,
+    /// Overrides `key=value` common to every point, applied before the point's own.
     pub sets: Vec<String>,
+    /// The points of the study.
     pub grid: Grid,
+    /// Whether Floquet stability is computed at every point.
     pub stability: bool,
     /// The plot title.
     pub title: String,
@@ -354,6 +388,7 @@ pub fn read_point(dir: &Path, k: usize) -> Option<PointRecord> {
 /// What a shard did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShardReport {
+    /// Which shard this is.
     pub shard: Shard,
     /// Its points.
     pub range: Range<usize>,
@@ -470,6 +505,7 @@ pub fn run_shard(
 /// Every point of a study, read back from one or more output directories.
 #[derive(Debug, Clone)]
 pub struct Merged {
+    /// The points of the study.
     pub grid: Grid,
     /// In grid order.
     pub records: Vec<PointRecord>,
