@@ -26,20 +26,34 @@ use thiserror::Error;
 /// Errors raised while evaluating a harmonic-balance residual.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum HbError {
+    /// Building or evaluating the receptance failed.
     #[error(transparent)]
     Receptance(#[from] ReceptanceError),
+    /// A Fourier coefficient of the element forces from the AFT is NaN or infinite.
     #[error("the nonlinear forces are not finite at Ω = {omega} rad/s")]
-    NonFiniteForce { omega: f64 },
+    NonFiniteForce {
+        /// The excitation frequency Ω (rad/s).
+        omega: f64,
+    },
+    /// An output's harmonics are not finite (an undamped mode resonant at a harmonic of Ω).
     #[error(
         "output {output} (0-based) is not finite at Ω = {omega} rad/s: an undamped mode that the loads \
          or the elements drive is resonant at a harmonic of Ω there; add damping or move the range"
     )]
-    NonFiniteResponse { omega: f64, output: usize },
+    NonFiniteResponse {
+        /// The excitation frequency Ω (rad/s).
+        omega: f64,
+        /// Index of the output (0-based).
+        output: usize,
+    },
     /// A continuation parameter's model could not be rebuilt at `value`.
     #[error("cannot rebuild the model with {key} = {value}: {message}")]
     Rebuild {
+        /// The configuration key `p`.
         key: String,
+        /// The value of `p`, in the key's units.
         value: f64,
+        /// Why the build failed, as the configuration reported it.
         message: String,
     },
 }
@@ -741,14 +755,23 @@ pub fn default_samples(elements: &[NonlinearElement], harmonics: usize) -> usize
 /// Errors in turning a model into a harmonic-balance problem.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum BuildError {
+    /// The modal analysis failed.
     #[error(transparent)]
     Modal(#[from] crate::modal::ModalError),
+    /// The receptance could not be built.
     #[error(transparent)]
     Receptance(#[from] ReceptanceError),
+    /// The AFT plan could not be made.
     #[error(transparent)]
     Aft(#[from] crate::aft::AftError),
+    /// A load acts at a harmonic above those of the balance.
     #[error("a load acts at harmonic {load}, above the {harmonics} harmonics of the balance")]
-    LoadAboveHarmonics { load: usize, harmonics: usize },
+    LoadAboveHarmonics {
+        /// The load's harmonic.
+        load: usize,
+        /// Harmonics H of the balance.
+        harmonics: usize,
+    },
 }
 
 /// The modal basis and condensed problem of a model.

@@ -56,6 +56,7 @@ impl MapRows {
         }
     }
 
+    /// Number of rows.
     pub fn len(&self) -> usize {
         match self {
             MapRows::Wavelength(v) => v.len(),
@@ -63,6 +64,7 @@ impl MapRows {
         }
     }
 
+    /// True when there are no rows.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -82,7 +84,12 @@ pub enum Measure {
 #[derive(Debug, Clone, PartialEq)]
 pub enum MapQuantity {
     /// An output of the model (its index among the model's outputs), measured in metres.
-    Output { index: usize, measure: Measure },
+    Output {
+        /// Index of the output among the model's outputs.
+        index: usize,
+        /// Which amplitude of it.
+        measure: Measure,
+    },
     /// An engineering quantity of the vehicle, named by its column header in `frc.csv` and
     /// `speed.csv` ([`crate::output::engineering::headers`]): `coil_stress` (Pa),
     /// `spring1_force_max` (N), `carbody_acc_max` (m/s²), `carbody_wz`, … in SI units.
@@ -94,7 +101,9 @@ pub enum MapQuantity {
 pub struct MapSpec {
     /// The speeds of the cells (km/h), ascending.
     pub speeds_kmh: Vec<f64>,
+    /// The rows: wavelengths or wheel orders.
     pub rows: MapRows,
+    /// What each cell holds.
     pub quantity: MapQuantity,
 }
 
@@ -107,6 +116,7 @@ pub struct MapCell {
     pub stable: usize,
     /// Largest and smallest amplitude among the solutions (m); NaN-free: 0 when none.
     pub value: f64,
+    /// Smallest value among the solutions, in the quantity's units; 0 when none.
     pub min_value: f64,
     /// More than one stable solution.
     pub bistable: bool,
@@ -115,10 +125,15 @@ pub struct MapCell {
 /// One row: its value, its cells and how its continuation went.
 #[derive(Debug, Clone)]
 pub struct MapRow {
+    /// The row's wavelength λ (m) or wheel order n (dimensionless).
     pub value: f64,
+    /// One cell per speed, in the order of `MapSpec::speeds_kmh`.
     pub cells: Vec<MapCell>,
+    /// Branches traced along the row.
     pub branches: usize,
+    /// Continuation points of all the row's branches.
     pub points: usize,
+    /// Folds located on the row's branches.
     pub folds: usize,
     /// The first continuation failure, if any (its points are kept).
     pub failure: Option<String>,
@@ -129,12 +144,17 @@ pub struct MapRow {
 /// A finished map.
 #[derive(Debug, Clone)]
 pub struct MapResult {
+    /// The speeds of the cells (km/h), ascending.
     pub speeds_kmh: Vec<f64>,
+    /// One row per wavelength or order, in the order given.
     pub rows: Vec<MapRow>,
+    /// `wavelength_m` or `order`.
     pub row_header: &'static str,
     /// The output's name, or the engineering quantity's header.
     pub output_name: String,
+    /// What the cells hold.
     pub quantity: MapQuantity,
+    /// Seconds for the whole map.
     pub wall_time: f64,
 }
 
@@ -143,9 +163,20 @@ pub struct MapResult {
 pub enum MapError {
     /// A bad option or row; `key` names it.
     #[error("{key}: {message}")]
-    Input { key: String, message: String },
+    Input {
+        /// The option at fault (`--speed`, `--wavelength`, `--order`, `--output`).
+        key: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+    /// A row could not be set up or traced.
     #[error("row {row}: {message}")]
-    Row { row: String, message: String },
+    Row {
+        /// The row, named by its value (`λ = 6.5 m`, `order 3`).
+        row: String,
+        /// What went wrong.
+        message: String,
+    },
 }
 
 fn input(key: &str, message: String) -> MapError {

@@ -22,19 +22,26 @@ use serde_json::json;
 /// One curve of a figure: a label and the overrides (on the paper preset) that define it.
 #[derive(Debug, Clone)]
 pub struct CurveSpec {
+    /// Legend text of the curve (`β = 5`, `ω_s = 0.98`, …).
     pub label: String,
+    /// Configuration overrides `key=value` applied to the paper preset.
     pub overrides: Vec<String>,
 }
 
 /// One figure: which output, over which ω/ω_c3 range, with which curves.
 #[derive(Debug, Clone)]
 pub struct FigureSpec {
+    /// The paper's figure number (3 to 10).
     pub number: u32,
+    /// The figure's title.
     pub title: String,
     /// `carbody` (γ_c) or `bogie1` (γ_b).
     pub output: &'static str,
+    /// Frequency range ω/ω_c3 (dimensionless), set as `continuation.omega_norm_start…omega_norm_end`.
     pub range: (f64, f64),
+    /// Logarithmic amplitude axis.
     pub log_y: bool,
+    /// The curves drawn.
     pub curves: Vec<CurveSpec>,
 }
 
@@ -162,25 +169,37 @@ pub fn figure_specs() -> Vec<FigureSpec> {
 /// A traced curve of a figure.
 #[derive(Debug, Clone)]
 pub struct Curve {
+    /// The curve's label and overrides.
     pub spec: CurveSpec,
+    /// The vehicle job it was traced from.
     pub job: VehicleJob,
+    /// The traced frequency response.
     pub result: FrcResult,
 }
 
 /// A regenerated figure.
 #[derive(Debug, Clone)]
 pub struct PaperFigure {
+    /// Which figure.
     pub spec: FigureSpec,
+    /// Its traced curves, in the order of `spec.curves`.
     pub curves: Vec<Curve>,
 }
 
 /// Why the reproduction could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum PaperError {
+    /// The paper preset's configuration with the overrides is invalid.
     #[error(transparent)]
     Config(#[from] ConfigError),
+    /// Tracing one curve failed.
     #[error("{label}: {source}")]
-    Curve { label: String, source: FrcError },
+    Curve {
+        /// The curve's label.
+        label: String,
+        /// The frequency-response error.
+        source: FrcError,
+    },
 }
 
 /// The job of one curve: the paper preset, the figure's range and the curve's overrides, then

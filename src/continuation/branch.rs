@@ -48,7 +48,10 @@ pub enum StopReason {
     /// The branch reached `omega_end`.
     ReachedEnd,
     /// The branch turned back and left the range through `omega_start`.
-    LeftRange { omega: f64 },
+    LeftRange {
+        /// The boundary it left through (`omega_start`), in the parameter's units (rad/s for Ω).
+        omega: f64,
+    },
     /// `max_points` points were computed.
     MaxPoints,
     /// The branch is a closed loop (an isola): it came back to its first point.
@@ -56,7 +59,10 @@ pub enum StopReason {
     /// The branch came back onto a stretch of itself that it had already traced, away from its
     /// first point (it entered a loop after a tail: after a jump between two sheets that pass
     /// closer than a step); it stops there rather than going round again. `omega` is where.
-    Retraced { omega: f64 },
+    Retraced {
+        /// The parameter's value where it stopped (rad/s for Ω).
+        omega: f64,
+    },
 }
 
 /// Why the corrector's last attempt at a step was rejected.
@@ -66,7 +72,12 @@ pub enum CorrectorFailure {
     Newton(NewtonError<HbError>),
     /// Newton converged, but the tangent turned by `angle` (rad), more than the settings'
     /// `max_angle`.
-    Turned { angle: f64, max_angle: f64 },
+    Turned {
+        /// Angle between the old and new unit tangents (rad, scaled units).
+        angle: f64,
+        /// The settings' limit `max_angle` (rad).
+        max_angle: f64,
+    },
 }
 
 impl std::fmt::Display for CorrectorFailure {
@@ -160,9 +171,13 @@ pub struct Scaling {
 /// A traced branch: its points, in order, and how the run ended.
 #[derive(Debug, Clone)]
 pub struct Branch {
+    /// The converged points, in the order traced.
     pub points: Vec<BranchPoint>,
+    /// Why the run ended.
     pub outcome: Outcome,
+    /// Work counted over the run.
     pub stats: ContinuationStats,
+    /// The scaling the tangents and steps are measured in.
     pub scaling: Scaling,
 }
 

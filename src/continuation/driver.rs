@@ -17,7 +17,9 @@ pub enum Event<'a> {
     /// A point was added to the branch; `progress` ∈ [0, 1] is the share of the range
     /// covered so far.
     Point {
+        /// The new point.
         point: &'a BranchPoint,
+        /// Share of the range covered so far, in [0, 1].
         progress: f64,
     },
     /// A fold was located (it is also reported as a point).
@@ -88,6 +90,7 @@ const REVISIT_COS: f64 = 0.955;
 
 /// The driver of one run.
 pub struct Driver<'s, L> {
+    /// The pseudo-arclength method, with its problem, settings and work counters.
     pub method: PseudoArclength<'s, L>,
     resonances: Vec<Resonance>,
 }

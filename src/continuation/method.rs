@@ -233,10 +233,15 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// The pseudo-arclength method on one problem: its correctors, tangent, fold locator and
 /// step control, with the run's workspaces and work counters.
 pub struct PseudoArclength<'s, L> {
+    /// The problem, seen through the lens that names its parameter.
     pub lens: L,
+    /// The run's settings (range, steps, tolerances).
     pub settings: &'s ContinuationSettings,
+    /// The scaling of unknowns, parameter and residual that steps are measured in.
     pub scaling: Scaling,
+    /// Work counted so far.
     pub stats: ContinuationStats,
+    /// Number of unknowns `x` (the augmented vector has `n + 1` entries, the parameter last).
     pub n: usize,
     newton: NewtonSettings,
     buf: Buffers,

@@ -6,8 +6,11 @@
 /// produced there (a corrected point).
 #[derive(Debug, Clone)]
 pub struct Bracketed<T> {
+    /// The abscissa `s` along the stretch of branch.
     pub s: f64,
+    /// The test function's value `g(s)`.
     pub g: f64,
+    /// What the evaluation produced at `s` (a corrected point).
     pub state: T,
 }
 

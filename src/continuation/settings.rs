@@ -213,6 +213,8 @@ pub const MIN_NEWTON_TOLERANCE: f64 = 1e-15;
 #[derive(Debug, Error, Clone, PartialEq)]
 #[error("{key}: {message}")]
 pub struct SettingsError {
+    /// The `[continuation]` key at fault.
     pub key: &'static str,
+    /// What is wrong and what is allowed.
     pub message: String,
 }

@@ -10,10 +10,16 @@ use thiserror::Error;
 /// Errors while drawing a plot.
 #[derive(Debug, Error)]
 pub enum PlotError {
+    /// No point of the figure is finite (with y > 0 on a log axis).
     #[error("plot '{title}' has no finite data to draw")]
-    NoData { title: String },
+    NoData {
+        /// The plot's title.
+        title: String,
+    },
+    /// The plotting backend failed; the text is its message.
     #[error("drawing failed: {0}")]
     Draw(String),
+    /// Encoding the PNG image failed; the text is the encoder's message.
     #[error("PNG encoding failed: {0}")]
     Png(String),
 }
@@ -21,6 +27,7 @@ pub enum PlotError {
 /// How a series is stroked.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LineStyle {
+    /// A continuous line.
     Solid,
     /// Dashed: the unstable stretches of a branch (the legend says so once).
     Dashed,
@@ -36,17 +43,22 @@ pub enum LineStyle {
 /// branch the same colour.
 #[derive(Debug, Clone)]
 pub struct Series {
+    /// Legend text; series with the same label share one entry (empty: no entry).
     pub label: String,
+    /// The points `(x, y)` in the axes' units; non-finite ones, and y ≤ 0 on a log axis, are skipped.
     pub points: Vec<(f64, f64)>,
     /// Index into the palette.
     pub color: usize,
+    /// How the line is stroked (or the region filled).
     pub style: LineStyle,
 }
 
 /// A set of marked points (for example the folds).
 #[derive(Debug, Clone)]
 pub struct Markers {
+    /// Legend text (empty: no entry).
     pub label: String,
+    /// The points `(x, y)` in the axes' units; non-finite ones, and y ≤ 0 on a log axis, are skipped.
     pub points: Vec<(f64, f64)>,
     /// How the points are drawn.
     pub shape: MarkerShape,
@@ -56,8 +68,11 @@ pub struct Markers {
 /// crosses for samples such as a time-domain sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MarkerShape {
+    /// A circle (folds, drawn red).
     Circle,
+    /// A triangle (other bifurcations, drawn purple).
     Triangle,
+    /// A cross (samples, drawn green).
     Cross,
 }
 
@@ -79,13 +94,19 @@ impl Markers {
 /// A two-dimensional line plot.
 #[derive(Debug, Clone)]
 pub struct Figure {
+    /// Title above the plot.
     pub title: String,
+    /// Label of the x axis, with its unit.
     pub x_label: String,
+    /// Label of the y axis, with its unit.
     pub y_label: String,
+    /// The curves, drawn in order.
     pub series: Vec<Series>,
+    /// The marked point sets, drawn over the curves.
     pub markers: Vec<Markers>,
     /// Fixed axis ranges; `None` fits the data.
     pub x_range: Option<(f64, f64)>,
+    /// Fixed y-axis range `(min, max)`; `None` fits the data.
     pub y_range: Option<(f64, f64)>,
     /// Logarithmic y axis.
     pub log_y: bool,
