@@ -46,14 +46,35 @@ impl Default for NewtonSettings {
 /// How a Newton solve failed.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum NewtonError<E: std::error::Error> {
+    /// `max_iterations` updates did not bring `‖f‖∞` to the tolerance.
     #[error("Newton did not converge in {iterations} iterations (residual {residual:e})")]
-    NotConverged { iterations: usize, residual: f64 },
+    NotConverged {
+        /// Updates made (`max_iterations`).
+        iterations: usize,
+        /// `‖f‖∞` at the last iterate, in the system's units.
+        residual: f64,
+    },
+    /// `‖f‖∞` grew above 1e4 times its first value (or the tolerance) after iteration 2.
     #[error("Newton diverged at iteration {iteration} (residual {residual:e})")]
-    Diverged { iteration: usize, residual: f64 },
+    Diverged {
+        /// The iteration it happened at.
+        iteration: usize,
+        /// `‖f‖∞` there, in the system's units.
+        residual: f64,
+    },
+    /// The Jacobian's LU solve gave a non-finite update.
     #[error("singular Jacobian at Newton iteration {iteration}")]
-    Singular { iteration: usize },
+    Singular {
+        /// The iteration it happened at.
+        iteration: usize,
+    },
+    /// The residual has a NaN or infinite entry.
     #[error("non-finite residual at Newton iteration {iteration}")]
-    NonFinite { iteration: usize },
+    NonFinite {
+        /// The iteration it happened at.
+        iteration: usize,
+    },
+    /// The system's evaluation of `f` or `∂f/∂y` failed.
     #[error(transparent)]
     Evaluation(E),
 }
@@ -71,7 +92,9 @@ pub struct NewtonReport {
 /// solution and `residual` holds `f` there.
 #[derive(Debug, Clone)]
 pub struct NewtonWorkspace {
+    /// `f` at the last evaluated iterate (at the solution after a successful solve).
     pub residual: Vec<f64>,
+    /// `∂f/∂y` at the last evaluated iterate (at the solution after a successful solve), dense.
     pub jacobian: Mat<f64>,
     delta: Mat<f64>,
     /// The factorisation of the Jacobian of the last update (at the last iterate but one), if

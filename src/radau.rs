@@ -48,7 +48,9 @@ use thiserror::Error;
 pub struct Structure {
     /// Number of DOFs n.
     pub n: usize,
+    /// Mass matrix M (kg), n × n.
     pub mass: Mat<f64>,
+    /// Stiffness matrix K (N/m), n × n.
     pub stiffness: Mat<f64>,
     /// The viscous damping matrix C (dense).
     pub damping: Mat<f64>,
@@ -196,18 +198,37 @@ pub struct RadauStats {
     pub max_error: f64,
     /// Smallest and largest accepted step (s).
     pub min_step: f64,
+    /// Largest accepted step (s).
     pub max_step: f64,
 }
 
 /// Failures of the integrator.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum RadauError {
+    /// The step size fell below the smallest allowed.
     #[error("the step size fell to {step:e} s at t = {t:e} s (the solution is not smooth there or it diverges)")]
-    StepTooSmall { t: f64, step: f64 },
+    StepTooSmall {
+        /// Time at which it happened (s).
+        t: f64,
+        /// The step size reached (s).
+        step: f64,
+    },
+    /// The step budget was used up over an interval.
     #[error("more than {max} steps between t = {from:e} s and {to:e} s")]
-    TooManySteps { max: usize, from: f64, to: f64 },
+    TooManySteps {
+        /// The step budget `max_steps` (attempts, rejected ones included).
+        max: usize,
+        /// Start of the interval (s).
+        from: f64,
+        /// End of the interval (s).
+        to: f64,
+    },
+    /// A step's error estimate is NaN or infinite (the solution is not finite).
     #[error("a non-finite value appeared at t = {t:e} s")]
-    NonFinite { t: f64 },
+    NonFinite {
+        /// Time at which it appeared (s).
+        t: f64,
+    },
 }
 
 /// The Radau IIA coefficients and the eigen-decomposition of `A⁻¹`.

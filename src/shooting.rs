@@ -81,18 +81,25 @@ pub enum JacobianKind {
 /// Failures of the shooting method.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ShootingError {
+    /// The implicit Radau IIA integration failed.
     #[error(transparent)]
     Integration(#[from] RadauError),
+    /// Evaluating the harmonic-balance problem failed.
     #[error(transparent)]
     Hb(#[from] HbError),
+    /// Building the harmonic-balance problem failed.
     #[error(transparent)]
     Build(#[from] crate::hb::BuildError),
+    /// The modal analysis failed.
     #[error(transparent)]
     Modal(#[from] crate::modal::ModalError),
+    /// `I − Z` (Z the monodromy) is singular: a multiplier at +1.
     #[error("the Newton matrix I − Z is singular (a multiplier at +1: the orbit is not isolated)")]
     Singular,
+    /// The model has rigid-body modes (their count), so its periodic orbits are not isolated.
     #[error("the model has {0} rigid-body modes: its periodic orbits are not isolated, so shooting needs a phase condition that railvib does not have")]
     RigidBodyModes(usize),
+    /// Ω is not positive and finite (the value given, rad/s).
     #[error("Ω = {0} rad/s: the frequency must be positive and finite")]
     BadFrequency(f64),
 }
@@ -255,10 +262,12 @@ pub struct ShootingOrbit {
     pub omega: f64,
     /// Newton updates taken.
     pub iterations: usize,
+    /// True when the last `|y(T) − y₀|` is within the shooting tolerance.
     pub converged: bool,
     /// `|y(T) − y₀|` relative (worst block) at each evaluation of the period map; the last one
     /// is that of the orbit returned.
     pub residuals: Vec<f64>,
+    /// Exact (monodromy integrated with every period) or chord (fast monodromy once) Newton.
     pub jacobian: JacobianKind,
     /// The state at t = 0 (phase 0 of the excitation).
     #[serde(skip)]
@@ -443,9 +452,11 @@ pub fn shoot(
 /// The check of one harmonic-balance solution by shooting.
 #[derive(Debug, Clone, Serialize)]
 pub struct ShootingCheck {
+    /// The excitation frequency Ω (rad/s).
     pub omega: f64,
     /// The branch the solution lies on.
     pub branch: usize,
+    /// The exact orbit found by shooting from the harmonic-balance solution.
     pub orbit: ShootingOrbit,
     /// Harmonic by harmonic, the balance as traced against the exact orbit.
     pub comparisons: Vec<HarmonicComparison>,
@@ -461,7 +472,9 @@ pub struct ShootingCheck {
     /// multipliers of every mode at the exact orbit's element harmonics.
     #[serde(skip)]
     pub multipliers: Vec<Complex64>,
+    /// Largest `|μ|` of `multipliers` (dimensionless).
     pub max_multiplier: f64,
+    /// True when `max_multiplier ≤ 1 + margin` of the stability settings.
     pub stable: bool,
     /// Largest |μ| of the fast multipliers (as the continuation computes them) at the
     /// harmonic-balance solution.

@@ -26,9 +26,16 @@ pub const KMH: f64 = 3.6;
 pub enum SpeedError {
     /// A speed range out of its allowed range; `key` names the option.
     #[error("{key}: {message}")]
-    Range { key: String, message: String },
+    Range {
+        /// The option at fault (`--from` or `--to`).
+        key: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+    /// The frequency-response run failed.
     #[error(transparent)]
     Frc(#[from] FrcError),
+    /// The vehicle's eigenproblem failed (its message).
     #[error("the vehicle's eigenproblem failed: {0}")]
     Modes(String),
 }
@@ -127,11 +134,13 @@ pub fn natural_frequencies(
 /// Where harmonic `harmonic` of the base frequency meets a natural frequency.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Crossing {
+    /// Running speed v of the crossing (km/h).
     pub speed_kmh: f64,
     /// h in h·Ω = ω_n.
     pub harmonic: usize,
     /// The natural frequency's name (B1…, surge 1…).
     pub mode: String,
+    /// The natural frequency ω_n/2π (Hz).
     pub frequency_hz: f64,
     /// True when the excitation itself acts at this harmonic (otherwise only the nonlinear
     /// springs' super-harmonics can reach it).
@@ -170,12 +179,17 @@ pub fn crossings(
 /// A traced speed curve.
 #[derive(Debug, Clone)]
 pub struct SpeedResult {
+    /// The frequency response traced over Ω = c·v, Ω in rad/s.
     pub frc: FrcResult,
     /// c in Ω = c·v (rad/s per m/s).
     pub omega_per_speed: f64,
+    /// Start speed of the range, as given (`--from`, km/h).
     pub from_kmh: f64,
+    /// End speed of the range, as given (`--to`, km/h).
     pub to_kmh: f64,
+    /// The vehicle's natural frequencies that the crossings are computed for.
     pub natural: Vec<NaturalFrequency>,
+    /// The crossings h·c·v = ω_n inside the range, by ascending speed.
     pub crossings: Vec<Crossing>,
 }
 

@@ -56,21 +56,33 @@ impl Default for ReferenceSettings {
 /// Failures of the reference.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ReferenceError {
+    /// The modal analysis failed.
     #[error(transparent)]
     Modal(#[from] crate::modal::ModalError),
+    /// The Radau integration of the variational equations failed.
     #[error(transparent)]
     Integration(#[from] RadauError),
+    /// The eigenvalues of the monodromy matrix did not converge.
     #[error("the eigenvalues of the monodromy matrix did not converge")]
     Eigen,
+    /// The orbit's coefficient vector does not have N_e·(2H+1) entries.
     #[error("the orbit has {found} coefficients, but {elements} elements with {harmonics} harmonics need {expected}")]
     BadUnknowns {
+        /// Coefficients given.
         found: usize,
+        /// Coefficients needed, N_e·(2H+1).
         expected: usize,
+        /// Nonlinear elements N_e.
         elements: usize,
+        /// Harmonics H.
         harmonics: usize,
     },
+    /// Ω is not positive and finite.
     #[error("Ω = {omega} rad/s: the frequency must be positive and finite")]
-    BadFrequency { omega: f64 },
+    BadFrequency {
+        /// The frequency given (rad/s).
+        omega: f64,
+    },
 }
 
 /// The reference multipliers of one orbit.

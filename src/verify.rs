@@ -20,12 +20,17 @@ use serde::Serialize;
 /// One harmonic of one output, harmonic balance against time domain.
 #[derive(Debug, Clone, Serialize)]
 pub struct HarmonicComparison {
+    /// Name of the output.
     pub output: String,
+    /// The harmonic k (0 is the mean).
     pub harmonic: usize,
+    /// Harmonic-balance amplitude of harmonic k (`|x₀|` for k = 0), in the output's units (m).
     pub hb_amplitude: f64,
+    /// Time-domain amplitude of harmonic k, over the last integrated period, in the output's units (m).
     pub td_amplitude: f64,
     /// Phase of `a cos(kΩt + φ)` (rad).
     pub hb_phase: f64,
+    /// Time-domain phase φ of harmonic k (rad), same convention as `hb_phase`.
     pub td_phase: f64,
     /// `|X_td − X_hb| / |X_hb,1|`: the complex difference relative to the output's
     /// first-harmonic amplitude.
@@ -35,18 +40,23 @@ pub struct HarmonicComparison {
 /// The check of one harmonic-balance solution.
 #[derive(Debug, Clone, Serialize)]
 pub struct Verification {
+    /// The excitation frequency Ω (rad/s).
     pub omega: f64,
     /// The branch the solution lies on.
     pub branch: usize,
     /// Floquet label of the harmonic-balance solution.
     pub stable: Option<bool>,
+    /// Largest Floquet multiplier modulus `|μ|` of the solution (dimensionless; > 1 is unstable).
     pub max_multiplier: Option<f64>,
+    /// Excitation periods integrated to reach the steady state.
     pub periods: usize,
+    /// True when the change per period fell below the time-domain tolerance.
     pub converged: bool,
     /// The last change per period (fraction of the peak).
     pub change: f64,
     /// Relative difference of the first-harmonic amplitude, worst over the outputs.
     pub first_harmonic_error: f64,
+    /// One comparison per harmonic of each user-visible output.
     pub comparisons: Vec<HarmonicComparison>,
     /// Seconds of time integration.
     pub time_s: f64,
@@ -237,8 +247,11 @@ pub fn verify_at(
 /// One step of a stepped-frequency sweep in the time domain.
 #[derive(Debug, Clone, Serialize)]
 pub struct SweepStep {
+    /// The excitation frequency Ω of the step (rad/s).
     pub omega: f64,
+    /// Excitation periods integrated at this step.
     pub periods: usize,
+    /// True when the change per period fell below the time-domain tolerance.
     pub converged: bool,
     /// First-harmonic amplitude of each output.
     pub amplitudes: Vec<f64>,
