@@ -24,10 +24,14 @@ use thiserror::Error;
 /// Errors in setting up the AFT.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum AftError {
+    /// Fewer AFT samples per period than 2H + 1.
     #[error("time_samples = {samples} is too few for {harmonics} harmonics: at least 2·H+1 = {min} are needed")]
     TooFewSamples {
+        /// Samples per period asked for.
         samples: usize,
+        /// Harmonics H.
         harmonics: usize,
+        /// The least sample count allowed, 2H + 1.
         min: usize,
     },
 }

@@ -15,6 +15,7 @@ use thiserror::Error;
 #[derive(Debug, Error, Clone, PartialEq)]
 #[error("the QR iteration for the eigenvalues did not converge after {iterations} iterations")]
 pub struct EigenError {
+    /// The iterations made before giving up.
     pub iterations: usize,
 }
 

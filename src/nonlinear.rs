@@ -20,19 +20,35 @@ pub enum StopSide {
 #[derive(Debug, Clone, PartialEq)]
 pub enum NonlinearKind {
     /// Cubic spring `f = k₃ q³` (N/m³). The paper's hardening primary spring.
-    Cubic { coefficient: f64 },
+    Cubic {
+        /// Cubic stiffness k₃ (N/m³): K_p3 on each half of a dispersed spring, K_p3/8 on a
+        /// static one.
+        coefficient: f64,
+    },
     /// Polynomial spring `f = Σ_{p=1}^{P} c_p q^p`; `coefficients[p−1] = c_p` (N/m^p).
-    Polynomial { coefficients: Vec<f64> },
+    Polynomial {
+        /// `[c_1, c_2, …]`, c_p in N/m^p; 1 to 12 entries from a configuration.
+        coefficients: Vec<f64>,
+    },
     /// Linear viscous damper `f = c q̇` (N·s/m).
-    ViscousDamper { coefficient: f64 },
+    ViscousDamper {
+        /// Damping coefficient c (N·s/m).
+        coefficient: f64,
+    },
     /// Cubic damper `f = c₃ q̇³` (N·s³/m³).
-    CubicDamper { coefficient: f64 },
+    CubicDamper {
+        /// Cubic damping coefficient c₃ (N·s³/m³).
+        coefficient: f64,
+    },
     /// Piecewise-linear stop (bump stop) with clearance: `f = k (q − g)` for `q > g`,
     /// `f = k (q + g)` for `q < −g` and zero in between (k in N/m, g in m). The force is
     /// continuous but its slope jumps, so the AFT is not exact for any finite sample count.
     Stop {
+        /// Contact stiffness k (N/m).
         stiffness: f64,
+        /// Clearance g before contact (m, ≥ 0).
         gap: f64,
+        /// Which side makes contact.
         side: StopSide,
     },
 }

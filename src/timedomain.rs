@@ -74,7 +74,9 @@ pub type Sampler<'s> = dyn FnMut(usize, &[f64], &[f64]) + 's;
 /// The state of the structure at one instant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct State {
+    /// Displacements x (m, the DOFs' units).
     pub x: Vec<f64>,
+    /// Velocities ẋ (m/s, the DOFs' units per second).
     pub v: Vec<f64>,
 }
 

@@ -58,10 +58,14 @@ impl Default for VehicleModalSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleFile {
+    /// The preset the file starts from (`crh3` or `paper`; `crh3` when absent).
     pub preset: Option<String>,
+    /// `[vehicle]`: the vehicle's parameters, the preset's where not given.
     pub vehicle: VehicleParams,
+    /// `[modal]`: mode selection and receptance.
     #[serde(default)]
     pub modal: VehicleModalSection,
+    /// `[harmonic_balance]`: harmonics and AFT samples.
     #[serde(default)]
     pub harmonic_balance: HbSection,
     /// Continuation keys; `omega_norm_start` / `omega_norm_end` (ω/ω_c3) stand in for
@@ -119,7 +123,9 @@ pub fn is_vehicle(table: &toml::Table) -> bool {
 /// A vehicle job with the vehicle it was built from.
 #[derive(Debug, Clone)]
 pub struct VehicleJob {
+    /// The frequency-response job of the vehicle.
     pub job: FrcJob,
+    /// The vehicle, built and validated.
     pub vehicle: Vehicle,
     /// Advice that does not stop the run (such as too few harmonics above the highest
     /// excited one), for the caller to print.

@@ -114,11 +114,17 @@ pub const DEFAULT_COUNT: usize = 4;
 /// What one kind of coil gives.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CoilDerived {
+    /// Wire diameter d (m).
     pub wire_diameter: f64,
+    /// Mean coil diameter D (m).
     pub mean_diameter: f64,
+    /// Active coils n_a (> 0).
     pub active_coils: f64,
+    /// Coils of this kind in parallel per wheelset, c_i.
     pub count: usize,
+    /// Shear modulus G (Pa) used.
     pub shear_modulus: f64,
+    /// Density ρ (kg/m³) used.
     pub density: f64,
     /// k = G d⁴/(8 D³ n_a) (N/m), one coil.
     pub stiffness: f64,
@@ -137,12 +143,15 @@ pub struct CoilDerived {
 /// The coils of one wheelset together.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CoilSet {
+    /// Each kind of coil, as derived.
     pub kinds: Vec<CoilDerived>,
     /// K_pz = Σ c_i k_i (N/m).
     pub stiffness: f64,
     /// m_s = Σ c_i m_i (kg).
     pub mass: f64,
+    /// Allowable shear-stress amplitude (Pa), from `[vehicle.primary.coil]`.
     pub allowable_stress: Option<f64>,
+    /// Limit on the static plus dynamic shear stress (Pa), from `[vehicle.primary.coil]`.
     pub stress_limit: Option<f64>,
 }
 

@@ -93,7 +93,9 @@ fn centre_default() -> NodeLabel {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum NodeLabel {
+    /// An FE node number.
     Number(i64),
+    /// A named point of the modal data (such as `centre`).
     Text(String),
 }
 

@@ -27,7 +27,9 @@ pub struct Output {
 /// block is a symmetry-breaking branch point.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SymmetryBlock {
+    /// Name of the block (the vehicle's: `symmetric`, `bogie_antisymmetric`, `bogie1_pitch`, `bogie2_pitch`).
     pub name: String,
+    /// Orthonormal basis of the block, N_e × d (dimensionless).
     pub basis: faer::Mat<f64>,
 }
 
@@ -46,9 +48,13 @@ impl Output {
 /// A linear structure carrying local nonlinear elements, under harmonic loads.
 #[derive(Debug, Clone)]
 pub struct Model {
+    /// The linear structure M, C, K.
     pub system: LinearSystem,
+    /// The nonlinear elements.
     pub elements: Vec<NonlinearElement>,
+    /// The harmonic loads.
     pub loads: Vec<HarmonicLoad>,
+    /// The output coordinates, in the order results list them.
     pub outputs: Vec<Output>,
 }
 

@@ -23,7 +23,9 @@ pub fn num(v: f64) -> String {
 /// order).
 #[derive(Debug, Clone)]
 pub struct Column {
+    /// Column header, with its unit where it has one.
     pub header: String,
+    /// One value per row of the result, in `FrcResult::rows` order.
     pub values: Vec<f64>,
 }
 

@@ -9,13 +9,19 @@ use plotters::prelude::*;
 /// A value on a grid: `values[row][col]` at (`x[col]`, `y[row]`).
 #[derive(Debug, Clone)]
 pub struct HeatMap {
+    /// Title above the map.
     pub title: String,
+    /// Label of the x axis, with its unit.
     pub x_label: String,
+    /// Label of the y axis, with its unit.
     pub y_label: String,
     /// The colour bar's label.
     pub value_label: String,
+    /// Cell centres along x, one per column, ascending, in the x axis's units.
     pub x: Vec<f64>,
+    /// Cell centres along y, one per row, ascending, in the y axis's units.
     pub y: Vec<f64>,
+    /// The values, `values[row][col]`, in the colour bar's units (log colour scale).
     pub values: Vec<Vec<f64>>,
     /// Cells drawn with a white ring (the bistable cells of a map).
     pub marked: Vec<Vec<bool>>,

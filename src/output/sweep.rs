@@ -25,8 +25,11 @@ use serde_json::json;
 /// and metres otherwise).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BranchLine {
+    /// One `(x, y)` per row of the branch: first-harmonic amplitude against frequency, in plot units.
     pub points: Vec<(f64, f64)>,
+    /// Floquet stability of each point (`None` without multipliers), one per entry of `points`.
     pub stable: Vec<Option<bool>>,
+    /// The points of `points` that are folds.
     pub folds: Vec<(f64, f64)>,
 }
 
@@ -51,6 +54,7 @@ pub struct Curve {
     /// headers, and per row its cells, written after `gamma_b` (empty for a general system).
     #[serde(default)]
     pub engineering_headers: Vec<String>,
+    /// Per row of `Curve::rows`, its engineering cells in the order of `engineering_headers`.
     #[serde(default)]
     pub engineering_cells: Vec<Vec<String>>,
     /// The engineering summary of `frc.json` (refined peaks of force, stress, acceleration and
@@ -167,7 +171,9 @@ pub fn curve(loaded: &Loaded, result: &FrcResult) -> Curve {
 /// One point of the combined files: its parameter values and its curve.
 #[derive(Debug, Clone, Copy)]
 pub struct SweepPoint<'a> {
+    /// The point's value of each swept key, as text, in the order of the keys.
     pub values: &'a [String],
+    /// The point's curve.
     pub curve: &'a Curve,
 }
 

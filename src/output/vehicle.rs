@@ -126,10 +126,15 @@ pub fn json(vehicle: &Vehicle) -> serde_json::Value {
 /// One line of the mode table.
 #[derive(Debug, Clone)]
 pub struct ModeRow {
+    /// Mode number, 1-based, in ascending order of frequency.
     pub index: usize,
+    /// Natural frequency ω/2π (Hz).
     pub hz: f64,
+    /// ω/ω_c3 (dimensionless).
     pub ratio: f64,
+    /// Where the mode's kinetic energy mostly sits (`car-body bounce`, `B1`, `surge`, …).
     pub label: String,
+    /// Share of the kinetic energy in that part (dimensionless, 0 to 1).
     pub share: f64,
 }
 

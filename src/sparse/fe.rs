@@ -29,20 +29,27 @@ pub struct FrameBody {
     pub around: usize,
     /// Length, width, height (m).
     pub length: f64,
+    /// Width along y (m).
     pub width: f64,
+    /// Height along z (m).
     pub height: f64,
     /// Young's modulus, shear modulus (Pa), density (kg/m³).
     pub young: f64,
+    /// Shear modulus G (Pa).
     pub shear: f64,
+    /// Density ρ (kg/m³).
     pub density: f64,
     /// Member area (m²), second moments about both axes (m⁴), torsion constant (m⁴).
     pub area: f64,
+    /// Second moment of area I of each member, the same about both axes (m⁴).
     pub inertia: f64,
+    /// Torsion constant J (m⁴).
     pub torsion: f64,
     /// Support position from each end (m).
     pub pivot: f64,
     /// Linear support stiffness (N/m) and cubic coefficient (N/m³).
     pub support_stiffness: f64,
+    /// Cubic coefficient of each support spring, `f = support_cubic·w³` (N/m³).
     pub support_cubic: f64,
     /// Leave the support springs out of K.
     pub free: bool,
@@ -73,7 +80,9 @@ impl Default for FrameBody {
 /// The assembled model.
 #[derive(Debug, Clone)]
 pub struct FrameModel {
+    /// Consistent mass matrix M (kg), sparse.
     pub mass: SparseColMat<usize, f64>,
+    /// Stiffness matrix K (N/m), sparse; the support springs included unless `free`.
     pub stiffness: SparseColMat<usize, f64>,
     /// The vertical DOF of each support (4).
     pub supports: Vec<usize>,
