@@ -37,7 +37,8 @@ pub struct FigureSpec {
     pub title: String,
     /// `carbody` (γ_c) or `bogie1` (γ_b).
     pub output: &'static str,
-    /// Frequency range ω/ω_c3 (dimensionless), set as `continuation.omega_norm_start…omega_norm_end`.
+    /// Frequency range ω/ω_c3 (dimensionless), set as
+    /// `continuation.omega_norm_start…omega_norm_end`.
     pub range: (f64, f64),
     /// Logarithmic amplitude axis.
     pub log_y: bool,

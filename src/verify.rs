@@ -26,7 +26,8 @@ pub struct HarmonicComparison {
     pub harmonic: usize,
     /// Harmonic-balance amplitude of harmonic k (`|x₀|` for k = 0), in the output's units (m).
     pub hb_amplitude: f64,
-    /// Time-domain amplitude of harmonic k, over the last integrated period, in the output's units (m).
+    /// Time-domain amplitude of harmonic k, over the last integrated period, in the output's units
+    /// (m).
     pub td_amplitude: f64,
     /// Phase of `a cos(kΩt + φ)` (rad).
     pub hb_phase: f64,

@@ -199,7 +199,8 @@ pub struct ForceSection {
     pub dof: i64,
     /// Force amplitude (N, or the model's force unit); finite.
     pub amplitude: f64,
-    /// Harmonic n of the excitation frequency Ω at which the force acts (default 1; ≥ 0, 0 is a constant force; at most `harmonic_balance.harmonics`).
+    /// Harmonic n of the excitation frequency Ω at which the force acts (default 1; ≥ 0, 0 is a
+    /// constant force; at most `harmonic_balance.harmonics`).
     #[serde(default = "one")]
     pub harmonic: i64,
     /// Phase φ of `amplitude·cos(harmonic·Ω·t + φ)` (rad, default 0).
@@ -217,7 +218,8 @@ pub struct NonlinearSection {
     pub kind: String,
     /// DOFs (0-based) whose weighted sum is the element coordinate q = Σ w_i x_i; at least one.
     pub dofs: Vec<i64>,
-    /// Weights w_i of `dofs` (dimensionless; default `[1]` for one DOF, `[1, −1]` for two, required for more).
+    /// Weights w_i of `dofs` (dimensionless; default `[1]` for one DOF, `[1, −1]` for two, required
+    /// for more).
     pub weights: Option<Vec<f64>>,
     /// Label of the element in the results (default `nonlinear[i]`).
     pub name: Option<String>,

@@ -27,7 +27,8 @@ pub struct Output {
 /// block is a symmetry-breaking branch point.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SymmetryBlock {
-    /// Name of the block (the vehicle's: `symmetric`, `bogie_antisymmetric`, `bogie1_pitch`, `bogie2_pitch`).
+    /// Name of the block (the vehicle's: `symmetric`, `bogie_antisymmetric`, `bogie1_pitch`,
+    /// `bogie2_pitch`).
     pub name: String,
     /// Orthonormal basis of the block, N_e × d (dimensionless).
     pub basis: faer::Mat<f64>,

@@ -45,7 +45,8 @@ pub enum LineStyle {
 pub struct Series {
     /// Legend text; series with the same label share one entry (empty: no entry).
     pub label: String,
-    /// The points `(x, y)` in the axes' units; non-finite ones, and y ≤ 0 on a log axis, are skipped.
+    /// The points `(x, y)` in the axes' units; non-finite ones, and y ≤ 0 on a log axis, are
+    /// skipped.
     pub points: Vec<(f64, f64)>,
     /// Index into the palette.
     pub color: usize,
@@ -58,7 +59,8 @@ pub struct Series {
 pub struct Markers {
     /// Legend text (empty: no entry).
     pub label: String,
-    /// The points `(x, y)` in the axes' units; non-finite ones, and y ≤ 0 on a log axis, are skipped.
+    /// The points `(x, y)` in the axes' units; non-finite ones, and y ≤ 0 on a log axis, are
+    /// skipped.
     pub points: Vec<(f64, f64)>,
     /// How the points are drawn.
     pub shape: MarkerShape,

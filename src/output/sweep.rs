@@ -25,7 +25,8 @@ use serde_json::json;
 /// and metres otherwise).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BranchLine {
-    /// One `(x, y)` per row of the branch: first-harmonic amplitude against frequency, in plot units.
+    /// One `(x, y)` per row of the branch: first-harmonic amplitude against frequency, in plot
+    /// units.
     pub points: Vec<(f64, f64)>,
     /// Floquet stability of each point (`None` without multipliers), one per entry of `points`.
     pub stable: Vec<Option<bool>>,

@@ -132,7 +132,8 @@ pub struct PointRecord {
     pub stop_reason: String,
     /// Seconds from loading the configuration to the finished curve.
     pub wall_time_s: f64,
-    /// 64-bit FNV-1a of the configuration and stability option, 16 hex digits (see the module docs).
+    /// 64-bit FNV-1a of the configuration and stability option, 16 hex digits (see the module
+    /// docs).
     pub config_hash: String,
     /// Where the result came from.
     pub provenance: Provenance,
