@@ -112,7 +112,8 @@ pub enum ModeSelection {
 /// Errors of the modal analysis.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ModalError {
-    /// The dense or sparse eigenvalue solver did not converge.
+    /// The dense or sparse eigensolver failed: no convergence, or the Cholesky factor of the
+    /// scaled M does not exist (dense path).
     #[error("the eigenvalue solver failed to converge")]
     EigenFailed,
     /// A mode has ω² ≤ 0 but is not a rigid-body mode: K is not positive semi-definite.

@@ -116,7 +116,8 @@ pub enum ContinueError {
     /// Building the condensed harmonic-balance problem failed.
     #[error("cannot set up the problem: {0}")]
     Build(#[from] BuildError),
-    /// The first point, solved at `start` from the linear response, did not converge.
+    /// The continuation could not start at `start` (its first point, solved from the linear
+    /// response, did not converge or could not be evaluated).
     #[error(
         "{source}\nhint: the first point is solved at {key} = {value} from the linear response; \
          start the range where the response is mildly nonlinear (a smaller nonlinear \

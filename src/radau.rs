@@ -48,9 +48,9 @@ use thiserror::Error;
 pub struct Structure {
     /// Number of DOFs n.
     pub n: usize,
-    /// Mass matrix M (kg), n × n.
+    /// Mass matrix M, n × n (SI units: kg, kg·m² on rotational DOFs).
     pub mass: Mat<f64>,
-    /// Stiffness matrix K (N/m), n × n.
+    /// Stiffness matrix K, n × n (SI units: N/m, N·m/rad on rotational DOFs).
     pub stiffness: Mat<f64>,
     /// The viscous damping matrix C (dense).
     pub damping: Mat<f64>,

@@ -74,9 +74,9 @@ pub type Sampler<'s> = dyn FnMut(usize, &[f64], &[f64]) + 's;
 /// The state of the structure at one instant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct State {
-    /// Displacements x (m, the DOFs' units).
+    /// Displacements x, one per DOF (m; rad on rotational DOFs).
     pub x: Vec<f64>,
-    /// Velocities ẋ (m/s, the DOFs' units per second).
+    /// Velocities ẋ, one per DOF (m/s; rad/s on rotational DOFs).
     pub v: Vec<f64>,
 }
 

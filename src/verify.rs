@@ -24,10 +24,11 @@ pub struct HarmonicComparison {
     pub output: String,
     /// The harmonic k (0 is the mean).
     pub harmonic: usize,
-    /// Harmonic-balance amplitude of harmonic k (`|x₀|` for k = 0), in the output's units (m).
+    /// Harmonic-balance amplitude of harmonic k (`|x₀|` for k = 0), in the output's units
+    /// (m for the vehicle).
     pub hb_amplitude: f64,
-    /// Time-domain amplitude of harmonic k, over the last integrated period, in the output's units
-    /// (m).
+    /// Time-domain amplitude of harmonic k over the last integrated period, in the output's
+    /// units (m for the vehicle).
     pub td_amplitude: f64,
     /// Phase of `a cos(kΩt + φ)` (rad).
     pub hb_phase: f64,
@@ -47,7 +48,7 @@ pub struct Verification {
     pub branch: usize,
     /// Floquet label of the harmonic-balance solution.
     pub stable: Option<bool>,
-    /// Largest Floquet multiplier modulus `|μ|` of the solution (dimensionless; > 1 is unstable).
+    /// Largest Floquet multiplier modulus `|μ|` of the harmonic-balance solution (dimensionless).
     pub max_multiplier: Option<f64>,
     /// Excitation periods integrated to reach the steady state.
     pub periods: usize,

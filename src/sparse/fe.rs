@@ -80,9 +80,9 @@ impl Default for FrameBody {
 /// The assembled model.
 #[derive(Debug, Clone)]
 pub struct FrameModel {
-    /// Consistent mass matrix M (kg), sparse.
+    /// Consistent mass matrix M, sparse (SI units, 6 DOFs per node).
     pub mass: SparseColMat<usize, f64>,
-    /// Stiffness matrix K (N/m), sparse; the support springs included unless `free`.
+    /// Stiffness matrix K, sparse (SI units); the support springs included unless `free`.
     pub stiffness: SparseColMat<usize, f64>,
     /// The vertical DOF of each support (4).
     pub supports: Vec<usize>,

@@ -165,7 +165,7 @@ impl PointRecord {
 /// Bad input, an I/O failure or an incomplete study.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
-    /// An invalid `--param`, `--points` or `--shard`.
+    /// An invalid sweep definition (`--param`, `--zip`, `--points` or `--shard`).
     #[error(transparent)]
     Grid(#[from] GridError),
     /// A point's configuration is invalid.
@@ -200,7 +200,7 @@ pub enum SweepError {
     /// Points missing or failed.
     #[error("{0}")]
     Incomplete(Incomplete),
-    /// Writing the merged plot failed.
+    /// Drawing or encoding the merged plot failed.
     #[error(transparent)]
     Plot(#[from] crate::output::plot::PlotError),
     /// The rayon thread pool could not be built.
