@@ -80,7 +80,7 @@ pub enum BranchOrigin {
     },
     /// From the solution at a resonance of the linear structure, traced both ways.
     Resonance {
-        /// The linear natural frequency it started at (rad/s).
+        /// The linear resonance it started at, Ω = ω_j/k (mode j met by loaded harmonic k; rad/s).
         omega: f64,
     },
     /// Switched onto at a branch point of another branch, along the null vector; `block` names

@@ -242,7 +242,7 @@ pub struct VehicleParams {
     /// `[vehicle.secondary]`: the secondary suspension.
     #[serde(default)]
     pub secondary: SecondaryParams,
-    /// `[vehicle.excitation]`: the load on the wheelsets.
+    /// `[vehicle.excitation]`: what drives the wheelsets (force, track profile or wheel).
     #[serde(default)]
     pub excitation: ExcitationParams,
     /// `[vehicle.damping]`: modal or physical damping.
