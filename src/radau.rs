@@ -205,7 +205,7 @@ pub struct RadauStats {
 /// Failures of the integrator.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum RadauError {
-    /// The step size fell below the smallest allowed.
+    /// The step size fell to `1e-14·max(|t₁ − t₀|, |t|)` or below.
     #[error("the step size fell to {step:e} s at t = {t:e} s (the solution is not smooth there or it diverges)")]
     StepTooSmall {
         /// Time at which it happened (s).
