@@ -48,7 +48,9 @@ use thiserror::Error;
 pub struct Structure {
     /// Number of DOFs n.
     pub n: usize,
+    /// Mass matrix M, n × n (SI units: kg, kg·m² on rotational DOFs).
     pub mass: Mat<f64>,
+    /// Stiffness matrix K, n × n (SI units: N/m, N·m/rad on rotational DOFs).
     pub stiffness: Mat<f64>,
     /// The viscous damping matrix C (dense).
     pub damping: Mat<f64>,
@@ -196,18 +198,37 @@ pub struct RadauStats {
     pub max_error: f64,
     /// Smallest and largest accepted step (s).
     pub min_step: f64,
+    /// Largest accepted step (s).
     pub max_step: f64,
 }
 
 /// Failures of the integrator.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum RadauError {
+    /// The step size fell to `1e-14·max(|t₁ − t₀|, |t|)` or below.
     #[error("the step size fell to {step:e} s at t = {t:e} s (the solution is not smooth there or it diverges)")]
-    StepTooSmall { t: f64, step: f64 },
+    StepTooSmall {
+        /// Time at which it happened (s).
+        t: f64,
+        /// The step size reached (s).
+        step: f64,
+    },
+    /// The step budget was used up over an interval.
     #[error("more than {max} steps between t = {from:e} s and {to:e} s")]
-    TooManySteps { max: usize, from: f64, to: f64 },
+    TooManySteps {
+        /// The step budget `max_steps` (attempts, rejected ones included).
+        max: usize,
+        /// Start of the interval (s).
+        from: f64,
+        /// End of the interval (s).
+        to: f64,
+    },
+    /// A step's error estimate is NaN or infinite (the solution is not finite).
     #[error("a non-finite value appeared at t = {t:e} s")]
-    NonFinite { t: f64 },
+    NonFinite {
+        /// Time at which it appeared (s).
+        t: f64,
+    },
 }
 
 /// The Radau IIA coefficients and the eigen-decomposition of `A⁻¹`.
@@ -583,6 +604,10 @@ fn scaled_norm(e: MatRef<'_, f64>, scales: &[(f64, f64)], n: usize, tol: f64) ->
 /// returns the last proposed one (to carry into the next call); `rate` is the rate `ω_s`
 /// (rad/s) that relates the displacement and velocity blocks in the error norm (the
 /// excitation frequency, say).
+#[expect(
+    clippy::float_cmp,
+    reason = "the constant part is rebuilt when the step changes at all"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn integrate(
     s: &Structure,

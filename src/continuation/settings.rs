@@ -102,6 +102,10 @@ impl ContinuationSettings {
     }
 
     /// Checks every value; the error names the key and the allowed range.
+    #[expect(
+        clippy::float_cmp,
+        reason = "an empty range is one whose two ends are the same number"
+    )]
     pub fn validate(&self) -> Result<(), SettingsError> {
         let err = |key: &'static str, message: String| Err(SettingsError { key, message });
         for (key, v) in [
@@ -209,6 +213,8 @@ pub const MIN_NEWTON_TOLERANCE: f64 = 1e-15;
 #[derive(Debug, Error, Clone, PartialEq)]
 #[error("{key}: {message}")]
 pub struct SettingsError {
+    /// The `[continuation]` key at fault.
     pub key: &'static str,
+    /// What is wrong and what is allowed.
     pub message: String,
 }

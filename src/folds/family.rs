@@ -33,9 +33,13 @@ use faer::Mat;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FamilyKind {
+    /// Every element coefficient ∝ `p`: exact, from the problem at the reference value.
     Elements,
+    /// Every load ∝ `p`: exact, from the problem at the reference value.
     Loads,
+    /// Every modal damping coefficient ∝ `p`: the mode shapes kept, the condensed problem rebuilt.
     Damping,
+    /// Any other key: the model rebuilt at each `p`, `∂R/∂p` by central differences.
     Rebuild,
 }
 
@@ -104,6 +108,10 @@ impl ScaledFamily {
     }
 
     /// `g(Ω)` and `g'(Ω)`, cached for the last Ω.
+    #[expect(
+        clippy::float_cmp,
+        reason = "a cache keyed by the exact Ω it was computed at"
+    )]
     fn linear_at(&mut self, omega: f64) -> Result<(), HbError> {
         if self.linear.as_ref().is_some_and(|(w, _, _)| *w == omega) {
             return Ok(());
@@ -224,6 +232,10 @@ impl<'a> RebuildFamily<'a> {
         }
     }
 
+    #[expect(
+        clippy::float_cmp,
+        reason = "a cache keyed by the exact parameter value it was built at"
+    )]
     fn at(&mut self, p: f64) -> Result<&mut CondensedHb, HbError> {
         match self.cache.iter().position(|(q, _)| *q == p) {
             Some(i) => {
