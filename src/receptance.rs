@@ -125,12 +125,22 @@ pub enum ReceptanceError {
     RigidModesTruncated { retained: usize, rigid: usize },
     #[error("the dynamic stiffness is singular at Ω = {omega} rad/s (harmonic {harmonic})")]
     SingularDynamic { omega: f64, harmonic: usize },
+    /// The direct receptance was asked for (`receptance = "direct"`) on a sparse basis whose
+    /// damping is given as modal ratios: the damping matrix they imply, `MΦ diag(c_j) ΦᵀM`,
+    /// needs every mode.
     #[error(
-        "the direct receptance needs every mode or a dense structure, but the modes come from \
-         the sparse eigensolver ({dofs} DOFs); use modal damping or a proportional damping \
-         matrix, or modal.eigensolver = \"dense\" where the structure fits"
+        "the direct receptance of a sparse basis ({dofs} DOFs) needs the damping as a matrix \
+         (system.damping), but it is given as modal ratios, which define C only through every \
+         mode; use receptance = \"modal\" (exact for modal damping), or modal.eigensolver = \
+         \"dense\" where the structure fits"
     )]
     DirectNeedsDense { dofs: usize },
+    /// The symbolic sparse LU of the dynamic stiffness could not be set up (out of memory).
+    #[error(
+        "the sparse LU of the dynamic stiffness K − Ω²M + iΩC ({dofs} DOFs) could not be set \
+         up: {message}"
+    )]
+    SparseLu { dofs: usize, message: String },
     #[error("the static solve of the residual flexibility failed: {0}")]
     Residual(#[from] crate::modal::ModalError),
 }
@@ -226,6 +236,9 @@ struct DirectReceptance {
 enum Inner {
     Modal(ModalReceptance),
     Direct(DirectReceptance),
+    /// The direct receptance of a sparse structure, by sparse complex LU per harmonic
+    /// ([`crate::sparse::direct`]).
+    SparseDirect(crate::sparse::direct::SparseDirect),
 }
 
 /// The condensed receptance of a structure, ready to be evaluated at any Ω.
@@ -298,10 +311,9 @@ impl Receptance {
             }
         }
 
-        if !use_modal && !modes.complete {
-            return Err(ReceptanceError::DirectNeedsDense { dofs: n });
-        }
-        let inner = if use_modal {
+        let inner = if !use_modal && !modes.complete {
+            Inner::SparseDirect(sparse_direct(system, modes, attachments, &load_index, p)?)
+        } else if use_modal {
             let h = modes.retained;
             if h < modes.rigid {
                 return Err(ReceptanceError::RigidModesTruncated {
@@ -485,6 +497,9 @@ impl Receptance {
                 Ok(())
             }
             Inner::Direct(d) => self.direct_blocks(d, omega, Some(out), None),
+            Inner::SparseDirect(d) => d
+                .blocks(omega, &self.load_index, Some(out), None)
+                .map_err(|e| singular(e, omega)),
         }
     }
 
@@ -496,6 +511,9 @@ impl Receptance {
                 Ok(())
             }
             Inner::Direct(d) => self.direct_blocks(d, omega, None, Some(out)),
+            Inner::SparseDirect(d) => d
+                .blocks(omega, &self.load_index, None, Some(out))
+                .map_err(|e| singular(e, omega)),
         }
     }
 
@@ -521,7 +539,7 @@ impl Receptance {
         let z = Complex64::new(0.0, 0.0);
         let m = match &self.inner {
             Inner::Modal(m) => m,
-            Inner::Direct(_) => {
+            Inner::Direct(_) | Inner::SparseDirect(_) => {
                 self.output_blocks(omega, blocks)?;
                 for k in 0..=self.harmonics {
                     for o in 0..no {
@@ -810,6 +828,85 @@ impl Receptance {
         }
         Ok(())
     }
+}
+
+fn singular(e: crate::sparse::direct::DirectError, omega: f64) -> ReceptanceError {
+    match e {
+        crate::sparse::direct::DirectError::Singular { harmonic } => {
+            ReceptanceError::SingularDynamic { omega, harmonic }
+        }
+    }
+}
+
+/// The direct receptance of a sparse basis ([`crate::sparse::direct`]): the sparse K, M and C
+/// (a dense system converted), the symbolic LU of their union pattern, and the harmonic-0
+/// blocks from the elastic static flexibility `G₀ = Σ_{ω_j>0} φ_jφ_jᵀ/ω_j²`, by sparse static
+/// solves with the rigid-body modes deflated ([`crate::sparse::eigen::truncated_flexibility`]).
+fn sparse_direct(
+    system: &LinearSystem,
+    modes: &ModalBasis,
+    attachments: &Attachments,
+    load_index: &[Option<usize>],
+    p: Mat<Complex64>,
+) -> Result<crate::sparse::direct::SparseDirect, ReceptanceError> {
+    let n = system.dofs();
+    if !system.has_damping_matrix()
+        && matches!(system.damping(), crate::system::Damping::Modal(_))
+    {
+        return Err(ReceptanceError::DirectNeedsDense { dofs: n });
+    }
+    let (m, k, c) = system.to_sparse_matrices();
+    let (ne, no) = (attachments.elements.len(), attachments.outputs.len());
+    let mut rhs = Mat::<f64>::zeros(n, ne + 1);
+    for (l, b) in attachments.elements.iter().enumerate() {
+        for &(i, w) in b.entries() {
+            rhs[(i, l)] += w;
+        }
+    }
+    if let Some(c0) = load_index[0] {
+        for i in 0..n {
+            rhs[(i, ne)] = p[(i, c0)].re;
+        }
+    }
+    let rigid = modes.rigid;
+    let lam1 = match (rigid, modes.first_elastic_lambda) {
+        (0, l) => l.unwrap_or(1.0),
+        (_, Some(l)) => l,
+        (_, None) => return Err(crate::modal::ModalError::EigenFailed.into()),
+    };
+    let x = crate::sparse::eigen::truncated_flexibility(
+        &k,
+        &m,
+        modes.shapes.subcols(0, rigid),
+        rigid,
+        lam1,
+        &rhs,
+    )?;
+    let dot = |v: &SparseVector, col: usize| -> f64 {
+        v.entries().iter().map(|&(i, w)| w * x[(i, col)]).sum()
+    };
+    let els = &attachments.elements;
+    let outs = &attachments.outputs;
+    // BᵀG₀B symmetrised (G₀ is symmetric; the solves leave round-off asymmetry).
+    let static_bb = (0..ne * ne)
+        .map(|idx| 0.5 * (dot(&els[idx / ne], idx % ne) + dot(&els[idx % ne], idx / ne)))
+        .collect();
+    let static_bp = (0..ne).map(|l| dot(&els[l], ne)).collect();
+    let static_ob = (0..no * ne).map(|idx| dot(&outs[idx / ne], idx % ne)).collect();
+    let static_op = (0..no).map(|o| dot(&outs[o], ne)).collect();
+    crate::sparse::direct::SparseDirect::new(
+        &k,
+        &m,
+        c.as_ref(),
+        els.clone(),
+        outs.clone(),
+        p,
+        [static_bb, static_bp, static_ob, static_op],
+    )
+    .map_err(|e| ReceptanceError::SparseLu {
+        dofs: n,
+        message: format!("{e:?}"),
+    })
 }
 
 /// Relative size below which `|bᵀφ_r|` counts as zero, against `max(Σ|b_i φ_ri|, Σ|b_i|·max|φ_r|)`. The rigid-body

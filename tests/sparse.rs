@@ -174,8 +174,14 @@ fn curves_match_dense() {
         .iter()
         .flat_map(|p| p.outputs.iter().flat_map(|o| o.coefficients.iter()))
         .fold(0.0f64, |m, &x| m.max(x.abs()));
-    for (p, q) in a.iter().zip(&b) {
-        assert!((p.omega - q.omega).abs() <= 1e-9 * p.omega);
+    for (i, (p, q)) in a.iter().zip(&b).enumerate() {
+        assert!(
+            (p.omega - q.omega).abs() <= 1e-9 * p.omega,
+            "point {i} of {}: Ω {} vs {}",
+            a.len(),
+            p.omega,
+            q.omega
+        );
         for (x, y) in p.outputs.iter().zip(&q.outputs) {
             for (u, v) in x.coefficients.iter().zip(&y.coefficients) {
                 assert!((u - v).abs() <= 1e-9 * scale, "Ω={}: {u} vs {v}", p.omega);
@@ -289,4 +295,144 @@ fn verify_refuses_a_partial_sparse_basis() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(stderr.contains("eigensolver = \"dense\""), "{stderr}");
     assert!(!out.exists(), "nothing is written");
+}
+
+/// The body of `railvib fe` with a viscous damping matrix that the modes do not diagonalise:
+/// `C = a·M + c_s Σ e_s e_sᵀ`, mass-proportional damping (a = 2·0.01·ω_b) plus a vertical
+/// dashpot of `c_s = 2·0.05·ω_b·m/4` at each of the four supports (ω_b the bounce frequency on
+/// the supports, m the body's mass), written as `damping.mtx` and named in `fe.toml` instead of
+/// the modal ratios.
+fn nonproportional(dir: &Path, body: &FrameBody, modes: usize) {
+    use railvib::sparse::mtx::write_mtx_symmetric;
+    let model = write_example(dir, body, modes, 0.02, 1e4).unwrap();
+    let mass = railvib::sparse::fe::total_mass(&model);
+    let wb = (4.0 * body.support_stiffness / mass).sqrt();
+    let cs = 2.0 * 0.05 * wb * mass / 4.0;
+    let mut t = Vec::new();
+    let m = &model.mass;
+    for j in 0..m.ncols() {
+        for (&i, &v) in m.row_idx_of_col_raw(j).iter().zip(m.val_of_col(j)) {
+            t.push(faer::sparse::Triplet::new(i, j, 2.0 * 0.01 * wb * v));
+        }
+    }
+    for &s in &model.supports {
+        t.push(faer::sparse::Triplet::new(s, s, cs));
+    }
+    let c = faer::sparse::SparseColMat::try_new_from_triplets(m.nrows(), m.ncols(), &t).unwrap();
+    write_mtx_symmetric(&dir.join("damping.mtx"), &c, "test damping (N s/m)").unwrap();
+    let toml = std::fs::read_to_string(dir.join("fe.toml")).unwrap();
+    let toml = toml.replace("modal_damping = 0.02", "damping = \"damping.mtx\"");
+    std::fs::write(dir.join("fe.toml"), toml).unwrap();
+}
+
+/// Largest entry of every block, element × element and element × load and their
+/// Ω-derivatives.
+fn max_all(b: &CondensedBlocks) -> f64 {
+    b.bb.iter()
+        .chain(&b.bp)
+        .chain(&b.d_bb)
+        .chain(&b.d_bp)
+        .flatten()
+        .fold(0.0f64, |m, z| m.max(z.norm()))
+}
+
+/// The direct receptance with non-proportional damping: the sparse path (one sparse complex
+/// LU of K − (kΩ)²M + ikΩC per harmonic, symbolic factorisation shared) against the dense
+/// path (a dense complex LU of the same matrix, `receptance.rs`), two independent
+/// factorisations of one matrix. Every block (element × element, element × load, their
+/// Ω-derivatives, output × element, output × load) at every harmonic, at Ω below, between and
+/// above the modes near the bounce, within 1e-10 of the largest entry (issue 12's receptance
+/// target). The body on its supports has three rigid-body modes (x, y, yaw), deflated in
+/// harmonic 0's static solve; the free body cannot carry the supports' cubic springs (a
+/// harmonic-0 element force on a free body has no steady state).
+#[test]
+fn direct_receptance_matches_dense() {
+    for dofs in [1000, 2000] {
+        let free = false;
+        let body = FrameBody::with_dofs(dofs);
+        let dir = tmp(&format!("direct-{free}"));
+        nonproportional(&dir, &body, 20);
+        let j = job(&dir, &[]);
+        let sys = &j.model.system;
+        assert!(sys.sparse().is_some_and(|p| p.damping.is_some()));
+        let (d, s) = both(sys, ModeSelection::Count(20));
+        assert!(!d.is_proportional() && !s.is_proportional());
+        let att = j.model.attachments();
+        let h = 3;
+        let rd = Receptance::new(sys, &d, &att, h, ReceptanceMethod::Auto, true).unwrap();
+        let rs = Receptance::new(sys, &s, &att, h, ReceptanceMethod::Auto, true).unwrap();
+        assert!(!rd.is_modal() && !rs.is_modal());
+        let (ne, no) = (att.elements.len(), att.outputs.len());
+        for omega in [3.0, 17.0, 0.5 * (d.omega[10] + d.omega[11]), 2.0 * d.omega[19]] {
+            let (mut a, mut b) = (CondensedBlocks::new(h, ne), CondensedBlocks::new(h, ne));
+            rd.condensed(omega, &mut a).unwrap();
+            rs.condensed(omega, &mut b).unwrap();
+            let scale = max_all(&a);
+            let pairs = [(&a.bb, &b.bb), (&a.bp, &b.bp), (&a.d_bb, &b.d_bb), (&a.d_bp, &b.d_bp)];
+            for (which, (x, y)) in pairs.iter().enumerate() {
+                for (u, v) in x.iter().flatten().zip(y.iter().flatten()) {
+                    assert!(
+                        (u - v).norm() <= 1e-10 * scale,
+                        "free={free} Ω={omega} block {which}: {u} vs {v}"
+                    );
+                }
+            }
+            let (mut oa, mut ob) = (OutputBlocks::new(h, ne, no), OutputBlocks::new(h, ne, no));
+            rd.output_blocks(omega, &mut oa).unwrap();
+            rs.output_blocks(omega, &mut ob).unwrap();
+            let va: Vec<_> = oa.ob.iter().chain(&oa.op).flatten().collect();
+            let vb: Vec<_> = ob.ob.iter().chain(&ob.op).flatten().collect();
+            let so = va.iter().fold(0.0f64, |m, z| m.max(z.norm()));
+            assert!(so > 0.0);
+            for (x, y) in va.iter().zip(&vb) {
+                assert!(
+                    (*x - *y).norm() <= 1e-10 * so,
+                    "free={free} Ω={omega}: {x} vs {y}"
+                );
+            }
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+/// The whole curve with non-proportional damping (so the direct receptance at every point),
+/// `modal.eigensolver = "sparse"` (sparse LU) against `"dense"` (dense LU), on a 288-DOF body
+/// (3 rings: the dense LU per point keeps the test short): the same points, every harmonic
+/// coefficient within 1e-9 of the largest (issue 12's curve target).
+#[test]
+fn direct_curves_match_dense() {
+    let body = FrameBody::with_dofs(288);
+    let dir = tmp("direct-curve");
+    nonproportional(&dir, &body, 12);
+    let opts = FrcOptions {
+        search: BranchSearch::Single,
+        stability: None,
+    };
+    let js = job(&dir, &["modal.eigensolver=\"sparse\""]);
+    let jd = job(&dir, &["modal.eigensolver=\"dense\""]);
+    let rs = frc::run(&js, &opts, &mut Silent).unwrap();
+    let rd = frc::run(&jd, &opts, &mut Silent).unwrap();
+    let pts = |r: &frc::FrcResult| r.rows().map(|(_, p)| p.clone()).collect::<Vec<_>>();
+    let (a, b) = (pts(&rd), pts(&rs));
+    assert!(a.len() > 20, "{} points", a.len());
+    assert_eq!(a.len(), b.len());
+    let scale = a
+        .iter()
+        .flat_map(|p| p.outputs.iter().flat_map(|o| o.coefficients.iter()))
+        .fold(0.0f64, |m, &x| m.max(x.abs()));
+    for (i, (p, q)) in a.iter().zip(&b).enumerate() {
+        assert!(
+            (p.omega - q.omega).abs() <= 1e-9 * p.omega,
+            "point {i} of {}: Ω {} vs {}",
+            a.len(),
+            p.omega,
+            q.omega
+        );
+        for (x, y) in p.outputs.iter().zip(&q.outputs) {
+            for (u, v) in x.coefficients.iter().zip(&y.coefficients) {
+                assert!((u - v).abs() <= 1e-9 * scale, "Ω={}: {u} vs {v}", p.omega);
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1180,6 +1180,7 @@ impl FrcJob {
             B::Receptance(R::RigidBodyLoad { .. }) => "force",
             B::Receptance(R::SingularDynamic { .. }) => "continuation.omega_start",
             B::Receptance(R::DirectNeedsDense { .. }) => "modal.receptance",
+            B::Receptance(R::SparseLu { .. }) => "modal.receptance",
             B::Receptance(R::Residual(_)) => "modal.residual_correction",
             B::Aft(_) => "harmonic_balance.time_samples",
             B::LoadAboveHarmonics { .. } => "harmonic_balance.harmonics",

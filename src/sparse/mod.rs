@@ -6,6 +6,7 @@
 //! triangles), exactly symmetric after [`symmetric_part`].
 
 pub mod bench;
+pub mod direct;
 pub mod eigen;
 pub mod fe;
 pub mod mtx;
