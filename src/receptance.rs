@@ -850,8 +850,7 @@ fn sparse_direct(
     p: Mat<Complex64>,
 ) -> Result<crate::sparse::direct::SparseDirect, ReceptanceError> {
     let n = system.dofs();
-    if !system.has_damping_matrix()
-        && matches!(system.damping(), crate::system::Damping::Modal(_))
+    if !system.has_damping_matrix() && matches!(system.damping(), crate::system::Damping::Modal(_))
     {
         return Err(ReceptanceError::DirectNeedsDense { dofs: n });
     }
@@ -892,7 +891,9 @@ fn sparse_direct(
         .map(|idx| 0.5 * (dot(&els[idx / ne], idx % ne) + dot(&els[idx % ne], idx / ne)))
         .collect();
     let static_bp = (0..ne).map(|l| dot(&els[l], ne)).collect();
-    let static_ob = (0..no * ne).map(|idx| dot(&outs[idx / ne], idx % ne)).collect();
+    let static_ob = (0..no * ne)
+        .map(|idx| dot(&outs[idx / ne], idx % ne))
+        .collect();
     let static_op = (0..no).map(|o| dot(&outs[o], ne)).collect();
     crate::sparse::direct::SparseDirect::new(
         &k,

@@ -166,6 +166,7 @@ fn curves_match_dense() {
     let jd = job(&dir, &["modal.eigensolver=\"dense\""]);
     let rs = frc::run(&js, &opts, &mut Silent).unwrap();
     let rd = frc::run(&jd, &opts, &mut Silent).unwrap();
+    assert!(rs.failure().is_none() && rd.failure().is_none());
     let pts = |r: &frc::FrcResult| r.rows().map(|(_, p)| p.clone()).collect::<Vec<_>>();
     let (a, b) = (pts(&rd), pts(&rs));
     assert!(a.len() > 20, "{} points", a.len());
@@ -363,12 +364,22 @@ fn direct_receptance_matches_dense() {
         let rs = Receptance::new(sys, &s, &att, h, ReceptanceMethod::Auto, true).unwrap();
         assert!(!rd.is_modal() && !rs.is_modal());
         let (ne, no) = (att.elements.len(), att.outputs.len());
-        for omega in [3.0, 17.0, 0.5 * (d.omega[10] + d.omega[11]), 2.0 * d.omega[19]] {
+        for omega in [
+            3.0,
+            17.0,
+            0.5 * (d.omega[10] + d.omega[11]),
+            2.0 * d.omega[19],
+        ] {
             let (mut a, mut b) = (CondensedBlocks::new(h, ne), CondensedBlocks::new(h, ne));
             rd.condensed(omega, &mut a).unwrap();
             rs.condensed(omega, &mut b).unwrap();
             let scale = max_all(&a);
-            let pairs = [(&a.bb, &b.bb), (&a.bp, &b.bp), (&a.d_bb, &b.d_bb), (&a.d_bp, &b.d_bp)];
+            let pairs = [
+                (&a.bb, &b.bb),
+                (&a.bp, &b.bp),
+                (&a.d_bb, &b.d_bb),
+                (&a.d_bp, &b.d_bp),
+            ];
             for (which, (x, y)) in pairs.iter().enumerate() {
                 for (u, v) in x.iter().flatten().zip(y.iter().flatten()) {
                     assert!(
@@ -398,7 +409,11 @@ fn direct_receptance_matches_dense() {
 /// The whole curve with non-proportional damping (so the direct receptance at every point),
 /// `modal.eigensolver = "sparse"` (sparse LU) against `"dense"` (dense LU), on a 288-DOF body
 /// (3 rings: the dense LU per point keeps the test short): the same points, every harmonic
-/// coefficient within 1e-9 of the largest (issue 12's curve target).
+/// coefficient within 1e-9 of the largest (issue 12's curve target). The steps are fixed
+/// (`min_step = max_step = step`, no angle or resonance limit that could bind): with the
+/// adaptive control the two paths, which agree to about 1e-11 at each point, take different
+/// steps where a Newton iteration count sits on the edge of its tolerance (3 against 2
+/// iterations), and the curves are then sampled at different Ω.
 #[test]
 fn direct_curves_match_dense() {
     let body = FrameBody::with_dofs(288);
@@ -408,10 +423,23 @@ fn direct_curves_match_dense() {
         search: BranchSearch::Single,
         stability: None,
     };
-    let js = job(&dir, &["modal.eigensolver=\"sparse\""]);
-    let jd = job(&dir, &["modal.eigensolver=\"dense\""]);
+    let fixed = [
+        "continuation.step=0.01",
+        "continuation.min_step=0.01",
+        "continuation.max_step=0.01",
+        "continuation.max_angle=1.5",
+        "continuation.resonance_resolution=1.0",
+    ];
+    let with = |solver: &str| {
+        let mut o: Vec<&str> = fixed.to_vec();
+        o.push(solver);
+        job(&dir, &o)
+    };
+    let js = with("modal.eigensolver=\"sparse\"");
+    let jd = with("modal.eigensolver=\"dense\"");
     let rs = frc::run(&js, &opts, &mut Silent).unwrap();
     let rd = frc::run(&jd, &opts, &mut Silent).unwrap();
+    assert!(rs.failure().is_none() && rd.failure().is_none());
     let pts = |r: &frc::FrcResult| r.rows().map(|(_, p)| p.clone()).collect::<Vec<_>>();
     let (a, b) = (pts(&rd), pts(&rs));
     assert!(a.len() > 20, "{} points", a.len());

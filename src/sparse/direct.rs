@@ -78,7 +78,9 @@ fn values_on(p: &SymbolicSparseColMat<usize>, a: Option<&SparseColMat<usize, f64
     for j in 0..p.ncols() {
         let rows = &p.row_idx()[col_ptr[j]..col_ptr[j + 1]];
         for (&i, &v) in a.row_idx_of_col_raw(j).iter().zip(a.val_of_col(j)) {
-            let pos = rows.binary_search(&i).expect("the pattern holds every matrix's entries");
+            let pos = rows
+                .binary_search(&i)
+                .expect("the pattern holds every matrix's entries");
             out[col_ptr[j] + pos] += v;
         }
     }
@@ -158,7 +160,14 @@ impl SparseDirect {
                 Default::default(),
             )
             .map_err(|_| DirectError::Singular { harmonic })?;
+        let r0 = rhs.clone();
         lu.solve_in_place_with_conj(Conj::No, rhs.as_mut(), Par::Seq, MemStack::new(&mut mem));
+        // One step of iterative refinement, X ← X + D⁻¹(R − DX): the sparse LU's threshold
+        // pivoting leaves a backward error of some 1e-12 near a resonance, which the Newton
+        // corrector sees as noise; one step brings it to the round-off of the residual.
+        let mut d = r0 - self.mul_complex(&vals, rhs);
+        lu.solve_in_place_with_conj(Conj::No, d.as_mut(), Par::Seq, MemStack::new(&mut mem));
+        *rhs += &d;
         if rhs
             .col_iter()
             .any(|c| c.iter().any(|v| !v.re.is_finite() || !v.im.is_finite()))
@@ -166,6 +175,22 @@ impl SparseDirect {
             return Err(DirectError::Singular { harmonic });
         }
         Ok(())
+    }
+
+    /// `D·X` for the complex values of D on the pattern.
+    fn mul_complex(&self, vals: &[Complex64], x: &Mat<Complex64>) -> Mat<Complex64> {
+        let mut out = Mat::<Complex64>::zeros(x.nrows(), x.ncols());
+        let col_ptr = self.pattern.col_ptr();
+        let rows = self.pattern.row_idx();
+        for c in 0..x.ncols() {
+            for j in 0..x.nrows() {
+                let xj = x[(j, c)];
+                for p in col_ptr[j]..col_ptr[j + 1] {
+                    out[(rows[p], c)] += vals[p] * xj;
+                }
+            }
+        }
+        out
     }
 
     /// `A·X` for A given by its values on the pattern, X complex.
