@@ -45,6 +45,73 @@ pub struct FeBenchRow {
     pub points: usize,
     /// Stored entries of the matrices (K).
     pub nnz: usize,
+    /// Median time of one evaluation of the condensed blocks `BᵀH(kΩ)B`, `BᵀH(kΩ)P` for
+    /// k = 0..H (s): the modal sum, and the direct sparse LU per harmonic
+    /// ([`super::direct`]) where measured (up to [`DIRECT_BENCH_DOFS`]).
+    pub modal_eval: Option<f64>,
+    pub direct_eval: Option<f64>,
+}
+
+/// Largest body whose direct (sparse LU) evaluation the bench times.
+pub const DIRECT_BENCH_DOFS: usize = 20_000;
+
+/// Median times of one condensed evaluation, modal and direct (see [`FeBenchRow`]), at Ω in
+/// the middle of the curve's range. The direct receptance is timed with `C = 10⁻³·M + 10⁻⁴·K`
+/// (the factorisation's cost depends on the pattern of K ∪ M ∪ C, not on the values).
+fn eval_costs(job: &crate::config::FrcJob, modes: &crate::modal::ModalBasis) -> (f64, f64) {
+    use crate::receptance::{CondensedBlocks, Receptance, ReceptanceMethod};
+    let sys = &job.model.system;
+    let att = job.model.attachments();
+    let h = job.hb.harmonics;
+    let ne = att.elements.len();
+    let omega = 0.5 * (job.continuation.omega_start + job.continuation.omega_end);
+    let rec = Receptance::new(sys, modes, &att, h, ReceptanceMethod::Modal, true)
+        .expect("the modal receptance of the generated model");
+    let mut out = CondensedBlocks::new(h, ne);
+    let modal = median(
+        (0..201)
+            .map(|_| {
+                let t = Instant::now();
+                rec.condensed(omega, &mut out).expect("finite");
+                t.elapsed().as_secs_f64()
+            })
+            .collect(),
+    );
+    let (m, k, _) = sys.to_sparse_matrices();
+    let c = super::eigen::add_scaled(&super::eigen::add_scaled(&m, &m, -1.0 + 1e-3), &k, 1e-4);
+    let n = sys.dofs();
+    let loads = faer::Mat::<num_complex::Complex64>::from_fn(n, 1, |i, _| {
+        num_complex::Complex64::new(if i == 0 { 1.0 } else { 0.0 }, 0.0)
+    });
+    let zeros = |len: usize| vec![0.0; len];
+    let d = super::direct::SparseDirect::new(
+        &k,
+        &m,
+        Some(&c),
+        att.elements.clone(),
+        att.outputs.clone(),
+        loads,
+        [
+            zeros(ne * ne),
+            zeros(ne),
+            zeros(att.outputs.len() * ne),
+            zeros(att.outputs.len()),
+        ],
+    )
+    .expect("the symbolic LU");
+    let mut load_index = vec![None; h + 1];
+    load_index[1] = Some(0);
+    let direct = median(
+        (0..3)
+            .map(|_| {
+                let t = Instant::now();
+                d.blocks(omega, &load_index, Some(&mut out), None)
+                    .expect("regular");
+                t.elapsed().as_secs_f64()
+            })
+            .collect(),
+    );
+    (modal, direct)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -101,6 +168,14 @@ pub fn measure(
                 per.push(t.elapsed().as_secs_f64() / points as f64);
             }
             let _ = prob.unknowns();
+            let (modal_eval, direct_eval) = if name == "sparse" && body.dofs() <= DIRECT_BENCH_DOFS
+            {
+                progress(&format!("fe {} DOFs, receptance evaluations", body.dofs()));
+                let (a, b) = eval_costs(&job, &_modes);
+                (Some(a), Some(b))
+            } else {
+                (None, None)
+            };
             rows.push(FeBenchRow {
                 dofs: body.dofs(),
                 solver: name,
@@ -110,6 +185,8 @@ pub fn measure(
                 per_point: median(per),
                 points,
                 nnz,
+                modal_eval,
+                direct_eval,
             });
             drop(job);
         }
@@ -149,6 +226,25 @@ pub fn markdown(rows: &[FeBenchRow], reps: usize) -> String {
             r.per_point * 1e6,
             r.points
         );
+    }
+    let _ = writeln!(
+        md,
+        "\nOne evaluation of the condensed blocks (k = 0..H), median: the modal sum against the \
+         direct receptance (one sparse complex LU of K − (kΩ)²M + ikΩC per harmonic, \
+         symbolic factorisation shared, C = 1e-3 M + 1e-4 K):\n\n| DOFs | modal | direct | \
+         ratio |\n|---|---|---|---|"
+    );
+    for r in rows {
+        if let (Some(a), Some(b)) = (r.modal_eval, r.direct_eval) {
+            let _ = writeln!(
+                md,
+                "| {} | {:.2} µs | {:.1} ms | {:.0} |",
+                r.dofs,
+                a * 1e6,
+                b * 1e3,
+                b / a
+            );
+        }
     }
     md
 }
