@@ -4,9 +4,9 @@ use faer::Mat;
 use num_complex::Complex64;
 use railvib::continuation::{trace, ContinuationSettings, Silent};
 use railvib::hb::{build_condensed, HbProblem, HbSettings};
+use railvib::load::HarmonicLoad;
 use railvib::model::{Model, Output};
 use railvib::nonlinear::{NonlinearElement, NonlinearKind};
-use railvib::receptance::HarmonicLoad;
 use railvib::system::{Damping, LinearSystem, SparseVector};
 
 fn main() {

@@ -208,7 +208,7 @@ fn chain_with_elements(ne: usize) -> Model {
                 weights: crate::system::SparseVector::unit(n, (l * n / ne.max(1)).min(n - 1)),
             })
             .collect(),
-        loads: vec![crate::receptance::HarmonicLoad {
+        loads: vec![crate::load::HarmonicLoad {
             harmonic: 1,
             vector: vec![(n - 1, num_complex::Complex64::new(1.0, 0.0))],
             name: "tip".into(),

@@ -15,9 +15,10 @@
 //! kept as the reference that the condensed solver is tested against.
 
 use crate::aft::{coefficient_count, AftPlan};
+use crate::load::Attachments;
 use crate::modal::ModalBasis;
 use crate::nonlinear::NonlinearElement;
-use crate::receptance::{Attachments, CondensedBlocks, OutputBlocks, Receptance, ReceptanceError};
+use crate::receptance::{CondensedBlocks, OutputBlocks, Receptance, ReceptanceError};
 use crate::system::{LinearSystem, SparseVector};
 use faer::Mat;
 use num_complex::Complex64;
@@ -825,7 +826,8 @@ pub fn build_full_order(
 /// Fourier coefficients of every DOF (`[dof][coefficient]`) at a condensed solution `x`:
 /// `X_k = H(kΩ)(P_k − B F_k)`, with the same receptance as the condensed problem — the retained
 /// modes dynamically and, with residual correction, the truncated elastic modes statically; or
-/// the direct solution of the dynamic stiffness when the problem's receptance is direct.
+/// the direct solution of the dynamic stiffness when the problem's receptance is direct. The
+/// element forces come from the problem's AFT; `H(kΩ)` from [`crate::receptance::full_vector`].
 pub fn full_response(
     problem: &mut CondensedHb,
     model: &crate::model::Model,
@@ -834,7 +836,6 @@ pub fn full_response(
     x: &[f64],
     omega: f64,
 ) -> Result<Vec<Vec<f64>>, HbError> {
-    use faer::linalg::solvers::Solve;
     let h = problem.h;
     let nc = coefficient_count(h);
     let n = model.system.dofs();
@@ -865,46 +866,15 @@ pub fn full_response(
                 r[i] -= f * w;
             }
         }
-        let xk: Vec<Complex64> = match &damping {
-            Some(c) if k > 0 => {
-                let w = k as f64 * omega;
-                let (m, kk) = (model.system.mass(), model.system.stiffness());
-                let d = Mat::<Complex64>::from_fn(n, n, |i, j| {
-                    Complex64::new(kk[(i, j)] - w * w * m[(i, j)], w * c[(i, j)])
-                });
-                let mut rhs = Mat::<Complex64>::from_fn(n, 1, |i, _| r[i]);
-                d.partial_piv_lu().solve_in_place(rhs.as_mut());
-                (0..n).map(|i| rhs[(i, 0)]).collect()
-            }
-            _ => {
-                let w = k as f64 * omega;
-                let mut xk = vec![Complex64::new(0.0, 0.0); n];
-                for j in 0..n {
-                    let rigid = modes.omega[j] == 0.0;
-                    let factor = if j < modes.retained {
-                        if k == 0 && rigid {
-                            continue;
-                        }
-                        crate::receptance::recip(Complex64::new(
-                            modes.omega[j] * modes.omega[j] - w * w,
-                            w * modes.modal_damping[j],
-                        ))
-                    } else if residual_correction && !rigid {
-                        Complex64::new(1.0 / (modes.omega[j] * modes.omega[j]), 0.0)
-                    } else {
-                        continue;
-                    };
-                    let cj: Complex64 = (0..n)
-                        .map(|i| r[i] * modes.shapes[(i, j)])
-                        .sum::<Complex64>()
-                        * factor;
-                    for i in 0..n {
-                        xk[i] += cj * modes.shapes[(i, j)];
-                    }
-                }
-                xk
-            }
-        };
+        let xk = crate::receptance::full_vector(
+            &model.system,
+            modes,
+            damping.as_ref(),
+            residual_correction,
+            k,
+            omega,
+            &r,
+        );
         for i in 0..n {
             if k == 0 {
                 out[i][0] = xk[i].re;

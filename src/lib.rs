@@ -66,6 +66,7 @@ pub mod frc;
 pub mod hb;
 pub mod limits;
 pub mod linalg;
+pub mod load;
 pub mod map;
 pub mod modal;
 pub mod model;

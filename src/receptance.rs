@@ -15,60 +15,13 @@
 //! flexibility acts; that is valid because every harmonic-0 load must be orthogonal to them
 //! (checked when the receptance is built).
 
+use crate::load::Attachments;
 use crate::modal::ModalBasis;
 use crate::system::{LinearSystem, SparseVector};
 use faer::linalg::solvers::Solve;
 use faer::Mat;
 use num_complex::Complex64;
 use thiserror::Error;
-
-/// A harmonic load: `p(t) = Re(P e^{ikΩt})` with the complex amplitude vector `P` (N),
-/// stored sparsely.
-#[derive(Debug, Clone, PartialEq)]
-pub struct HarmonicLoad {
-    /// Harmonic index `k` of the load (0 for a constant force).
-    pub harmonic: usize,
-    /// `(DOF, complex amplitude)` pairs.
-    pub vector: Vec<(usize, Complex64)>,
-    /// Label used in messages.
-    pub name: String,
-}
-
-/// Where the condensed receptance attaches to the structure.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Attachments {
-    /// Element weight vectors `b_l` (the columns of B).
-    pub elements: Vec<SparseVector>,
-    /// Element names, for messages.
-    pub element_names: Vec<String>,
-    /// Loads, at most one per harmonic (see [`Attachments::merge_loads`]).
-    pub loads: Vec<HarmonicLoad>,
-    /// Output weight vectors `o` (the columns of O).
-    pub outputs: Vec<SparseVector>,
-}
-
-impl Attachments {
-    /// Sums loads that share a harmonic, so that each harmonic has at most one load vector.
-    pub fn merge_loads(loads: Vec<HarmonicLoad>) -> Vec<HarmonicLoad> {
-        let mut merged: Vec<HarmonicLoad> = Vec::new();
-        for load in loads {
-            match merged.iter_mut().find(|m| m.harmonic == load.harmonic) {
-                Some(m) => {
-                    for (i, v) in load.vector {
-                        match m.vector.iter_mut().find(|e| e.0 == i) {
-                            Some(e) => e.1 += v,
-                            None => m.vector.push((i, v)),
-                        }
-                    }
-                    m.name = format!("{} + {}", m.name, load.name);
-                }
-                None => merged.push(load),
-            }
-        }
-        merged.sort_by_key(|l| l.harmonic);
-        merged
-    }
-}
 
 /// Which receptance evaluation to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -864,4 +817,75 @@ fn check_rigid_orthogonality(
         }
     }
     Ok(())
+}
+
+/// The receptance applied to a full load vector at harmonic `k` of `omega` (rad/s):
+/// `x = H(kΩ) r` for every DOF, the uncondensed counterpart of [`Receptance::output_response`].
+///
+/// - With `damping = Some(C)` (the direct receptance) and `k > 0`: one complex LU of the
+///   dynamic stiffness, `x = (K − (kΩ)²M + ikΩC)⁻¹ r`; exact for any C. It needs every DOF
+///   of a dense structure.
+/// - Otherwise (modal, and harmonic 0 of either): the modal sum over every computed mode,
+///   `x = Σ_{j≤h} φ_j (φ_jᵀr) / (ω_j² − (kΩ)² + ikΩc_j)` over the retained modes (rigid ones
+///   left out of harmonic 0, where no load may excite them) plus, with
+///   `residual_correction`, the static flexibility `Σ_{j>h, ω_j>0} φ_j (φ_jᵀr) / ω_j²` of the
+///   truncated elastic modes.
+///
+/// `r` has one complex amplitude per DOF (N or m, whatever unit the load carries) and the
+/// result is in the unit of the response (m for a force in N).
+///
+/// # Panics
+/// When `r` does not have one entry per DOF of `system`.
+pub fn full_vector(
+    system: &LinearSystem,
+    modes: &ModalBasis,
+    damping: Option<&Mat<f64>>,
+    residual_correction: bool,
+    k: usize,
+    omega: f64,
+    r: &[Complex64],
+) -> Vec<Complex64> {
+    let n = system.dofs();
+    assert_eq!(r.len(), n, "one load amplitude per DOF");
+    let w = k as f64 * omega;
+    match damping {
+        Some(c) if k > 0 => {
+            let (m, kk) = (system.mass(), system.stiffness());
+            let d = Mat::<Complex64>::from_fn(n, n, |i, j| {
+                Complex64::new(kk[(i, j)] - w * w * m[(i, j)], w * c[(i, j)])
+            });
+            let mut rhs = Mat::<Complex64>::from_fn(n, 1, |i, _| r[i]);
+            d.partial_piv_lu().solve_in_place(rhs.as_mut());
+            (0..n).map(|i| rhs[(i, 0)]).collect()
+        }
+        _ => {
+            let mut xk = vec![Complex64::new(0.0, 0.0); n];
+            for j in 0..n {
+                // Exact: a rigid-body mode is stored with ω = 0 exactly (see ModalBasis).
+                #[allow(clippy::float_cmp)]
+                let rigid = modes.omega[j] == 0.0;
+                let factor = if j < modes.retained {
+                    if k == 0 && rigid {
+                        continue;
+                    }
+                    recip(Complex64::new(
+                        modes.omega[j] * modes.omega[j] - w * w,
+                        w * modes.modal_damping[j],
+                    ))
+                } else if residual_correction && !rigid {
+                    Complex64::new(1.0 / (modes.omega[j] * modes.omega[j]), 0.0)
+                } else {
+                    continue;
+                };
+                let cj: Complex64 = (0..n)
+                    .map(|i| r[i] * modes.shapes[(i, j)])
+                    .sum::<Complex64>()
+                    * factor;
+                for i in 0..n {
+                    xk[i] += cj * modes.shapes[(i, j)];
+                }
+            }
+            xk
+        }
+    }
 }

@@ -6,7 +6,7 @@ use num_complex::Complex64;
 use railvib::config::vehicle::{load_vehicle_job, VehicleJob};
 use railvib::continuation::Silent;
 use railvib::frc::{BranchSearch, FrcOptions};
-use railvib::receptance::HarmonicLoad;
+use railvib::load::HarmonicLoad;
 use railvib::speed::{self, KMH};
 use std::f64::consts::PI;
 

@@ -43,10 +43,11 @@ pub mod vehicle;
 
 use crate::continuation::ContinuationSettings;
 use crate::hb::HbSettings;
+use crate::load::HarmonicLoad;
 use crate::modal::ModeSelection;
 use crate::model::{Model, Output};
 use crate::nonlinear::{NonlinearElement, NonlinearKind, StopSide};
-use crate::receptance::{HarmonicLoad, ReceptanceMethod};
+use crate::receptance::ReceptanceMethod;
 use crate::system::{Damping, EigenSolver, LinearSystem, ModalDamping, SparseVector, SystemError};
 use faer::Mat;
 use num_complex::Complex64;

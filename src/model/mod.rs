@@ -8,8 +8,8 @@ pub mod excitation;
 pub mod fe_body;
 pub mod vehicle;
 
+use crate::load::{Attachments, HarmonicLoad};
 use crate::nonlinear::NonlinearElement;
-use crate::receptance::{Attachments, HarmonicLoad};
 use crate::system::{LinearSystem, SparseVector};
 
 /// A named output coordinate `o ᵀ x`.

@@ -28,10 +28,10 @@ mod etd;
 mod state;
 
 use crate::aft::{coefficient_count, derivative_coefficients};
+use crate::load::Attachments;
 use crate::modal::ModalBasis;
 use crate::model::SymmetryBlock;
 use crate::nonlinear::NonlinearElement;
-use crate::receptance::Attachments;
 use faer::linalg::matmul::matmul;
 use faer::reborrow::ReborrowMut;
 use faer::{Accum, Mat, Par};

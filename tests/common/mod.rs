@@ -3,9 +3,9 @@
 
 use faer::Mat;
 use num_complex::Complex64;
+use railvib::load::HarmonicLoad;
 use railvib::model::{Model, Output};
 use railvib::nonlinear::{NonlinearElement, NonlinearKind};
-use railvib::receptance::HarmonicLoad;
 use railvib::system::{Damping, LinearSystem, SparseVector};
 
 /// The Duffing oscillator of NLvib's example 01_Duffing (tests/data/nlvib-duffing/README.md):
