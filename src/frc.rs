@@ -13,7 +13,8 @@ use crate::continuation::{
     self, Branch, ContinuationError, ContinuationObserver, ContinuationSettings, Outcome,
     PointKind, Scaling, StopReason,
 };
-use crate::hb::{build_condensed, BuildError, HbError, HbProblem};
+use crate::hb::{build_condensed, BuildError, CondensedHb, HbError, HbProblem};
+use crate::modal::ModalBasis;
 use crate::response::PeriodicResponse;
 use crate::stability::{
     bifurcation_between, crossing_fraction, BifurcationKind, Floquet, FloquetProblem,
@@ -214,6 +215,37 @@ pub fn run(
     let t0 = std::time::Instant::now();
     let (mut problem, modes) =
         build_condensed(&job.model, &job.hb).map_err(|e| FrcError::Setup(job.setup_error(&e)))?;
+    run_from(job, &mut problem, &modes, options, observer, t0)
+}
+
+/// [`run`] on a condensed problem built already (with [`build_condensed`] from `job`, and
+/// `modes` its modal basis), for a caller that goes on using the problem at the traced
+/// points (`verify`, shooting). `wall_time` counts from this call.
+pub fn run_with(
+    job: &FrcJob,
+    problem: &mut CondensedHb,
+    modes: &ModalBasis,
+    options: &FrcOptions,
+    observer: &mut dyn ContinuationObserver,
+) -> Result<FrcResult, FrcError> {
+    run_from(
+        job,
+        problem,
+        modes,
+        options,
+        observer,
+        std::time::Instant::now(),
+    )
+}
+
+fn run_from(
+    job: &FrcJob,
+    problem: &mut CondensedHb,
+    modes: &ModalBasis,
+    options: &FrcOptions,
+    observer: &mut dyn ContinuationObserver,
+    t0: std::time::Instant,
+) -> Result<FrcResult, FrcError> {
     let info = ProblemInfo {
         dofs: job.model.system.dofs(),
         elements: job.model.elements.len(),
@@ -230,22 +262,17 @@ pub fn run(
         residual_correction: job.hb.residual_correction && problem.receptance().is_modal(),
         natural_frequencies: modes.omega[..modes.retained].to_vec(),
     };
-    let mut traced = trace_branches(&mut problem, &job.continuation, options.search, observer)?;
+    let mut traced = trace_branches(problem, &job.continuation, options.search, observer)?;
     if options.search == BranchSearch::All && !observer.stop_requested() {
-        let switched = switch_branches(
-            &mut problem,
-            &job.continuation,
-            &traced,
-            &job.symmetry,
-            observer,
-        )?;
+        let switched =
+            switch_branches(problem, &job.continuation, &traced, &job.symmetry, observer)?;
         traced.extend(switched);
     }
     let floquet = options.stability.as_ref().map(|s| {
         let att = job.model.attachments();
         (
             FloquetProblem::new(
-                &modes,
+                modes,
                 &att,
                 &job.model.elements,
                 job.hb.harmonics,
@@ -264,7 +291,7 @@ pub fn run(
     });
     let mut branches = Vec::new();
     for (origin, branch) in traced {
-        let mut rows = post_process(&mut problem, &branch)?;
+        let mut rows = post_process(problem, &branch)?;
         let bifurcations = match &floquet {
             Some((fp, s)) => {
                 let labels = stability_of(fp, s, &branch);

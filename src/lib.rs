@@ -55,9 +55,9 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod aft;
-pub mod bench;
 pub mod branching;
 pub mod comfort;
+pub mod commands;
 pub mod config;
 pub mod continuation;
 pub mod engineering;

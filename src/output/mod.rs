@@ -6,6 +6,7 @@ pub mod frc;
 pub mod frc_job;
 pub mod heatmap;
 pub mod map;
+pub mod modes;
 pub mod paper;
 pub mod param;
 pub mod plot;
@@ -14,9 +15,27 @@ pub mod speed;
 pub mod svg;
 pub mod sweep;
 pub mod vehicle;
+pub mod verify;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+
+/// A table or a JSON document that could not be serialised.
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    /// A CSV record could not be written.
+    #[error(transparent)]
+    Csv(#[from] csv::Error),
+    /// A JSON document could not be written.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    /// The CSV writer could not be finished.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+    /// A plot could not be drawn.
+    #[error(transparent)]
+    Plot(#[from] plot::PlotError),
+}
 
 /// A suffix for temporary names that no other writer uses at the same time: the process id, a
 /// counter within the process (threads of one process write side by side) and the clock's

@@ -5,7 +5,6 @@
 //! Sparse matrices are `faer::sparse::SparseColMat<usize, f64>` in full storage (both
 //! triangles), exactly symmetric after [`symmetric_part`].
 
-pub mod bench;
 pub mod eigen;
 pub mod fe;
 pub mod mtx;

@@ -1,17 +1,17 @@
 //! The FE-scale benchmark (`railvib bench --only fe`, and a section of the full bench): the
-//! beam-frame car body of [`super::fe`] at 10³, 10⁴ and 10⁵ DOFs, from its Matrix Market files
+//! beam-frame car body of [`railvib::sparse::fe`] at 10³, 10⁴ and 10⁵ DOFs, from its Matrix Market files
 //! to a traced curve. For each size: the set-up (reading the `.mtx` files, the sparse
 //! eigensolve of 50 modes, the residual flexibility), its peak memory, and the cost per
 //! continuation point; the dense path beside it where it fits.
 
-use crate::continuation::{trace, ContinuationSettings, Silent};
-use crate::hb::{build_condensed, HbProblem};
+use railvib::continuation::{trace, ContinuationSettings, Silent};
+use railvib::hb::{build_condensed, HbProblem};
 use std::fmt::Write;
 use std::time::Instant;
 
 /// Peak resident memory of this process since the last [`reset_peak`] (bytes): `VmHWM` of
 /// `/proc/self/status`; `None` where that cannot be read.
-pub fn peak_memory() -> Option<u64> {
+pub(crate) fn peak_memory() -> Option<u64> {
     let t = std::fs::read_to_string("/proc/self/status").ok()?;
     let kb: u64 = t
         .lines()
@@ -25,13 +25,13 @@ pub fn peak_memory() -> Option<u64> {
 
 /// Resets the peak resident memory to the current one (`5` into `/proc/self/clear_refs`,
 /// Linux ≥ 4.0). Returns false where that is not possible, and the peaks are then cumulative.
-pub fn reset_peak() -> bool {
+pub(crate) fn reset_peak() -> bool {
     std::fs::write("/proc/self/clear_refs", "5").is_ok()
 }
 
 /// One measured size.
 #[derive(Debug, Clone)]
-pub struct FeBenchRow {
+pub(crate) struct FeBenchRow {
     pub dofs: usize,
     pub solver: &'static str,
     /// Reading the configuration and its `.mtx` files (s).
@@ -47,14 +47,14 @@ pub struct FeBenchRow {
     pub nnz: usize,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+pub(crate) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }
 
 /// Measures the body at each size of `sizes` (ascending); the dense path too where
 /// `dense_max ≥ n`. `reps` curve repetitions for the per-point median.
-pub fn measure(
+pub(crate) fn measure(
     sizes: &[usize],
     dense_max: usize,
     reps: usize,
@@ -62,9 +62,9 @@ pub fn measure(
 ) -> Vec<FeBenchRow> {
     let mut rows = Vec::new();
     for &n in sizes {
-        let body = super::fe::FrameBody::with_dofs(n);
+        let body = railvib::sparse::fe::FrameBody::with_dofs(n);
         let dir = std::env::temp_dir().join(format!("railvib-fe-bench-{}-{n}", std::process::id()));
-        super::fe::write_example(&dir, &body, 50, 0.02, 1e4).expect("temporary files");
+        railvib::sparse::fe::write_example(&dir, &body, 50, 0.02, 1e4).expect("temporary files");
         let mut solvers = vec![("sparse", "\"sparse\"")];
         if body.dofs() <= dense_max {
             solvers.push(("dense", "\"dense\""));
@@ -73,7 +73,7 @@ pub fn measure(
             progress(&format!("fe {} DOFs, {name}", body.dofs()));
             reset_peak();
             let t0 = Instant::now();
-            let job = crate::config::load_system_job(
+            let job = railvib::config::load_system_job(
                 &dir.join("fe.toml"),
                 &[format!("modal.eigensolver={value}")],
             )
@@ -119,7 +119,7 @@ pub fn measure(
 }
 
 /// The rows as a Markdown section.
-pub fn markdown(rows: &[FeBenchRow], reps: usize) -> String {
+pub(crate) fn markdown(rows: &[FeBenchRow], reps: usize) -> String {
     let mut md = String::new();
     let _ = writeln!(
         md,
