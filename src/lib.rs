@@ -7,12 +7,40 @@
 //!
 //! ## Data flow (one module per stage)
 //!
-//! [`system`] (M, K, damping, weight vectors) → [`modal`] (K φ = ω² M φ) →
-//! [`receptance`] (Bᵀ H(nΩ) B, Bᵀ H(nΩ) P) → [`aft`] + [`nonlinear`] (element forces by the
-//! alternating frequency–time scheme) → [`hb`] (condensed residual and analytic Jacobian;
-//! the full-order reference) → [`newton`] → [`continuation`] → [`response`]
-//! (post-processing of any DOF). [`config`] turns TOML into these types and [`output`]
-//! writes CSV, JSON and plots; the binary is a thin CLI over them.
+//! Dependencies point up this list: a stage uses the stages above it. [`config`], which turns
+//! TOML into the settings of every stage, is the exception that reaches down to
+//! [`continuation`].
+//!
+//! 1. **Structure.** [`system`] (M, K, damping, sparse weight vectors) and [`sparse`]
+//!    (Matrix Market input, sparse storage, an FE generator).
+//! 2. **Model.** [`model`] (beam, vehicle, excitation) builds a [`model::Model`]: the
+//!    structure with its nonlinear elements, outputs and [`load`]s (the harmonic loads and the
+//!    [`load::Attachments`] the receptance is evaluated against). [`config`] turns TOML into
+//!    models and jobs.
+//! 3. **Modes.** [`modal`] (K φ = ω² M φ, dense or shift-invert Lanczos; damping; residual
+//!    flexibility).
+//! 4. **Receptance.** [`receptance`] (Bᵀ H(nΩ) B, Bᵀ H(nΩ) P, the output rows, and H(nΩ)
+//!    applied to a full load vector).
+//! 5. **Harmonic balance.** [`aft`] + [`nonlinear`] (element forces by the alternating
+//!    frequency–time scheme) → [`hb`] (condensed residual and analytic Jacobian; the
+//!    full-order reference; every DOF's response through the receptance) → [`newton`] (with
+//!    [`linalg`]) → [`continuation`] (problem, method, state, driver) → [`response`]
+//!    (post-processing of any DOF).
+//! 6. **Analysis.** [`stability`] (Floquet multipliers, symmetry split), [`branching`]
+//!    (branch points and switching), [`peaks`]; the time-domain references [`timedomain`],
+//!    [`radau`], [`variational`], [`shooting`]; the railway quantities [`engineering`],
+//!    [`comfort`].
+//! 7. **Jobs.** [`frc`] (every branch of a curve), [`parameter`] (`continue`), [`folds`],
+//!    [`speed`], [`map`], [`sweep`], [`paper`], [`verify`]: each builds a problem, drives it
+//!    and returns a typed result; [`limits`] bounds their work.
+//! 8. **Output.** [`output`]: results in, CSV, JSON and plots out, written atomically.
+//! 9. **Commands.** [`commands`]: one module per command of the `railvib` binary, from its
+//!    arguments to an outcome (the typed result, the files, the tables, the summary). The
+//!    binary (`src/bin/railvib/`) parses the command line, shows progress, writes the
+//!    outcome and prints it, knowing only the commands, the output and the continuation
+//!    observer it implements for its progress bar; the benchmarks
+//!    (`railvib bench`, `src/bin/railvib/bench/`) belong to it too and use the library
+//!    through its public interface.
 //!
 //! ## Conventions
 //!
