@@ -60,7 +60,7 @@ impl Monitor for Progress {
         }
     }
     fn stage(&self, total: usize, unit: &str) {
-        if self.bar.length() != Some(total as u64) {
+        if self.bar.is_finished() || self.bar.length() != Some(total as u64) {
             self.bar.reset();
             self.bar.set_length(total as u64);
             self.bar.set_message(String::new());
