@@ -1,11 +1,11 @@
 //! Sparse structures at FE scale: Matrix Market input ([`mtx`]), the shift-invert Lanczos
 //! modal analysis of the lowest modes and the sparse static solves of the residual
-//! flexibility ([`eigen`]), and an FE model generator ([`fe`]).
+//! flexibility ([`eigen`]), the direct receptance by one sparse complex LU per harmonic ([`direct`]), and an FE model
+//! generator ([`fe`]).
 //!
 //! Sparse matrices are `faer::sparse::SparseColMat<usize, f64>` in full storage (both
 //! triangles), exactly symmetric after [`symmetric_part`].
 
-pub mod bench;
 pub mod direct;
 pub mod eigen;
 pub mod fe;
