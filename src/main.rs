@@ -247,6 +247,12 @@ enum Command {
         /// Parallel jobs (default: every core).
         #[arg(long)]
         jobs: Option<usize>,
+        /// 1 (default) evaluates the Floquet label of every solution of a multi-valued cell. N > 1
+        /// is a survey: along each branch between its folds, labels at both ends, where
+        /// neighbours differ and at least every N solutions; the ones between take the label of
+        /// their evaluated neighbours (docs/railway.md says what it can miss).
+        #[arg(long, default_value_t = railvib::map::LABEL_STRIDE as u64, value_parser = clap::value_parser!(u64).range(1..=10000))]
+        label_stride: u64,
     },
     /// Benchmark whole jobs against their alternatives and regenerate docs/performance.md
     /// (and docs/figures/scaling.{svg,png}).
@@ -1222,6 +1228,7 @@ fn run_map(
     output: Option<&str>,
     measure: &str,
     jobs: Option<usize>,
+    label_stride: usize,
 ) -> Result<Finish> {
     use railvib::map::{parse_orders, parse_range, MapRows, MapSpec};
     let v = vehicle_of(c)?;
@@ -1249,7 +1256,9 @@ fn run_map(
         ProgressStyle::with_template("{spinner} [{bar:40}] {pos}/{len} rows ({elapsed})")
             .expect("a valid template"),
     );
-    let r = pool.install(|| railvib::map::run(&v, &spec, &|d| bar.set_position(d as u64)))?;
+    let r = pool.install(|| {
+        railvib::map::run_with(&v, &spec, label_stride, &|d| bar.set_position(d as u64))
+    })?;
     bar.finish_and_clear();
     let title = if c.config.is_some() {
         title_of(&c.config, &Loaded::Vehicle(Box::new(v.clone())))
@@ -1443,6 +1452,7 @@ fn main() -> ExitCode {
             output,
             measure,
             jobs,
+            label_stride,
         } => run_map(
             common,
             speed,
@@ -1451,6 +1461,7 @@ fn main() -> ExitCode {
             output.as_deref(),
             measure,
             *jobs,
+            *label_stride as usize,
         ),
         Command::Bench { quick, only, out } => run_bench(*quick, only.as_deref(), out),
         Command::Paper {

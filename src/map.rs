@@ -13,6 +13,11 @@
 //! each is labelled stable or not by the Floquet multipliers of the nearer bracketing
 //! continuation point, and a cell with more than one stable solution is *bistable*. Cells with
 //! one solution need no label, so the Floquet cost is paid only in the multi-valued stretches.
+//! By default every such solution's label is evaluated. `railvib map --label-stride N` makes
+//! it a survey: along each branch, between its folds, the labels are evaluated at both ends of
+//! each run, wherever two evaluated neighbours differ (down to neighbouring points) and at least
+//! every N points, and the points between two evaluated neighbours with the same label take it
+//! ([`label_branch`], [`LABEL_STRIDE`] for what it can miss).
 //!
 //! A cell holds an output's amplitude (m) or any engineering quantity of the vehicle
 //! ([`MapQuantity::Engineering`]: coil stress, spring forces, accelerations, Wz, Wb rms),
@@ -124,6 +129,9 @@ pub struct MapRow {
     pub failure: Option<String>,
     /// Floquet evaluations spent on the row.
     pub floquet_points: usize,
+    /// Cell solutions whose label was taken from the evaluated points on either side of them
+    /// (see [`label_branch`]); 0 when every label is evaluated.
+    pub labels_inferred: usize,
 }
 
 /// A finished map.
@@ -136,6 +144,8 @@ pub struct MapResult {
     pub output_name: String,
     pub quantity: MapQuantity,
     pub wall_time: f64,
+    /// The label stride the map ran with ([`label_branch`]; 1: every label evaluated).
+    pub label_stride: usize,
 }
 
 /// Why a map could not run.
@@ -437,12 +447,88 @@ fn cell_value<'a>(
     }
 }
 
-/// Computes one row.
+/// The default label stride of [`label_branch`]: 1, every cell solution's label evaluated.
+///
+/// A larger stride (`railvib map --label-stride 8`) is a survey: on the track map of
+/// 6.99–7.0 m (one 0.5 mm harmonic, 100–450 km/h, 400 speeds), where cells hold up to 108
+/// solutions of nearly independent springs, a stride of 8 spent 3.6× fewer Floquet evaluations
+/// (491 against 1779 on the 7.0 m row) and labelled 11 of the 800 cells differently (more
+/// stable solutions than evaluated): there the labels change within a few points, between
+/// folds, where the springs' nearly degenerate surge responses split.
+pub const LABEL_STRIDE: usize = 1;
+
+/// The stability labels of the points `points` (ascending indices) of one branch, with the
+/// number of Floquet evaluations spent, by `eval(point) = stable`.
+///
+/// Along a branch the label changes only where a multiplier crosses the unit circle: at a fold
+/// (a real multiplier through +1), at a branch point, a period doubling or a Neimark–Sacker
+/// point. The folds are known, so the points are taken in runs between them, and each run's
+/// first and last points are evaluated. Between two evaluated points the run is halved where
+/// their labels differ (down to neighbours, so every change is located to its point) and also
+/// where more than `stride` points separate them; the points between two evaluated neighbours
+/// with the same label and at most `stride` apart take that label. With `stride` = 1 every
+/// point is evaluated. What this can miss is a pair of changes (a Neimark–Sacker bubble, say)
+/// that opens and closes within `stride` points and does not straddle an evaluated one.
+pub fn label_branch(
+    points: &[usize],
+    folds: &[usize],
+    stride: usize,
+    mut eval: impl FnMut(usize) -> bool,
+) -> (HashMap<usize, bool>, usize) {
+    let stride = stride.max(1);
+    let mut out = HashMap::new();
+    let mut n = 0;
+    let mut eval = |i: usize, out: &mut HashMap<usize, bool>| -> bool {
+        if let Some(&l) = out.get(&points[i]) {
+            return l;
+        }
+        n += 1;
+        let l = eval(points[i]);
+        out.insert(points[i], l);
+        l
+    };
+    // Runs of consecutive indices of `points` with no fold strictly between them; a fold
+    // point itself is evaluated on its own.
+    let mut start = 0;
+    while start < points.len() {
+        let mut end = start;
+        while end + 1 < points.len()
+            && !folds
+                .iter()
+                .any(|&f| points[end] <= f && f <= points[end + 1] && f != points[end])
+        {
+            end += 1;
+        }
+        let (a, b) = (eval(start, &mut out), eval(end, &mut out));
+        let mut stack = vec![(start, end, a, b)];
+        while let Some((lo, hi, la, lb)) = stack.pop() {
+            if hi <= lo + 1 {
+                continue;
+            }
+            if la == lb && hi - lo <= stride {
+                for i in lo + 1..hi {
+                    out.insert(points[i], la);
+                }
+                continue;
+            }
+            let mid = (lo + hi) / 2;
+            let lm = eval(mid, &mut out);
+            stack.push((lo, mid, la, lm));
+            stack.push((mid, hi, lm, lb));
+        }
+        start = end + 1;
+    }
+    (out, n)
+}
+
+/// Computes one row, each cell solution's label evaluated or inferred as [`label_branch`]
+/// says with `labels_every` (1: every label evaluated).
 pub fn run_row(
     vjob: &VehicleJob,
     spec: &MapSpec,
     i: usize,
     stability: &StabilitySettings,
+    labels_every: usize,
 ) -> Result<MapRow, MapError> {
     let mut rj = row_job(vjob, &spec.rows, i)?;
     // A map of one output needs that output alone: the others (the spring chain's 204 link
@@ -489,23 +575,40 @@ pub fn run_row(
         job.hb.residual_correction && problem.receptance().is_modal(),
     )
     .with_symmetry(&job.symmetry);
-    let mut cache: HashMap<(usize, usize), bool> = HashMap::new();
+    let sols_at: Vec<Vec<(usize, usize, f64)>> = spec
+        .speeds_kmh
+        .iter()
+        .map(|&v| solutions_at(&curves, c * v / KMH))
+        .collect();
+    // The points whose label a cell needs: each solution of a cell that holds two or more.
+    let mut needed: Vec<std::collections::BTreeSet<usize>> =
+        vec![Default::default(); branches.len()];
+    for sols in sols_at.iter().filter(|s| s.len() >= 2) {
+        for &(b, p, _) in sols {
+            needed[b].insert(p);
+        }
+    }
+    let mut labels: HashMap<(usize, usize), bool> = HashMap::new();
+    let mut evaluated = 0;
+    for (b, branch) in branches.iter().enumerate() {
+        let points: Vec<usize> = needed[b].iter().copied().collect();
+        let (found, n) = label_branch(&points, &branch.fold_indices(), labels_every, |p| {
+            let pt = &branch.points[p];
+            fp.floquet(&pt.unknowns, pt.omega, stability).is_stable()
+        });
+        evaluated += n;
+        labels.extend(found.into_iter().map(|(p, st)| ((b, p), st)));
+    }
     let mut cells = Vec::with_capacity(spec.speeds_kmh.len());
-    for &v in &spec.speeds_kmh {
-        let omega = c * v / KMH;
-        let sols = solutions_at(&curves, omega);
+    for sols in &sols_at {
         let mut stable = 0;
         if sols.len() >= 2 {
-            for &(b, p, _) in &sols {
-                let st = *cache.entry((b, p)).or_insert_with(|| {
-                    let pt = &branches[b].points[p];
-                    fp.floquet(&pt.unknowns, pt.omega, stability).is_stable()
-                });
-                stable += usize::from(st);
+            for &(b, p, _) in sols {
+                stable += usize::from(labels[&(b, p)]);
             }
         }
         let (mut mx, mut mn) = (0.0f64, f64::INFINITY);
-        for &(_, _, x) in &sols {
+        for &(_, _, x) in sols {
             mx = mx.max(x);
             mn = mn.min(x);
         }
@@ -517,6 +620,7 @@ pub fn run_row(
             bistable: stable >= 2,
         });
     }
+    let needed_total: usize = needed.iter().map(|n| n.len()).sum();
     Ok(MapRow {
         value: spec.rows.values()[i],
         cells,
@@ -527,7 +631,8 @@ pub fn run_row(
             crate::continuation::Outcome::Failed(e) => Some(e.to_string()),
             _ => None,
         }),
-        floquet_points: cache.len(),
+        floquet_points: evaluated,
+        labels_inferred: needed_total - evaluated,
     })
 }
 
@@ -538,6 +643,17 @@ pub fn run(
     spec: &MapSpec,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<MapResult, MapError> {
+    run_with(vjob, spec, LABEL_STRIDE, progress)
+}
+
+/// [`run`] with the label stride of [`label_branch`] given (1: every cell solution's label
+/// is evaluated, the reference that the inferred labels are tested against).
+pub fn run_with(
+    vjob: &VehicleJob,
+    spec: &MapSpec,
+    label_stride: usize,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<MapResult, MapError> {
     check(vjob, spec)?;
     let t0 = std::time::Instant::now();
     let stability = StabilitySettings::default();
@@ -545,7 +661,7 @@ pub fn run(
     let rows: Vec<Result<MapRow, MapError>> = (0..spec.rows.len())
         .into_par_iter()
         .map(|i| {
-            let r = run_row(vjob, spec, i, &stability);
+            let r = run_row(vjob, spec, i, &stability, label_stride);
             progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
             r
         })
@@ -561,6 +677,7 @@ pub fn run(
         },
         quantity: spec.quantity.clone(),
         wall_time: t0.elapsed().as_secs_f64(),
+        label_stride,
     })
 }
 
@@ -629,5 +746,30 @@ mod tests {
         assert_eq!(at(1.0).len(), 1);
         assert_eq!(at(3.0).len(), 1);
         assert_eq!(at(2.0).len(), 1);
+    }
+
+    /// Labels with a known pattern along a branch of 200 points (the even ones needed): stable
+    /// up to a fold at 60, unstable from there to 140 (where, say, a Neimark–Sacker pair comes
+    /// back in), stable after it but for the single point 170, a change narrower than a stride
+    /// of 8 that may be missed. Every change wider than the stride is located to its point,
+    /// with fewer evaluations than points; stride 1 evaluates every point.
+    #[test]
+    fn labels_are_located_at_every_change_wider_than_the_stride() {
+        let truth = |p: usize| p < 60 || (p >= 140 && p != 170);
+        let points: Vec<usize> = (0..200).step_by(2).collect();
+        let folds = [60];
+        let (every, n1) = label_branch(&points, &folds, 1, truth);
+        assert_eq!(n1, points.len());
+        assert!(points.iter().all(|&p| every[&p] == truth(p)));
+        let (sampled, n8) = label_branch(&points, &folds, 8, truth);
+        assert_eq!(sampled.len(), points.len());
+        assert!(n8 < points.len() / 2, "{n8} evaluations");
+        for &p in &points {
+            if p != 170 && p != 172 {
+                assert_eq!(sampled[&p], truth(p), "point {p}");
+            }
+        }
+        // The changes at 60 (the fold) and at 140 are located to neighbouring points.
+        assert!(sampled[&58] && !sampled[&60] && !sampled[&138] && sampled[&140]);
     }
 }

@@ -723,3 +723,45 @@ fn map_and_profile_bad_input_names_the_key() {
     let e = speed::check_range(f64::NAN, 100.0).unwrap_err().to_string();
     assert!(e.starts_with("--from") && e.contains("> 0 km/h"), "{e}");
 }
+
+/// The map's labels inferred between evaluated points (`railvib map --label-stride 8`) against
+/// every label evaluated by its own Floquet analysis: the default vehicle at β = 10 on the
+/// paper's force read as λ = 2 m, over the 0.1 km/h around 386.4 km/h where the bogies' surge
+/// response folds (Ω/ω_c3 ≈ 0.993, the bistable band of `railvib frc --set primary.beta=10`),
+/// so that the cells hold several solutions and some are bistable. Every cell's count of stable
+/// solutions must agree, with fewer Floquet evaluations.
+#[test]
+fn map_labels_inferred_along_branches_match_every_label_evaluated() {
+    use railvib::map::{MapQuantity, MapRows, MapSpec, Measure};
+    let v = job(&["primary.beta=10"]);
+    let spec = MapSpec {
+        speeds_kmh: (0..40).map(|i| 386.37 + 0.1 * i as f64 / 39.0).collect(),
+        rows: MapRows::Wavelength(vec![2.0, 2.0001]),
+        quantity: MapQuantity::Output {
+            index: 0,
+            measure: Measure::Max,
+        },
+    };
+    let every = railvib::map::run(&v, &spec, &|_| {}).unwrap();
+    let sampled = railvib::map::run_with(&v, &spec, 8, &|_| {}).unwrap();
+    let mut inferred = 0;
+    let mut bistable = 0;
+    for (a, b) in every.rows.iter().zip(&sampled.rows) {
+        assert_eq!(a.labels_inferred, 0);
+        assert!(b.floquet_points < a.floquet_points);
+        inferred += b.labels_inferred;
+        for (i, (ca, cb)) in a.cells.iter().zip(&b.cells).enumerate() {
+            assert_eq!(ca.solutions, cb.solutions);
+            assert_eq!(
+                ca.stable, cb.stable,
+                "row {} cell {i}: {} stable evaluated, {} inferred",
+                a.value, ca.stable, cb.stable
+            );
+            bistable += usize::from(ca.bistable);
+        }
+    }
+    assert!(
+        inferred > 0 && bistable > 0,
+        "{inferred} inferred, {bistable} bistable"
+    );
+}
