@@ -24,6 +24,9 @@ pub struct MapArgs {
     pub measure: String,
     /// Parallel jobs (every core when `None`).
     pub jobs: Option<usize>,
+    /// The label stride of [`crate::map::label_branch`]: 0 or 1 evaluates every label (the
+    /// default, [`crate::map::LABEL_STRIDE`]); N > 1 infers labels between evaluated ones.
+    pub label_stride: usize,
 }
 
 /// Computes the map, one row per wavelength or order, and builds the files; the summary
@@ -52,7 +55,8 @@ pub fn run(args: &MapArgs, monitor: &mut impl Monitor) -> Result<Outcome<MapResu
         .build()?;
     monitor.stage(spec.rows.len(), "rows");
     let m = &*monitor;
-    let r = pool.install(|| crate::map::run(&v, &spec, &|d| m.done(d)))?;
+    let stride = args.label_stride.max(1);
+    let r = pool.install(|| crate::map::run_with(&v, &spec, stride, &|d| m.done(d)))?;
     monitor.finish();
     let title = if args.source.config.is_some() {
         args.source.title(&Loaded::Vehicle(Box::new(v.clone())))

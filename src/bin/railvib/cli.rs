@@ -237,6 +237,12 @@ pub(crate) enum Command {
         /// Parallel jobs (default: every core).
         #[arg(long)]
         jobs: Option<usize>,
+        /// 1 (default) evaluates the Floquet label of every solution of a multi-valued cell. N > 1
+        /// is a survey: along each branch between its folds, labels at both ends, where
+        /// neighbours differ and at least every N solutions; the ones between take the label of
+        /// their evaluated neighbours (docs/railway.md says what it can miss).
+        #[arg(long, default_value_t = railvib::map::LABEL_STRIDE as u64, value_parser = clap::value_parser!(u64).range(1..=10000))]
+        label_stride: u64,
     },
     /// Benchmark whole jobs against their alternatives and regenerate docs/performance.md
     /// (and docs/figures/scaling.{svg,png}).

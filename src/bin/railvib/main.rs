@@ -215,6 +215,7 @@ fn run(command: &Command) -> Result<Status> {
             output,
             measure,
             jobs,
+            label_stride,
         } => {
             let args = map::MapArgs {
                 source: c.source(),
@@ -224,6 +225,7 @@ fn run(command: &Command) -> Result<Status> {
                 output: output.clone(),
                 measure: measure.clone(),
                 jobs: *jobs,
+                label_stride: *label_stride as usize,
             };
             finish(map::run(&args, p)?, &c.out)
         }
