@@ -178,7 +178,7 @@ fn vehicle_condensed_lu(b: divan::Bencher) {
     let rhs = Mat::<f64>::from_fn(n, 1, |i, _| r[i]);
     b.bench_local(|| {
         let mut y = rhs.clone();
-        divan::black_box(railvib::newton::lu_solve_in_place(&jx, &mut y));
+        divan::black_box(railvib::linalg::lu_solve_in_place(&jx, &mut y).is_ok());
     });
 }
 
@@ -198,6 +198,29 @@ fn vehicle_newton_step(b: divan::Bencher) {
     };
     b.bench_local(|| {
         divan::black_box(railvib::continuation::solve_at(&mut p, w, &x0, scaling, &one).ok());
+    });
+}
+
+/// As `vehicle_newton_step`, on buffers kept from one solve to the next
+/// (`continuation::solve_at_in`): the step without the workspace's allocation.
+#[divan::bench]
+fn vehicle_newton_step_reused(b: divan::Bencher) {
+    let (mut p, w) = vehicle_problem();
+    let x0 = p.linear_solution(w).unwrap();
+    let scaling = railvib::continuation::Scaling {
+        unknowns: 1e-3,
+        omega: w,
+        residual: 1e-3,
+    };
+    let one = railvib::newton::NewtonSettings {
+        max_iterations: 1,
+        tolerance: 1e-300,
+    };
+    let mut work = railvib::continuation::SolveWorkspace::default();
+    b.bench_local(|| {
+        divan::black_box(
+            railvib::continuation::solve_at_in(&mut p, w, &x0, scaling, &one, &mut work).ok(),
+        );
     });
 }
 

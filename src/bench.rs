@@ -540,7 +540,7 @@ pub fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
     });
     let (t_lu, _) = timed(500, || {
         let mut y = rhs.clone();
-        crate::newton::lu_solve_in_place(&bordered, &mut y)
+        crate::linalg::lu_solve_in_place(&bordered, &mut y).is_ok()
     });
     let fp = crate::stability::FloquetProblem::new(&modes, &att, &v.model.elements, 5, true);
     let (t_floq, _) = timed(if quick { 3 } else { 9 }, || {

@@ -664,10 +664,14 @@ impl HbProblem for FullOrderHb {
         let mut jw = vec![0.0; n];
         self.linear_part(&x0, omega, &mut r, Some((&mut jx, &mut jw)));
         let mut rhs = Mat::<f64>::from_fn(n, 1, |i, _| -r[i]);
-        if !crate::newton::lu_solve_in_place(&jx, &mut rhs) {
+        if let Err(e) = crate::linalg::lu_solve_in_place(&jx, &mut rhs) {
+            // The linear part's Jacobian is the dynamic stiffness, block-diagonal in the
+            // harmonics: singular only at an undamped resonance of one harmonic. Partial
+            // pivoting permutes rows only, so pivot k is unknown k, coefficient k mod (2H+1)
+            // of its DOF, harmonic ⌈(k mod (2H+1))/2⌉.
             return Err(HbError::Receptance(ReceptanceError::SingularDynamic {
                 omega,
-                harmonic: 0,
+                harmonic: (e.pivot % coefficient_count(self.h)).div_ceil(2),
             }));
         }
         Ok((0..n).map(|i| rhs[(i, 0)]).collect())

@@ -84,6 +84,7 @@ pub mod speed;
 pub mod stability;
 pub mod sweep;
 pub mod system;
+pub mod test_models;
 pub mod timedomain;
 pub mod variational;
 pub mod verify;

@@ -1,4 +1,7 @@
-//! Dense kernels that faer does not cover as this crate needs them.
+//! Dense kernels that faer does not cover as this crate needs them, and the dense LU solve
+//! that every layer above uses ([`DenseLu`], reusable and allocation-free, and
+//! [`lu_solve_in_place`]: faer's partial-pivot LU with a typed [`LuError`] instead of a silent
+//! non-finite result).
 //!
 //! [`eigenvalues`] computes the eigenvalues of a real nonsymmetric matrix by Householder
 //! reduction to upper Hessenberg form and the Francis double-shift QR iteration (Golub & Van
@@ -16,6 +19,213 @@ use thiserror::Error;
 #[error("the QR iteration for the eigenvalues did not converge after {iterations} iterations")]
 pub struct EigenError {
     pub iterations: usize,
+}
+
+/// A dense LU factorisation met a singular (or numerically singular) matrix.
+///
+/// `A = P L U` with partial pivoting: the solve is declared singular when its result is not
+/// finite, and the error names the pivot `u_kk` of smallest magnitude, which is what made it so
+/// (an exact zero, an underflow, or a NaN/∞ already present in `A`).
+#[derive(Debug, Error, Clone, Copy, PartialEq)]
+#[error(
+    "singular {n}×{n} matrix: pivot {pivot} of the LU factorisation is {size:e}      (largest pivot {largest:e})"
+)]
+pub struct LuError {
+    /// Order `n` of the matrix.
+    pub n: usize,
+    /// Index `k` (0-based) of the pivot of smallest magnitude.
+    pub pivot: usize,
+    /// `|u_kk|`, the magnitude of that pivot (NaN when the matrix held a NaN).
+    pub size: f64,
+    /// `max_k |u_kk|`, the largest pivot magnitude, for scale.
+    pub largest: f64,
+}
+
+/// Solves `A X = B` in place by LU with partial pivoting (`b`, `n × m`, is overwritten by
+/// `X`), with a one-off [`DenseLu`]; keep a [`DenseLu`] instead where the solve repeats.
+///
+/// # Errors
+/// [`LuError`] when `X` is not finite: a pivot is zero, underflowed, or `A` or `B` held a
+/// non-finite entry. `b` then holds the non-finite result.
+///
+/// # Panics
+/// When `a` is not square or `b` has not `a.nrows()` rows.
+pub fn lu_solve_in_place(a: &Mat<f64>, b: &mut Mat<f64>) -> Result<(), LuError> {
+    let mut lu = DenseLu::new(a.nrows());
+    lu.factor_solve(a, b)
+}
+
+/// A reusable dense LU factorisation with partial pivoting, `P A = L U`, that owns its storage:
+/// factoring a matrix of the size it was made for, and solving with it, allocate nothing.
+///
+/// The arithmetic is faer's own (`lu_in_place` and the triangular solves that
+/// `faer::linalg::solvers::PartialPivLu` calls, with the same parallelism and parameters), so the results are the
+/// same bits as `a.partial_piv_lu().solve_in_place(b)`; only the allocation of the factors,
+/// the permutation and the scratch space on every call is gone. `L` (unit diagonal, strictly
+/// below) and `U` (on and above the diagonal) share one matrix.
+pub struct DenseLu {
+    lu: Mat<f64>,
+    fwd: Vec<usize>,
+    bwd: Vec<usize>,
+    mem: faer::dyn_stack::MemBuffer,
+    /// Right-hand-side columns the scratch space is sized for.
+    columns: usize,
+    factored: bool,
+}
+
+impl std::fmt::Debug for DenseLu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DenseLu")
+            .field("order", &self.order())
+            .field("factored", &self.factored)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Clone for DenseLu {
+    fn clone(&self) -> Self {
+        let mut c = Self::new(self.lu.nrows());
+        c.lu.copy_from(&self.lu);
+        c.fwd.clone_from(&self.fwd);
+        c.bwd.clone_from(&self.bwd);
+        c.factored = self.factored;
+        c
+    }
+}
+
+impl DenseLu {
+    /// Storage for `n × n` matrices and single-column right-hand sides.
+    pub fn new(n: usize) -> Self {
+        Self {
+            lu: Mat::zeros(n, n),
+            fwd: vec![0; n],
+            bwd: vec![0; n],
+            mem: faer::dyn_stack::MemBuffer::new(Self::scratch(n, 1)),
+            columns: 1,
+            factored: false,
+        }
+    }
+
+    fn scratch(n: usize, columns: usize) -> faer::dyn_stack::StackReq {
+        use faer::linalg::lu::partial_pivoting::{factor, solve};
+        let par = faer::get_global_parallelism();
+        factor::lu_in_place_scratch::<usize, f64>(n, n, par, Default::default())
+            .or(solve::solve_in_place_scratch::<usize, f64>(n, columns, par))
+    }
+
+    /// Order of the matrices this storage holds.
+    pub fn order(&self) -> usize {
+        self.lu.nrows()
+    }
+
+    /// True after a [`factor`](Self::factor), until [`clear`](Self::clear).
+    pub fn is_factored(&self) -> bool {
+        self.factored
+    }
+
+    /// Forgets the factorisation (the storage is kept).
+    pub fn clear(&mut self) {
+        self.factored = false;
+    }
+
+    /// Factors the square matrix `a` (copied; storage regrown if its order changed).
+    pub fn factor(&mut self, a: &Mat<f64>) {
+        use faer::linalg::lu::partial_pivoting::factor;
+        let n = a.nrows();
+        assert_eq!(n, a.ncols(), "LU of a non-square matrix");
+        if n != self.order() {
+            *self = Self::new(n);
+        }
+        self.lu.copy_from(a);
+        factor::lu_in_place(
+            self.lu.as_mut(),
+            &mut self.fwd,
+            &mut self.bwd,
+            faer::get_global_parallelism(),
+            faer::dyn_stack::MemStack::new(&mut self.mem),
+            Default::default(),
+        );
+        self.factored = true;
+    }
+
+    /// Solves `A X = B` in place with the factorisation of `A`.
+    ///
+    /// # Errors
+    /// [`LuError`] naming the smallest pivot when `X` is not finite.
+    ///
+    /// # Panics
+    /// Without a factorisation, or when `b` has not `order()` rows.
+    pub fn solve_in_place(&mut self, b: &mut Mat<f64>) -> Result<(), LuError> {
+        use faer::linalg::lu::partial_pivoting::solve;
+        assert!(self.factored, "DenseLu::solve_in_place before factor");
+        let n = self.order();
+        assert_eq!(
+            b.nrows(),
+            n,
+            "LU solve: right-hand side has the wrong length"
+        );
+        if b.ncols() > self.columns {
+            self.columns = b.ncols();
+            self.mem = faer::dyn_stack::MemBuffer::new(Self::scratch(n, self.columns));
+        }
+        // SAFETY: `fwd` and `bwd` are the mutually inverse permutation that `lu_in_place`
+        // wrote for this factorisation.
+        let perm = unsafe { faer::perm::PermRef::new_unchecked(&self.fwd, &self.bwd, n) };
+        solve::solve_in_place_with_conj(
+            self.lu.as_ref(),
+            self.lu.as_ref(),
+            perm,
+            faer::Conj::No,
+            b.as_mut(),
+            faer::get_global_parallelism(),
+            faer::dyn_stack::MemStack::new(&mut self.mem),
+        );
+        if b.col_iter().all(|c| c.iter().all(|v| v.is_finite())) {
+            Ok(())
+        } else {
+            Err(self.smallest_pivot())
+        }
+    }
+
+    /// Factors `a` and solves `A X = B` in place ([`factor`](Self::factor) then
+    /// [`solve_in_place`](Self::solve_in_place)).
+    ///
+    /// # Errors
+    /// [`LuError`] naming the smallest pivot when `X` is not finite.
+    pub fn factor_solve(&mut self, a: &Mat<f64>, b: &mut Mat<f64>) -> Result<(), LuError> {
+        self.factor(a);
+        self.solve_in_place(b)
+    }
+
+    /// The pivot `u_kk` of smallest magnitude of the factorisation, as an [`LuError`].
+    pub fn smallest_pivot(&self) -> LuError {
+        pivot_of(self.lu.as_ref())
+    }
+}
+
+/// The smallest-magnitude diagonal entry of `u` (a NaN counts as the smallest).
+fn pivot_of(u: faer::MatRef<'_, f64>) -> LuError {
+    let n = u.nrows().min(u.ncols());
+    let mut pivot = 0;
+    let mut size = f64::INFINITY;
+    let mut largest: f64 = 0.0;
+    for k in 0..n {
+        let d = u[(k, k)].abs();
+        largest = largest.max(d);
+        if d.is_nan() || d < size {
+            pivot = k;
+            size = d;
+            if d.is_nan() {
+                break;
+            }
+        }
+    }
+    LuError {
+        n,
+        pivot,
+        size,
+        largest,
+    }
 }
 
 /// Householder reduction of `a` (n × n, row-major `a[i*n + j]`) to upper Hessenberg form, in
@@ -333,9 +543,11 @@ pub fn determinant(m: &Mat<f64>) -> f64 {
 pub fn null_vector(m: &Mat<f64>) -> Vec<f64> {
     let n = m.nrows();
     let mut v = Mat::<f64>::from_fn(n, 1, |i, _| 1.0 + 0.1 * ((i * 7919) % 13) as f64);
+    // A solve that fails (an exactly zero pivot) or a vanishing iterate ends the iteration
+    // with the last finite iterate.
     for _ in 0..4 {
         let mut w = v.clone();
-        if !crate::newton::lu_solve_in_place(m, &mut w) {
+        if lu_solve_in_place(m, &mut w).is_err() {
             break;
         }
         let nw = (0..n).map(|i| w[(i, 0)] * w[(i, 0)]).sum::<f64>().sqrt();
@@ -352,6 +564,55 @@ pub fn null_vector(m: &Mat<f64>) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The reusable LU gives the same bits as faer's `PartialPivLu` (the same kernels on the
+    /// same data), on a matrix that needs pivoting, and again after a refactorisation in the
+    /// same storage; a second right-hand-side width regrows the scratch space.
+    #[test]
+    fn dense_lu_matches_faer_bit_for_bit() {
+        use faer::linalg::solvers::Solve;
+        let n = 37;
+        let mut lu = DenseLu::new(n);
+        for round in 0..2 {
+            let a = Mat::<f64>::from_fn(n, n, |i, j| {
+                ((i * 31 + j * 17 + round * 7) % 23) as f64 / 23.0 - 0.5 + f64::from(i == j + 1)
+            });
+            for cols in [1, 3] {
+                let b = Mat::<f64>::from_fn(n, cols, |i, j| (i as f64 + 1.0).sin() + j as f64);
+                let mut ours = b.clone();
+                lu.factor_solve(&a, &mut ours).unwrap();
+                let mut faers = b.clone();
+                a.partial_piv_lu().solve_in_place(faers.as_mut());
+                for j in 0..cols {
+                    for i in 0..n {
+                        // Bit-for-bit: the same kernels on the same data.
+                        assert_eq!(ours[(i, j)].to_bits(), faers[(i, j)].to_bits(), "{i} {j}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// A singular matrix is an error naming its zero pivot, with the largest pivot for scale;
+    /// a NaN entry is reported as a NaN pivot.
+    #[test]
+    fn singular_matrix_names_its_pivot() {
+        // Rank 2 of 3: the third row is the sum of the first two, so the elimination's last
+        // pivot is exactly zero (every entry is a small integer, the arithmetic exact).
+        let a = Mat::<f64>::from_fn(3, 3, |i, j| {
+            let r = [[1.0, 2.0, 3.0], [2.0, 1.0, 1.0], [3.0, 3.0, 4.0]];
+            r[i][j]
+        });
+        let mut b = Mat::<f64>::from_fn(3, 1, |i, _| i as f64 + 1.0);
+        let e = lu_solve_in_place(&a, &mut b).unwrap_err();
+        assert_eq!((e.n, e.pivot), (3, 2));
+        assert!(e.size < 1e-15 && e.largest >= 3.0, "{e:?}");
+        assert!(e.to_string().contains("pivot 2 of the LU factorisation"));
+        let mut nan = Mat::<f64>::identity(2, 2);
+        nan[(1, 1)] = f64::NAN;
+        let e = lu_solve_in_place(&nan, &mut Mat::<f64>::ones(2, 1)).unwrap_err();
+        assert!(e.size.is_nan() && e.pivot == 1, "{e:?}");
+    }
 
     /// The Gauss–Jordan inverse times the matrix is the identity, on a matrix that needs
     /// pivoting (zero leading entry).

@@ -1014,6 +1014,10 @@ fn run_verify(c: &Common, a: &VerifyArgs) -> Result<Finish> {
                     if v.converged { "" } else { " (not converged)" },
                     v.time_s
                 );
+                println!("  start: {}", v.start);
+                if !v.step_newton.all_converged() {
+                    println!("  warning: {}", v.step_newton);
+                }
                 println!(
                     "  {:<12} {:>3} {:>14} {:>14} {:>9} {:>9} {:>10}",
                     "output",

@@ -1,7 +1,7 @@
 //! A Newton solver for square systems `f(y) = 0`, knowing nothing of harmonic balance or
 //! continuation: the continuation's corrector and any implicit time stepper reuse it.
 
-use faer::linalg::solvers::Solve;
+use crate::linalg::{DenseLu, LuError};
 use faer::Mat;
 use thiserror::Error;
 
@@ -50,8 +50,8 @@ pub enum NewtonError<E: std::error::Error> {
     NotConverged { iterations: usize, residual: f64 },
     #[error("Newton diverged at iteration {iteration} (residual {residual:e})")]
     Diverged { iteration: usize, residual: f64 },
-    #[error("singular Jacobian at Newton iteration {iteration}")]
-    Singular { iteration: usize },
+    #[error("singular Jacobian at Newton iteration {iteration} ({pivot})")]
+    Singular { iteration: usize, pivot: LuError },
     #[error("non-finite residual at Newton iteration {iteration}")]
     NonFinite { iteration: usize },
     #[error(transparent)]
@@ -67,17 +67,22 @@ pub struct NewtonReport {
     pub residual: f64,
 }
 
-/// Buffers of a Newton solve; after a successful solve `jacobian` holds `∂f/∂y` at the
-/// solution and `residual` holds `f` there.
+/// Buffers of a Newton solve, reused from one solve to the next: a solve of the size the
+/// workspace was made for allocates nothing (the LU factors, its permutation and its scratch
+/// space live here too). After a successful solve `jacobian` holds `∂f/∂y` at the solution
+/// and `residual` holds `f` there.
 #[derive(Debug, Clone)]
 pub struct NewtonWorkspace {
+    /// `f` at the last iterate.
     pub residual: Vec<f64>,
+    /// `∂f/∂y` at the last iterate (`n × n`).
     pub jacobian: Mat<f64>,
     delta: Mat<f64>,
-    /// The factorisation of the Jacobian of the last update (at the last iterate but one), if
-    /// an update was made: close enough to the solution's Jacobian (they differ by the last,
-    /// tiny, update) to solve for a tangent without another factorisation.
-    pub last_lu: Option<faer::linalg::solvers::PartialPivLu<f64>>,
+    /// The factorisation of the Jacobian of the last update (at the last iterate but one);
+    /// factored (see [`DenseLu::is_factored`]) only when an update was made: close enough to
+    /// the solution's Jacobian (they differ by the last, tiny, update) to solve for a tangent
+    /// without another factorisation.
+    pub last_lu: DenseLu,
 }
 
 impl NewtonWorkspace {
@@ -87,7 +92,7 @@ impl NewtonWorkspace {
             residual: vec![0.0; n],
             jacobian: Mat::zeros(n, n),
             delta: Mat::zeros(n, 1),
-            last_lu: None,
+            last_lu: DenseLu::new(n),
         }
     }
 
@@ -102,14 +107,6 @@ fn norm_inf(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
 }
 
-/// Solves `A x = b` in place by LU with partial pivoting; `false` if the result is not finite
-/// (a singular or numerically singular `A`).
-pub fn lu_solve_in_place(a: &Mat<f64>, b: &mut Mat<f64>) -> bool {
-    let lu = a.partial_piv_lu();
-    lu.solve_in_place(b.as_mut());
-    b.col_iter().all(|c| c.iter().all(|v| v.is_finite()))
-}
-
 /// Runs Newton from `y` (updated in place). At least one update is made unless `f(y)` is
 /// already below a thousandth of the tolerance, so that a predictor that happens to satisfy the
 /// tolerance is still corrected to full accuracy.
@@ -122,7 +119,7 @@ pub fn solve<S: NewtonSystem>(
     let n = system.dimension();
     assert_eq!(y.len(), n, "Newton: unknown vector has the wrong length");
     ws.ensure(n);
-    ws.last_lu = None;
+    ws.last_lu.clear();
     let mut first_norm = None;
     for iteration in 0..=settings.max_iterations {
         system
@@ -157,12 +154,9 @@ pub fn solve<S: NewtonSystem>(
         for i in 0..n {
             ws.delta[(i, 0)] = -ws.residual[i];
         }
-        let lu = ws.jacobian.partial_piv_lu();
-        lu.solve_in_place(ws.delta.as_mut());
-        if !ws.delta.col(0).iter().all(|v| v.is_finite()) {
-            return Err(NewtonError::Singular { iteration });
-        }
-        ws.last_lu = Some(lu);
+        ws.last_lu
+            .factor_solve(&ws.jacobian, &mut ws.delta)
+            .map_err(|pivot| NewtonError::Singular { iteration, pivot })?;
         for i in 0..n {
             y[i] += ws.delta[(i, 0)];
         }

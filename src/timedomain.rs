@@ -68,6 +68,81 @@ impl Default for TimeSettings {
     }
 }
 
+/// Most Newton iterations of one implicit step. The constant part of the step's Jacobian is
+/// exact and the rank-N_e rest is updated at every iteration, so a step converges
+/// quadratically, in 2–4 iterations from the constant-acceleration predictor; a dozen without
+/// convergence means the step is too long for the nonlinearity.
+pub const STEP_NEWTON_ITERATIONS: usize = 12;
+
+/// A step's Newton iteration has converged when its last correction is at most this fraction
+/// of the state, `‖δ‖∞ ≤ 1e-13 ‖x‖∞`: a few hundred times the double-precision round-off of the
+/// update.
+pub const STEP_NEWTON_TOLERANCE: f64 = 1e-13;
+
+/// How the implicit steps' Newton iterations ended over an integration: a step whose iteration
+/// stops at [`STEP_NEWTON_ITERATIONS`] with its last correction `‖δ‖∞ / ‖x‖∞` still above
+/// [`STEP_NEWTON_TOLERANCE`] is kept (the integration goes on from it), and counted here.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct StepConvergence {
+    /// Steps whose Newton iteration did not converge.
+    pub unconverged_steps: usize,
+    /// The first of them (0-based index among the steps of the run), if any.
+    pub first_unconverged: Option<usize>,
+    /// The largest last relative correction `‖δ‖∞ / ‖x‖∞` among them (0 when every step
+    /// converged); a non-finite value means the iteration diverged.
+    pub worst_correction: f64,
+}
+
+impl StepConvergence {
+    /// True when every step's Newton iteration converged.
+    pub fn all_converged(&self) -> bool {
+        self.unconverged_steps == 0
+    }
+
+    /// Records a step `step` whose iteration ended with the relative correction `correction`.
+    fn record(&mut self, step: usize, correction: f64) {
+        self.unconverged_steps += 1;
+        self.first_unconverged.get_or_insert(step);
+        if correction.is_nan() || correction > self.worst_correction {
+            self.worst_correction = correction;
+        }
+    }
+
+    /// Adds the counts of a later run of `offset` steps into `self`.
+    fn absorb(&mut self, later: &StepConvergence, offset: usize) {
+        if let Some(first) = later.first_unconverged {
+            self.first_unconverged.get_or_insert(first + offset);
+        }
+        self.unconverged_steps += later.unconverged_steps;
+        if later.worst_correction.is_nan() || later.worst_correction > self.worst_correction {
+            self.worst_correction = later.worst_correction;
+        }
+    }
+}
+
+impl std::fmt::Display for StepConvergence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.first_unconverged {
+            None => write!(f, "every step's Newton iteration converged"),
+            Some(first) => write!(
+                f,
+                "the Newton iteration of {} time step(s) did not converge in {} iterations \
+                 (first at step {first}, worst last correction {:.1e} of the state)",
+                self.unconverged_steps, STEP_NEWTON_ITERATIONS, self.worst_correction
+            ),
+        }
+    }
+}
+
+/// The end state of an integration and how its steps' Newton iterations ended.
+#[derive(Debug, Clone)]
+pub struct Integrated {
+    /// The state after the last step.
+    pub state: State,
+    /// The steps' Newton outcome.
+    pub newton: StepConvergence,
+}
+
 /// A callback after each time step: step index, displacements, velocities.
 pub type Sampler<'s> = dyn FnMut(usize, &[f64], &[f64]) + 's;
 
@@ -87,6 +162,8 @@ pub struct SteadyState {
     pub periods: usize,
     /// True when the change per period fell below the tolerance.
     pub converged: bool,
+    /// How the implicit steps' Newton iterations ended.
+    pub newton: StepConvergence,
     /// The last change per period (fraction of the peak).
     pub change: f64,
     /// Fourier coefficients of each output over the last period (same layout as the harmonic
@@ -224,12 +301,13 @@ impl<'a> Integrator<'a> {
         periods: usize,
         steps_per_period: usize,
         sample: &mut Sampler<'_>,
-    ) -> State {
+    ) -> Integrated {
         let n = state.x.len();
         let ne = self.model.elements.len();
         let (al, be, ga, dt) = (self.alpha, self.beta, self.gamma, self.dt);
         let mut x = state.x.clone();
         let mut v = state.v.clone();
+        let mut newton = StepConvergence::default();
         let mut a = self.acceleration(0.0, &x, &v);
         let (mut kt, mut ct) = (vec![0.0; ne], vec![0.0; ne]);
         let mut f_old = vec![0.0; n];
@@ -249,7 +327,8 @@ impl<'a> Integrator<'a> {
                 .collect();
             let mut an = vec![0.0; n];
             let mut vn = vec![0.0; n];
-            for _ in 0..12 {
+            let (mut converged, mut correction) = (false, f64::INFINITY);
+            for _ in 0..STEP_NEWTON_ITERATIONS {
                 for i in 0..n {
                     an[i] = (xn[i] - x[i] - dt * v[i]) / (be * dt * dt) - (0.5 / be - 1.0) * a[i];
                     vn[i] = v[i] + dt * ((1.0 - ga) * a[i] + ga * an[i]);
@@ -299,9 +378,17 @@ impl<'a> Integrator<'a> {
                     dmax = dmax.max(g[(i, 0)].abs());
                     xmax = xmax.max(xn[i].abs());
                 }
-                if dmax <= 1e-13 * xmax.max(f64::MIN_POSITIVE) || gmax == 0.0 {
+                // `gmax` is exactly zero only at an exact solution (a structure at rest).
+                #[allow(clippy::float_cmp)]
+                let exact = gmax == 0.0;
+                correction = dmax / xmax.max(f64::MIN_POSITIVE);
+                if dmax <= STEP_NEWTON_TOLERANCE * xmax.max(f64::MIN_POSITIVE) || exact {
+                    converged = true;
                     break;
                 }
+            }
+            if !converged {
+                newton.record(step, correction);
             }
             for i in 0..n {
                 an[i] = (xn[i] - x[i] - dt * v[i]) / (be * dt * dt) - (0.5 / be - 1.0) * a[i];
@@ -315,7 +402,10 @@ impl<'a> Integrator<'a> {
             std::mem::swap(&mut p_old, &mut p_new);
             sample(step, &x, &v);
         }
-        State { x, v }
+        Integrated {
+            state: State { x, v },
+            newton,
+        }
     }
 }
 
@@ -333,20 +423,29 @@ pub fn steady_state(
     let integ = Integrator::new(model, damping.clone(), omega, settings);
     let ns = settings.steps_per_period;
     let mut state = start.clone();
+    let mut newton = StepConvergence::default();
+    let mut done = 0;
     let run = periods_to_steady(
         model.outputs.len(),
         harmonics,
         omega,
         settings,
         &mut |hist| {
-            state = integ.integrate(&state, 1, ns, &mut |step, x, _| {
+            let period = integ.integrate(&state, 1, ns, &mut |step, x, _| {
                 for (o, out) in model.outputs.iter().enumerate() {
                     hist[o][step] = out.weights.dot(x);
                 }
             });
+            state = period.state;
+            newton.absorb(&period.newton, done);
+            done += ns;
         },
     );
-    SteadyState { state, ..run }
+    SteadyState {
+        state,
+        newton,
+        ..run
+    }
 }
 
 /// Advances one period at a time (`advance` fills the outputs' samples of that period) until
@@ -406,6 +505,7 @@ fn periods_to_steady(
         omega,
         periods,
         converged,
+        newton: StepConvergence::default(),
         change,
         outputs,
         state: State {
@@ -619,12 +719,13 @@ impl<'a> ModalIntegrator<'a> {
         periods: usize,
         steps_per_period: usize,
         sample: &mut Sampler<'_>,
-    ) -> State {
+    ) -> Integrated {
         let n = state.x.len();
         let ne = self.model.elements.len();
         let (al, be, ga, dt) = (self.alpha, self.beta, self.gamma, self.dt);
         let mut x = state.x.clone();
         let mut v = state.v.clone();
+        let mut newton = StepConvergence::default();
         let (mut f, mut kt, mut ct) = (vec![0.0; ne], vec![0.0; ne], vec![0.0; ne]);
         let mut p_old = vec![0.0; n];
         self.modal_load(0.0, &mut p_old);
@@ -661,7 +762,8 @@ impl<'a> ModalIntegrator<'a> {
                     + al * (g_old[j] - p_old[j]);
                 xn[j] = x[j] + dt * v[j] + 0.5 * dt * dt * a[j];
             }
-            for _ in 0..12 {
+            let (mut converged, mut correction) = (false, f64::INFINITY);
+            for _ in 0..STEP_NEWTON_ITERATIONS {
                 for j in 0..n {
                     an[j] = (xn[j] - x[j] - dt * v[j]) / (be * dt * dt) - (0.5 / be - 1.0) * a[j];
                     vn[j] = v[j] + dt * ((1.0 - ga) * a[j] + ga * an[j]);
@@ -706,9 +808,15 @@ impl<'a> ModalIntegrator<'a> {
                     dmax = dmax.max(y[j].abs());
                     xmax = xmax.max(xn[j].abs());
                 }
-                if dmax <= 1e-13 * xmax.max(f64::MIN_POSITIVE) || ne == 0 {
+                // Without elements the step is linear: one update solves it exactly.
+                correction = dmax / xmax.max(f64::MIN_POSITIVE);
+                if dmax <= STEP_NEWTON_TOLERANCE * xmax.max(f64::MIN_POSITIVE) || ne == 0 {
+                    converged = true;
                     break;
                 }
+            }
+            if !converged {
+                newton.record(step, correction);
             }
             for j in 0..n {
                 an[j] = (xn[j] - x[j] - dt * v[j]) / (be * dt * dt) - (0.5 / be - 1.0) * a[j];
@@ -722,7 +830,10 @@ impl<'a> ModalIntegrator<'a> {
             std::mem::swap(&mut p_old, &mut p_new);
             sample(step, &x, &v);
         }
-        State { x, v }
+        Integrated {
+            state: State { x, v },
+            newton,
+        }
     }
 }
 
@@ -738,21 +849,27 @@ pub fn steady_state_modal(
     let integ = ModalIntegrator::new(model, modes, omega, settings);
     let ns = settings.steps_per_period;
     let mut state = integ.to_modal(start);
+    let mut newton = StepConvergence::default();
+    let mut done = 0;
     let run = periods_to_steady(
         model.outputs.len(),
         harmonics,
         omega,
         settings,
         &mut |hist| {
-            state = integ.integrate(&state, 1, ns, &mut |step, x, _| {
+            let period = integ.integrate(&state, 1, ns, &mut |step, x, _| {
                 for (o, val) in integ.outputs(x).into_iter().enumerate() {
                     hist[o][step] = val;
                 }
             });
+            state = period.state;
+            newton.absorb(&period.newton, done);
+            done += ns;
         },
     );
     SteadyState {
         state: integ.to_physical(&state),
+        newton,
         ..run
     }
 }

@@ -11,10 +11,12 @@ use crate::continuation::{solutions_at, solve_at, Branch};
 use crate::hb::{build_condensed, full_response, CondensedHb, HbError, HbProblem, HbSettings};
 use crate::modal::{ModalBasis, ModeSelection};
 use crate::model::Model;
-use crate::newton::NewtonSettings;
+use crate::newton::{NewtonError, NewtonSettings};
 use crate::response::PeriodicResponse;
 use crate::stability::{FloquetProblem, StabilitySettings};
-use crate::timedomain::{state_from_coefficients, steady_state, State, SteadyState, TimeSettings};
+use crate::timedomain::{
+    state_from_coefficients, steady_state, State, SteadyState, StepConvergence, TimeSettings,
+};
 use serde::Serialize;
 
 /// One harmonic of one output, harmonic balance against time domain.
@@ -43,6 +45,10 @@ pub struct Verification {
     pub max_multiplier: Option<f64>,
     pub periods: usize,
     pub converged: bool,
+    /// How the implicit steps' Newton iterations ended.
+    pub step_newton: StepConvergence,
+    /// Where the integration started.
+    pub start: StartOrigin,
     /// The last change per period (fraction of the peak).
     pub change: f64,
     /// Relative difference of the first-harmonic amplitude, worst over the outputs.
@@ -121,8 +127,85 @@ pub fn full_model_steady_state(
     }
 }
 
+/// Why the refinement of a start orbit with every mode retained failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RefineFailure {
+    /// The harmonic balance with every mode could not be built.
+    #[error("the harmonic balance with every mode could not be built: {0}")]
+    Build(crate::hb::BuildError),
+    /// Newton with every mode, from the traced solution, failed.
+    #[error("Newton with every mode retained failed: {0}")]
+    Solve(NewtonError<HbError>),
+    /// The full response of the refined solution could not be rebuilt.
+    #[error("the full response of the refined solution could not be rebuilt: {0}")]
+    Response(HbError),
+}
+
+impl Serialize for RefineFailure {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+/// Where a time integration started.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum StartOrigin {
+    /// At rest (`--from-rest`).
+    Rest,
+    /// On the harmonic-balance orbit refined with every mode retained.
+    Refined,
+    /// On the traced solution's own full response (its retained modes, with the residual
+    /// correction when it is on), because the refinement failed for `reason`.
+    Unrefined {
+        /// Why the refinement failed.
+        reason: RefineFailure,
+    },
+}
+
+impl std::fmt::Display for StartOrigin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Rest => write!(f, "from rest"),
+            Self::Refined => write!(f, "from the orbit refined with every mode"),
+            Self::Unrefined { reason } => {
+                write!(
+                    f,
+                    "from the traced orbit, not refined with every mode ({reason})"
+                )
+            }
+        }
+    }
+}
+
+/// The solution `x` (of `problem`) refined with every mode retained: Newton at fixed `omega`
+/// to `‖R‖∞ ≤ 1e-11` (relative, at most 20 updates), and its full-model response.
+fn refined_start(
+    model: &Model,
+    hb: &HbSettings,
+    x: &[f64],
+    omega: f64,
+    scaling: crate::continuation::Scaling,
+) -> Result<State, RefineFailure> {
+    let mut all = hb.clone();
+    all.modes = ModeSelection::All;
+    let (mut pa, ma) = build_condensed(model, &all).map_err(RefineFailure::Build)?;
+    let tight = NewtonSettings {
+        max_iterations: 20,
+        tolerance: 1e-11,
+    };
+    let (xa, _) = solve_at(&mut pa, omega, x, scaling, &tight).map_err(RefineFailure::Solve)?;
+    let full =
+        full_response(&mut pa, model, &ma, false, &xa, omega).map_err(RefineFailure::Response)?;
+    Ok(state_from_coefficients(&full, omega))
+}
+
 /// The full-model orbit to start the time integration from: the solution `x` (of `problem`),
-/// refined with every mode retained when possible.
+/// refined with every mode retained when possible, and where it came from (with the reason when
+/// the refinement failed and the traced orbit's own full response is used instead).
+///
+/// # Errors
+/// The traced orbit's full response failed too.
 pub fn start_state(
     model: &Model,
     hb: &HbSettings,
@@ -131,23 +214,15 @@ pub fn start_state(
     x: &[f64],
     omega: f64,
     scaling: crate::continuation::Scaling,
-) -> Result<State, HbError> {
-    let mut all = hb.clone();
-    all.modes = ModeSelection::All;
-    let refined = build_condensed(model, &all).ok().and_then(|(mut pa, ma)| {
-        let tight = NewtonSettings {
-            max_iterations: 20,
-            tolerance: 1e-11,
-        };
-        let (xa, _) = solve_at(&mut pa, omega, x, scaling, &tight).ok()?;
-        let full = full_response(&mut pa, model, &ma, false, &xa, omega).ok()?;
-        Some(state_from_coefficients(&full, omega))
-    });
-    match refined {
-        Some(s) => Ok(s),
-        None => {
+) -> Result<(State, StartOrigin), HbError> {
+    match refined_start(model, hb, x, omega, scaling) {
+        Ok(s) => Ok((s, StartOrigin::Refined)),
+        Err(reason) => {
             let full = full_response(problem, model, modes, hb.residual_correction, x, omega)?;
-            Ok(state_from_coefficients(&full, omega))
+            Ok((
+                state_from_coefficients(&full, omega),
+                StartOrigin::Unrefined { reason },
+            ))
         }
     }
 }
@@ -204,11 +279,14 @@ pub fn verify_at(
             if stable_only && !fl.is_stable() {
                 continue;
             }
-            let start = if from_rest {
-                State {
-                    x: vec![0.0; model.system.dofs()],
-                    v: vec![0.0; model.system.dofs()],
-                }
+            let (start, origin) = if from_rest {
+                (
+                    State {
+                        x: vec![0.0; model.system.dofs()],
+                        v: vec![0.0; model.system.dofs()],
+                    },
+                    StartOrigin::Rest,
+                )
             } else {
                 start_state(model, hb, problem, modes, &x, omega, b.scaling)?
             };
@@ -224,6 +302,8 @@ pub fn verify_at(
                 max_multiplier: Some(fl.max_abs),
                 periods: ss.periods,
                 converged: ss.converged,
+                step_newton: ss.newton,
+                start: origin,
                 change: ss.change,
                 first_harmonic_error,
                 comparisons,
@@ -240,6 +320,8 @@ pub struct SweepStep {
     pub omega: f64,
     pub periods: usize,
     pub converged: bool,
+    /// How the implicit steps' Newton iterations ended at this frequency.
+    pub step_newton: StepConvergence,
     /// First-harmonic amplitude of each output.
     pub amplitudes: Vec<f64>,
 }
@@ -266,6 +348,7 @@ pub fn stepped_sweep(
             omega: w,
             periods: ss.periods,
             converged: ss.converged,
+            step_newton: ss.newton,
             amplitudes: ss.outputs.iter().map(|o| o.amplitude(1)).collect(),
         });
         state = ss.state;

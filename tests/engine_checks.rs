@@ -584,9 +584,18 @@ fn a_failed_run_keeps_its_points_and_says_why() {
     .unwrap();
     match &branch.outcome {
         Outcome::Failed(railvib::continuation::ContinuationError::StepTooSmall {
-            omega, ..
+            omega,
+            min_step,
+            step,
+            ..
         }) => {
             assert!(*omega > 0.99 && *omega <= 1.0, "stopped at {omega}");
+            // The step is halved on each rejection and the run stops when the half falls
+            // below min_step: the last step tried lies in [min_step, 2 min_step).
+            assert!(
+                *step >= *min_step && *step < 2.0 * *min_step,
+                "{step} vs {min_step}"
+            );
         }
         other => panic!("unexpected outcome {other:?}"),
     }

@@ -397,7 +397,7 @@ fn inf_norm(v: &[f64]) -> f64 {
 fn run_case(text: &str, file: &str, stability: bool, max_unknowns: usize) -> Result<End, String> {
     let loaded = match config::load_str(text, file, Path::new(ROOT)) {
         Err(e) => {
-            if e.file != file || e.message.is_empty() {
+            if e.file != file || e.message().is_empty() {
                 return Err(format!("a loader error without file or message: {e:?}"));
             }
             return Ok(End::Rejected);

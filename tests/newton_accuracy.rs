@@ -34,7 +34,7 @@ fn inf_norm(v: &[f64]) -> f64 {
 fn inverse_norm(a: &Mat<f64>) -> f64 {
     let n = a.nrows();
     let mut inv = Mat::<f64>::identity(n, n);
-    if !railvib::newton::lu_solve_in_place(a, &mut inv) {
+    if railvib::linalg::lu_solve_in_place(a, &mut inv).is_err() {
         return f64::INFINITY;
     }
     (0..n)

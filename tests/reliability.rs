@@ -129,7 +129,7 @@ fn extreme_vehicle_parameters_are_typed_errors_naming_the_key() {
 fn a_system_without_output_is_rejected_at_load() {
     let e = load_err(&duffing("", ""));
     assert_eq!(e.key, "output", "{e}");
-    assert!(e.message.contains("[[output]]"), "{e}");
+    assert!(e.message().contains("[[output]]"), "{e}");
 }
 
 // ---- item 5: bounded corners ----------------------------------------------------------------
@@ -151,7 +151,7 @@ fn a_matrix_from_a_device_or_a_fifo_is_refused_at_once() {
     let text = duffing(OUTPUT, "").replace("mass = [[1.0]]", "mass = \"/dev/zero\"");
     let e = load_err(&text);
     assert_eq!(e.key, "system.mass");
-    assert!(e.message.contains("not a regular file"), "{e}");
+    assert!(e.message().contains("not a regular file"), "{e}");
     let dir = tmpdir("fifo");
     let fifo = dir.join("m.txt");
     if Command::new("mkfifo")
@@ -163,7 +163,7 @@ fn a_matrix_from_a_device_or_a_fifo_is_refused_at_once() {
         let text = duffing(OUTPUT, "")
             .replace("mass = [[1.0]]", &format!("mass = \"{}\"", fifo.display()));
         let e = load_err(&text);
-        assert!(e.message.contains("not a regular file"), "{e}");
+        assert!(e.message().contains("not a regular file"), "{e}");
     }
 }
 
@@ -302,7 +302,7 @@ fn an_overflowing_natural_frequency_is_an_error_not_a_rigid_mode() {
         panic!("{e}")
     };
     assert_eq!(e.key, "system.stiffness", "{e}");
-    assert!(e.message.contains("beyond the range of f64"), "{e}");
+    assert!(e.message().contains("beyond the range of f64"), "{e}");
 }
 
 /// Modes at 1 and 1e6 rad/s: both elastic (ω² = 1 and 1e12 exactly, a diagonal model).
@@ -481,7 +481,7 @@ fn an_invalid_toml_value_for_a_matrix_is_reported_not_read_as_a_path() {
     let mut t = toml::Table::new();
     let e = config::apply_overrides(&mut t, &["system.mass=[[1, 2]".into()], "f.toml").unwrap_err();
     assert_eq!(e.key, "system.mass");
-    assert!(e.message.contains("not valid TOML"), "{e}");
+    assert!(e.message().contains("not valid TOML"), "{e}");
     // A bare word stays a string (a file name, a kind).
     config::apply_overrides(&mut t, &["system.mass=m.txt".into()], "f.toml").unwrap();
     assert_eq!(t["system"]["mass"].as_str(), Some("m.txt"));
@@ -589,7 +589,7 @@ fn elements_that_do_nothing_are_rejected() {
         "modal_damping = 0.01",
     ));
     assert_eq!(e.key, "nonlinear[0].dofs", "{e}");
-    assert!(e.message.contains("does nothing"), "{e}");
+    assert!(e.message().contains("does nothing"), "{e}");
     let e = load_err(&two("", "modal_damping = [0.01, 0.02, 0.03]"));
     assert_eq!(e.key, "system.modal_damping", "{e}");
     assert!(load(&two("", "modal_damping = [0.01, 0.02]")).is_ok());
@@ -629,12 +629,12 @@ fn newton_settings_beyond_what_round_off_allows_are_refused() {
     let with = |newton: &str| format!("{}[continuation.newton]\n{newton}\n", duffing(OUTPUT, ""));
     let e = load_err(&with("max_iterations = 1000000000"));
     assert_eq!(e.key, "continuation.newton.max_iterations", "{e}");
-    assert!(e.message.contains("1..=100"), "{e}");
+    assert!(e.message().contains("1..=100"), "{e}");
     let e = load_err(&with("tolerance = 1e-300"));
     assert_eq!(e.key, "continuation.newton.tolerance", "{e}");
-    assert!(e.message.contains("round-off"), "{e}");
+    assert!(e.message().contains("round-off"), "{e}");
     assert!(
-        e.message.contains("got 1e-300"),
+        e.message().contains("got 1e-300"),
         "the value as written: {e}"
     );
     // The bounds themselves are accepted.
@@ -675,4 +675,56 @@ fn a_closed_pipe_ends_the_run_quietly() {
 #[cfg(unix)]
 fn libc_sigpipe() -> i32 {
     13
+}
+
+// ---- typed configuration errors ------------------------------------------------------------
+
+/// A range check carries its numbers, and its text still names the file, the key and the
+/// range: `harmonics = 0` against `1..=200`, `time_samples = 5` against `2H + 1 = 7..=65536`,
+/// and a DOF beyond the structure's one DOF.
+#[test]
+fn range_errors_carry_their_numbers() {
+    use railvib::config::ConfigProblem;
+    let e = load_err(&duffing(OUTPUT, "[harmonic_balance]\nharmonics = 0\n"));
+    assert_eq!(e.key, "harmonic_balance.harmonics");
+    assert!(
+        matches!(
+            e.problem,
+            ConfigProblem::OutOfRange {
+                value: 0,
+                min: 1,
+                max: 200,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        e.to_string()
+            .contains("test.toml: key `harmonic_balance.harmonics`: must lie in 1..=200, got 0"),
+        "{e}"
+    );
+    let e = load_err(&duffing(
+        OUTPUT,
+        "[harmonic_balance]\nharmonics = 3\ntime_samples = 5\n",
+    ));
+    assert!(
+        matches!(
+            e.problem,
+            ConfigProblem::OutOfRange {
+                value: 5,
+                min: 7,
+                max: 65536,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(e.message().contains("7..=65536"), "{e}");
+    let e = load_err(&duffing("[[output]]\nname = \"q\"\ndof = 3\n", ""));
+    assert!(
+        matches!(e.problem, ConfigProblem::DofOutOfRange { dof: 3, dofs: 1 }),
+        "{e:?}"
+    );
+    assert!(e.message().contains("from 0 to 0"), "{e}");
 }

@@ -374,22 +374,22 @@ fn bad_input_names_the_key_and_the_range() {
         "excitation.harmonics=[{order = 1, amplitude = 1.0}]",
     ]);
     assert_eq!(e.key, "vehicle.excitation.wavelength");
-    assert!(e.message.contains("> 0 m"), "{}", e.message);
+    assert!(e.message().contains("> 0 m"), "{}", e.message());
     let e = err(&[
         "excitation.kind=\"wheel\"",
         "excitation.harmonics=[{order = 0, amplitude = 1.0}]",
     ]);
     assert_eq!(e.key, "vehicle.excitation.harmonics[0].order");
-    assert!(e.message.contains("1..=200"), "{}", e.message);
+    assert!(e.message().contains("1..=200"), "{}", e.message());
     let e = err(&[
         "excitation.kind=\"track\"",
         "excitation.harmonics=[{order = 1, amplitude = 1.0}, {order = 7, amplitude = 0.1}]",
     ]);
     assert_eq!(e.key, "harmonic_balance.harmonics");
     assert!(
-        e.message.contains("harmonics[1].order") && e.message.contains("≥ 7"),
+        e.message().contains("harmonics[1].order") && e.message().contains("≥ 7"),
         "{}",
-        e.message
+        e.message()
     );
     let e = err(&[
         "preset=\"paper\"",
@@ -397,7 +397,7 @@ fn bad_input_names_the_key_and_the_range() {
         "excitation.harmonics=[{order = 1, amplitude = 1.0}]",
     ]);
     assert_eq!(e.key, "vehicle.excitation.kind");
-    assert!(e.message.contains("contact"), "{}", e.message);
+    assert!(e.message().contains("contact"), "{}", e.message());
     let e = railvib::map::parse_orders("0:30").unwrap_err().to_string();
     assert!(e.starts_with("--order") && e.contains("1 ≤ FROM"), "{e}");
     let e = railvib::map::parse_range("7.0:1.0:5", "--wavelength")
@@ -713,13 +713,13 @@ fn map_and_profile_bad_input_names_the_key() {
         "excitation.harmonics=[{order = 1, amplitude = 1.0}]",
     ]);
     assert_eq!(e.key, "vehicle.excitation.wavelength");
-    assert!(e.message.contains("> 0 m"), "{}", e.message);
+    assert!(e.message().contains("> 0 m"), "{}", e.message());
     let e = err(&[
         "excitation.kind=\"track\"",
         "excitation.harmonics=[{order = -2, amplitude = 1.0}]",
     ]);
     assert_eq!(e.key, "vehicle.excitation.harmonics[0].order");
-    assert!(e.message.contains("1..=200"), "{}", e.message);
+    assert!(e.message().contains("1..=200"), "{}", e.message());
     let e = speed::check_range(f64::NAN, 100.0).unwrap_err().to_string();
     assert!(e.starts_with("--from") && e.contains("> 0 km/h"), "{e}");
 }

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{all_outputs, element, force};
+use common::{element, force};
 use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
 use num_complex::Complex64;
@@ -14,6 +14,7 @@ use railvib::model::{Model, Output};
 use railvib::nonlinear::NonlinearKind;
 use railvib::stability::{FloquetProblem, StabilitySettings};
 use railvib::system::{Damping, LinearSystem, SparseVector};
+use railvib::test_models::{nlvib_ex02, nlvib_ex02_damping as ex02_damping};
 use railvib::variational::{
     compare_multipliers, physical_damping, reference_floquet, ReferenceSettings,
 };
@@ -45,51 +46,6 @@ fn linear_multipliers(model: &Model, period: f64) -> Vec<Complex64> {
         .into_iter()
         .map(|l| (l * period).exp())
         .collect()
-}
-
-/// NLvib example 02 (the stability issue's text): M = diag(1, 0.05),
-/// K = [[1.0453, −0.0453], [−0.0453, 0.0453]], C = [[0.015, −0.013], [−0.013, 0.013]] (not
-/// proportional), cubic springs 1.0 on x1 and 0.0042 on x1 − x2, force 0.11 cos Ωt on x1.
-fn nlvib_ex02(damping: Mat<f64>) -> Model {
-    let m = Mat::from_fn(2, 2, |i, j| {
-        if i != j {
-            0.0
-        } else if i == 0 {
-            1.0
-        } else {
-            0.05
-        }
-    });
-    let k = Mat::from_fn(2, 2, |i, j| match (i, j) {
-        (0, 0) => 1.0453,
-        (1, 1) => 0.0453,
-        _ => -0.0453,
-    });
-    Model {
-        system: LinearSystem::new(m, k, Damping::Matrix(damping)).unwrap(),
-        elements: vec![
-            element(2, 0, None, NonlinearKind::Cubic { coefficient: 1.0 }, "x1"),
-            element(
-                2,
-                0,
-                Some(1),
-                NonlinearKind::Cubic {
-                    coefficient: 0.0042,
-                },
-                "x1-x2",
-            ),
-        ],
-        loads: vec![force(2, 0, 0.11, 1)],
-        outputs: all_outputs(2),
-    }
-}
-
-fn ex02_damping() -> Mat<f64> {
-    Mat::from_fn(2, 2, |i, j| match (i, j) {
-        (0, 0) => 0.015,
-        (1, 1) => 0.013,
-        _ => -0.013,
-    })
 }
 
 /// A steel cantilever (0.7 m, 30 × 30 mm, E = 210 GPa, ρ = 7850 kg/m³) of 19 Hermite elements,

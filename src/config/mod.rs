@@ -53,7 +53,8 @@ use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// An error in a configuration, naming the file and the key.
+/// An error in a configuration, naming the file and the key; [`ConfigProblem`] says what is
+/// wrong, with the numbers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ConfigError {
     /// The file the error is in.
@@ -62,15 +63,75 @@ pub struct ConfigError {
     /// the error concerns the whole file.
     pub key: String,
     /// What is wrong and what is allowed.
-    pub message: String,
+    pub problem: ConfigProblem,
+}
+
+/// What is wrong with a configuration value. The numeric checks carry their numbers; the
+/// other rules (a missing table, two keys that exclude each other, a parse error) are
+/// described in words.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigProblem {
+    /// An integer outside the closed range `min..=max`; `why` (may be empty) says where the
+    /// bound comes from, rendered in parentheses.
+    #[error("must lie in {min}..={max}{}, got {value}", parenthesised(why))]
+    OutOfRange {
+        /// The value given.
+        value: i64,
+        /// Smallest allowed value.
+        min: i64,
+        /// Largest allowed value.
+        max: i64,
+        /// Where the range comes from (`the model has 12 DOFs`), or empty.
+        why: String,
+    },
+    /// A DOF index outside `0..dofs`.
+    #[error(
+        "DOF {dof} is out of range: DOFs are numbered from 0 to {} (0-based)",
+        dofs.saturating_sub(1)
+    )]
+    DofOutOfRange {
+        /// The index given.
+        dof: i64,
+        /// Number of DOFs of the structure.
+        dofs: usize,
+    },
+    /// A number that must be finite was not.
+    #[error("{what} must be a finite number, got {value}")]
+    NotFinite {
+        /// What the number is (`a weight`, `the amplitude`).
+        what: String,
+        /// The value given (∞ or NaN).
+        value: f64,
+    },
+    /// The structure's matrices are inconsistent.
+    #[error(transparent)]
+    System(SystemError),
+    /// Any other rule, stated with what is allowed.
+    #[error("{0}")]
+    Rule(String),
+}
+
+fn parenthesised(why: &str) -> String {
+    if why.is_empty() {
+        String::new()
+    } else {
+        format!(" ({why})")
+    }
+}
+
+impl ConfigError {
+    /// What is wrong and what is allowed, as text (the error without its file and key).
+    pub fn message(&self) -> String {
+        self.problem.to_string()
+    }
 }
 
 impl std::fmt::Display for ConfigError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         if self.key.is_empty() {
-            write!(f, "{}: {}", self.file, self.message)
+            write!(f, "{}: {}", self.file, self.problem)
         } else {
-            write!(f, "{}: key `{}`: {}", self.file, self.key, self.message)
+            write!(f, "{}: key `{}`: {}", self.file, self.key, self.problem)
         }
     }
 }
@@ -327,7 +388,7 @@ pub fn apply_overrides(
         let err = |key: &str, message: String| ConfigError {
             file: file.to_string(),
             key: key.to_string(),
-            message,
+            problem: ConfigProblem::Rule(message),
         };
         let Some((path, raw)) = ov.split_once('=') else {
             return Err(err(
@@ -409,7 +470,7 @@ pub fn load_table(path: &Path, overrides: &[String]) -> Result<(toml::Table, Str
             ConfigError {
                 file: file.clone(),
                 key: String::new(),
-                message: format!("cannot read the file: {e}"),
+                problem: ConfigProblem::Rule(format!("cannot read the file: {e}")),
             }
         })?;
     parse_table(&text, &file, overrides)
@@ -424,7 +485,7 @@ pub fn parse_table(
     let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError {
         file: file.to_string(),
         key: String::new(),
-        message: format!("invalid TOML: {}", e.to_string().trim_end()),
+        problem: ConfigProblem::Rule(format!("invalid TOML: {}", e.to_string().trim_end())),
     })?;
     apply_overrides(&mut table, overrides, file)?;
     Ok((table, text.to_string()))
@@ -449,7 +510,7 @@ pub fn typed<T: serde::de::DeserializeOwned>(
     res.map_err(|m| ConfigError {
         file: file.to_string(),
         key: String::new(),
-        message: m.trim_end().to_string(),
+        problem: ConfigProblem::Rule(m.trim_end().to_string()),
     })
 }
 
@@ -486,7 +547,7 @@ fn matrix(spec: &MatrixSpec, base: &Path, file: &str, key: &str) -> Result<Mat<f
     let err = |message: String| ConfigError {
         file: file.to_string(),
         key: key.to_string(),
-        message,
+        problem: ConfigProblem::Rule(message),
     };
     let rows = match spec {
         MatrixSpec::Rows(r) => r.clone(),
@@ -513,10 +574,7 @@ fn dof_index(v: i64, n: usize, file: &str, key: &str) -> Result<usize, ConfigErr
         return Err(ConfigError {
             file: file.into(),
             key: key.into(),
-            message: format!(
-                "DOF {v} is out of range: DOFs are numbered from 0 to {} (0-based)",
-                n - 1
-            ),
+            problem: ConfigProblem::DofOutOfRange { dof: v, dofs: n },
         });
     }
     Ok(v as usize)
@@ -534,7 +592,7 @@ fn acts_on_something(
     let err = |message: String| ConfigError {
         file: file.into(),
         key: key.into(),
-        message,
+        problem: ConfigProblem::Rule(message),
     };
     for (i, d) in dofs.iter().enumerate() {
         if dofs[..i].contains(d) {
@@ -558,7 +616,10 @@ fn finite(v: f64, file: &str, key: &str, what: &str) -> Result<f64, ConfigError>
         Err(ConfigError {
             file: file.into(),
             key: key.into(),
-            message: format!("{what} must be a finite number, got {v}"),
+            problem: ConfigProblem::NotFinite {
+                what: what.into(),
+                value: v,
+            },
         })
     }
 }
@@ -576,7 +637,7 @@ fn system_error(e: SystemError, file: &str) -> ConfigError {
     ConfigError {
         file: file.into(),
         key,
-        message: e.to_string(),
+        problem: ConfigProblem::System(e),
     }
 }
 
@@ -591,7 +652,7 @@ pub fn nonlinear_element(
     let err = |k: &str, message: String| ConfigError {
         file: file.into(),
         key: key(k),
-        message,
+        problem: ConfigProblem::Rule(message),
     };
     if s.dofs.is_empty() {
         return Err(err("dofs", "must list at least one DOF".into()));
@@ -710,15 +771,20 @@ pub fn nonlinear_element(
 
 /// Validates `[harmonic_balance]` into the harmonics and optional sample count.
 pub fn hb_section(s: &HbSection, file: &str) -> Result<(usize, Option<usize>), ConfigError> {
-    let err = |k: &str, message: String| ConfigError {
+    let err = |k: &str, problem: ConfigProblem| ConfigError {
         file: file.into(),
         key: format!("harmonic_balance.{k}"),
-        message,
+        problem,
     };
     if !(1..=200).contains(&s.harmonics) {
         return Err(err(
             "harmonics",
-            format!("must lie in 1..=200, got {}", s.harmonics),
+            ConfigProblem::OutOfRange {
+                value: s.harmonics,
+                min: 1,
+                max: 200,
+                why: String::new(),
+            },
         ));
     }
     let h = s.harmonics as usize;
@@ -727,10 +793,12 @@ pub fn hb_section(s: &HbSection, file: &str) -> Result<(usize, Option<usize>), C
         Some(n) if n < (2 * h + 1) as i64 || n > 1 << 16 => {
             return Err(err(
                 "time_samples",
-                format!(
-                    "must lie in {}..=65536 (at least 2·harmonics + 1), got {n}",
-                    2 * h + 1
-                ),
+                ConfigProblem::OutOfRange {
+                    value: n,
+                    min: (2 * h + 1) as i64,
+                    max: 1 << 16,
+                    why: "at least 2·harmonics + 1".into(),
+                },
             ))
         }
         Some(n) => Some(n as usize),
@@ -743,7 +811,7 @@ pub fn modal_section(s: &ModalSection, file: &str) -> Result<ModeSelection, Conf
     let err = |k: &str, message: String| ConfigError {
         file: file.into(),
         key: format!("modal.{k}"),
-        message,
+        problem: ConfigProblem::Rule(message),
     };
     match (s.modes, s.cutoff) {
         (Some(_), Some(_)) => Err(err(
@@ -766,7 +834,7 @@ pub fn continuation_section(c: &ContinuationSettings, file: &str) -> Result<(), 
     c.validate().map_err(|e| ConfigError {
         file: file.into(),
         key: format!("continuation.{}", e.key),
-        message: e.message,
+        problem: ConfigProblem::Rule(e.message),
     })
 }
 
@@ -796,8 +864,9 @@ pub fn system_job(
             return Err(ConfigError {
                 file: file.into(),
                 key: "system.modal_damping".into(),
-                message: "give either damping (a matrix) or modal_damping (ratios), not both"
-                    .into(),
+                problem: ConfigProblem::Rule(
+                    "give either damping (a matrix) or modal_damping (ratios), not both".into(),
+                ),
             })
         }
         (Some(c), None) => Damping::Matrix(matrix(c, base, file, "system.damping")?),
@@ -807,11 +876,11 @@ pub fn system_job(
                 return Err(ConfigError {
                     file: file.into(),
                     key: "system.modal_damping".into(),
-                    message: format!(
+                    problem: ConfigProblem::Rule(format!(
                         "lists {} ratios but the system has {n} modes: give exactly one per \
                          mode (in ascending frequency), or one number for every mode",
                         v.len()
-                    ),
+                    )),
                 });
             }
             Damping::Modal(ModalDamping::PerMode(v.clone()))
@@ -838,7 +907,7 @@ fn sparse_matrix(
             let m = crate::sparse::mtx::read_mtx(&path).map_err(|message| ConfigError {
                 file: file.into(),
                 key: key.into(),
-                message,
+                problem: ConfigProblem::Rule(message),
             })?;
             Ok((m.matrix, path.display().to_string()))
         }
@@ -873,16 +942,19 @@ fn sparse_system_job(
     let size_err = |key: &str, what: &str, a: usize, b: usize| ConfigError {
         file: file.into(),
         key: key.into(),
-        message: format!(
+        problem: ConfigProblem::Rule(format!(
             "{what} is {a}×{b}, but the stiffness matrix ({kfile}) is {n}×{n}: the matrices \
              must all have the same size"
-        ),
+        )),
     };
     if stiffness.ncols() != n {
         return Err(ConfigError {
             file: file.into(),
             key: "system.stiffness".into(),
-            message: format!("{kfile} is {n}×{}: it must be square", stiffness.ncols()),
+            problem: ConfigProblem::Rule(format!(
+                "{kfile} is {n}×{}: it must be square",
+                stiffness.ncols()
+            )),
         });
     }
     if mass.nrows() != n || mass.ncols() != n {
@@ -908,8 +980,9 @@ fn sparse_system_job(
             return Err(ConfigError {
                 file: file.into(),
                 key: "system.modal_damping".into(),
-                message: "give either damping (a matrix) or modal_damping (ratios), not both"
-                    .into(),
+                problem: ConfigProblem::Rule(
+                    "give either damping (a matrix) or modal_damping (ratios), not both".into(),
+                ),
             })
         }
         (None, Some(RatioSpec::Uniform(x))) => Damping::Modal(ModalDamping::Uniform(*x)),
@@ -925,7 +998,7 @@ fn sparse_system_job(
                 _ => None,
             };
             if let Some(w) = which {
-                ce.message = format!("{w}: {}", ce.message);
+                ce.problem = ConfigProblem::Rule(format!("{w}: {}", ce.problem));
             }
             ce
         })?;
@@ -951,7 +1024,10 @@ fn system_job_rest(
             return Err(ConfigError {
                 file: file.into(),
                 key: key("harmonic"),
-                message: format!("must be ≥ 0 (0 is a constant force), got {}", fs.harmonic),
+                problem: ConfigProblem::Rule(format!(
+                    "must be ≥ 0 (0 is a constant force), got {}",
+                    fs.harmonic
+                )),
             });
         }
         loads.push(HarmonicLoad {
@@ -972,10 +1048,10 @@ fn system_job_rest(
         return Err(ConfigError {
             file: file.into(),
             key: "harmonic_balance.harmonics".into(),
-            message: format!(
+            problem: ConfigProblem::Rule(format!(
                 "is {harmonics}, but load '{}' acts at harmonic {}; raise harmonics to at least {}",
                 l.name, l.harmonic, l.harmonic
-            ),
+            )),
         });
     }
     let modes = modal_section(&f.modal, file)?;
@@ -1006,10 +1082,12 @@ fn outputs(list: &[OutputSection], n: usize, file: &str) -> Result<Vec<Output>, 
         return Err(ConfigError {
             file: file.into(),
             key: "output".into(),
-            message: "at least one [[output]] is required: every result (frc.csv, the plots, \
+            problem: ConfigProblem::Rule(
+                "at least one [[output]] is required: every result (frc.csv, the plots, \
                       verify, sweep) is given in output coordinates; add, for example, \
                       [[output]] name = \"x0\" dof = 0"
-                .into(),
+                    .into(),
+            ),
         });
     }
     let mut out: Vec<Output> = Vec::new();
@@ -1018,7 +1096,7 @@ fn outputs(list: &[OutputSection], n: usize, file: &str) -> Result<Vec<Output>, 
         let err = |k: &str, message: String| ConfigError {
             file: file.into(),
             key: key(k),
-            message,
+            problem: ConfigProblem::Rule(message),
         };
         let valid_name = !o.name.is_empty()
             && o.name
@@ -1187,7 +1265,7 @@ impl FrcJob {
         ConfigError {
             file: self.source.clone(),
             key: key.into(),
-            message: e.to_string(),
+            problem: ConfigProblem::Rule(e.to_string()),
         }
     }
 }

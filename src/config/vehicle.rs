@@ -12,7 +12,9 @@
 //! omega_norm_end = 1.05
 //! ```
 
-use super::{continuation_section, hb_section, typed, ConfigError, FrcJob, HbSection};
+use super::{
+    continuation_section, hb_section, typed, ConfigError, ConfigProblem, FrcJob, HbSection,
+};
 use crate::continuation::ContinuationSettings;
 use crate::hb::HbSettings;
 use crate::modal::ModeSelection;
@@ -91,14 +93,14 @@ pub fn preset_table(name: &str, file: &str) -> Result<toml::Table, ConfigError> 
         .ok_or_else(|| ConfigError {
             file: file.into(),
             key: "preset".into(),
-            message: format!(
+            problem: ConfigProblem::Rule(format!(
                 "unknown preset `{name}`; allowed: {}",
                 PRESETS
                     .iter()
                     .map(|(n, _)| *n)
                     .collect::<Vec<_>>()
                     .join(", ")
-            ),
+            )),
         })?;
     let mut own: toml::Table = toml::from_str(text).expect("the embedded presets are valid TOML");
     match own.remove("preset") {
@@ -145,7 +147,9 @@ pub fn vehicle_job_in(
             return Err(ConfigError {
                 file: file.into(),
                 key: "preset".into(),
-                message: format!("must be a string such as \"paper\", got {other}"),
+                problem: ConfigProblem::Rule(format!(
+                    "must be a string such as \"paper\", got {other}"
+                )),
             })
         }
     };
@@ -167,7 +171,7 @@ pub fn vehicle_job_in(
         let fe = FeBody::read(md, base, &parsed.vehicle).map_err(|e| ConfigError {
             file: file.into(),
             key: format!("vehicle.{}", e.key),
-            message: e.message,
+            problem: ConfigProblem::Rule(e.message),
         })?;
         if let Some(md) = parsed.vehicle.body.modal_data.as_mut() {
             md.loaded = Some(fe);
@@ -176,7 +180,7 @@ pub fn vehicle_job_in(
     let vehicle = Vehicle::build(&parsed.vehicle).map_err(|e| ConfigError {
         file: file.into(),
         key: format!("vehicle.{}", e.key),
-        message: e.message,
+        problem: ConfigProblem::Rule(e.message),
     })?;
     let (harmonics, samples) = hb_section(&parsed.harmonic_balance, file)?;
     let (highest, source_key) = parsed.vehicle.excitation.highest_harmonic();
@@ -184,11 +188,11 @@ pub fn vehicle_job_in(
         return Err(ConfigError {
             file: file.into(),
             key: "harmonic_balance.harmonics".into(),
-            message: format!(
+            problem: ConfigProblem::Rule(format!(
                 "is {harmonics}, but {source_key} excites harmonic {highest} of the base \
                  frequency; allowed: harmonics ≥ {highest} (≥ {} leaves room above it)",
                 highest + 2
-            ),
+            )),
         });
     }
     let warnings = parsed.vehicle.excitation.harmonic_warnings(harmonics);
@@ -199,7 +203,12 @@ pub fn vehicle_job_in(
             return Err(ConfigError {
                 file: file.into(),
                 key: "modal.modes".into(),
-                message: format!("must lie in 1..={n} (the model has {n} DOFs), got {m}"),
+                problem: ConfigProblem::OutOfRange {
+                    value: m,
+                    min: 1,
+                    max: n as i64,
+                    why: format!("the model has {n} DOFs"),
+                },
             })
         }
         Some(m) => ModeSelection::Count(m as usize),
@@ -248,7 +257,7 @@ fn check_coil_stiffness(
         .map_err(|e| ConfigError {
             file: file.into(),
             key: format!("vehicle.{}", e.key),
-            message: e.message,
+            problem: ConfigProblem::Rule(e.message),
         })
 }
 
@@ -269,7 +278,9 @@ pub fn continuation_from(
                 return Err(ConfigError {
                     file: file.into(),
                     key: format!("continuation.{norm}"),
-                    message: format!("give either {norm} (ω/ω_c3) or {abs} (rad/s), not both"),
+                    problem: ConfigProblem::Rule(format!(
+                        "give either {norm} (ω/ω_c3) or {abs} (rad/s), not both"
+                    )),
                 });
             }
             let x = v
@@ -278,7 +289,7 @@ pub fn continuation_from(
                 .ok_or_else(|| ConfigError {
                     file: file.into(),
                     key: format!("continuation.{norm}"),
-                    message: format!("must be a number (ω/ω_c3), got {v}"),
+                    problem: ConfigProblem::Rule(format!("must be a number (ω/ω_c3), got {v}")),
                 })?;
             t.insert(abs.into(), toml::Value::Float(x * omega_c3));
         }
@@ -289,7 +300,7 @@ pub fn continuation_from(
             .map_err(|e: toml::de::Error| ConfigError {
                 file: file.into(),
                 key: "continuation".into(),
-                message: e.to_string().trim_end().to_string(),
+                problem: ConfigProblem::Rule(e.to_string().trim_end().to_string()),
             })?;
     continuation_section(&settings, file)?;
     Ok(settings)

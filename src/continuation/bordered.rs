@@ -8,8 +8,7 @@ use super::branch::Scaling;
 use super::problem::ContinuationProblem;
 use super::settings::ContinuationSettings;
 use crate::hb::HbError;
-use crate::newton;
-use faer::linalg::solvers::{PartialPivLu, Solve};
+use crate::linalg::{DenseLu, LuError};
 use faer::Mat;
 
 /// Writes the scaled Jacobian into `jac`: the `n × n` block `∂R/∂x · s_x/s_R` always; the
@@ -55,25 +54,26 @@ fn normalised(rhs: &Mat<f64>) -> Option<Vec<f64>> {
     Some((0..m).map(|i| rhs[(i, 0)] / nz).collect())
 }
 
-/// Solves the bordered system `jac · t = e_{n+1}` (`rhs` is an `(n+1) × 1` buffer) and
-/// normalises: the unit tangent, oriented so that its dot product with the border is positive.
-pub fn tangent(jac: &Mat<f64>, rhs: &mut Mat<f64>) -> Option<Vec<f64>> {
-    let m = jac.nrows();
-    rhs.fill(0.0);
-    rhs[(m - 1, 0)] = 1.0;
-    if !newton::lu_solve_in_place(jac, rhs) {
-        return None;
-    }
-    normalised(rhs)
+/// Solves the bordered system `jac · t = e_{n+1}` (`rhs` is an `(n+1) × 1` buffer; `lu` the
+/// factorisation's reusable storage) and normalises: the unit tangent, oriented so that its dot product with the border is positive.
+///
+/// # Errors
+/// [`LuError`] when the bordered matrix is singular (the solve, or its norm, is not finite).
+pub fn tangent(jac: &Mat<f64>, rhs: &mut Mat<f64>, lu: &mut DenseLu) -> Result<Vec<f64>, LuError> {
+    lu.factor(jac);
+    tangent_lu(lu, rhs)
 }
 
 /// As [`tangent`], from a factorisation of the bordered matrix.
-pub fn tangent_lu(lu: &PartialPivLu<f64>, rhs: &mut Mat<f64>) -> Option<Vec<f64>> {
+///
+/// # Errors
+/// [`LuError`] when the factorisation is singular.
+pub fn tangent_lu(lu: &mut DenseLu, rhs: &mut Mat<f64>) -> Result<Vec<f64>, LuError> {
     let m = rhs.nrows();
     rhs.fill(0.0);
     rhs[(m - 1, 0)] = 1.0;
-    lu.solve_in_place(rhs.as_mut());
-    normalised(rhs)
+    lu.solve_in_place(rhs)?;
+    normalised(rhs).ok_or_else(|| lu.smallest_pivot())
 }
 
 /// The scaling from the linear response over the range: `s_x` the largest coefficient of the

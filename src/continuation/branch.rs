@@ -69,6 +69,19 @@ pub enum CorrectorFailure {
     Turned { angle: f64, max_angle: f64 },
 }
 
+impl CorrectorFailure {
+    /// The corrector's last residual norm `‖R‖∞` (scaled), when Newton reported one: not
+    /// converged or diverged. `None` for a turn, a singular Jacobian or a failed evaluation.
+    pub fn residual(&self) -> Option<f64> {
+        match self {
+            Self::Newton(
+                NewtonError::NotConverged { residual, .. } | NewtonError::Diverged { residual, .. },
+            ) => Some(*residual),
+            _ => None,
+        }
+    }
+}
+
 impl std::fmt::Display for CorrectorFailure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
@@ -96,8 +109,13 @@ pub enum ContinuationError {
         "the step fell below min_step = {min_step:e} at Ω = {omega} rad/s (last corrector: {last})"
     )]
     StepTooSmall {
+        /// The parameter at the last converged point (rad/s for Ω; the key's value otherwise).
         omega: f64,
+        /// The settings' minimum step (scaled arclength).
         min_step: f64,
+        /// The last step tried (scaled arclength), whose halving fell below `min_step`.
+        step: f64,
+        /// Why that step was rejected; [`CorrectorFailure::residual`] gives its residual.
         last: CorrectorFailure,
     },
     #[error(
@@ -109,8 +127,15 @@ pub enum ContinuationError {
         /// The last Newton failure (its text is part of this message, not a separate cause).
         failure: NewtonError<HbError>,
     },
-    #[error("the tangent could not be computed at Ω = {omega} rad/s (singular bordered Jacobian)")]
-    SingularTangent { omega: f64 },
+    #[error(
+        "the tangent could not be computed at Ω = {omega} rad/s (singular bordered Jacobian: \
+         {pivot})"
+    )]
+    SingularTangent {
+        omega: f64,
+        /// The factorisation's smallest pivot.
+        pivot: crate::linalg::LuError,
+    },
     #[error(transparent)]
     Evaluation(#[from] HbError),
     /// The observer asked the run to stop (an interrupt from the user, a time budget).

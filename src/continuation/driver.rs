@@ -260,6 +260,7 @@ impl<'s, L: ContinuationProblem> Driver<'s, L> {
                     ContinuationError::StepTooSmall {
                         omega,
                         min_step: settings.min_step,
+                        step: ds,
                         last: failure,
                     },
                 )));

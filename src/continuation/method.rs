@@ -8,6 +8,7 @@ use super::problem::ContinuationProblem;
 use super::roots::{illinois, Bracketed};
 use super::settings::ContinuationSettings;
 use crate::hb::{HbError, Resonance};
+use crate::linalg::DenseLu;
 use crate::newton::{self, NewtonError, NewtonSettings, NewtonSystem, NewtonWorkspace};
 use faer::Mat;
 
@@ -25,6 +26,7 @@ pub struct Corrected {
 }
 
 /// The buffers that a residual-and-Jacobian evaluation writes.
+#[derive(Debug)]
 struct Buffers {
     x: Vec<f64>,
     r: Vec<f64>,
@@ -35,6 +37,8 @@ struct Buffers {
     border: Vec<f64>,
     bordered: Mat<f64>,
     rhs: Mat<f64>,
+    /// Storage of the bordered matrix's factorisation for a tangent.
+    lu: DenseLu,
     /// Zero unknowns, and the residual there (the load, see [`point_scale`]).
     zero: Vec<f64>,
     r0: Vec<f64>,
@@ -54,6 +58,7 @@ impl Buffers {
             border: vec![0.0; n + 1],
             bordered: Mat::zeros(n + 1, n + 1),
             rhs: Mat::zeros(n + 1, 1),
+            lu: DenseLu::new(n + 1),
             zero: vec![0.0; n],
             r0: vec![0.0; n],
             sigma: 1.0,
@@ -244,6 +249,32 @@ pub struct PseudoArclength<'s, L> {
     ws_fixed: NewtonWorkspace,
 }
 
+/// The buffers of a [`PseudoArclength`] (evaluation buffers, the two Newton workspaces with
+/// their LU storage), kept from one method to the next on problems of the same size so that
+/// building a method allocates nothing: see [`PseudoArclength::with_workspace`].
+#[derive(Debug)]
+pub struct MethodWorkspace {
+    buf: Buffers,
+    ws: NewtonWorkspace,
+    ws_fixed: NewtonWorkspace,
+}
+
+impl MethodWorkspace {
+    /// Buffers for a problem of `n` unknowns (`n + 1` with the parameter).
+    pub fn new(n: usize) -> Self {
+        Self {
+            buf: Buffers::new(n),
+            ws: NewtonWorkspace::new(n + 1),
+            ws_fixed: NewtonWorkspace::new(n),
+        }
+    }
+
+    /// Number of unknowns the buffers are sized for.
+    pub fn unknowns(&self) -> usize {
+        self.buf.x.len()
+    }
+}
+
 impl<'s, L: ContinuationProblem> PseudoArclength<'s, L> {
     /// The method on `lens`, with the settings' Newton corrector.
     pub fn new(lens: L, settings: &'s ContinuationSettings, scaling: Scaling) -> Self {
@@ -258,6 +289,25 @@ impl<'s, L: ContinuationProblem> PseudoArclength<'s, L> {
         newton: NewtonSettings,
     ) -> Self {
         let n = lens.unknowns();
+        Self::with_workspace(lens, settings, scaling, newton, MethodWorkspace::new(n))
+    }
+
+    /// The method with another Newton corrector than the settings', on the buffers `work`
+    /// (regrown if they were sized for another number of unknowns); [`Self::into_workspace`]
+    /// gives them back.
+    pub fn with_workspace(
+        lens: L,
+        settings: &'s ContinuationSettings,
+        scaling: Scaling,
+        newton: NewtonSettings,
+        work: MethodWorkspace,
+    ) -> Self {
+        let n = lens.unknowns();
+        let work = if work.unknowns() == n {
+            work
+        } else {
+            MethodWorkspace::new(n)
+        };
         Self {
             lens,
             settings,
@@ -265,9 +315,18 @@ impl<'s, L: ContinuationProblem> PseudoArclength<'s, L> {
             stats: ContinuationStats::default(),
             n,
             newton,
-            buf: Buffers::new(n),
-            ws: NewtonWorkspace::new(n + 1),
-            ws_fixed: NewtonWorkspace::new(n),
+            buf: work.buf,
+            ws: work.ws,
+            ws_fixed: work.ws_fixed,
+        }
+    }
+
+    /// The method's buffers, for the next method on a problem of the same size.
+    pub fn into_workspace(self) -> MethodWorkspace {
+        MethodWorkspace {
+            buf: self.buf,
+            ws: self.ws,
+            ws_fixed: self.ws_fixed,
         }
     }
 
@@ -430,8 +489,8 @@ impl<'s, L: ContinuationProblem> PseudoArclength<'s, L> {
             Some(&b.border),
             &self.scaling,
         );
-        bordered::tangent(&b.bordered, &mut b.rhs)
-            .ok_or(ContinuationError::SingularTangent { omega })
+        bordered::tangent(&b.bordered, &mut b.rhs, &mut b.lu)
+            .map_err(|pivot| ContinuationError::SingularTangent { omega, pivot })
     }
 
     /// Corrects on the hyperplane `dᵀ(y − origin) = length` from `guess`, and returns the
@@ -462,15 +521,15 @@ impl<'s, L: ContinuationProblem> PseudoArclength<'s, L> {
                 self.stats.factorizations += r.iterations;
                 // The workspace Jacobian is [∂R/∂y; dᵀ] at the solution: the bordered matrix.
                 // Its factorisation from the last update serves for the tangent.
-                let tangent = match &self.ws.last_lu {
-                    Some(lu) => bordered::tangent_lu(lu, &mut self.buf.rhs),
-                    None => {
-                        self.stats.factorizations += 1;
-                        bordered::tangent(&self.ws.jacobian, &mut self.buf.rhs)
-                    }
+                let tangent = if self.ws.last_lu.is_factored() {
+                    bordered::tangent_lu(&mut self.ws.last_lu, &mut self.buf.rhs)
+                } else {
+                    self.stats.factorizations += 1;
+                    bordered::tangent(&self.ws.jacobian, &mut self.buf.rhs, &mut self.buf.lu)
                 }
-                .ok_or(NewtonError::Singular {
+                .map_err(|pivot| NewtonError::Singular {
                     iteration: r.iterations,
+                    pivot,
                 })?;
                 let residual = norm2(&self.ws.residual[..n]) * self.buf.sigma;
                 Ok(Corrected {

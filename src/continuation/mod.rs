@@ -40,7 +40,7 @@ pub use branch::{
     PointKind, Scaling, StopReason,
 };
 pub use driver::{BranchState, ContinuationObserver, Driver, Event, Silent, Step};
-pub use method::PseudoArclength;
+pub use method::{MethodWorkspace, PseudoArclength};
 pub use problem::{ContinuationProblem, FrequencyLens};
 pub use settings::{ContinuationSettings, Predictor, SettingsError};
 
@@ -247,7 +247,8 @@ fn run<L: ContinuationProblem>(
 }
 
 /// Solves at a fixed Ω from a guess of the unknowns (unscaled), with the given scaling;
-/// returns the solution and the Newton updates it took.
+/// returns the solution and the Newton updates it took. Builds its buffers on every call:
+/// where the solve repeats, keep a [`SolveWorkspace`] and call [`solve_at_in`].
 pub fn solve_at<P: HbProblem>(
     problem: &mut P,
     omega: f64,
@@ -255,11 +256,47 @@ pub fn solve_at<P: HbProblem>(
     scaling: Scaling,
     newton_settings: &NewtonSettings,
 ) -> Result<(Vec<f64>, usize), NewtonError<HbError>> {
+    solve_at_in(
+        problem,
+        omega,
+        guess,
+        scaling,
+        newton_settings,
+        &mut SolveWorkspace::default(),
+    )
+}
+
+/// The buffers of [`solve_at_in`], kept from one fixed-Ω solve to the next (built at the first
+/// solve, regrown when the number of unknowns changes).
+#[derive(Debug, Default)]
+pub struct SolveWorkspace(Option<MethodWorkspace>);
+
+/// [`solve_at`] on the buffers `work`: a solve on a problem of the size of the last one
+/// allocates only its guess and its result.
+pub fn solve_at_in<P: HbProblem>(
+    problem: &mut P,
+    omega: f64,
+    guess: &[f64],
+    scaling: Scaling,
+    newton_settings: &NewtonSettings,
+    work: &mut SolveWorkspace,
+) -> Result<(Vec<f64>, usize), NewtonError<HbError>> {
     let settings = ContinuationSettings::new(1.0, 2.0);
-    let mut m =
-        PseudoArclength::with_newton(FrequencyLens(problem), &settings, scaling, *newton_settings);
+    let buffers = work
+        .0
+        .take()
+        .unwrap_or_else(|| MethodWorkspace::new(problem.unknowns()));
+    let mut m = PseudoArclength::with_workspace(
+        FrequencyLens(problem),
+        &settings,
+        scaling,
+        *newton_settings,
+        buffers,
+    );
     let y: Vec<f64> = guess.iter().map(|v| v / scaling.unknowns).collect();
-    let (y, its) = m.solve_fixed(&y, omega)?;
+    let result = m.solve_fixed(&y, omega);
+    work.0 = Some(m.into_workspace());
+    let (y, its) = result?;
     Ok((y.into_iter().map(|v| v * scaling.unknowns).collect(), its))
 }
 
@@ -272,6 +309,7 @@ pub fn solutions_at<P: HbProblem>(
     newton_settings: &NewtonSettings,
 ) -> Vec<Vec<f64>> {
     let mut out: Vec<Vec<f64>> = Vec::new();
+    let mut work = SolveWorkspace::default();
     for w in branch.points.windows(2) {
         let (a, b) = (&w[0], &w[1]);
         let (lo, hi) = ordered(a.omega, b.omega);
@@ -285,7 +323,14 @@ pub fn solutions_at<P: HbProblem>(
             .zip(&b.unknowns)
             .map(|(p, q)| p + frac * (q - p))
             .collect();
-        if let Ok((x, _)) = solve_at(problem, omega, &guess, branch.scaling, newton_settings) {
+        if let Ok((x, _)) = solve_at_in(
+            problem,
+            omega,
+            &guess,
+            branch.scaling,
+            newton_settings,
+            &mut work,
+        ) {
             let scale = branch.scaling.unknowns;
             let duplicate = out
                 .iter()

@@ -342,11 +342,13 @@ pub fn curve_failure(e: &ContinuationError, key: &str) -> String {
             omega,
             min_step,
             last,
+            ..
         } => format!(
             "the step fell below min_step = {min_step:e} at {key} = {omega} (last corrector: {last})"
         ),
-        ContinuationError::SingularTangent { omega } => format!(
-            "the tangent could not be computed at {key} = {omega} (singular bordered Jacobian)"
+        ContinuationError::SingularTangent { omega, pivot } => format!(
+            "the tangent could not be computed at {key} = {omega} (singular bordered Jacobian: \
+             {pivot})"
         ),
         ContinuationError::Interrupted { omega } => format!("interrupted at {key} = {omega}"),
         ContinuationError::StartNotConverged { omega, failure } => {

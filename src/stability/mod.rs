@@ -1588,7 +1588,9 @@ fn damper_kick(g: &Mat<f64>, cc: &[f64], dt: f64, pv: &Mat<f64>, p: &mut Mat<f64
         |l, m| if l == m { 1.0 } else { 0.0 } + 0.5 * dt * g[(l, m)] * cc[m],
     );
     let mut y = rhs;
-    crate::newton::lu_solve_in_place(&a, &mut y);
+    // A singular `I + Δt/2 G c` leaves `y` non-finite, and with it the monodromy matrix,
+    // which the multipliers' own check then reports; the solve's error adds nothing there.
+    let _ = crate::linalg::lu_solve_in_place(&a, &mut y);
     for col in 0..cols {
         for l in 0..ne {
             p[(l, col)] -= 0.5 * dt * cc[l] * (pv[(l, col)] + y[(l, col)]);

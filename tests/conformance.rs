@@ -1,0 +1,155 @@
+//! Conformance of the three harmonic-balance solvers on each shared reference model
+//! (`railvib::test_models`): the condensed problem on the modal receptance (paper Eq. 19, every
+//! mode, residual correction on), the condensed problem on the direct receptance (the dynamic
+//! stiffness solved at each harmonic) and the full-order problem (every DOF's Fourier
+//! coefficients, NLvib's formulation) must give the same periodic response at points along
+//! a nonlinear branch, for every output and harmonic.
+//!
+//! Tolerance. None of the three truncates anything on these models: every mode is retained,
+//! so the modal sum equals the direct receptance up to the eigendecomposition's round-off,
+//! and the condensation is exact (paper §3). What separates them is the Newton tolerance and
+//! round-off: each point is solved to `‖R‖∞ ≤ 1e-13` relative to its own scale, and the
+//! fixed-Ω Jacobians along these curves, away from the folds (where no fixed-Ω solve is
+//! made), have condition numbers below ~1e4 (tests/newton_accuracy.rs measures them on the
+//! same models), so the solutions agree to ~1e-9 of the response amplitude; 1e-8 leaves a
+//! decade, and is the tolerance of tests/engine_checks.rs `condensed_agrees_with_full_order`.
+//!
+//! The modal receptance needs the damping to be diagonal in the modes: on NLvib's example 02,
+//! whose damping is not proportional, the modal solver keeps only `diag(ΦᵀCΦ)` and so solves
+//! another problem; there the check runs the direct and full-order solvers only, and the modal
+//! one on the same model with a proportional damping.
+
+use railvib::continuation::{
+    solve_at, trace, ContinuationSettings, Outcome, PointKind, Scaling, Silent,
+};
+use railvib::hb::{build_condensed, build_full_order, HbProblem, HbSettings};
+use railvib::model::Model;
+use railvib::newton::NewtonSettings;
+use railvib::receptance::ReceptanceMethod;
+use railvib::test_models::{chain_model, duffing, nlvib_ex02, nlvib_ex02_damping, rayleigh};
+
+/// Relative agreement required of the three solvers (module docs).
+const TOLERANCE: f64 = 1e-8;
+
+fn tight() -> NewtonSettings {
+    NewtonSettings {
+        max_iterations: 20,
+        tolerance: 1e-13,
+    }
+}
+
+fn settings(h: usize, samples: Option<usize>, method: ReceptanceMethod) -> HbSettings {
+    let mut s = HbSettings::new(h);
+    s.samples = samples;
+    s.receptance = method;
+    s
+}
+
+/// Traces `model` over `[lo, hi]` with the direct solver and, at every seventh regular point,
+/// solves the modal (when `modal`) and the full-order problems from it; returns the worst
+/// difference over every output coefficient, relative to the point's largest coefficient, for
+/// (modal − direct, full − direct), and the number of points compared.
+///
+/// Every output of the models used here is one DOF, in DOF order, so the direct solution's
+/// outputs are a full-order guess.
+fn compare(
+    model: &Model,
+    h: usize,
+    samples: Option<usize>,
+    (lo, hi): (f64, f64),
+    modal: bool,
+) -> (f64, f64, usize) {
+    let n = model.system.dofs();
+    assert_eq!(model.outputs.len(), n, "every DOF is an output");
+    let nc = 2 * h + 1;
+    let (mut direct, _) =
+        build_condensed(model, &settings(h, samples, ReceptanceMethod::Direct)).unwrap();
+    let (mut modal_p, _) =
+        build_condensed(model, &settings(h, samples, ReceptanceMethod::Modal)).unwrap();
+    let mut full =
+        build_full_order(model, &settings(h, samples, ReceptanceMethod::Direct)).unwrap();
+    let branch = trace(&mut direct, &ContinuationSettings::new(lo, hi), &mut Silent).unwrap();
+    assert!(
+        matches!(branch.outcome, Outcome::Finished(_)),
+        "{:?}",
+        branch.outcome
+    );
+    let (mut worst_modal, mut worst_full, mut compared) = (0.0f64, 0.0f64, 0);
+    for pt in branch
+        .points
+        .iter()
+        .filter(|p| p.kind != PointKind::Fold)
+        .step_by(7)
+    {
+        let w = pt.omega;
+        let (xd, _) = solve_at(&mut direct, w, &pt.unknowns, branch.scaling, &tight()).unwrap();
+        let od = direct.outputs(&xd, w).unwrap();
+        let scale = od.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = |o: &[Vec<f64>]| {
+            od.iter()
+                .flatten()
+                .zip(o.iter().flatten())
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs() / scale))
+        };
+        if modal {
+            let (xm, _) = solve_at(&mut modal_p, w, &xd, branch.scaling, &tight()).unwrap();
+            worst_modal = worst_modal.max(diff(&modal_p.outputs(&xm, w).unwrap()));
+        }
+        let guess: Vec<f64> = od.iter().flatten().copied().collect();
+        assert_eq!(guess.len(), n * nc);
+        let full_scaling = Scaling {
+            unknowns: scale,
+            omega: 1.0,
+            residual: scale * full.residual_scale(),
+        };
+        let (xf, _) = solve_at(&mut full, w, &guess, full_scaling, &tight()).unwrap();
+        worst_full = worst_full.max(diff(&full.outputs(&xf, w).unwrap()));
+        compared += 1;
+    }
+    (worst_modal, worst_full, compared)
+}
+
+fn check(name: &str, r: (f64, f64, usize), modal: bool) {
+    let (m, f, k) = r;
+    eprintln!("{name}: {k} points, modal − direct {m:.2e}, full-order − direct {f:.2e}");
+    assert!(k >= 5, "{name}: only {k} points compared");
+    if modal {
+        assert!(m < TOLERANCE, "{name}: modal against direct {m:e}");
+    }
+    assert!(f < TOLERANCE, "{name}: full order against direct {f:e}");
+}
+
+/// NLvib's Duffing oscillator with NLvib's settings (H = 7, 29 samples;
+/// tests/data/nlvib-duffing/README.md), over NLvib's range Ω = 0.5–1.65: two folds.
+#[test]
+fn duffing_three_solvers_agree() {
+    let r = compare(&duffing(0.1), 7, Some(29), (0.5, 1.65), true);
+    check("Duffing", r, true);
+}
+
+/// The five-mass chain (three element kinds, a harmonic-2 load), H = 5, over Ω = 2–20 rad/s
+/// (its first two resonances).
+#[test]
+fn chain_three_solvers_agree() {
+    let r = compare(&chain_model(5), 5, None, (2.0, 20.0), true);
+    check("chain of 5", r, true);
+}
+
+/// NLvib's example 02 with its non-proportional damping (direct and full order), and with a
+/// proportional damping `C = 0.01 M + 0.01 K` (all three), H = 7, over Ω = 0.8–1.4
+/// (examples/nlvib-02.toml).
+#[test]
+fn nlvib_ex02_solvers_agree() {
+    let r = compare(
+        &nlvib_ex02(nlvib_ex02_damping()),
+        7,
+        None,
+        (0.8, 1.4),
+        false,
+    );
+    check("NLvib ex02", r, false);
+    let base = nlvib_ex02(nlvib_ex02_damping());
+    let c = rayleigh(base.system.mass(), base.system.stiffness(), 0.01, 0.01);
+    let r = compare(&nlvib_ex02(c), 7, None, (0.8, 1.4), true);
+    check("NLvib ex02, proportional damping", r, true);
+}
