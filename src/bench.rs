@@ -251,6 +251,7 @@ fn vehicle_stability(
         hb: hbs.clone(),
         continuation: c.clone(),
         symmetry: v.symmetry_blocks(),
+        kind: crate::config::JobKind::Program,
         echo: toml::Table::new(),
         source: "bench".into(),
     };
@@ -880,6 +881,7 @@ pub fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
                 hb,
                 continuation: ContinuationSettings::new(0.9 * ww, 1.15 * ww),
                 symmetry: vv.symmetry_blocks(),
+                kind: crate::config::JobKind::Program,
                 echo: toml::Table::new(),
                 source: "bench".into(),
             }

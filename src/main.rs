@@ -848,9 +848,9 @@ fn run_paper(out: &Path, set: &[String], quiet: bool, stability: bool) -> Result
     let s = railvib::paper::summary(&figs);
     eprintln!(
         "Fig. 3 peak ratio at ω_s = 1.004: {:.1} (paper: about 15); Fig. 5 at β = 5: {} connected branch(es), {} folds; {:.1} s",
-        s["fig3_peak_ratio"]["value"].as_f64().unwrap_or(f64::NAN),
-        s["fig5_branches"]["connected_branches"],
-        s["fig5_branches"]["folds"],
+        s.fig3_peak_ratio.value,
+        s.fig5_branches.connected_branches,
+        s.fig5_branches.folds,
         wall
     );
     let failed = figs

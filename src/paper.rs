@@ -17,7 +17,6 @@ use crate::continuation::{ContinuationObserver, PointKind, Silent};
 use crate::frc::{self, BranchSearch, FrcError, FrcOptions, FrcResult};
 use crate::stability::StabilitySettings;
 use rayon::prelude::*;
-use serde_json::json;
 
 /// One curve of a figure: a label and the overrides (on the paper preset) that define it.
 #[derive(Debug, Clone)]
@@ -315,39 +314,181 @@ fn find<'a>(figs: &'a [PaperFigure], number: u32, label: &str) -> &'a Curve {
         .expect("curve exists")
 }
 
+/// Fig. 3's peak of γ_c on one dispersed spring, against the static spring's.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SurgePeak {
+    /// ω_s of the curve (surge frequency / ω_c3).
+    pub omega_s: f64,
+    /// Largest γ_c on the curve.
+    pub peak_gamma_c: f64,
+    /// Ω/ω_c3 of that peak.
+    pub peak_omega_norm: f64,
+    /// `peak_gamma_c` over the static spring's peak.
+    pub ratio_to_static: f64,
+}
+
+/// Fig. 3's amplification: the peak of γ_c at ω_s = 1.004 over the static spring's.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Fig3PeakRatio {
+    /// The ratio (the paper: about 15).
+    pub value: f64,
+    /// ω_s of the dispersed curve (1.004).
+    pub omega_s: f64,
+    /// Its peak γ_c.
+    pub dispersed_peak_gamma_c: f64,
+    /// The static spring's peak γ_c.
+    pub static_peak_gamma_c: f64,
+    /// Ω/ω_c3 of the static spring's peak.
+    pub static_peak_omega_norm: f64,
+    /// The paper's value, 15.
+    pub paper: f64,
+    /// Every ω_s of Fig. 3.
+    pub by_omega_s: Vec<SurgePeak>,
+}
+
+/// One connected solution curve of Fig. 5.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct BranchSummary {
+    /// How the branch was found.
+    pub found_by: String,
+    /// Points on it.
+    pub points: usize,
+    /// Folds on it.
+    pub folds: usize,
+    /// Its span in Ω/ω_c3, `[low, high]`.
+    pub omega_norm_range: [f64; 2],
+}
+
+/// Fig. 5's branches (β = 5) against the paper's two.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Fig5Branches {
+    /// Connected solution curves.
+    pub connected_branches: usize,
+    /// Folds over all of them.
+    pub folds: usize,
+    /// Stretches between folds, `folds + connected_branches`.
+    pub stretches_between_folds: usize,
+    /// The paper's count, 2.
+    pub paper: usize,
+    /// How the counts relate.
+    pub note: &'static str,
+    /// Each curve.
+    pub branches: Vec<BranchSummary>,
+}
+
+/// A fold of Fig. 5: Ω/ω_c3 and γ_c, γ_b there.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FoldSummary {
+    /// Ω/ω_c3.
+    pub omega_norm: f64,
+    /// γ_c at the fold.
+    pub gamma_c: f64,
+    /// γ_b at the fold.
+    pub gamma_b: f64,
+}
+
+/// The peaks of one curve of Figs 7 (over β) or 9 (over ξ0). NaN `highest_fold_omega_norm`
+/// (JSON null) when the curve has no fold.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CurvePeaks {
+    /// β of the curve (Fig. 7 only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub beta: Option<f64>,
+    /// ξ0 of the curve (Fig. 9 only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub xi0: Option<f64>,
+    /// Ω/ω_c3 of the peak of γ_c.
+    pub peak_omega_norm_gamma_c: f64,
+    /// Peak γ_c.
+    pub peak_gamma_c: f64,
+    /// Ω/ω_c3 of the peak of γ_b.
+    pub peak_omega_norm_gamma_b: f64,
+    /// Peak γ_b.
+    pub peak_gamma_b: f64,
+    /// The highest Ω/ω_c3 of a fold.
+    pub highest_fold_omega_norm: f64,
+}
+
+/// `summary.json`: the numbers the paper states, beside railvib's (serialised with its keys
+/// in alphabetical order, as the JSON map sorts them).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PaperSummary {
+    /// The preset, `paper`.
+    pub preset: &'static str,
+    /// ω_c3 in Hz.
+    pub omega_c3_hz: f64,
+    /// Fig. 3.
+    pub fig3_peak_ratio: Fig3PeakRatio,
+    /// Fig. 5's branches.
+    pub fig5_branches: Fig5Branches,
+    /// Fig. 5's folds.
+    pub fig5_folds: Vec<FoldSummary>,
+    /// Fig. 7, by β.
+    pub fig7_peak_omega_by_beta: Vec<CurvePeaks>,
+    /// Fig. 9, by ξ0.
+    pub fig9_peak_gamma_by_xi: Vec<CurvePeaks>,
+}
+
+fn curve_peaks(c: &Curve, beta: Option<f64>, xi0: Option<f64>) -> CurvePeaks {
+    let (wc, gc) = peak(c, "carbody");
+    let (wb, gb) = peak(c, "bogie1");
+    let reach = folds(c).iter().map(|f| f.0).fold(f64::NAN, f64::max);
+    CurvePeaks {
+        beta,
+        xi0,
+        peak_omega_norm_gamma_c: wc,
+        peak_gamma_c: gc,
+        peak_omega_norm_gamma_b: wb,
+        peak_gamma_b: gb,
+        highest_fold_omega_norm: reach,
+    }
+}
+
 /// `summary.json`: the numbers the paper states, beside railvib's.
-pub fn summary(figs: &[PaperFigure]) -> serde_json::Value {
+pub fn summary(figs: &[PaperFigure]) -> PaperSummary {
     let stat = find(figs, 3, "ω_s = ∞ (static spring)");
     let (sw, sg) = peak(stat, "carbody");
-    let ratios: Vec<serde_json::Value> = FIG3_OMEGA_S
+    let by_omega_s: Vec<SurgePeak> = FIG3_OMEGA_S
         .iter()
-        .map(|ws| {
+        .map(|&ws| {
             let c = find(figs, 3, &format!("ω_s = {ws}"));
             let (w, g) = peak(c, "carbody");
-            json!({"omega_s": ws, "peak_gamma_c": g, "peak_omega_norm": w, "ratio_to_static": g / sg})
+            SurgePeak {
+                omega_s: ws,
+                peak_gamma_c: g,
+                peak_omega_norm: w,
+                ratio_to_static: g / sg,
+            }
         })
         .collect();
     let d1004 = find(figs, 3, "ω_s = 1.004");
     let (_, g1004) = peak(d1004, "carbody");
     let f5 = find(figs, 5, "β = 5");
-    let fold_list: Vec<serde_json::Value> = folds(f5)
+    let fold_list: Vec<FoldSummary> = folds(f5)
         .iter()
-        .map(|(w, gc, gb)| json!({"omega_norm": w, "gamma_c": gc, "gamma_b": gb}))
+        .map(|&(w, gc, gb)| FoldSummary {
+            omega_norm: w,
+            gamma_c: gc,
+            gamma_b: gb,
+        })
         .collect();
-    let branches: Vec<serde_json::Value> = f5
+    let wc3 = f5.job.vehicle.derived.omega_c3;
+    let branches: Vec<BranchSummary> = f5
         .result
         .branches
         .iter()
-        .map(|b| {
-            json!({
-                "found_by": b.origin.describe(),
-                "points": b.rows.len(),
-                "folds": b.branch.stats.folds,
-                "omega_norm_range": [
-                    b.rows.iter().map(|r| r.omega).fold(f64::INFINITY, f64::min) / f5.job.vehicle.derived.omega_c3,
-                    b.rows.iter().map(|r| r.omega).fold(f64::NEG_INFINITY, f64::max) / f5.job.vehicle.derived.omega_c3,
-                ],
-            })
+        .map(|b| BranchSummary {
+            found_by: b.origin.describe(),
+            points: b.rows.len(),
+            folds: b.branch.stats.folds,
+            omega_norm_range: [
+                b.rows.iter().map(|r| r.omega).fold(f64::INFINITY, f64::min) / wc3,
+                b.rows
+                    .iter()
+                    .map(|r| r.omega)
+                    .fold(f64::NEG_INFINITY, f64::max)
+                    / wc3,
+            ],
         })
         .collect();
     let nfolds: usize = f5
@@ -356,49 +497,37 @@ pub fn summary(figs: &[PaperFigure]) -> serde_json::Value {
         .iter()
         .map(|b| b.branch.stats.folds)
         .sum();
-    let by_beta: Vec<serde_json::Value> = FIG7_BETA
+    let by_beta = FIG7_BETA
         .iter()
-        .map(|b| {
-            let c = find(figs, 7, &format!("β = {b}"));
-            let (wc, gc) = peak(c, "carbody");
-            let (wb, gb) = peak(c, "bogie1");
-            let reach = folds(c).iter().map(|f| f.0).fold(f64::NAN, f64::max);
-            json!({"beta": b, "peak_omega_norm_gamma_c": wc, "peak_gamma_c": gc, "peak_omega_norm_gamma_b": wb, "peak_gamma_b": gb, "highest_fold_omega_norm": reach})
-        })
+        .map(|&b| curve_peaks(find(figs, 7, &format!("β = {b}")), Some(b), None))
         .collect();
-    let by_xi: Vec<serde_json::Value> = FIG9_XI
+    let by_xi = FIG9_XI
         .iter()
-        .map(|x| {
-            let c = find(figs, 9, &format!("ξ0 = {x}"));
-            let (wc, gc) = peak(c, "carbody");
-            let (wb, gb) = peak(c, "bogie1");
-            let reach = folds(c).iter().map(|f| f.0).fold(f64::NAN, f64::max);
-            json!({"xi0": x, "peak_gamma_c": gc, "peak_omega_norm_gamma_c": wc, "peak_gamma_b": gb, "peak_omega_norm_gamma_b": wb, "highest_fold_omega_norm": reach})
-        })
+        .map(|&x| curve_peaks(find(figs, 9, &format!("ξ0 = {x}")), None, Some(x)))
         .collect();
     let v = &f5.job.vehicle;
-    json!({
-        "preset": "paper",
-        "omega_c3_hz": v.derived.omega_c3 / (2.0 * std::f64::consts::PI),
-        "fig3_peak_ratio": {
-            "value": g1004 / sg,
-            "omega_s": 1.004,
-            "dispersed_peak_gamma_c": g1004,
-            "static_peak_gamma_c": sg,
-            "static_peak_omega_norm": sw,
-            "paper": 15.0,
-            "by_omega_s": ratios,
+    PaperSummary {
+        preset: "paper",
+        omega_c3_hz: v.derived.omega_c3 / (2.0 * std::f64::consts::PI),
+        fig3_peak_ratio: Fig3PeakRatio {
+            value: g1004 / sg,
+            omega_s: 1.004,
+            dispersed_peak_gamma_c: g1004,
+            static_peak_gamma_c: sg,
+            static_peak_omega_norm: sw,
+            paper: 15.0,
+            by_omega_s,
         },
-        "fig5_branches": {
-            "connected_branches": f5.result.branches.len(),
-            "folds": nfolds,
-            "stretches_between_folds": nfolds + f5.result.branches.len(),
-            "paper": 2,
-            "note": "railvib counts connected solution curves; the folds split them into stretches. The paper's two branches a→b→c and c→d→e→f→g meet at a fold.",
-            "branches": branches,
+        fig5_branches: Fig5Branches {
+            connected_branches: f5.result.branches.len(),
+            folds: nfolds,
+            stretches_between_folds: nfolds + f5.result.branches.len(),
+            paper: 2,
+            note: "railvib counts connected solution curves; the folds split them into stretches. The paper's two branches a→b→c and c→d→e→f→g meet at a fold.",
+            branches,
         },
-        "fig5_folds": fold_list,
-        "fig7_peak_omega_by_beta": by_beta,
-        "fig9_peak_gamma_by_xi": by_xi,
-    })
+        fig5_folds: fold_list,
+        fig7_peak_omega_by_beta: by_beta,
+        fig9_peak_gamma_by_xi: by_xi,
+    }
 }

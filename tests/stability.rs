@@ -24,6 +24,7 @@ fn job(model: Model, hb: HbSettings, lo: f64, hi: f64) -> FrcJob {
         hb,
         continuation: ContinuationSettings::new(lo, hi),
         symmetry: Vec::new(),
+        kind: railvib::config::JobKind::Program,
         echo: toml::Table::new(),
         source: "test".into(),
     }

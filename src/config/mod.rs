@@ -334,10 +334,26 @@ pub struct FrcJob {
     /// holds the symmetric solutions), for locating symmetry-breaking branch points; empty
     /// when the model has no known symmetry.
     pub symmetry: Vec<crate::model::SymmetryBlock>,
-    /// The configuration as read, overrides applied (for echoing into the results).
+    /// What kind of configuration the job came from.
+    pub kind: JobKind,
+    /// The configuration as read, overrides applied. Only an echo: it is copied into the
+    /// results (frc.json's `config`) and never read back; what the job needs is in the typed
+    /// fields above.
     pub echo: toml::Table,
     /// The file it came from.
     pub source: String,
+}
+
+/// The kind of configuration a job was built from, which decides the key a set-up error
+/// names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JobKind {
+    /// A general structure (`[system]`, `[[nonlinear]]`, …).
+    System,
+    /// A vehicle (`[vehicle]` or a `preset`).
+    Vehicle,
+    /// Built in code (tests, benchmarks), from no file.
+    Program,
 }
 
 /// The top-level keys of a configuration file.
@@ -1072,6 +1088,7 @@ fn system_job_rest(
         },
         continuation: f.continuation.clone(),
         symmetry: Vec::new(),
+        kind: JobKind::System,
         echo,
         source: file.to_string(),
     })
@@ -1236,7 +1253,7 @@ impl FrcJob {
         use crate::hb::BuildError as B;
         use crate::modal::ModalError as M;
         use crate::receptance::ReceptanceError as R;
-        let vehicle = self.echo.contains_key("vehicle") || self.echo.contains_key("preset");
+        let vehicle = self.kind == JobKind::Vehicle;
         let key = match e {
             B::Modal(M::TooManyModes { .. }) | B::Modal(M::NoModes) => "modal.modes",
             B::Modal(M::NoModesBelowCutoff { .. }) => "modal.cutoff",

@@ -226,6 +226,7 @@ pub fn vehicle_job_in(
             },
             continuation,
             symmetry: vehicle.symmetry_blocks(),
+            kind: super::JobKind::Vehicle,
             echo: table,
             source: file.to_string(),
         },

@@ -90,7 +90,7 @@ pub fn files(figs: &[PaperFigure], wall_time: f64) -> Result<FileSet, PlotError>
         files.add(format!("{stem}.csv"), figure_csv(f));
         add_plots(&mut files, &stem, &[figure(f)])?;
     }
-    let mut s = summary(figs);
+    let mut s = serde_json::to_value(summary(figs)).expect("JSON of plain data");
     s["wall_time_s"] = serde_json::json!(wall_time);
     s["railvib_version"] = serde_json::json!(env!("CARGO_PKG_VERSION"));
     let mut js = serde_json::to_vec_pretty(&s).expect("JSON of plain data");
