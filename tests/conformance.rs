@@ -64,8 +64,13 @@ fn compare(
     let nc = 2 * h + 1;
     let (mut direct, _) =
         build_condensed(model, &settings(h, samples, ReceptanceMethod::Direct)).unwrap();
-    let (mut modal_p, _) =
-        build_condensed(model, &settings(h, samples, ReceptanceMethod::Modal)).unwrap();
+    // The modal receptance refuses a non-proportional damping (ReceptanceError::
+    // NonProportionalDamping), so it is built only where it applies.
+    let mut modal_p = modal.then(|| {
+        build_condensed(model, &settings(h, samples, ReceptanceMethod::Modal))
+            .unwrap()
+            .0
+    });
     let mut full =
         build_full_order(model, &settings(h, samples, ReceptanceMethod::Direct)).unwrap();
     let branch = trace(&mut direct, &ContinuationSettings::new(lo, hi), &mut Silent).unwrap();
@@ -91,8 +96,8 @@ fn compare(
                 .zip(o.iter().flatten())
                 .fold(0.0f64, |m, (a, b)| m.max((a - b).abs() / scale))
         };
-        if modal {
-            let (xm, _) = solve_at(&mut modal_p, w, &xd, branch.scaling, &tight()).unwrap();
+        if let Some(modal_p) = modal_p.as_mut() {
+            let (xm, _) = solve_at(modal_p, w, &xd, branch.scaling, &tight()).unwrap();
             worst_modal = worst_modal.max(diff(&modal_p.outputs(&xm, w).unwrap()));
         }
         let guess: Vec<f64> = od.iter().flatten().copied().collect();

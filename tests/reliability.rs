@@ -689,7 +689,7 @@ fn range_errors_carry_their_numbers() {
     assert_eq!(e.key, "harmonic_balance.harmonics");
     assert!(
         matches!(
-            e.problem,
+            *e.problem,
             ConfigProblem::OutOfRange {
                 value: 0,
                 min: 1,
@@ -710,7 +710,7 @@ fn range_errors_carry_their_numbers() {
     ));
     assert!(
         matches!(
-            e.problem,
+            *e.problem,
             ConfigProblem::OutOfRange {
                 value: 5,
                 min: 7,
@@ -723,7 +723,7 @@ fn range_errors_carry_their_numbers() {
     assert!(e.message().contains("7..=65536"), "{e}");
     let e = load_err(&duffing("[[output]]\nname = \"q\"\ndof = 3\n", ""));
     assert!(
-        matches!(e.problem, ConfigProblem::DofOutOfRange { dof: 3, dofs: 1 }),
+        matches!(*e.problem, ConfigProblem::DofOutOfRange { dof: 3, dofs: 1 }),
         "{e:?}"
     );
     assert!(e.message().contains("from 0 to 0"), "{e}");

@@ -62,8 +62,8 @@ pub struct ConfigError {
     /// The offending key, dotted (`continuation.omega_end`, `nonlinear[1].dofs`); empty when
     /// the error concerns the whole file.
     pub key: String,
-    /// What is wrong and what is allowed.
-    pub problem: ConfigProblem,
+    /// What is wrong and what is allowed (boxed, to keep the error small).
+    pub problem: Box<ConfigProblem>,
 }
 
 /// What is wrong with a configuration value. The numeric checks carry their numbers; the
@@ -404,7 +404,7 @@ pub fn apply_overrides(
         let err = |key: &str, message: String| ConfigError {
             file: file.to_string(),
             key: key.to_string(),
-            problem: ConfigProblem::Rule(message),
+            problem: Box::new(ConfigProblem::Rule(message)),
         };
         let Some((path, raw)) = ov.split_once('=') else {
             return Err(err(
@@ -486,7 +486,7 @@ pub fn load_table(path: &Path, overrides: &[String]) -> Result<(toml::Table, Str
             ConfigError {
                 file: file.clone(),
                 key: String::new(),
-                problem: ConfigProblem::Rule(format!("cannot read the file: {e}")),
+                problem: Box::new(ConfigProblem::Rule(format!("cannot read the file: {e}"))),
             }
         })?;
     parse_table(&text, &file, overrides)
@@ -501,7 +501,10 @@ pub fn parse_table(
     let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError {
         file: file.to_string(),
         key: String::new(),
-        problem: ConfigProblem::Rule(format!("invalid TOML: {}", e.to_string().trim_end())),
+        problem: Box::new(ConfigProblem::Rule(format!(
+            "invalid TOML: {}",
+            e.to_string().trim_end()
+        ))),
     })?;
     apply_overrides(&mut table, overrides, file)?;
     Ok((table, text.to_string()))
@@ -526,7 +529,7 @@ pub fn typed<T: serde::de::DeserializeOwned>(
     res.map_err(|m| ConfigError {
         file: file.to_string(),
         key: String::new(),
-        problem: ConfigProblem::Rule(m.trim_end().to_string()),
+        problem: Box::new(ConfigProblem::Rule(m.trim_end().to_string())),
     })
 }
 
@@ -563,7 +566,7 @@ fn matrix(spec: &MatrixSpec, base: &Path, file: &str, key: &str) -> Result<Mat<f
     let err = |message: String| ConfigError {
         file: file.to_string(),
         key: key.to_string(),
-        problem: ConfigProblem::Rule(message),
+        problem: Box::new(ConfigProblem::Rule(message)),
     };
     let rows = match spec {
         MatrixSpec::Rows(r) => r.clone(),
@@ -590,7 +593,7 @@ fn dof_index(v: i64, n: usize, file: &str, key: &str) -> Result<usize, ConfigErr
         return Err(ConfigError {
             file: file.into(),
             key: key.into(),
-            problem: ConfigProblem::DofOutOfRange { dof: v, dofs: n },
+            problem: Box::new(ConfigProblem::DofOutOfRange { dof: v, dofs: n }),
         });
     }
     Ok(v as usize)
@@ -608,7 +611,7 @@ fn acts_on_something(
     let err = |message: String| ConfigError {
         file: file.into(),
         key: key.into(),
-        problem: ConfigProblem::Rule(message),
+        problem: Box::new(ConfigProblem::Rule(message)),
     };
     for (i, d) in dofs.iter().enumerate() {
         if dofs[..i].contains(d) {
@@ -632,10 +635,10 @@ fn finite(v: f64, file: &str, key: &str, what: &str) -> Result<f64, ConfigError>
         Err(ConfigError {
             file: file.into(),
             key: key.into(),
-            problem: ConfigProblem::NotFinite {
+            problem: Box::new(ConfigProblem::NotFinite {
                 what: what.into(),
                 value: v,
-            },
+            }),
         })
     }
 }
@@ -653,7 +656,7 @@ fn system_error(e: SystemError, file: &str) -> ConfigError {
     ConfigError {
         file: file.into(),
         key,
-        problem: ConfigProblem::System(e),
+        problem: Box::new(ConfigProblem::System(e)),
     }
 }
 
@@ -668,7 +671,7 @@ pub fn nonlinear_element(
     let err = |k: &str, message: String| ConfigError {
         file: file.into(),
         key: key(k),
-        problem: ConfigProblem::Rule(message),
+        problem: Box::new(ConfigProblem::Rule(message)),
     };
     if s.dofs.is_empty() {
         return Err(err("dofs", "must list at least one DOF".into()));
@@ -790,7 +793,7 @@ pub fn hb_section(s: &HbSection, file: &str) -> Result<(usize, Option<usize>), C
     let err = |k: &str, problem: ConfigProblem| ConfigError {
         file: file.into(),
         key: format!("harmonic_balance.{k}"),
-        problem,
+        problem: Box::new(problem),
     };
     if !(1..=200).contains(&s.harmonics) {
         return Err(err(
@@ -827,7 +830,7 @@ pub fn modal_section(s: &ModalSection, file: &str) -> Result<ModeSelection, Conf
     let err = |k: &str, message: String| ConfigError {
         file: file.into(),
         key: format!("modal.{k}"),
-        problem: ConfigProblem::Rule(message),
+        problem: Box::new(ConfigProblem::Rule(message)),
     };
     match (s.modes, s.cutoff) {
         (Some(_), Some(_)) => Err(err(
@@ -850,7 +853,7 @@ pub fn continuation_section(c: &ContinuationSettings, file: &str) -> Result<(), 
     c.validate().map_err(|e| ConfigError {
         file: file.into(),
         key: format!("continuation.{}", e.key),
-        problem: ConfigProblem::Rule(e.message),
+        problem: Box::new(ConfigProblem::Rule(e.message)),
     })
 }
 
@@ -880,9 +883,9 @@ pub fn system_job(
             return Err(ConfigError {
                 file: file.into(),
                 key: "system.modal_damping".into(),
-                problem: ConfigProblem::Rule(
+                problem: Box::new(ConfigProblem::Rule(
                     "give either damping (a matrix) or modal_damping (ratios), not both".into(),
-                ),
+                )),
             })
         }
         (Some(c), None) => Damping::Matrix(matrix(c, base, file, "system.damping")?),
@@ -892,11 +895,11 @@ pub fn system_job(
                 return Err(ConfigError {
                     file: file.into(),
                     key: "system.modal_damping".into(),
-                    problem: ConfigProblem::Rule(format!(
+                    problem: Box::new(ConfigProblem::Rule(format!(
                         "lists {} ratios but the system has {n} modes: give exactly one per \
                          mode (in ascending frequency), or one number for every mode",
                         v.len()
-                    )),
+                    ))),
                 });
             }
             Damping::Modal(ModalDamping::PerMode(v.clone()))
@@ -923,7 +926,7 @@ fn sparse_matrix(
             let m = crate::sparse::mtx::read_mtx(&path).map_err(|message| ConfigError {
                 file: file.into(),
                 key: key.into(),
-                problem: ConfigProblem::Rule(message),
+                problem: Box::new(ConfigProblem::Rule(message)),
             })?;
             Ok((m.matrix, path.display().to_string()))
         }
@@ -958,19 +961,19 @@ fn sparse_system_job(
     let size_err = |key: &str, what: &str, a: usize, b: usize| ConfigError {
         file: file.into(),
         key: key.into(),
-        problem: ConfigProblem::Rule(format!(
+        problem: Box::new(ConfigProblem::Rule(format!(
             "{what} is {a}×{b}, but the stiffness matrix ({kfile}) is {n}×{n}: the matrices \
              must all have the same size"
-        )),
+        ))),
     };
     if stiffness.ncols() != n {
         return Err(ConfigError {
             file: file.into(),
             key: "system.stiffness".into(),
-            problem: ConfigProblem::Rule(format!(
+            problem: Box::new(ConfigProblem::Rule(format!(
                 "{kfile} is {n}×{}: it must be square",
                 stiffness.ncols()
-            )),
+            ))),
         });
     }
     if mass.nrows() != n || mass.ncols() != n {
@@ -996,9 +999,9 @@ fn sparse_system_job(
             return Err(ConfigError {
                 file: file.into(),
                 key: "system.modal_damping".into(),
-                problem: ConfigProblem::Rule(
+                problem: Box::new(ConfigProblem::Rule(
                     "give either damping (a matrix) or modal_damping (ratios), not both".into(),
-                ),
+                )),
             })
         }
         (None, Some(RatioSpec::Uniform(x))) => Damping::Modal(ModalDamping::Uniform(*x)),
@@ -1014,7 +1017,7 @@ fn sparse_system_job(
                 _ => None,
             };
             if let Some(w) = which {
-                ce.problem = ConfigProblem::Rule(format!("{w}: {}", ce.problem));
+                ce.problem = Box::new(ConfigProblem::Rule(format!("{w}: {}", ce.problem)));
             }
             ce
         })?;
@@ -1040,10 +1043,10 @@ fn system_job_rest(
             return Err(ConfigError {
                 file: file.into(),
                 key: key("harmonic"),
-                problem: ConfigProblem::Rule(format!(
+                problem: Box::new(ConfigProblem::Rule(format!(
                     "must be ≥ 0 (0 is a constant force), got {}",
                     fs.harmonic
-                )),
+                ))),
             });
         }
         loads.push(HarmonicLoad {
@@ -1064,10 +1067,10 @@ fn system_job_rest(
         return Err(ConfigError {
             file: file.into(),
             key: "harmonic_balance.harmonics".into(),
-            problem: ConfigProblem::Rule(format!(
+            problem: Box::new(ConfigProblem::Rule(format!(
                 "is {harmonics}, but load '{}' acts at harmonic {}; raise harmonics to at least {}",
                 l.name, l.harmonic, l.harmonic
-            )),
+            ))),
         });
     }
     let modes = modal_section(&f.modal, file)?;
@@ -1099,12 +1102,12 @@ fn outputs(list: &[OutputSection], n: usize, file: &str) -> Result<Vec<Output>, 
         return Err(ConfigError {
             file: file.into(),
             key: "output".into(),
-            problem: ConfigProblem::Rule(
+            problem: Box::new(ConfigProblem::Rule(
                 "at least one [[output]] is required: every result (frc.csv, the plots, \
                       verify, sweep) is given in output coordinates; add, for example, \
                       [[output]] name = \"x0\" dof = 0"
                     .into(),
-            ),
+            )),
         });
     }
     let mut out: Vec<Output> = Vec::new();
@@ -1113,7 +1116,7 @@ fn outputs(list: &[OutputSection], n: usize, file: &str) -> Result<Vec<Output>, 
         let err = |k: &str, message: String| ConfigError {
             file: file.into(),
             key: key(k),
-            problem: ConfigProblem::Rule(message),
+            problem: Box::new(ConfigProblem::Rule(message)),
         };
         let valid_name = !o.name.is_empty()
             && o.name
@@ -1282,7 +1285,7 @@ impl FrcJob {
         ConfigError {
             file: self.source.clone(),
             key: key.into(),
-            problem: ConfigProblem::Rule(e.to_string()),
+            problem: Box::new(ConfigProblem::Rule(e.to_string())),
         }
     }
 }

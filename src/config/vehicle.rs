@@ -93,14 +93,14 @@ pub fn preset_table(name: &str, file: &str) -> Result<toml::Table, ConfigError> 
         .ok_or_else(|| ConfigError {
             file: file.into(),
             key: "preset".into(),
-            problem: ConfigProblem::Rule(format!(
+            problem: Box::new(ConfigProblem::Rule(format!(
                 "unknown preset `{name}`; allowed: {}",
                 PRESETS
                     .iter()
                     .map(|(n, _)| *n)
                     .collect::<Vec<_>>()
                     .join(", ")
-            )),
+            ))),
         })?;
     let mut own: toml::Table = toml::from_str(text).expect("the embedded presets are valid TOML");
     match own.remove("preset") {
@@ -147,9 +147,9 @@ pub fn vehicle_job_in(
             return Err(ConfigError {
                 file: file.into(),
                 key: "preset".into(),
-                problem: ConfigProblem::Rule(format!(
+                problem: Box::new(ConfigProblem::Rule(format!(
                     "must be a string such as \"paper\", got {other}"
-                )),
+                ))),
             })
         }
     };
@@ -171,7 +171,7 @@ pub fn vehicle_job_in(
         let fe = FeBody::read(md, base, &parsed.vehicle).map_err(|e| ConfigError {
             file: file.into(),
             key: format!("vehicle.{}", e.key),
-            problem: ConfigProblem::Rule(e.message),
+            problem: Box::new(ConfigProblem::Rule(e.message)),
         })?;
         if let Some(md) = parsed.vehicle.body.modal_data.as_mut() {
             md.loaded = Some(fe);
@@ -180,7 +180,7 @@ pub fn vehicle_job_in(
     let vehicle = Vehicle::build(&parsed.vehicle).map_err(|e| ConfigError {
         file: file.into(),
         key: format!("vehicle.{}", e.key),
-        problem: ConfigProblem::Rule(e.message),
+        problem: Box::new(ConfigProblem::Rule(e.message)),
     })?;
     let (harmonics, samples) = hb_section(&parsed.harmonic_balance, file)?;
     let (highest, source_key) = parsed.vehicle.excitation.highest_harmonic();
@@ -188,11 +188,11 @@ pub fn vehicle_job_in(
         return Err(ConfigError {
             file: file.into(),
             key: "harmonic_balance.harmonics".into(),
-            problem: ConfigProblem::Rule(format!(
+            problem: Box::new(ConfigProblem::Rule(format!(
                 "is {harmonics}, but {source_key} excites harmonic {highest} of the base \
                  frequency; allowed: harmonics ≥ {highest} (≥ {} leaves room above it)",
                 highest + 2
-            )),
+            ))),
         });
     }
     let warnings = parsed.vehicle.excitation.harmonic_warnings(harmonics);
@@ -203,12 +203,12 @@ pub fn vehicle_job_in(
             return Err(ConfigError {
                 file: file.into(),
                 key: "modal.modes".into(),
-                problem: ConfigProblem::OutOfRange {
+                problem: Box::new(ConfigProblem::OutOfRange {
                     value: m,
                     min: 1,
                     max: n as i64,
                     why: format!("the model has {n} DOFs"),
-                },
+                }),
             })
         }
         Some(m) => ModeSelection::Count(m as usize),
@@ -258,7 +258,7 @@ fn check_coil_stiffness(
         .map_err(|e| ConfigError {
             file: file.into(),
             key: format!("vehicle.{}", e.key),
-            problem: ConfigProblem::Rule(e.message),
+            problem: Box::new(ConfigProblem::Rule(e.message)),
         })
 }
 
@@ -279,9 +279,9 @@ pub fn continuation_from(
                 return Err(ConfigError {
                     file: file.into(),
                     key: format!("continuation.{norm}"),
-                    problem: ConfigProblem::Rule(format!(
+                    problem: Box::new(ConfigProblem::Rule(format!(
                         "give either {norm} (ω/ω_c3) or {abs} (rad/s), not both"
-                    )),
+                    ))),
                 });
             }
             let x = v
@@ -290,7 +290,9 @@ pub fn continuation_from(
                 .ok_or_else(|| ConfigError {
                     file: file.into(),
                     key: format!("continuation.{norm}"),
-                    problem: ConfigProblem::Rule(format!("must be a number (ω/ω_c3), got {v}")),
+                    problem: Box::new(ConfigProblem::Rule(format!(
+                        "must be a number (ω/ω_c3), got {v}"
+                    ))),
                 })?;
             t.insert(abs.into(), toml::Value::Float(x * omega_c3));
         }
@@ -301,7 +303,7 @@ pub fn continuation_from(
             .map_err(|e: toml::de::Error| ConfigError {
                 file: file.into(),
                 key: "continuation".into(),
-                problem: ConfigProblem::Rule(e.to_string().trim_end().to_string()),
+                problem: Box::new(ConfigProblem::Rule(e.to_string().trim_end().to_string())),
             })?;
     continuation_section(&settings, file)?;
     Ok(settings)
