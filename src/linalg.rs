@@ -24,7 +24,7 @@ pub struct EigenError {
 /// A dense LU factorisation met a singular (or numerically singular) matrix.
 ///
 /// `A = P L U` with partial pivoting: the solve is declared singular when its result is not
-/// finite, and the error names the pivot `u_kk` of smallest magnitude, which is what made it so
+/// finite, and the error names the pivot `u_kk` that made it so: the first exactly zero or NaN pivot (where the elimination broke down), else the smallest in magnitude
 /// (an exact zero, an underflow, or a NaN/∞ already present in `A`).
 #[derive(Debug, Error, Clone, Copy, PartialEq)]
 #[error(
@@ -33,7 +33,7 @@ pub struct EigenError {
 pub struct LuError {
     /// Order `n` of the matrix.
     pub n: usize,
-    /// Index `k` (0-based) of the pivot of smallest magnitude.
+    /// Index `k` (0-based) of that pivot.
     pub pivot: usize,
     /// `|u_kk|`, the magnitude of that pivot (NaN when the matrix held a NaN).
     pub size: f64,
@@ -197,27 +197,28 @@ impl DenseLu {
         self.solve_in_place(b)
     }
 
-    /// The pivot `u_kk` of smallest magnitude of the factorisation, as an [`LuError`].
+    /// The pivot `u_kk` that broke the factorisation (first zero or NaN, else the smallest), as an [`LuError`].
     pub fn smallest_pivot(&self) -> LuError {
         pivot_of(self.lu.as_ref())
     }
 }
 
-/// The smallest-magnitude diagonal entry of `u` (a NaN counts as the smallest).
+/// The first zero or NaN diagonal entry of `u`, or else its smallest-magnitude one.
 fn pivot_of(u: faer::MatRef<'_, f64>) -> LuError {
     let n = u.nrows().min(u.ncols());
     let mut pivot = 0;
     let mut size = f64::INFINITY;
     let mut largest: f64 = 0.0;
+    let mut broken = false;
     for k in 0..n {
         let d = u[(k, k)].abs();
         largest = largest.max(d);
-        if d.is_nan() || d < size {
+        // The first exactly zero or NaN pivot is where the elimination broke down (the later
+        // ones are NaN from its division); otherwise the smallest pivot.
+        if !broken && (d.is_nan() || d < size) {
             pivot = k;
             size = d;
-            if d.is_nan() {
-                break;
-            }
+            broken = !(d > 0.0);
         }
     }
     LuError {
