@@ -24,11 +24,13 @@ pub struct EigenError {
 /// A dense LU factorisation met a singular (or numerically singular) matrix.
 ///
 /// `A = P L U` with partial pivoting: the solve is declared singular when its result is not
-/// finite, and the error names the pivot `u_kk` that made it so: the first exactly zero or NaN pivot (where the elimination broke down), else the smallest in magnitude
-/// (an exact zero, an underflow, or a NaN/∞ already present in `A`).
+/// finite, and the error names the pivot `u_kk` that made it so: the first exactly zero or NaN
+/// pivot (where the elimination broke down), else the smallest in magnitude (an underflow, or a
+/// NaN/∞ already present in `A`).
 #[derive(Debug, Error, Clone, Copy, PartialEq)]
 #[error(
-    "singular {n}×{n} matrix: pivot {pivot} of the LU factorisation is {size:e}      (largest pivot {largest:e})"
+    "singular {n}×{n} matrix: pivot {pivot} of the LU factorisation is {size:e} \
+     (largest pivot {largest:e})"
 )]
 pub struct LuError {
     /// Order `n` of the matrix.
@@ -218,7 +220,8 @@ fn pivot_of(u: faer::MatRef<'_, f64>) -> LuError {
         if !broken && (d.is_nan() || d < size) {
             pivot = k;
             size = d;
-            broken = !(d > 0.0);
+            // `d` is a magnitude: not positive means zero or NaN.
+            broken = d.is_nan() || d <= 0.0;
         }
     }
     LuError {
