@@ -54,7 +54,8 @@ use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// An error in a configuration, naming the file and the key.
+/// An error in a configuration, naming the file and the key; [`ConfigProblem`] says what is
+/// wrong, with the numbers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ConfigError {
     /// The file the error is in.
@@ -62,16 +63,76 @@ pub struct ConfigError {
     /// The offending key, dotted (`continuation.omega_end`, `nonlinear[1].dofs`); empty when
     /// the error concerns the whole file.
     pub key: String,
-    /// What is wrong and what is allowed.
-    pub message: String,
+    /// What is wrong and what is allowed (boxed, to keep the error small).
+    pub problem: Box<ConfigProblem>,
+}
+
+/// What is wrong with a configuration value. The numeric checks carry their numbers; the
+/// other rules (a missing table, two keys that exclude each other, a parse error) are
+/// described in words.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigProblem {
+    /// An integer outside the closed range `min..=max`; `why` (may be empty) says where the
+    /// bound comes from, rendered in parentheses.
+    #[error("must lie in {min}..={max}{}, got {value}", parenthesised(why))]
+    OutOfRange {
+        /// The value given.
+        value: i64,
+        /// Smallest allowed value.
+        min: i64,
+        /// Largest allowed value.
+        max: i64,
+        /// Where the range comes from (`the model has 12 DOFs`), or empty.
+        why: String,
+    },
+    /// A DOF index outside `0..dofs`.
+    #[error(
+        "DOF {dof} is out of range: DOFs are numbered from 0 to {} (0-based)",
+        dofs.saturating_sub(1)
+    )]
+    DofOutOfRange {
+        /// The index given.
+        dof: i64,
+        /// Number of DOFs of the structure.
+        dofs: usize,
+    },
+    /// A number that must be finite was not.
+    #[error("{what} must be a finite number, got {value}")]
+    NotFinite {
+        /// What the number is (`a weight`, `the amplitude`).
+        what: String,
+        /// The value given (∞ or NaN).
+        value: f64,
+    },
+    /// The structure's matrices are inconsistent.
+    #[error(transparent)]
+    System(SystemError),
+    /// Any other rule, stated with what is allowed.
+    #[error("{0}")]
+    Rule(String),
+}
+
+fn parenthesised(why: &str) -> String {
+    if why.is_empty() {
+        String::new()
+    } else {
+        format!(" ({why})")
+    }
+}
+
+impl ConfigError {
+    /// What is wrong and what is allowed, as text (the error without its file and key).
+    pub fn message(&self) -> String {
+        self.problem.to_string()
+    }
 }
 
 impl std::fmt::Display for ConfigError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         if self.key.is_empty() {
-            write!(f, "{}: {}", self.file, self.message)
+            write!(f, "{}: {}", self.file, self.problem)
         } else {
-            write!(f, "{}: key `{}`: {}", self.file, self.key, self.message)
+            write!(f, "{}: key `{}`: {}", self.file, self.key, self.problem)
         }
     }
 }
@@ -302,17 +363,36 @@ pub struct SystemFile {
 /// Everything a frequency-response run needs, resolved from a file.
 #[derive(Debug, Clone)]
 pub struct FrcJob {
+    /// The structure, its nonlinear elements, loads and outputs (SI units).
     pub model: Model,
+    /// Harmonics H and AFT time samples of the harmonic balance.
     pub hb: HbSettings,
+    /// The frequency range (rad/s) and the step control of the continuation.
     pub continuation: ContinuationSettings,
     /// Invariant subspaces of the element coordinates under the model's symmetry (the first
     /// holds the symmetric solutions), for locating symmetry-breaking branch points; empty
     /// when the model has no known symmetry.
     pub symmetry: Vec<crate::model::SymmetryBlock>,
-    /// The configuration as read, overrides applied (for echoing into the results).
+    /// What kind of configuration the job came from.
+    pub kind: JobKind,
+    /// The configuration as read, overrides applied. Only an echo: it is copied into the
+    /// results (frc.json's `config`) and never read back; what the job needs is in the typed
+    /// fields above.
     pub echo: toml::Table,
     /// The file it came from.
     pub source: String,
+}
+
+/// The kind of configuration a job was built from, which decides the key a set-up error
+/// names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JobKind {
+    /// A general structure (`[system]`, `[[nonlinear]]`, …).
+    System,
+    /// A vehicle (`[vehicle]` or a `preset`).
+    Vehicle,
+    /// Built in code (tests, benchmarks), from no file.
+    Program,
 }
 
 /// The top-level keys of a configuration file.
@@ -363,7 +443,7 @@ pub fn apply_overrides(
         let err = |key: &str, message: String| ConfigError {
             file: file.to_string(),
             key: key.to_string(),
-            message,
+            problem: Box::new(ConfigProblem::Rule(message)),
         };
         let Some((path, raw)) = ov.split_once('=') else {
             return Err(err(
@@ -445,7 +525,7 @@ pub fn load_table(path: &Path, overrides: &[String]) -> Result<(toml::Table, Str
             ConfigError {
                 file: file.clone(),
                 key: String::new(),
-                message: format!("cannot read the file: {e}"),
+                problem: Box::new(ConfigProblem::Rule(format!("cannot read the file: {e}"))),
             }
         })?;
     parse_table(&text, &file, overrides)
@@ -460,7 +540,10 @@ pub fn parse_table(
     let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError {
         file: file.to_string(),
         key: String::new(),
-        message: format!("invalid TOML: {}", e.to_string().trim_end()),
+        problem: Box::new(ConfigProblem::Rule(format!(
+            "invalid TOML: {}",
+            e.to_string().trim_end()
+        ))),
     })?;
     apply_overrides(&mut table, overrides, file)?;
     Ok((table, text.to_string()))
@@ -485,7 +568,7 @@ pub fn typed<T: serde::de::DeserializeOwned>(
     res.map_err(|m| ConfigError {
         file: file.to_string(),
         key: String::new(),
-        message: m.trim_end().to_string(),
+        problem: Box::new(ConfigProblem::Rule(m.trim_end().to_string())),
     })
 }
 
@@ -522,7 +605,7 @@ fn matrix(spec: &MatrixSpec, base: &Path, file: &str, key: &str) -> Result<Mat<f
     let err = |message: String| ConfigError {
         file: file.to_string(),
         key: key.to_string(),
-        message,
+        problem: Box::new(ConfigProblem::Rule(message)),
     };
     let rows = match spec {
         MatrixSpec::Rows(r) => r.clone(),
@@ -549,10 +632,7 @@ fn dof_index(v: i64, n: usize, file: &str, key: &str) -> Result<usize, ConfigErr
         return Err(ConfigError {
             file: file.into(),
             key: key.into(),
-            message: format!(
-                "DOF {v} is out of range: DOFs are numbered from 0 to {} (0-based)",
-                n - 1
-            ),
+            problem: Box::new(ConfigProblem::DofOutOfRange { dof: v, dofs: n }),
         });
     }
     Ok(v as usize)
@@ -570,7 +650,7 @@ fn acts_on_something(
     let err = |message: String| ConfigError {
         file: file.into(),
         key: key.into(),
-        message,
+        problem: Box::new(ConfigProblem::Rule(message)),
     };
     for (i, d) in dofs.iter().enumerate() {
         if dofs[..i].contains(d) {
@@ -594,7 +674,10 @@ fn finite(v: f64, file: &str, key: &str, what: &str) -> Result<f64, ConfigError>
         Err(ConfigError {
             file: file.into(),
             key: key.into(),
-            message: format!("{what} must be a finite number, got {v}"),
+            problem: Box::new(ConfigProblem::NotFinite {
+                what: what.into(),
+                value: v,
+            }),
         })
     }
 }
@@ -612,7 +695,7 @@ fn system_error(e: SystemError, file: &str) -> ConfigError {
     ConfigError {
         file: file.into(),
         key,
-        message: e.to_string(),
+        problem: Box::new(ConfigProblem::System(e)),
     }
 }
 
@@ -627,7 +710,7 @@ pub fn nonlinear_element(
     let err = |k: &str, message: String| ConfigError {
         file: file.into(),
         key: key(k),
-        message,
+        problem: Box::new(ConfigProblem::Rule(message)),
     };
     if s.dofs.is_empty() {
         return Err(err("dofs", "must list at least one DOF".into()));
@@ -746,15 +829,20 @@ pub fn nonlinear_element(
 
 /// Validates `[harmonic_balance]` into the harmonics and optional sample count.
 pub fn hb_section(s: &HbSection, file: &str) -> Result<(usize, Option<usize>), ConfigError> {
-    let err = |k: &str, message: String| ConfigError {
+    let err = |k: &str, problem: ConfigProblem| ConfigError {
         file: file.into(),
         key: format!("harmonic_balance.{k}"),
-        message,
+        problem: Box::new(problem),
     };
     if !(1..=200).contains(&s.harmonics) {
         return Err(err(
             "harmonics",
-            format!("must lie in 1..=200, got {}", s.harmonics),
+            ConfigProblem::OutOfRange {
+                value: s.harmonics,
+                min: 1,
+                max: 200,
+                why: String::new(),
+            },
         ));
     }
     let h = s.harmonics as usize;
@@ -763,10 +851,12 @@ pub fn hb_section(s: &HbSection, file: &str) -> Result<(usize, Option<usize>), C
         Some(n) if n < (2 * h + 1) as i64 || n > 1 << 16 => {
             return Err(err(
                 "time_samples",
-                format!(
-                    "must lie in {}..=65536 (at least 2·harmonics + 1), got {n}",
-                    2 * h + 1
-                ),
+                ConfigProblem::OutOfRange {
+                    value: n,
+                    min: (2 * h + 1) as i64,
+                    max: 1 << 16,
+                    why: "at least 2·harmonics + 1".into(),
+                },
             ))
         }
         Some(n) => Some(n as usize),
@@ -779,7 +869,7 @@ pub fn modal_section(s: &ModalSection, file: &str) -> Result<ModeSelection, Conf
     let err = |k: &str, message: String| ConfigError {
         file: file.into(),
         key: format!("modal.{k}"),
-        message,
+        problem: Box::new(ConfigProblem::Rule(message)),
     };
     match (s.modes, s.cutoff) {
         (Some(_), Some(_)) => Err(err(
@@ -802,7 +892,7 @@ pub fn continuation_section(c: &ContinuationSettings, file: &str) -> Result<(), 
     c.validate().map_err(|e| ConfigError {
         file: file.into(),
         key: format!("continuation.{}", e.key),
-        message: e.message,
+        problem: Box::new(ConfigProblem::Rule(e.message)),
     })
 }
 
@@ -832,8 +922,9 @@ pub fn system_job(
             return Err(ConfigError {
                 file: file.into(),
                 key: "system.modal_damping".into(),
-                message: "give either damping (a matrix) or modal_damping (ratios), not both"
-                    .into(),
+                problem: Box::new(ConfigProblem::Rule(
+                    "give either damping (a matrix) or modal_damping (ratios), not both".into(),
+                )),
             })
         }
         (Some(c), None) => Damping::Matrix(matrix(c, base, file, "system.damping")?),
@@ -843,11 +934,11 @@ pub fn system_job(
                 return Err(ConfigError {
                     file: file.into(),
                     key: "system.modal_damping".into(),
-                    message: format!(
+                    problem: Box::new(ConfigProblem::Rule(format!(
                         "lists {} ratios but the system has {n} modes: give exactly one per \
                          mode (in ascending frequency), or one number for every mode",
                         v.len()
-                    ),
+                    ))),
                 });
             }
             Damping::Modal(ModalDamping::PerMode(v.clone()))
@@ -874,7 +965,7 @@ fn sparse_matrix(
             let m = crate::sparse::mtx::read_mtx(&path).map_err(|message| ConfigError {
                 file: file.into(),
                 key: key.into(),
-                message,
+                problem: Box::new(ConfigProblem::Rule(message)),
             })?;
             Ok((m.matrix, path.display().to_string()))
         }
@@ -909,16 +1000,19 @@ fn sparse_system_job(
     let size_err = |key: &str, what: &str, a: usize, b: usize| ConfigError {
         file: file.into(),
         key: key.into(),
-        message: format!(
+        problem: Box::new(ConfigProblem::Rule(format!(
             "{what} is {a}×{b}, but the stiffness matrix ({kfile}) is {n}×{n}: the matrices \
              must all have the same size"
-        ),
+        ))),
     };
     if stiffness.ncols() != n {
         return Err(ConfigError {
             file: file.into(),
             key: "system.stiffness".into(),
-            message: format!("{kfile} is {n}×{}: it must be square", stiffness.ncols()),
+            problem: Box::new(ConfigProblem::Rule(format!(
+                "{kfile} is {n}×{}: it must be square",
+                stiffness.ncols()
+            ))),
         });
     }
     if mass.nrows() != n || mass.ncols() != n {
@@ -944,8 +1038,9 @@ fn sparse_system_job(
             return Err(ConfigError {
                 file: file.into(),
                 key: "system.modal_damping".into(),
-                message: "give either damping (a matrix) or modal_damping (ratios), not both"
-                    .into(),
+                problem: Box::new(ConfigProblem::Rule(
+                    "give either damping (a matrix) or modal_damping (ratios), not both".into(),
+                )),
             })
         }
         (None, Some(RatioSpec::Uniform(x))) => Damping::Modal(ModalDamping::Uniform(*x)),
@@ -961,7 +1056,7 @@ fn sparse_system_job(
                 _ => None,
             };
             if let Some(w) = which {
-                ce.message = format!("{w}: {}", ce.message);
+                ce.problem = Box::new(ConfigProblem::Rule(format!("{w}: {}", ce.problem)));
             }
             ce
         })?;
@@ -987,7 +1082,10 @@ fn system_job_rest(
             return Err(ConfigError {
                 file: file.into(),
                 key: key("harmonic"),
-                message: format!("must be ≥ 0 (0 is a constant force), got {}", fs.harmonic),
+                problem: Box::new(ConfigProblem::Rule(format!(
+                    "must be ≥ 0 (0 is a constant force), got {}",
+                    fs.harmonic
+                ))),
             });
         }
         loads.push(HarmonicLoad {
@@ -1008,10 +1106,10 @@ fn system_job_rest(
         return Err(ConfigError {
             file: file.into(),
             key: "harmonic_balance.harmonics".into(),
-            message: format!(
+            problem: Box::new(ConfigProblem::Rule(format!(
                 "is {harmonics}, but load '{}' acts at harmonic {}; raise harmonics to at least {}",
                 l.name, l.harmonic, l.harmonic
-            ),
+            ))),
         });
     }
     let modes = modal_section(&f.modal, file)?;
@@ -1032,6 +1130,7 @@ fn system_job_rest(
         },
         continuation: f.continuation.clone(),
         symmetry: Vec::new(),
+        kind: JobKind::System,
         echo,
         source: file.to_string(),
     })
@@ -1042,10 +1141,12 @@ fn outputs(list: &[OutputSection], n: usize, file: &str) -> Result<Vec<Output>, 
         return Err(ConfigError {
             file: file.into(),
             key: "output".into(),
-            message: "at least one [[output]] is required: every result (frc.csv, the plots, \
+            problem: Box::new(ConfigProblem::Rule(
+                "at least one [[output]] is required: every result (frc.csv, the plots, \
                       verify, sweep) is given in output coordinates; add, for example, \
                       [[output]] name = \"x0\" dof = 0"
-                .into(),
+                    .into(),
+            )),
         });
     }
     let mut out: Vec<Output> = Vec::new();
@@ -1054,7 +1155,7 @@ fn outputs(list: &[OutputSection], n: usize, file: &str) -> Result<Vec<Output>, 
         let err = |k: &str, message: String| ConfigError {
             file: file.into(),
             key: key(k),
-            message,
+            problem: Box::new(ConfigProblem::Rule(message)),
         };
         let valid_name = !o.name.is_empty()
             && o.name
@@ -1194,7 +1295,7 @@ impl FrcJob {
         use crate::hb::BuildError as B;
         use crate::modal::ModalError as M;
         use crate::receptance::ReceptanceError as R;
-        let vehicle = self.echo.contains_key("vehicle") || self.echo.contains_key("preset");
+        let vehicle = self.kind == JobKind::Vehicle;
         let key = match e {
             B::Modal(M::TooManyModes { .. }) | B::Modal(M::NoModes) => "modal.modes",
             B::Modal(M::NoModesBelowCutoff { .. }) => "modal.cutoff",
@@ -1224,7 +1325,7 @@ impl FrcJob {
         ConfigError {
             file: self.source.clone(),
             key: key.into(),
-            message: e.to_string(),
+            problem: Box::new(ConfigProblem::Rule(e.to_string())),
         }
     }
 }

@@ -80,6 +80,19 @@ pub enum CorrectorFailure {
     },
 }
 
+impl CorrectorFailure {
+    /// The corrector's last residual norm `‖R‖∞` (scaled), when Newton reported one: not
+    /// converged or diverged. `None` for a turn, a singular Jacobian or a failed evaluation.
+    pub fn residual(&self) -> Option<f64> {
+        match self {
+            Self::Newton(
+                NewtonError::NotConverged { residual, .. } | NewtonError::Diverged { residual, .. },
+            ) => Some(*residual),
+            _ => None,
+        }
+    }
+}
+
 impl std::fmt::Display for CorrectorFailure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
@@ -92,6 +105,7 @@ impl std::fmt::Display for CorrectorFailure {
 /// Why a run failed after it had started; the points computed so far are kept.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ContinuationError {
+    /// The first point did not converge, even after the retries.
     #[error(
         "the first point at {omega} did not converge: {failure} (after more Newton iterations \
          and a homotopy from the linear response); try a start where the response is closer \
@@ -99,34 +113,56 @@ pub enum ContinuationError {
          key from a small value — or more harmonics and time samples"
     )]
     StartNotConverged {
+        /// The parameter at the first point (rad/s for Ω; the key's value otherwise).
         omega: f64,
         /// The last Newton failure (its text is part of this message, not a separate cause).
         failure: NewtonError<HbError>,
     },
+    /// The step was halved below `min_step` without a converged corrector.
     #[error(
         "the step fell below min_step = {min_step:e} at Ω = {omega} rad/s (last corrector: {last})"
     )]
     StepTooSmall {
+        /// The parameter at the last converged point (rad/s for Ω; the key's value otherwise).
         omega: f64,
+        /// The settings' minimum step (scaled arclength).
         min_step: f64,
+        /// The last step tried (scaled arclength), whose halving fell below `min_step`.
+        step: f64,
+        /// Why that step was rejected; [`CorrectorFailure::residual`] gives its residual.
         last: CorrectorFailure,
     },
+    /// The point placed on the range's boundary did not converge.
     #[error(
         "the end point at the range's boundary {omega} did not converge: {failure}; the branch \
          stops at its last converged point"
     )]
     EndNotConverged {
+        /// The boundary value of the parameter (rad/s for Ω; the key's value otherwise).
         omega: f64,
         /// The last Newton failure (its text is part of this message, not a separate cause).
         failure: NewtonError<HbError>,
     },
-    #[error("the tangent could not be computed at Ω = {omega} rad/s (singular bordered Jacobian)")]
-    SingularTangent { omega: f64 },
+    /// The bordered Jacobian was singular, so no tangent exists there.
+    #[error(
+        "the tangent could not be computed at Ω = {omega} rad/s (singular bordered Jacobian: \
+         {pivot})"
+    )]
+    SingularTangent {
+        /// The parameter at the point (rad/s for Ω; the key's value otherwise).
+        omega: f64,
+        /// The factorisation's smallest pivot.
+        pivot: crate::linalg::LuError,
+    },
+    /// The residual or its Jacobian could not be evaluated.
     #[error(transparent)]
     Evaluation(#[from] HbError),
     /// The observer asked the run to stop (an interrupt from the user, a time budget).
     #[error("interrupted at Ω = {omega} rad/s")]
-    Interrupted { omega: f64 },
+    Interrupted {
+        /// The parameter at the last converged point (rad/s for Ω; the key's value otherwise).
+        omega: f64,
+    },
 }
 
 /// How a run ended.

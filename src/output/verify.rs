@@ -61,6 +61,10 @@ pub fn at(
             if v.converged { "" } else { " (not converged)" },
             v.time_s
         );
+        let _ = writeln!(text, "  start: {}", v.start);
+        if !v.step_newton.all_converged() {
+            let _ = writeln!(text, "  warning: {}", v.step_newton);
+        }
         let _ = writeln!(
             text,
             "  {:<12} {:>3} {:>14} {:>14} {:>9} {:>9} {:>10}",

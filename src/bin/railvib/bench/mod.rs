@@ -208,7 +208,7 @@ pub(crate) fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
     });
     let (t_lu, _) = timed(500, || {
         let mut y = rhs.clone();
-        railvib::newton::lu_solve_in_place(&bordered, &mut y)
+        railvib::linalg::lu_solve_in_place(&bordered, &mut y).is_ok()
     });
     let fp = railvib::stability::FloquetProblem::new(&modes, &att, &v.model.elements, 5, true);
     let (t_floq, _) = timed(if quick { 3 } else { 9 }, || {

@@ -175,6 +175,7 @@ pub(crate) fn parallel_sweep(reps: usize, progress: &dyn Fn(&str), md: &mut Stri
                 hb,
                 continuation: ContinuationSettings::new(0.9 * ww, 1.15 * ww),
                 symmetry: vv.symmetry_blocks(),
+                kind: railvib::config::JobKind::Program,
                 echo: toml::Table::new(),
                 source: "bench".into(),
             }

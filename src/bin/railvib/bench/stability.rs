@@ -32,6 +32,7 @@ pub(crate) fn vehicle_stability(
         hb: hbs.clone(),
         continuation: c.clone(),
         symmetry: v.symmetry_blocks(),
+        kind: railvib::config::JobKind::Program,
         echo: toml::Table::new(),
         source: "bench".into(),
     };
