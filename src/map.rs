@@ -119,7 +119,8 @@ pub struct MapCell {
     pub solutions: usize,
     /// Of those, the ones labelled stable (counted only when there are two or more).
     pub stable: usize,
-    /// Largest and smallest amplitude among the solutions (m); NaN-free: 0 when none.
+    /// Largest value among the solutions, in the quantity's units (m for an output's amplitude;
+    /// Pa, N, m/s² or the index itself for an engineering quantity); 0 when none.
     pub value: f64,
     /// Smallest value among the solutions, in the quantity's units; 0 when none.
     pub min_value: f64,

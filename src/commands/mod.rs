@@ -249,10 +249,21 @@ impl Source {
         crate::config::load(self.config.as_deref(), &set)
     }
 
-    /// The title of the plots: the file's stem, "default vehicle" without a file, or nothing
-    /// for the (impossible) file-less system.
+    /// The title of the plots: the file's stem; without a file "default vehicle", or "paper
+    /// preset" when the overrides choose that preset; nothing for the (impossible) file-less
+    /// system.
     pub fn title(&self, loaded: &Loaded) -> String {
-        title_of(self.config.as_deref(), loaded.vehicle().is_some())
+        let preset = self
+            .set
+            .iter()
+            .rev()
+            .find_map(|kv| kv.split_once('=').filter(|(k, _)| k.trim() == "preset"))
+            .map(|(_, v)| v.trim().trim_matches('"').to_string());
+        match (&self.config, preset) {
+            // `--set preset="paper"` on the embedded vehicle: say which preset it is.
+            (None, Some(p)) if loaded.vehicle().is_some() && p != "crh3" => format!("{p} preset"),
+            _ => title_of(self.config.as_deref(), loaded.vehicle().is_some()),
+        }
     }
 }
 
@@ -315,4 +326,29 @@ fn stopped_lines(what: &str, why: &dyn std::fmt::Display) -> [String; 2] {
         format!("railvib: {what} stopped early: {why}"),
         "railvib: every point computed before is written".into(),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The plots of the embedded vehicle say which preset an override chose.
+    #[test]
+    fn a_preset_chosen_by_an_override_names_the_plots() {
+        let source = |set: &[&str]| Source {
+            config: None,
+            set: set.iter().map(|s| s.to_string()).collect(),
+        };
+        let title = |set: &[&str]| {
+            let s = source(set);
+            s.title(&s.load().expect("an embedded preset"))
+        };
+        assert_eq!(title(&[]), "default vehicle");
+        assert_eq!(title(&["preset=\"paper\""]), "paper preset");
+        assert_eq!(title(&["preset = \"crh3\""]), "default vehicle");
+        assert_eq!(
+            title(&["preset=\"paper\"", "preset=\"crh3\""]),
+            "default vehicle"
+        );
+    }
 }
