@@ -164,8 +164,20 @@ fn curves_match_dense() {
     };
     let js = job(&dir, &[]);
     let jd = job(&dir, &["modal.eigensolver=\"dense\""]);
-    let rs = frc::run(&js, &opts, &mut Silent).unwrap();
-    let rd = frc::run(&jd, &opts, &mut Silent).unwrap();
+    assert_same_curves(&jd, &js, &opts);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The curves of the dense job `jd` and the sparse job `js`: both complete, more than 20 points,
+/// the same number, every Ω within 1e-9 relative and every output coefficient within 1e-9 of
+/// the largest.
+fn assert_same_curves(
+    jd: &railvib::config::FrcJob,
+    js: &railvib::config::FrcJob,
+    opts: &FrcOptions,
+) {
+    let rs = frc::run(js, opts, &mut Silent).unwrap();
+    let rd = frc::run(jd, opts, &mut Silent).unwrap();
     assert!(rs.failure().is_none() && rd.failure().is_none());
     let pts = |r: &frc::FrcResult| r.rows().map(|(_, p)| p.clone()).collect::<Vec<_>>();
     let (a, b) = (pts(&rd), pts(&rs));
@@ -189,7 +201,6 @@ fn curves_match_dense() {
             }
         }
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 const BIN: &str = env!("CARGO_BIN_EXE_railvib");
@@ -437,30 +448,6 @@ fn direct_curves_match_dense() {
     };
     let js = with("modal.eigensolver=\"sparse\"");
     let jd = with("modal.eigensolver=\"dense\"");
-    let rs = frc::run(&js, &opts, &mut Silent).unwrap();
-    let rd = frc::run(&jd, &opts, &mut Silent).unwrap();
-    assert!(rs.failure().is_none() && rd.failure().is_none());
-    let pts = |r: &frc::FrcResult| r.rows().map(|(_, p)| p.clone()).collect::<Vec<_>>();
-    let (a, b) = (pts(&rd), pts(&rs));
-    assert!(a.len() > 20, "{} points", a.len());
-    assert_eq!(a.len(), b.len());
-    let scale = a
-        .iter()
-        .flat_map(|p| p.outputs.iter().flat_map(|o| o.coefficients.iter()))
-        .fold(0.0f64, |m, &x| m.max(x.abs()));
-    for (i, (p, q)) in a.iter().zip(&b).enumerate() {
-        assert!(
-            (p.omega - q.omega).abs() <= 1e-9 * p.omega,
-            "point {i} of {}: Ω {} vs {}",
-            a.len(),
-            p.omega,
-            q.omega
-        );
-        for (x, y) in p.outputs.iter().zip(&q.outputs) {
-            for (u, v) in x.coefficients.iter().zip(&y.coefficients) {
-                assert!((u - v).abs() <= 1e-9 * scale, "Ω={}: {u} vs {v}", p.omega);
-            }
-        }
-    }
+    assert_same_curves(&jd, &js, &opts);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -179,22 +179,21 @@ impl SparseDirect {
 
     /// `D·X` for the complex values of D on the pattern.
     fn mul_complex(&self, vals: &[Complex64], x: &Mat<Complex64>) -> Mat<Complex64> {
-        let mut out = Mat::<Complex64>::zeros(x.nrows(), x.ncols());
-        let col_ptr = self.pattern.col_ptr();
-        let rows = self.pattern.row_idx();
-        for c in 0..x.ncols() {
-            for j in 0..x.nrows() {
-                let xj = x[(j, c)];
-                for p in col_ptr[j]..col_ptr[j + 1] {
-                    out[(rows[p], c)] += vals[p] * xj;
-                }
-            }
-        }
-        out
+        self.apply(x, |p, xj| vals[p] * xj)
     }
 
-    /// `A·X` for A given by its values on the pattern, X complex.
+    /// `A·X` for A given by its real values on the pattern, X complex.
     fn mul(&self, vals: &[f64], x: &Mat<Complex64>) -> Mat<Complex64> {
+        self.apply(x, |p, xj| xj * vals[p])
+    }
+
+    /// `Σ_p term(p, x_j)` into row `rows[p]` over the stored entries `p` of each column `j` of
+    /// the pattern: the product of a matrix on the pattern with `x`.
+    fn apply(
+        &self,
+        x: &Mat<Complex64>,
+        term: impl Fn(usize, Complex64) -> Complex64,
+    ) -> Mat<Complex64> {
         let mut out = Mat::<Complex64>::zeros(x.nrows(), x.ncols());
         let col_ptr = self.pattern.col_ptr();
         let rows = self.pattern.row_idx();
@@ -202,9 +201,7 @@ impl SparseDirect {
             for j in 0..x.nrows() {
                 let xj = x[(j, c)];
                 for p in col_ptr[j]..col_ptr[j + 1] {
-                    if vals[p] != 0.0 {
-                        out[(rows[p], c)] += xj * vals[p];
-                    }
+                    out[(rows[p], c)] += term(p, xj);
                 }
             }
         }
