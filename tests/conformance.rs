@@ -18,11 +18,17 @@
 //! whose damping is not proportional, the modal solver keeps only `diag(ΦᵀCΦ)` and so solves
 //! another problem; there the check runs the direct and full-order solvers only, and the modal
 //! one on the same model with a proportional damping.
+//!
+//! The vehicle presets add the truncated basis that the jobs actually use (53 of 250 modes
+//! with the static residual flexibility): there the modal solver is checked against direct
+//! on 53, 106 and every mode, the error falling as the basis grows and vanishing to round-off
+//! on every mode.
 
 use railvib::continuation::{
     solve_at, trace, ContinuationSettings, Outcome, PointKind, Scaling, Silent,
 };
 use railvib::hb::{build_condensed, build_full_order, HbProblem, HbSettings};
+use railvib::modal::ModeSelection;
 use railvib::model::Model;
 use railvib::newton::NewtonSettings;
 use railvib::receptance::ReceptanceMethod;
@@ -157,4 +163,121 @@ fn nlvib_ex02_solvers_agree() {
     let c = rayleigh(base.system.mass(), base.system.stiffness(), 0.01, 0.01);
     let r = compare(&nlvib_ex02(c), 7, None, (0.8, 1.4), true);
     check("NLvib ex02, proportional damping", r, true);
+}
+
+/// Largest difference of the outputs `a` against `b`, relative to `b`'s largest coefficient.
+fn worst_relative(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    let scale = b.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    a.iter()
+        .flatten()
+        .zip(b.iter().flatten())
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs() / scale))
+}
+
+/// The vehicle presets (presets/*.toml, 250 DOFs, β = 5, H = 5), on the job's own truncated
+/// basis and on larger ones, against the direct receptance and the full-order problem on every
+/// DOF (250 DOFs × 11 coefficients, the modal damping as the dense `C = MΦ diag(2ξω) ΦᵀM`).
+///
+/// Along the preset's own curve (ω/ω_c3 0.9–1.15, traced on its 53 retained modes with the
+/// truncated modes' static residual flexibility), at four regular points spread over the
+/// branch, the direct condensed solution is solved from the traced one; the full-order one from
+/// every DOF's response to it (`hb::full_response`); and the modal problem on 53, 106 and every
+/// mode from the traced one.
+/// - Full order and every-mode modal against direct: nothing is truncated, to [`TOLERANCE`]
+///   (module docs).
+/// - The truncated bases: the error of the modal sum is the dynamic part of the dropped
+///   modes' response that the static correction leaves, `Σ_{j>h} φ_jφ_jᵀ (kΩ)²/(ω_j²(ω_j² −
+///   (kΩ)²))`, which falls as the cut-off `ω_h` rises: the error on 106 modes must be below
+///   the error on 53, and the error on 53 below 1e-3, the size of the effect of the static
+///   correction itself on the paper's upper fold (1.0856 against 1.0872 without it,
+///   docs/paper-reproduction.md), which the truncation must not rival.
+#[test]
+fn vehicle_presets_truncated_basis_direct_and_full_order_agree() {
+    const TRUNCATION_53: f64 = 1e-3;
+    for name in railvib::test_models::preset_names() {
+        let vj = railvib::test_models::preset(name, &[]).unwrap();
+        let job = &vj.job;
+        let (mut traced, basis) = build_condensed(&job.model, &job.hb).unwrap();
+        assert_eq!(basis.retained, 53, "{name}: the preset's basis");
+        let with_modes = |modes: ModeSelection, receptance: ReceptanceMethod| {
+            let mut s = job.hb.clone();
+            s.modes = modes;
+            s.receptance = receptance;
+            s
+        };
+        let (mut direct, all_modes) = build_condensed(
+            &job.model,
+            &with_modes(ModeSelection::All, ReceptanceMethod::Direct),
+        )
+        .unwrap();
+        let mut modal: Vec<_> = [ModeSelection::Count(106), ModeSelection::All]
+            .into_iter()
+            .map(|m| {
+                build_condensed(&job.model, &with_modes(m, ReceptanceMethod::Modal))
+                    .unwrap()
+                    .0
+            })
+            .collect();
+        let mut full = build_full_order(
+            &job.model,
+            &with_modes(ModeSelection::All, ReceptanceMethod::Direct),
+        )
+        .unwrap();
+        let branch = trace(&mut traced, &job.continuation, &mut Silent).unwrap();
+        assert!(
+            matches!(branch.outcome, Outcome::Finished(_)),
+            "{name}: {:?}",
+            branch.outcome
+        );
+        let regular: Vec<_> = branch
+            .points
+            .iter()
+            .filter(|p| p.kind != PointKind::Fold)
+            .collect();
+        // [53 modes, 106 modes, every mode, full order], each against direct.
+        let mut worst = [0.0f64; 4];
+        for i in 1..=4 {
+            let pt = regular[i * (regular.len() - 1) / 5];
+            let w = pt.omega;
+            let (xd, _) = solve_at(&mut direct, w, &pt.unknowns, branch.scaling, &tight()).unwrap();
+            let od = direct.outputs(&xd, w).unwrap();
+            let mut errors = [0.0f64; 4];
+            errors[0] = worst_relative(&traced.outputs(&pt.unknowns, w).unwrap(), &od);
+            for (e, p) in errors[1..3].iter_mut().zip(modal.iter_mut()) {
+                let (xm, _) = solve_at(p, w, &pt.unknowns, branch.scaling, &tight()).unwrap();
+                *e = worst_relative(&p.outputs(&xm, w).unwrap(), &od);
+            }
+            let guess: Vec<f64> =
+                railvib::hb::full_response(&mut direct, &job.model, &all_modes, false, &xd, w)
+                    .unwrap()
+                    .into_iter()
+                    .flatten()
+                    .collect();
+            assert_eq!(guess.len(), full.unknowns());
+            let scale = guess.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let full_scaling = Scaling {
+                unknowns: scale,
+                omega: w,
+                residual: scale * full.residual_scale(),
+            };
+            let (xf, _) = solve_at(&mut full, w, &guess, full_scaling, &tight()).unwrap();
+            errors[3] = worst_relative(&full.outputs(&xf, w).unwrap(), &od);
+            eprintln!(
+                "{name} at Ω = {w:.4} rad/s, against direct: 53 modes {:.2e}, 106 modes {:.2e}, \
+                 every mode {:.2e}, full order {:.2e}",
+                errors[0], errors[1], errors[2], errors[3]
+            );
+            for (w, e) in worst.iter_mut().zip(errors) {
+                *w = w.max(e);
+            }
+        }
+        let [m53, m106, every, full_order] = worst;
+        assert!(full_order < TOLERANCE, "{name}: full order {full_order:e}");
+        assert!(every < TOLERANCE, "{name}: every mode {every:e}");
+        assert!(m53 < TRUNCATION_53, "{name}: 53 modes {m53:e}");
+        assert!(
+            m106 < m53,
+            "{name}: 106 modes {m106:e} not closer than 53 modes {m53:e}"
+        );
+    }
 }
