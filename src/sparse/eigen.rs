@@ -392,6 +392,13 @@ pub fn lowest_modes(
     ))
 }
 
+/// Relative size of a correction at which the static refinement of [`truncated_flexibility`]
+/// has converged.
+pub const REFINEMENT_TOLERANCE: f64 = 1e-15;
+
+/// Most steps of the static refinement of [`truncated_flexibility`].
+pub const MAX_REFINEMENTS: usize = 60;
+
 /// `G_res R = Σ_{j>h, ω_j>0} φ_j φ_jᵀ R / ω_j²` for the columns of `rhs`, the static
 /// flexibility of the modes beyond the retained ones `Φ_h` (n × h, M-normalised, rigid-body
 /// modes first, `rigid` of them), by sparse static solves (see the module documentation).
@@ -402,7 +409,9 @@ pub fn lowest_modes(
 /// `x ← x + (I − Φ_hΦ_hᵀM) A⁻¹ (I − MΦ_hΦ_hᵀ)(R̃ − Kx)`, with `s = 0` (A = K) when there are no
 /// rigid-body modes and `s = 10⁻³ first_elastic` otherwise (inertia relief: the iteration
 /// contracts by `s/(ω_j² + s)` on the truncated modes); it stops when a correction is below
-/// 1e-16 of the solution, or after 60 steps.
+/// [`REFINEMENT_TOLERANCE`] of the solution, when a correction no longer halves (the solve's
+/// round-off floor: with `A = K` the second correction is already there), or after
+/// [`MAX_REFINEMENTS`] steps.
 pub fn truncated_flexibility(
     k: &SparseColMat<usize, f64>,
     m: &SparseColMat<usize, f64>,
@@ -432,15 +441,20 @@ pub fn truncated_flexibility(
     let mut r = rhs.clone();
     deflate_load(&mut r);
     let mut x = Mat::<f64>::zeros(rhs.nrows(), rhs.ncols());
-    for it in 0..60 {
+    let mut previous = f64::INFINITY;
+    for it in 0..MAX_REFINEMENTS {
         let mut d = &r - super::mul(k, x.as_ref());
         deflate_load(&mut d);
         f.solve_in_place(d.as_mut());
         deflate_disp(&mut d);
         x += &d;
-        if it >= 1 && d.norm_l2() <= 1e-16 * x.norm_l2() {
+        let size = d.norm_l2();
+        // Converged, or at the round-off floor: a correction that no longer halves is the
+        // solve's own rounding (the contraction `s/(ω_j² + s)` is at most 1e-3 above it).
+        if it >= 1 && (size <= REFINEMENT_TOLERANCE * x.norm_l2() || size > 0.5 * previous) {
             break;
         }
+        previous = size;
     }
     Ok(x)
 }

@@ -43,6 +43,15 @@ pub(crate) struct FeBenchRow {
     /// Median cost per continuation point (s) and the points of the curve.
     pub per_point: f64,
     pub points: usize,
+    /// The same curve time per Newton iteration (s), and the iterations of the curve: the
+    /// like-for-like cost, independent of how many points and corrector steps the curve of
+    /// each body needs.
+    pub per_iteration: f64,
+    pub iterations: usize,
+    /// Median time of one condensed residual-and-Jacobian evaluation (receptance blocks, AFT,
+    /// assembly) at a point of the curve, with Ω alternating so that no cached block is
+    /// reused (s).
+    pub evaluation: f64,
     /// Stored entries of the matrices (K).
     pub nnz: usize,
     /// Median time of one evaluation of the condensed blocks `BᵀH(kΩ)B`, `BᵀH(kΩ)P` for
@@ -118,6 +127,27 @@ fn eval_costs(job: &railvib::config::FrcJob, modes: &railvib::modal::ModalBasis)
     (modal, direct)
 }
 
+/// Median time of one residual-and-Jacobian evaluation of `prob` at `(x, omega)`, Ω
+/// alternating by 1e-9 relative so that the receptance blocks are evaluated every time.
+fn evaluation_cost(prob: &mut impl HbProblem, x: &[f64], omega: f64) -> f64 {
+    let n = prob.unknowns();
+    let (mut r, mut jw) = (vec![0.0; n], vec![0.0; n]);
+    let mut jx = faer::Mat::<f64>::zeros(n, n);
+    let mut flip = false;
+    median(
+        (0..201)
+            .map(|_| {
+                flip = !flip;
+                let w = if flip { omega } else { omega * (1.0 + 1e-9) };
+                let t = Instant::now();
+                prob.residual_and_jacobian(x, w, &mut r, &mut jx, &mut jw)
+                    .expect("an evaluation on the curve");
+                t.elapsed().as_secs_f64()
+            })
+            .collect(),
+    )
+}
+
 pub(crate) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -164,14 +194,22 @@ pub(crate) fn measure(
             let c =
                 ContinuationSettings::new(job.continuation.omega_start, job.continuation.omega_end);
             let mut per = Vec::new();
-            let mut points = 0;
+            let mut per_it = Vec::new();
+            let (mut points, mut iterations) = (0, 0);
+            let mut branch = None;
             for _ in 0..reps.max(1) {
                 let t = Instant::now();
                 let b = trace(&mut prob, &c, &mut Silent).expect("the curve traces");
+                let elapsed = t.elapsed().as_secs_f64();
                 points = b.points.len();
-                per.push(t.elapsed().as_secs_f64() / points as f64);
+                iterations = b.stats.newton_iterations;
+                per.push(elapsed / points as f64);
+                per_it.push(elapsed / iterations.max(1) as f64);
+                branch = Some(b);
             }
-            let _ = prob.unknowns();
+            let branch = branch.expect("at least one curve");
+            let middle = &branch.points[branch.points.len() / 2];
+            let evaluation = evaluation_cost(&mut prob, &middle.unknowns, middle.omega);
             let (modal_eval, direct_eval) = if name == "sparse" && body.dofs() <= DIRECT_BENCH_DOFS
             {
                 progress(&format!("fe {} DOFs, receptance evaluations", body.dofs()));
@@ -188,6 +226,9 @@ pub(crate) fn measure(
                 peak,
                 per_point: median(per),
                 points,
+                per_iteration: median(per_it),
+                iterations,
+                evaluation,
                 nnz,
                 modal_eval,
                 direct_eval,
@@ -208,16 +249,20 @@ pub(crate) fn markdown(rows: &[FeBenchRow], reps: usize) -> String {
          (16 nodes per ring, 6 DOFs per node), 50 modes with residual correction, 4 cubic \
          supports, H = 3, one thread. Set-up = reading the `.mtx` files + modal analysis + \
          condensed receptance; peak = VmHWM of the set-up; per point = median over {reps} \
-         curves of the curve time over its points.\n"
+         curves of the curve time over its points; per Newton iteration = the same over the \
+         curve's Newton iterations (each body's frequency range holds its own resonances, so \
+         the curves differ in points and in corrector steps: this column and the next are the \
+         like-for-like costs); residual + Jacobian = median of one condensed evaluation at \
+         the middle point of the curve.\n"
     );
     let _ = writeln!(
         md,
-        "| DOFs | nnz(K) | eigensolver | read | modes + receptance | set-up | peak memory | per point | points |\n|---|---|---|---|---|---|---|---|---|"
+        "| DOFs | nnz(K) | eigensolver | read | modes + receptance | set-up | peak memory | per point | points | per Newton iteration | iterations | residual + Jacobian |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for r in rows {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.3} s | {:.3} s | {:.3} s | {} | {:.1} µs | {} |",
+            "| {} | {} | {} | {:.3} s | {:.3} s | {:.3} s | {} | {:.1} µs | {} | {:.1} µs | {} | {:.2} µs |",
             r.dofs,
             r.nnz,
             r.solver,
@@ -228,7 +273,10 @@ pub(crate) fn markdown(rows: &[FeBenchRow], reps: usize) -> String {
                 .map(|b| format!("{:.0} MiB", b as f64 / (1u64 << 20) as f64))
                 .unwrap_or_else(|| "n/a".into()),
             r.per_point * 1e6,
-            r.points
+            r.points,
+            r.per_iteration * 1e6,
+            r.iterations,
+            r.evaluation * 1e6
         );
     }
     let _ = writeln!(
