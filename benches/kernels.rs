@@ -3,11 +3,11 @@
 use faer::Mat;
 use num_complex::Complex64;
 use railvib::continuation::{trace, ContinuationSettings, Silent};
-use railvib::hb::{build_condensed, HbProblem, HbSettings};
-use railvib::load::HarmonicLoad;
+use railvib::harmonic::hb::{build_condensed, HbProblem, HbSettings};
+use railvib::model::load::HarmonicLoad;
+use railvib::model::nonlinear::{NonlinearElement, NonlinearKind};
 use railvib::model::{Model, Output};
-use railvib::nonlinear::{NonlinearElement, NonlinearKind};
-use railvib::system::{Damping, LinearSystem, SparseVector};
+use railvib::structure::system::{Damping, LinearSystem, SparseVector};
 
 fn main() {
     divan::main();
@@ -87,12 +87,12 @@ fn duffing_residual_and_jacobian(b: divan::Bencher) {
 }
 
 /// The default vehicle's condensed problem (β = 5, H = 5, 53 modes) and its ω_c3.
-fn vehicle_problem() -> (railvib::hb::CondensedHb, f64) {
+fn vehicle_problem() -> (railvib::harmonic::hb::CondensedHb, f64) {
     let v =
         railvib::model::vehicle::Vehicle::build(&railvib::model::vehicle::VehicleParams::default())
             .unwrap();
     let mut s = HbSettings::new(5);
-    s.modes = railvib::modal::ModeSelection::Count(53);
+    s.modes = railvib::modes::modal::ModeSelection::Count(53);
     let (p, _) = build_condensed(&v.model, &s).unwrap();
     (p, v.derived.omega_c3)
 }
@@ -122,20 +122,22 @@ fn vehicle_receptance(b: divan::Bencher) {
     let v =
         railvib::model::vehicle::Vehicle::build(&railvib::model::vehicle::VehicleParams::default())
             .unwrap();
-    let modes =
-        railvib::modal::ModalBasis::new(&v.model.system, railvib::modal::ModeSelection::Count(53))
-            .unwrap();
+    let modes = railvib::modes::modal::ModalBasis::new(
+        &v.model.system,
+        railvib::modes::modal::ModeSelection::Count(53),
+    )
+    .unwrap();
     let att = v.model.attachments();
-    let r = railvib::receptance::Receptance::new(
+    let r = railvib::condense::receptance::Receptance::new(
         &v.model.system,
         &modes,
         &att,
         5,
-        railvib::receptance::ReceptanceMethod::Modal,
+        railvib::condense::receptance::ReceptanceMethod::Modal,
         true,
     )
     .unwrap();
-    let mut blocks = railvib::receptance::CondensedBlocks::new(5, 8);
+    let mut blocks = railvib::condense::receptance::CondensedBlocks::new(5, 8);
     let w = v.derived.omega_c3;
     b.bench_local(|| r.condensed(divan::black_box(w), &mut blocks).unwrap());
 }
@@ -192,7 +194,7 @@ fn vehicle_newton_step(b: divan::Bencher) {
         omega: w,
         residual: 1e-3,
     };
-    let one = railvib::newton::NewtonSettings {
+    let one = railvib::harmonic::newton::NewtonSettings {
         max_iterations: 1,
         tolerance: 1e-300,
     };
@@ -212,7 +214,7 @@ fn vehicle_newton_step_reused(b: divan::Bencher) {
         omega: w,
         residual: 1e-3,
     };
-    let one = railvib::newton::NewtonSettings {
+    let one = railvib::harmonic::newton::NewtonSettings {
         max_iterations: 1,
         tolerance: 1e-300,
     };
@@ -228,7 +230,7 @@ fn vehicle_newton_step_reused(b: divan::Bencher) {
 /// Ω = ω_c3.
 fn vehicle_floquet_problem() -> (
     railvib::model::vehicle::Vehicle,
-    railvib::stability::FloquetProblem,
+    railvib::analysis::stability::FloquetProblem,
     Vec<f64>,
     f64,
 ) {
@@ -236,9 +238,9 @@ fn vehicle_floquet_problem() -> (
         railvib::model::vehicle::Vehicle::build(&railvib::model::vehicle::VehicleParams::default())
             .unwrap();
     let mut s = HbSettings::new(5);
-    s.modes = railvib::modal::ModeSelection::Count(53);
+    s.modes = railvib::modes::modal::ModeSelection::Count(53);
     let (mut p, modes) = build_condensed(&v.model, &s).unwrap();
-    let fp = railvib::stability::FloquetProblem::new(
+    let fp = railvib::analysis::stability::FloquetProblem::new(
         &modes,
         &v.model.attachments(),
         &v.model.elements,
@@ -255,7 +257,7 @@ fn vehicle_floquet_problem() -> (
 #[divan::bench(sample_count = 20)]
 fn vehicle_floquet_point(b: divan::Bencher) {
     let (_, fp, x, w) = vehicle_floquet_problem();
-    let st = railvib::stability::StabilitySettings::default();
+    let st = railvib::analysis::stability::StabilitySettings::default();
     b.bench_local(|| divan::black_box(fp.floquet(&x, w, &st).max_abs));
 }
 
@@ -266,6 +268,6 @@ fn vehicle_floquet_point_by_symmetry(b: divan::Bencher) {
     let (v, fp, x, w) = vehicle_floquet_problem();
     let fp = fp.with_symmetry(&v.symmetry_blocks());
     assert!(fp.subsystems().is_some(), "the vehicle splits by symmetry");
-    let st = railvib::stability::StabilitySettings::default();
+    let st = railvib::analysis::stability::StabilitySettings::default();
     b.bench_local(|| divan::black_box(fp.floquet(&x, w, &st).max_abs));
 }

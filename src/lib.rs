@@ -11,27 +11,27 @@
 //! TOML into the settings of every stage, is the exception that reaches down to
 //! [`continuation`].
 //!
-//! 1. **Structure.** [`system`] (M, K, damping, sparse weight vectors) and [`sparse`]
+//! 1. **Structure.** [`structure::system`] (M, K, damping, sparse weight vectors) and [`structure::sparse`]
 //!    (Matrix Market input, sparse storage, an FE generator).
 //! 2. **Model.** [`model`] (beam, vehicle, excitation) builds a [`model::Model`]: the
-//!    structure with its nonlinear elements, outputs and [`load`]s (the harmonic loads and the
-//!    [`load::Attachments`] the receptance is evaluated against). [`config`] turns TOML into
+//!    structure with its nonlinear elements, outputs and [`model::load`]s (the harmonic loads and the
+//!    [`model::load::Attachments`] the receptance is evaluated against). [`config`] turns TOML into
 //!    models and jobs.
-//! 3. **Modes.** [`modal`] (K φ = ω² M φ, dense or shift-invert Lanczos; damping; residual
+//! 3. **Modes.** [`modes::modal`] (K φ = ω² M φ, dense or shift-invert Lanczos; damping; residual
 //!    flexibility).
-//! 4. **Receptance.** [`receptance`] (Bᵀ H(nΩ) B, Bᵀ H(nΩ) P, the output rows, and H(nΩ)
+//! 4. **Receptance.** [`condense::receptance`] (Bᵀ H(nΩ) B, Bᵀ H(nΩ) P, the output rows, and H(nΩ)
 //!    applied to a full load vector).
-//! 5. **Harmonic balance.** [`aft`] + [`nonlinear`] (element forces by the alternating
-//!    frequency–time scheme) → [`hb`] (condensed residual and analytic Jacobian; the
-//!    full-order reference; every DOF's response through the receptance) → [`newton`] (with
-//!    [`linalg`]) → [`continuation`] (problem, method, state, driver) → [`response`]
+//! 5. **Harmonic balance.** [`harmonic::aft`] + [`model::nonlinear`] (element forces by the alternating
+//!    frequency–time scheme) → [`harmonic::hb`] (condensed residual and analytic Jacobian; the
+//!    full-order reference; every DOF's response through the receptance) → [`harmonic::newton`] (with
+//!    [`linalg`]) → [`continuation`] (problem, method, state, driver) → [`harmonic::response`]
 //!    (post-processing of any DOF).
-//! 6. **Analysis.** [`stability`] (Floquet multipliers, symmetry split), [`branching`]
-//!    (branch points and switching), [`peaks`]; the time-domain references [`timedomain`],
-//!    [`radau`], [`variational`], [`shooting`]; the railway quantities [`engineering`],
-//!    [`comfort`].
-//! 7. **Jobs.** [`frc`] (every branch of a curve), [`parameter`] (`continue`), [`folds`],
-//!    [`speed`], [`map`], [`sweep`], [`paper`], [`verify`]: each builds a problem, drives it
+//! 6. **Analysis.** [`analysis::stability`] (Floquet multipliers, symmetry split), [`analysis::branching`]
+//!    (branch points and switching), [`analysis::peaks`]; the time-domain references [`reference::timedomain`],
+//!    [`reference::radau`], [`reference::variational`], [`reference::shooting`]; the railway quantities [`analysis::engineering`],
+//!    [`analysis::comfort`].
+//! 7. **Jobs.** [`jobs::frc`] (every branch of a curve), [`jobs::parameter`] (`continue`), [`jobs::folds`],
+//!    [`jobs::speed`], [`jobs::map`], [`jobs::sweep`], [`jobs::paper`], [`jobs::verify`]: each builds a problem, drives it
 //!    and returns a typed result; [`limits`] bounds their work.
 //! 8. **Output.** [`output`]: results in, CSV, JSON and plots out, written atomically.
 //! 9. **Commands.** [`commands`]: one module per command of the `railvib` binary, from its
@@ -83,38 +83,18 @@
 #![allow(clippy::needless_range_loop)]
 #![warn(missing_docs)]
 
-pub mod aft;
-pub mod branching;
-pub mod comfort;
+pub mod analysis;
 pub mod commands;
+pub mod condense;
 pub mod config;
 pub mod continuation;
-pub mod engineering;
-pub mod folds;
-pub mod frc;
-pub mod hb;
+pub mod harmonic;
+pub mod jobs;
 pub mod limits;
 pub mod linalg;
-pub mod load;
-pub mod map;
-pub mod modal;
 pub mod model;
-pub mod newton;
-pub mod nonlinear;
+pub mod modes;
 pub mod output;
-pub mod paper;
-pub mod parameter;
-pub mod peaks;
-pub mod radau;
-pub mod receptance;
-pub mod response;
-pub mod shooting;
-pub mod sparse;
-pub mod speed;
-pub mod stability;
-pub mod sweep;
-pub mod system;
+pub mod reference;
+pub mod structure;
 pub mod test_models;
-pub mod timedomain;
-pub mod variational;
-pub mod verify;

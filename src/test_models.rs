@@ -15,10 +15,10 @@
 
 use crate::config::vehicle::{vehicle_job, VehicleJob, PRESETS};
 use crate::config::ConfigError;
-use crate::load::HarmonicLoad;
+use crate::model::load::HarmonicLoad;
+use crate::model::nonlinear::{NonlinearElement, NonlinearKind};
 use crate::model::{Model, Output};
-use crate::nonlinear::{NonlinearElement, NonlinearKind};
-use crate::system::{Damping, LinearSystem, SparseVector};
+use crate::structure::system::{Damping, LinearSystem, SparseVector};
 use faer::Mat;
 use num_complex::Complex64;
 

@@ -6,11 +6,11 @@
 
 use railvib::config::vehicle::load_vehicle_job;
 use railvib::continuation::{self, distance_to_polyline, Branch, Outcome, Silent, StopReason};
-use railvib::frc::{self, BranchOrigin, BranchSearch, FrcOptions};
-use railvib::hb::build_condensed;
+use railvib::harmonic::hb::build_condensed;
+use railvib::jobs::frc::{self, BranchOrigin, BranchSearch, FrcOptions};
 
 /// Distance (scaled units) within which a point lies on a branch: the search's own
-/// `ON_BRANCH` (1.5e-3, documented in `src/frc.rs`: above the polyline's chord error, below
+/// `ON_BRANCH` (1.5e-3, documented in `src/jobs/frc.rs`: above the polyline's chord error, below
 /// the first step of a new branch).
 const ON_BRANCH: f64 = 1.5e-3;
 
@@ -20,20 +20,29 @@ fn track_job(from: f64, to: f64) -> railvib::config::FrcJob {
         "excitation.harmonics=[{order = 1, amplitude = 0.5}, {order = 2, amplitude = 0.2}, {order = 3, amplitude = 0.1}]".to_string(),
     ]);
     let v = load_vehicle_job(None, &set).unwrap();
-    railvib::speed::speed_job(&v, from, to).unwrap()
+    railvib::jobs::speed::speed_job(&v, from, to).unwrap()
 }
 
 /// The former search, rebuilt from the library's pieces: the starts from the ends and the
 /// resonances, then at every sign change of the bordered determinant on them a branch traced
 /// one way along each sense of the null vector, kept when its first point is on no branch
 /// kept so far.
-fn former_search(p: &mut railvib::hb::CondensedHb, job: &railvib::config::FrcJob) -> Vec<Branch> {
+fn former_search(
+    p: &mut railvib::harmonic::hb::CondensedHb,
+    job: &railvib::config::FrcJob,
+) -> Vec<Branch> {
     let found = frc::trace_branches(p, &job.continuation, BranchSearch::All, &mut Silent).unwrap();
     let mut out: Vec<Branch> = found.iter().map(|(_, b)| b.clone()).collect();
     let h = job.hb.harmonics;
     for (_, parent) in &found {
-        let bps =
-            railvib::branching::branch_points(p, parent, &[], h, &job.continuation.newton).unwrap();
+        let bps = railvib::analysis::branching::branch_points(
+            p,
+            parent,
+            &[],
+            h,
+            &job.continuation.newton,
+        )
+        .unwrap();
         for bp in bps {
             for sign in [1.0, -1.0] {
                 let d: Vec<f64> = bp.direction.iter().map(|v| v * sign).collect();

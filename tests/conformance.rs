@@ -19,13 +19,13 @@
 //! another problem; there the check runs the direct and full-order solvers only, and the modal
 //! one on the same model with a proportional damping.
 
+use railvib::condense::receptance::ReceptanceMethod;
 use railvib::continuation::{
     solve_at, trace, ContinuationSettings, Outcome, PointKind, Scaling, Silent,
 };
-use railvib::hb::{build_condensed, build_full_order, HbProblem, HbSettings};
+use railvib::harmonic::hb::{build_condensed, build_full_order, HbProblem, HbSettings};
+use railvib::harmonic::newton::NewtonSettings;
 use railvib::model::Model;
-use railvib::newton::NewtonSettings;
-use railvib::receptance::ReceptanceMethod;
 use railvib::test_models::{chain_model, duffing, nlvib_ex02, nlvib_ex02_damping, rayleigh};
 
 /// Relative agreement required of the three solvers (module docs).

@@ -4,9 +4,9 @@
 
 use railvib::config::{load_system_job, FrcJob};
 use railvib::continuation::{trace, ContinuationSettings, Outcome, PointKind, Silent, StopReason};
-use railvib::frc::{self, BranchSearch, FrcOptions};
-use railvib::hb::{build_condensed, HbProblem};
-use railvib::parameter::{self, ContinueJob, LensKind, ParamRange};
+use railvib::harmonic::hb::{build_condensed, HbProblem};
+use railvib::jobs::frc::{self, BranchSearch, FrcOptions};
+use railvib::jobs::parameter::{self, ContinueJob, LensKind, ParamRange};
 use std::path::Path;
 use std::process::Command;
 

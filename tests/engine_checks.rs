@@ -10,18 +10,20 @@ use faer::linalg::solvers::Solve;
 use faer::Mat;
 use num_complex::Complex64;
 use proptest::prelude::*;
+use railvib::condense::receptance::{
+    CondensedBlocks, OutputBlocks, Receptance, ReceptanceError, ReceptanceMethod,
+};
 use railvib::continuation::{
     solve_at, trace, trace_scaled, ContinuationSettings, Outcome, Silent, StopReason,
 };
-use railvib::hb::{build_condensed, build_full_order, CondensedHb, HbError, HbProblem, HbSettings};
-use railvib::modal::{ModalBasis, ModeSelection};
-use railvib::model::Model;
-use railvib::newton::NewtonSettings;
-use railvib::nonlinear::NonlinearKind;
-use railvib::receptance::{
-    CondensedBlocks, OutputBlocks, Receptance, ReceptanceError, ReceptanceMethod,
+use railvib::harmonic::hb::{
+    build_condensed, build_full_order, CondensedHb, HbError, HbProblem, HbSettings,
 };
-use railvib::system::{Damping, LinearSystem, ModalDamping};
+use railvib::harmonic::newton::NewtonSettings;
+use railvib::model::nonlinear::NonlinearKind;
+use railvib::model::Model;
+use railvib::modes::modal::{ModalBasis, ModeSelection};
+use railvib::structure::system::{Damping, LinearSystem, ModalDamping};
 
 fn tight() -> NewtonSettings {
     NewtonSettings {
@@ -440,7 +442,9 @@ fn non_proportional_damping_is_not_dropped() {
     assert!(
         matches!(
             err,
-            railvib::hb::BuildError::Receptance(ReceptanceError::NonProportionalDamping { .. })
+            railvib::harmonic::hb::BuildError::Receptance(
+                ReceptanceError::NonProportionalDamping { .. }
+            )
         ),
         "{err}"
     );
@@ -556,7 +560,7 @@ impl HbProblem for Broken {
     fn linear_solution(&mut self, w: f64) -> Result<Vec<f64>, HbError> {
         self.0.linear_solution(w)
     }
-    fn resonances(&self) -> Vec<railvib::hb::Resonance> {
+    fn resonances(&self) -> Vec<railvib::harmonic::hb::Resonance> {
         vec![]
     }
     fn outputs(&mut self, x: &[f64], w: f64) -> Result<Vec<Vec<f64>>, HbError> {

@@ -2,10 +2,10 @@
 //! force below surge against the static spring, the coil geometry's K_pz, and the units of
 //! the accelerations.
 
+use railvib::analysis::engineering::Layout;
 use railvib::config::vehicle::load_vehicle_job;
 use railvib::continuation::Silent;
-use railvib::engineering::Layout;
-use railvib::frc::{run, BranchSearch, FrcOptions, FrcResult};
+use railvib::jobs::frc::{run, BranchSearch, FrcOptions, FrcResult};
 use railvib::output::engineering::columns;
 
 fn traced(sets: &[&str]) -> (railvib::config::vehicle::VehicleJob, FrcResult) {

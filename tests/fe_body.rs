@@ -10,7 +10,7 @@
 
 use railvib::config::{self, ConfigError, Loaded};
 use railvib::continuation::Silent;
-use railvib::frc::{run, BranchSearch, FrcOptions, FrcResult};
+use railvib::jobs::frc::{run, BranchSearch, FrcOptions, FrcResult};
 use std::path::{Path, PathBuf};
 
 fn scratch(name: &str) -> PathBuf {
@@ -270,7 +270,7 @@ fn an_fe_style_export_is_read_back_to_the_same_body() {
     // `exported_body_modes_give_the_same_curve`.)
     let modes = |l: &Loaded| {
         let j = l.job();
-        railvib::modal::ModalBasis::new(&j.model.system, j.hb.modes).unwrap()
+        railvib::modes::modal::ModalBasis::new(&j.model.system, j.hb.modes).unwrap()
     };
     let (m0, m1) = (modes(&reference), modes(&loaded));
     for (a, b) in m0.omega.iter().zip(&m1.omega).skip(m0.rigid) {

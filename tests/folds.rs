@@ -4,12 +4,12 @@
 
 use railvib::config::{load_system_job, FrcJob};
 use railvib::continuation::{ContinuationProblem, PointKind, Silent};
-use railvib::folds::extended::{null_vector, FoldSystem};
-use railvib::folds::family::{Family, ScaledFamily};
-use railvib::folds::{self, FoldsJob, FoldsResult, TurnKind};
-use railvib::frc::{self, BranchSearch, FrcOptions};
-use railvib::hb::{build_condensed, HbProblem};
-use railvib::parameter::ParamRange;
+use railvib::harmonic::hb::{build_condensed, HbProblem};
+use railvib::jobs::folds::extended::{null_vector, FoldSystem};
+use railvib::jobs::folds::family::{Family, ScaledFamily};
+use railvib::jobs::folds::{self, FoldsJob, FoldsResult, TurnKind};
+use railvib::jobs::frc::{self, BranchSearch, FrcOptions};
+use railvib::jobs::parameter::ParamRange;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -721,7 +721,7 @@ fn frc_branch_points(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64) -> V
         .iter()
         .filter(|b| !matches!(b.origin, frc::BranchOrigin::BranchPoint { .. }))
     {
-        let located = railvib::branching::branch_points(
+        let located = railvib::analysis::branching::branch_points(
             &mut problem,
             &b.branch,
             &job.symmetry,

@@ -4,7 +4,7 @@
 //! systems that exercise every element kind), applies one to four mutations — a number scaled
 //! to an extreme, NaN or ±inf, a key deleted, an array entry duplicated, a value of the wrong
 //! type, an array emptied, a line of the text duplicated — and runs it through
-//! [`railvib::config::load_str`] and [`railvib::frc::run`]. Every case must end in one of three
+//! [`railvib::config::load_str`] and [`railvib::jobs::frc::run`]. Every case must end in one of three
 //! ways:
 //!
 //! 1. a typed error (a `ConfigError` from the loader, an `FrcError` from the run);
@@ -17,7 +17,7 @@
 //!
 //! **Independent residual check.** For a structure of at most [`FULL_CHECK_DOFS`] DOFs whose
 //! receptance keeps every mode (or is direct), every point's response of every DOF is rebuilt
-//! ([`railvib::hb::full_response`]) and put into the full-order harmonic balance
+//! ([`railvib::harmonic::hb::full_response`]) and put into the full-order harmonic balance
 //! (`(K − k²Ω²M + ikΩC) X_k + B F_k − P_k`, NLvib's formulation, from M, C and K directly):
 //! its residual must be below [`FULL_RESIDUAL_FACTOR`]·τ of the point's own scale
 //! `max_i |K_ii|·‖X‖∞ + ‖P‖∞` (τ the case's Newton tolerance). Otherwise (the truncated
@@ -38,8 +38,8 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config as PtConfig, TestCaseError, TestRunner};
 use railvib::config;
-use railvib::frc::{BranchSearch, FrcOptions};
-use railvib::hb::{build_condensed, build_full_order, full_response, HbProblem};
+use railvib::harmonic::hb::{build_condensed, build_full_order, full_response, HbProblem};
+use railvib::jobs::frc::{BranchSearch, FrcOptions};
 use std::path::Path;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -412,9 +412,9 @@ fn run_case(text: &str, file: &str, stability: bool, max_unknowns: usize) -> Res
     job.continuation.max_points = job.continuation.max_points.min(MAX_POINTS);
     let options = FrcOptions {
         search: BranchSearch::All,
-        stability: stability.then(railvib::stability::StabilitySettings::default),
+        stability: stability.then(railvib::analysis::stability::StabilitySettings::default),
     };
-    let result = match railvib::frc::run(&job, &options, &mut railvib::continuation::Silent) {
+    let result = match railvib::jobs::frc::run(&job, &options, &mut railvib::continuation::Silent) {
         Err(e) => {
             if e.to_string().is_empty() {
                 return Err("an empty run error".into());
@@ -468,7 +468,10 @@ fn run_case(text: &str, file: &str, stability: bool, max_unknowns: usize) -> Res
 }
 
 /// The independent residual check of every point (see the module docs).
-fn residual_check(job: &config::FrcJob, result: &railvib::frc::FrcResult) -> Result<(), String> {
+fn residual_check(
+    job: &config::FrcJob,
+    result: &railvib::jobs::frc::FrcResult,
+) -> Result<(), String> {
     let model = &job.model;
     let tau = job.continuation.newton.tolerance;
     let n = model.system.dofs();

@@ -20,8 +20,8 @@
 use faer::Mat;
 use railvib::config::{load_str, load_system_job, FrcJob};
 use railvib::continuation::{solve_at, trace, Silent};
-use railvib::hb::{build_condensed, HbProblem};
-use railvib::newton::NewtonSettings;
+use railvib::harmonic::hb::{build_condensed, HbProblem};
+use railvib::harmonic::newton::NewtonSettings;
 use std::path::Path;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");

@@ -7,9 +7,9 @@ mod common;
 
 use common::{duffing, read_csv, rel};
 use railvib::continuation::{solutions_at, trace, ContinuationSettings, PointKind, Silent};
-use railvib::hb::{build_condensed, HbProblem, HbSettings};
-use railvib::newton::NewtonSettings;
-use railvib::response::PeriodicResponse;
+use railvib::harmonic::hb::{build_condensed, HbProblem, HbSettings};
+use railvib::harmonic::newton::NewtonSettings;
+use railvib::harmonic::response::PeriodicResponse;
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/nlvib-duffing");
 

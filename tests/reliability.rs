@@ -5,11 +5,11 @@
 
 use faer::Mat;
 use railvib::config::{self, ConfigError, Loaded};
-use railvib::frc::{BranchSearch, FrcOptions};
-use railvib::modal::{ModalBasis, ModalError, ModeSelection};
+use railvib::jobs::frc::{BranchSearch, FrcOptions};
 use railvib::model::vehicle::{Vehicle, VehicleParams};
+use railvib::modes::modal::{ModalBasis, ModalError, ModeSelection};
 use railvib::output::FileSet;
-use railvib::system::{Damping, LinearSystem};
+use railvib::structure::system::{Damping, LinearSystem};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -236,7 +236,8 @@ fn an_untouched_undamped_mode_at_twice_omega_gives_finite_zero_harmonics() {
         search: BranchSearch::Single,
         stability: None,
     };
-    let r = railvib::frc::run(loaded.job(), &opts, &mut railvib::continuation::Silent).unwrap();
+    let r =
+        railvib::jobs::frc::run(loaded.job(), &opts, &mut railvib::continuation::Silent).unwrap();
     let (_, first) = r.rows().next().unwrap();
     assert_eq!(first.omega, 1.5, "the first point is at 2Ω = ω_2 exactly");
     for (_, row) in r.rows() {
@@ -250,7 +251,7 @@ fn an_untouched_undamped_mode_at_twice_omega_gives_finite_zero_harmonics() {
 
 #[test]
 fn max_abs_has_no_sentinel() {
-    let r = railvib::response::PeriodicResponse {
+    let r = railvib::harmonic::response::PeriodicResponse {
         coefficients: vec![0.0, f64::NAN, 0.0],
         omega: 1.0,
     };
@@ -300,9 +301,9 @@ fn an_overflowing_natural_frequency_is_an_error_not_a_rigid_mode() {
         search: BranchSearch::Single,
         stability: None,
     };
-    let e = railvib::frc::run(loaded.job(), &opts, &mut railvib::continuation::Silent)
+    let e = railvib::jobs::frc::run(loaded.job(), &opts, &mut railvib::continuation::Silent)
         .expect_err("refused");
-    let railvib::frc::FrcError::Setup(e) = e else {
+    let railvib::jobs::frc::FrcError::Setup(e) = e else {
         panic!("{e}")
     };
     assert_eq!(e.key, "system.stiffness", "{e}");
@@ -427,7 +428,7 @@ fn setup_error(text: &str) -> String {
         search: BranchSearch::Single,
         stability: None,
     };
-    match railvib::frc::run(loaded.job(), &opts, &mut railvib::continuation::Silent) {
+    match railvib::jobs::frc::run(loaded.job(), &opts, &mut railvib::continuation::Silent) {
         Ok(_) => panic!("accepted:\n{text}"),
         Err(e) => {
             // What the CLI prints: the error and its chain of sources.
@@ -478,9 +479,9 @@ fn set_up_errors_name_the_file_and_the_key_once() {
 )]
 #[test]
 fn paper_accepts_the_short_vehicle_keys_as_frc_does() {
-    let figs = railvib::paper::figure_specs();
+    let figs = railvib::jobs::paper::figure_specs();
     let f = &figs[0];
-    let job = railvib::paper::curve_job(f, &f.curves[0], &["primary.beta=7".into()]).unwrap();
+    let job = railvib::jobs::paper::curve_job(f, &f.curves[0], &["primary.beta=7".into()]).unwrap();
     assert_eq!(job.vehicle.params.primary.beta, 7.0);
 }
 
@@ -500,12 +501,12 @@ fn an_invalid_toml_value_for_a_matrix_is_reported_not_read_as_a_path() {
 /// ‖R(x; Ω)‖∞ of a traced point against the corrector's own bound at τ:
 /// `τ(‖x‖∞ + ‖R(0; Ω)‖∞) + 64ε(‖∂R/∂x‖∞‖x‖∞ + ‖∂R/∂Ω‖∞Ω)` (condensed residual, ρ = 1).
 fn residual_within_own_bound(
-    p: &mut railvib::hb::CondensedHb,
+    p: &mut railvib::harmonic::hb::CondensedHb,
     x: &[f64],
     omega: f64,
     tau: f64,
 ) -> (f64, f64) {
-    use railvib::hb::HbProblem;
+    use railvib::harmonic::hb::HbProblem;
     let n = p.unknowns();
     let inf = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let (mut r0, mut r, mut jw) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
@@ -533,7 +534,7 @@ fn a_softening_first_point_starts() {
     let text = duffing(OUTPUT, "").replace("coefficient = 0.1", "coefficient = -1.0");
     let loaded = load(&text).unwrap();
     let job = loaded.job();
-    let (mut p, _) = railvib::hb::build_condensed(&job.model, &job.hb).unwrap();
+    let (mut p, _) = railvib::harmonic::hb::build_condensed(&job.model, &job.hb).unwrap();
     let settings = railvib::continuation::ContinuationSettings {
         max_points: 5,
         ..job.continuation.clone()
@@ -562,12 +563,12 @@ fn a_first_point_that_cannot_start_says_what_to_try() {
         search: BranchSearch::All,
         stability: None,
     };
-    let e = railvib::frc::run(loaded.job(), &opts, &mut railvib::continuation::Silent)
+    let e = railvib::jobs::frc::run(loaded.job(), &opts, &mut railvib::continuation::Silent)
         .expect_err("no branch starts");
     assert!(
         matches!(
             e,
-            railvib::frc::FrcError::Continuation(
+            railvib::jobs::frc::FrcError::Continuation(
                 railvib::continuation::ContinuationError::StartNotConverged { .. }
             )
         ),
@@ -620,7 +621,8 @@ fn a_very_stiff_oscillator_keeps_its_tiny_response() {
         search: BranchSearch::Single,
         stability: None,
     };
-    let r = railvib::frc::run(loaded.job(), &opts, &mut railvib::continuation::Silent).unwrap();
+    let r =
+        railvib::jobs::frc::run(loaded.job(), &opts, &mut railvib::continuation::Silent).unwrap();
     for (_, row) in r.rows() {
         let exact = 0.18 / (1e300 - row.omega * row.omega);
         let a1 = row.outputs[0].amplitude(1);

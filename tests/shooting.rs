@@ -1,12 +1,12 @@
-//! `verify --shooting` (`railvib::shooting`): the exact periodic orbit of the full model against
+//! `verify --shooting` (`railvib::reference::shooting`): the exact periodic orbit of the full model against
 //! the harmonic balance.
 
 mod common;
 
 use common::duffing;
 use railvib::continuation::{trace, ContinuationSettings, Silent};
-use railvib::hb::{build_condensed, HbSettings};
-use railvib::shooting::{shoot_at, ShootingCheck, ShootingSettings};
+use railvib::harmonic::hb::{build_condensed, HbSettings};
+use railvib::reference::shooting::{shoot_at, ShootingCheck, ShootingSettings};
 
 fn duffing_checks(h: usize, omega: f64) -> Vec<ShootingCheck> {
     let model = duffing(0.1);
@@ -90,8 +90,8 @@ fn duffing_exact_orbit_multipliers() {
 #[test]
 #[ignore = "minutes: one period of the 250-DOF vehicle per chord iteration at tolerance 1e-12"]
 fn default_vehicle_shooting() {
-    use railvib::modal::ModeSelection;
     use railvib::model::vehicle::{Vehicle, VehicleParams};
+    use railvib::modes::modal::ModeSelection;
     let v = Vehicle::build(&VehicleParams::default()).unwrap();
     let mut hb = HbSettings::new(5);
     hb.modes = ModeSelection::Count(53);

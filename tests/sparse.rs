@@ -3,13 +3,13 @@
 //! `railvib fe` (issue 12's targets: eigenvalues 1e-10 relative, receptances 1e-10, curves
 //! 1e-9, on models up to 2000 DOFs); and the errors of bad `.mtx` input.
 
+use railvib::condense::receptance::{CondensedBlocks, OutputBlocks, Receptance, ReceptanceMethod};
 use railvib::config;
 use railvib::continuation::Silent;
-use railvib::frc::{self, BranchSearch, FrcOptions};
-use railvib::modal::{EigenSolver, ModalBasis, ModeSelection};
-use railvib::receptance::{CondensedBlocks, OutputBlocks, Receptance, ReceptanceMethod};
-use railvib::sparse::fe::{write_example, FrameBody};
-use railvib::system::LinearSystem;
+use railvib::jobs::frc::{self, BranchSearch, FrcOptions};
+use railvib::modes::modal::{EigenSolver, ModalBasis, ModeSelection};
+use railvib::structure::fe::{write_example, FrameBody};
+use railvib::structure::system::LinearSystem;
 use std::path::{Path, PathBuf};
 
 fn tmp(name: &str) -> PathBuf {
@@ -315,9 +315,9 @@ fn verify_refuses_a_partial_sparse_basis() {
 /// the supports, m the body's mass), written as `damping.mtx` and named in `fe.toml` instead of
 /// the modal ratios.
 fn nonproportional(dir: &Path, body: &FrameBody, modes: usize) {
-    use railvib::sparse::mtx::write_mtx_symmetric;
+    use railvib::structure::mtx::write_mtx_symmetric;
     let model = write_example(dir, body, modes, 0.02, 1e4).unwrap();
-    let mass = railvib::sparse::fe::total_mass(&model);
+    let mass = railvib::structure::fe::total_mass(&model);
     let wb = (4.0 * body.support_stiffness / mass).sqrt();
     let cs = 2.0 * 0.05 * wb * mass / 4.0;
     let mut t = Vec::new();

@@ -5,9 +5,9 @@
 use num_complex::Complex64;
 use railvib::config::vehicle::{load_vehicle_job, VehicleJob};
 use railvib::continuation::Silent;
-use railvib::frc::{BranchSearch, FrcOptions};
-use railvib::load::HarmonicLoad;
-use railvib::speed::{self, KMH};
+use railvib::jobs::frc::{BranchSearch, FrcOptions};
+use railvib::jobs::speed::{self, KMH};
+use railvib::model::load::HarmonicLoad;
 use std::f64::consts::PI;
 
 fn sets(set: &[&str]) -> Vec<String> {
@@ -16,8 +16,8 @@ fn sets(set: &[&str]) -> Vec<String> {
 
 /// A fresh Newton solve at Ω from the linear response, scaled by it: the independent point that
 /// map cells are checked against.
-fn direct_solve(p: &mut railvib::hb::CondensedHb, omega: f64) -> Vec<f64> {
-    use railvib::hb::HbProblem;
+fn direct_solve(p: &mut railvib::harmonic::hb::CondensedHb, omega: f64) -> Vec<f64> {
+    use railvib::harmonic::hb::HbProblem;
     let guess = p.linear_solution(omega).unwrap();
     let sx = guess.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-12);
     let scaling = railvib::continuation::Scaling {
@@ -25,7 +25,7 @@ fn direct_solve(p: &mut railvib::hb::CondensedHb, omega: f64) -> Vec<f64> {
         omega,
         residual: sx * p.residual_scale(),
     };
-    let settings = railvib::newton::NewtonSettings::default();
+    let settings = railvib::harmonic::newton::NewtonSettings::default();
     railvib::continuation::solve_at(p, omega, &guess, scaling, &settings)
         .unwrap()
         .0
@@ -55,7 +55,7 @@ fn quick() -> FrcOptions {
 #[test]
 fn speed_reproduces_frc_without_delays() {
     let base = job(&[]);
-    let frc = railvib::frc::run(&base.job, &quick(), &mut Silent).unwrap();
+    let frc = railvib::jobs::frc::run(&base.job, &quick(), &mut Silent).unwrap();
     let kh = base.vehicle.params.wheelset.contact_stiffness;
     let a_mm = base.vehicle.derived.amplitude / kh * 1e3;
     let track = job(&[
@@ -141,8 +141,8 @@ fn delayed_case(
 ) -> (
     VehicleJob,
     f64,
-    railvib::hb::CondensedHb,
-    railvib::modal::ModalBasis,
+    railvib::harmonic::hb::CondensedHb,
+    railvib::modes::modal::ModalBasis,
     Vec<railvib::continuation::Branch>,
 ) {
     let mut set = vec![
@@ -157,8 +157,8 @@ fn delayed_case(
     let mut j = v.job.clone();
     j.continuation.omega_start = omega * 0.999;
     j.continuation.omega_end = omega * 1.001;
-    let (mut problem, modes) = railvib::hb::build_condensed(&j.model, &j.hb).unwrap();
-    let traced = railvib::frc::trace_branches(
+    let (mut problem, modes) = railvib::harmonic::hb::build_condensed(&j.model, &j.hb).unwrap();
+    let traced = railvib::jobs::frc::trace_branches(
         &mut problem,
         &j.continuation,
         BranchSearch::Single,
@@ -190,14 +190,14 @@ fn delayed_case(
 #[test]
 fn delays_agree_with_time_integration_of_the_delayed_profile() {
     let (v, omega, mut problem, modes, branches) = delayed_case(&["damping.xi0=0.05"]);
-    let ts = railvib::timedomain::TimeSettings {
+    let ts = railvib::reference::timedomain::TimeSettings {
         steps_per_period: 1024,
         ..Default::default()
     };
     let mut check = |loads: Vec<HarmonicLoad>| {
         let mut model = v.job.model.clone();
         model.loads = loads;
-        let r = railvib::verify::verify_at(
+        let r = railvib::jobs::verify::verify_at(
             &model,
             &v.job.hb,
             &mut problem,
@@ -255,7 +255,7 @@ fn delays_agree_with_time_integration_of_the_delayed_profile() {
 #[test]
 #[ignore = "about 15 minutes: Radau IIA takes 2e5 steps over the period at tolerance 1e-12; cargo test --release --test speed delays_agree_with_shooting -- --ignored --nocapture"]
 fn delays_agree_with_shooting_of_the_delayed_profile() {
-    use railvib::shooting::{shoot_at, ShootingSettings};
+    use railvib::reference::shooting::{shoot_at, ShootingSettings};
     let (v, omega, mut problem, modes, branches) = delayed_case(&["body.elements=4"]);
     assert_eq!(
         modes.omega.len(),
@@ -398,9 +398,11 @@ fn bad_input_names_the_key_and_the_range() {
     ]);
     assert_eq!(e.key, "vehicle.excitation.kind");
     assert!(e.message().contains("contact"), "{}", e.message());
-    let e = railvib::map::parse_orders("0:30").unwrap_err().to_string();
+    let e = railvib::jobs::map::parse_orders("0:30")
+        .unwrap_err()
+        .to_string();
     assert!(e.starts_with("--order") && e.contains("1 ≤ FROM"), "{e}");
-    let e = railvib::map::parse_range("7.0:1.0:5", "--wavelength")
+    let e = railvib::jobs::map::parse_range("7.0:1.0:5", "--wavelength")
         .unwrap_err()
         .to_string();
     assert!(e.starts_with("--wavelength"), "{e}");
@@ -428,8 +430,8 @@ fn too_few_harmonics_warn() {
 /// continuation points (steps of at most 2 % of the scaled plot: 1 %).
 #[test]
 fn wheel_order_map_cells_match_direct_solves() {
-    use railvib::hb::HbProblem;
-    use railvib::map::{MapQuantity, MapRows, MapSpec, Measure};
+    use railvib::harmonic::hb::HbProblem;
+    use railvib::jobs::map::{MapQuantity, MapRows, MapSpec, Measure};
     let v = job(&[
         "excitation.kind=\"wheel\"",
         "excitation.harmonics=[{order = 2, amplitude = 0.05}]",
@@ -453,12 +455,12 @@ fn wheel_order_map_cells_match_direct_solves() {
             measure: Measure::A1,
         },
     };
-    let r = railvib::map::run(&v, &spec, &|_| {}).unwrap();
+    let r = railvib::jobs::map::run(&v, &spec, &|_| {}).unwrap();
     assert_eq!(r.rows.len(), 2);
     for (ri, row) in r.rows.iter().enumerate() {
         assert!(row.failure.is_none());
-        let rj = railvib::map::row_job(&v, &spec.rows, ri).unwrap();
-        let (mut p, _) = railvib::hb::build_condensed(&rj.job.model, &rj.job.hb).unwrap();
+        let rj = railvib::jobs::map::row_job(&v, &spec.rows, ri).unwrap();
+        let (mut p, _) = railvib::harmonic::hb::build_condensed(&rj.job.model, &rj.job.hb).unwrap();
         let c = rj.vehicle.params.excitation.omega_per_speed();
         for (cell, &s) in row.cells.iter().zip(&speeds) {
             assert!(cell.solutions >= 1, "row {ri} at {s} km/h has no solution");
@@ -581,8 +583,8 @@ fn speed_files_carry_the_engineering_outputs() {
 /// points (1 %, as for the amplitude map); and an unknown name is refused, naming `--output`.
 #[test]
 fn engineering_map_cells_match_direct_solves() {
-    use railvib::hb::HbProblem;
-    use railvib::map::{MapQuantity, MapRows, MapSpec};
+    use railvib::harmonic::hb::HbProblem;
+    use railvib::jobs::map::{MapQuantity, MapRows, MapSpec};
     let mut set = vec![
         "excitation.kind=\"wheel\"",
         "excitation.harmonics=[{order = 2, amplitude = 0.05}]",
@@ -592,8 +594,8 @@ fn engineering_map_cells_match_direct_solves() {
     let v = job(&set);
     let speeds: Vec<f64> = (0..9).map(|i| 160.0 + 10.0 * i as f64).collect();
     let rows = MapRows::Order(vec![2]);
-    let rj = railvib::map::row_job(&v, &rows, 0).unwrap();
-    let (mut p, _) = railvib::hb::build_condensed(&rj.job.model, &rj.job.hb).unwrap();
+    let rj = railvib::jobs::map::row_job(&v, &rows, 0).unwrap();
+    let (mut p, _) = railvib::harmonic::hb::build_condensed(&rj.job.model, &rj.job.hb).unwrap();
     let names: Vec<String> = rj
         .job
         .model
@@ -601,14 +603,14 @@ fn engineering_map_cells_match_direct_solves() {
         .iter()
         .map(|o| o.name.clone())
         .collect();
-    let layout = railvib::engineering::Layout::new(&rj.vehicle, &names).unwrap();
+    let layout = railvib::analysis::engineering::Layout::new(&rj.vehicle, &names).unwrap();
     let c = rj.vehicle.params.excitation.omega_per_speed();
-    let direct: Vec<railvib::engineering::RowQuantities> = speeds
+    let direct: Vec<railvib::analysis::engineering::RowQuantities> = speeds
         .iter()
         .map(|&s| {
             let omega = c * s / KMH;
             let x = direct_solve(&mut p, omega);
-            let row = railvib::frc::FrcRow {
+            let row = railvib::jobs::frc::FrcRow {
                 omega,
                 kind: railvib::continuation::PointKind::Regular,
                 iterations: 0,
@@ -617,10 +619,12 @@ fn engineering_map_cells_match_direct_solves() {
                     .outputs(&x, omega)
                     .unwrap()
                     .into_iter()
-                    .map(|coefficients| railvib::response::PeriodicResponse {
-                        coefficients,
-                        omega,
-                    })
+                    .map(
+                        |coefficients| railvib::harmonic::response::PeriodicResponse {
+                            coefficients,
+                            omega,
+                        },
+                    )
                     .collect(),
                 floquet: None,
             };
@@ -649,7 +653,7 @@ fn engineering_map_cells_match_direct_solves() {
             rows: rows.clone(),
             quantity: MapQuantity::Engineering(name.into()),
         };
-        let r = railvib::map::run(&v, &spec, &|_| {}).unwrap();
+        let r = railvib::jobs::map::run(&v, &spec, &|_| {}).unwrap();
         assert_eq!(r.output_name, name);
         for ((cell, &s), w) in r.rows[0].cells.iter().zip(&speeds).zip(&want) {
             assert_eq!(cell.solutions, 1, "{name} at {s} km/h");
@@ -665,7 +669,7 @@ fn engineering_map_cells_match_direct_solves() {
         rows,
         quantity: MapQuantity::Engineering("coil_strain".into()),
     };
-    let e = railvib::map::run(&v, &bad, &|_| {})
+    let e = railvib::jobs::map::run(&v, &bad, &|_| {})
         .unwrap_err()
         .to_string();
     assert!(
@@ -678,7 +682,7 @@ fn engineering_map_cells_match_direct_solves() {
 /// wavelength ≤ 0 on `--wavelength`, a negative λ and a negative order in the configuration.
 #[test]
 fn map_and_profile_bad_input_names_the_key() {
-    use railvib::map::{MapQuantity, MapRows, MapSpec, Measure};
+    use railvib::jobs::map::{MapQuantity, MapRows, MapSpec, Measure};
     let v = job(&[
         "excitation.kind=\"track\"",
         "excitation.harmonics=[{order = 1, amplitude = 0.01}]",
@@ -691,19 +695,19 @@ fn map_and_profile_bad_input_names_the_key() {
             measure: Measure::Max,
         },
     };
-    let e = railvib::map::check(&v, &spec(vec![0.0, 100.0], vec![6.5]))
+    let e = railvib::jobs::map::check(&v, &spec(vec![0.0, 100.0], vec![6.5]))
         .unwrap_err()
         .to_string();
     assert!(e.starts_with("--speed") && e.contains("> 0 km/h"), "{e}");
-    let e = railvib::map::check(&v, &spec(vec![-10.0, 100.0], vec![6.5]))
+    let e = railvib::jobs::map::check(&v, &spec(vec![-10.0, 100.0], vec![6.5]))
         .unwrap_err()
         .to_string();
     assert!(e.starts_with("--speed") && e.contains("> 0 km/h"), "{e}");
-    let e = railvib::map::check(&v, &spec(vec![100.0, 200.0], vec![-1.0, 6.5]))
+    let e = railvib::jobs::map::check(&v, &spec(vec![100.0, 200.0], vec![-1.0, 6.5]))
         .unwrap_err()
         .to_string();
     assert!(e.starts_with("--wavelength") && e.contains("> 0 m"), "{e}");
-    let e = railvib::map::check(&v, &spec(vec![100.0, 200.0], vec![0.0]))
+    let e = railvib::jobs::map::check(&v, &spec(vec![100.0, 200.0], vec![0.0]))
         .unwrap_err()
         .to_string();
     assert!(e.starts_with("--wavelength") && e.contains("> 0 m"), "{e}");
@@ -732,7 +736,7 @@ fn map_and_profile_bad_input_names_the_key() {
 /// solutions must agree, with fewer Floquet evaluations.
 #[test]
 fn map_labels_inferred_along_branches_match_every_label_evaluated() {
-    use railvib::map::{MapQuantity, MapRows, MapSpec, Measure};
+    use railvib::jobs::map::{MapQuantity, MapRows, MapSpec, Measure};
     let v = job(&["primary.beta=10"]);
     let spec = MapSpec {
         speeds_kmh: (0..40).map(|i| 386.37 + 0.1 * i as f64 / 39.0).collect(),
@@ -742,8 +746,8 @@ fn map_labels_inferred_along_branches_match_every_label_evaluated() {
             measure: Measure::Max,
         },
     };
-    let every = railvib::map::run(&v, &spec, &|_| {}).unwrap();
-    let sampled = railvib::map::run_with(&v, &spec, 8, &|_| {}).unwrap();
+    let every = railvib::jobs::map::run(&v, &spec, &|_| {}).unwrap();
+    let sampled = railvib::jobs::map::run_with(&v, &spec, 8, &|_| {}).unwrap();
     let mut inferred = 0;
     let mut bistable = 0;
     for (a, b) in every.rows.iter().zip(&sampled.rows) {

@@ -5,18 +5,18 @@ mod common;
 use common::{all_outputs, duffing, element, force};
 use faer::Mat;
 use num_complex::Complex64;
+use railvib::analysis::stability::{FloquetProblem, StabilitySettings};
 use railvib::config::FrcJob;
 use railvib::continuation::{trace, ContinuationSettings, Outcome, PointKind, Silent, StopReason};
-use railvib::frc::{self, BranchSearch, FrcOptions};
-use railvib::hb::{build_condensed, HbSettings};
-use railvib::modal::ModeSelection;
+use railvib::harmonic::hb::{build_condensed, HbSettings};
+use railvib::jobs::frc::{self, BranchSearch, FrcOptions};
+use railvib::jobs::verify::verify_at;
+use railvib::model::nonlinear::NonlinearKind;
 use railvib::model::vehicle::{Vehicle, VehicleParams};
 use railvib::model::Model;
-use railvib::nonlinear::NonlinearKind;
-use railvib::stability::{FloquetProblem, StabilitySettings};
-use railvib::system::{Damping, LinearSystem, ModalDamping};
-use railvib::timedomain::TimeSettings;
-use railvib::verify::verify_at;
+use railvib::modes::modal::ModeSelection;
+use railvib::reference::timedomain::TimeSettings;
+use railvib::structure::system::{Damping, LinearSystem, ModalDamping};
 
 fn job(model: Model, hb: HbSettings, lo: f64, hi: f64) -> FrcJob {
     FrcJob {
@@ -242,7 +242,7 @@ fn vehicle_branches_against_time_integration() {
         o => panic!("unexpected origin {o:?}"),
     }
     assert_eq!(asym.outcome, Outcome::Finished(StopReason::ClosedLoop));
-    let d = railvib::branching::distance_from_block(asym, &j.symmetry[0].basis, 11);
+    let d = railvib::analysis::branching::distance_from_block(asym, &j.symmetry[0].basis, 11);
     assert!(d > 0.1, "the switched branch is symmetric ({d})");
     traced.extend(switched);
     let branches: Vec<_> = traced.into_iter().map(|(_, b)| b).collect();
@@ -275,7 +275,10 @@ fn vehicle_branches_against_time_integration() {
 }
 
 /// The largest distance from a multiplier of `a` to the nearest multiplier of `b`.
-fn farthest_multiplier(a: &railvib::stability::Floquet, b: &railvib::stability::Floquet) -> f64 {
+fn farthest_multiplier(
+    a: &railvib::analysis::stability::Floquet,
+    b: &railvib::analysis::stability::Floquet,
+) -> f64 {
     a.multipliers
         .iter()
         .map(|m| {

@@ -9,10 +9,10 @@
 use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
 use num_complex::Complex64;
+use railvib::analysis::stability::{FloquetProblem, Integrator, StabilitySettings};
 use railvib::config::load_system_job;
 use railvib::continuation::{PointKind, Silent};
-use railvib::frc::{self, FrcOptions};
-use railvib::stability::{FloquetProblem, Integrator, StabilitySettings};
+use railvib::jobs::frc::{self, FrcOptions};
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -120,8 +120,8 @@ fn nlvib_example_02_middle_branch_is_a_saddle() {
 /// At each fold of the branch (rows `folds`) a real multiplier crosses +1 within 1e-4 relative
 /// of the fold's Ω (the bound), and at every bifurcation the count of multipliers
 /// outside the unit circle changes by one (two at a Neimark–Sacker point).
-fn crossings_are_consistent(b: &railvib::frc::BranchResult, folds: &[usize]) {
-    let outside = |f: &railvib::stability::Floquet| {
+fn crossings_are_consistent(b: &railvib::jobs::frc::BranchResult, folds: &[usize]) {
+    let outside = |f: &railvib::analysis::stability::Floquet| {
         f.real_above_one + f.real_below_minus_one + f.complex_outside
     };
     let fold_labels: Vec<_> = b
@@ -185,14 +185,18 @@ fn two_dof_multipliers_agree_with_the_physical_variational_equations() {
         let m = Mat::from_fn(2, 2, |i, k| if i == k { [1.0, 0.5][i] } else { 0.0 });
         let kk = Mat::from_fn(2, 2, |i, k| [[1.5, -0.5], [-0.5, 0.5]][i][k]);
         let c = Mat::from_fn(2, 2, |i, k| 0.01 * m[(i, k)] + 0.02 * kk[(i, k)]);
-        j.model.system =
-            railvib::system::LinearSystem::new(m, kk, railvib::system::Damping::Matrix(c)).unwrap();
+        j.model.system = railvib::structure::system::LinearSystem::new(
+            m,
+            kk,
+            railvib::structure::system::Damping::Matrix(c),
+        )
+        .unwrap();
         j
     };
     for job in [ex02, proportional] {
         let sys = &job.model.system;
         let c = match sys.damping() {
-            railvib::system::Damping::Matrix(c) => c.clone(),
+            railvib::structure::system::Damping::Matrix(c) => c.clone(),
             _ => unreachable!(),
         };
         let weights = [vec![1.0, 0.0], vec![1.0, -1.0]];
@@ -253,7 +257,7 @@ fn a_model_without_elements_gets_its_linear_multipliers() {
 #[test]
 fn steps_per_period_are_capped_and_labelled() {
     let job = example("examples/duffing.toml");
-    let modes = railvib::modal::ModalBasis::new(&job.model.system, job.hb.modes).unwrap();
+    let modes = railvib::modes::modal::ModalBasis::new(&job.model.system, job.hb.modes).unwrap();
     let fp = FloquetProblem::new(
         &modes,
         &job.model.attachments(),
@@ -291,14 +295,15 @@ fn steps_per_period_are_capped_and_labelled() {
             "Ω = {omega}: {f:?}"
         );
     }
-    let stiff = railvib::system::LinearSystem::new(
+    let stiff = railvib::structure::system::LinearSystem::new(
         Mat::from_fn(1, 1, |_, _| 1.0),
         Mat::from_fn(1, 1, |_, _| 1e100),
-        railvib::system::Damping::None,
+        railvib::structure::system::Damping::None,
     )
     .unwrap();
     let modes =
-        railvib::modal::ModalBasis::new(&stiff, railvib::modal::ModeSelection::All).unwrap();
+        railvib::modes::modal::ModalBasis::new(&stiff, railvib::modes::modal::ModeSelection::All)
+            .unwrap();
     let fp = FloquetProblem::new(
         &modes,
         &job.model.attachments(),

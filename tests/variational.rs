@@ -1,5 +1,5 @@
-//! The full-model reference for the Floquet multipliers (`railvib::variational`): against the
-//! closed form on linear systems, and the fast multipliers of `railvib::stability` against it
+//! The full-model reference for the Floquet multipliers (`railvib::reference::variational`): against the
+//! closed form on linear systems, and the fast multipliers of `railvib::analysis::stability` against it
 //! on the systems of the stability issue.
 
 mod common;
@@ -8,16 +8,16 @@ use common::{element, force};
 use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
 use num_complex::Complex64;
+use railvib::analysis::stability::{FloquetProblem, StabilitySettings};
 use railvib::continuation::{trace, ContinuationSettings, Silent};
-use railvib::hb::{build_condensed, HbSettings};
+use railvib::harmonic::hb::{build_condensed, HbSettings};
+use railvib::model::nonlinear::NonlinearKind;
 use railvib::model::{Model, Output};
-use railvib::nonlinear::NonlinearKind;
-use railvib::stability::{FloquetProblem, StabilitySettings};
-use railvib::system::{Damping, LinearSystem, SparseVector};
-use railvib::test_models::{nlvib_ex02, nlvib_ex02_damping as ex02_damping};
-use railvib::variational::{
+use railvib::reference::variational::{
     compare_multipliers, physical_damping, reference_floquet, ReferenceSettings,
 };
+use railvib::structure::system::{Damping, LinearSystem, SparseVector};
+use railvib::test_models::{nlvib_ex02, nlvib_ex02_damping as ex02_damping};
 use std::f64::consts::PI;
 
 /// `exp(λT)` for the eigenvalues λ of the physical state matrix `[[0, I], [−M⁻¹K, −M⁻¹C]]`:
@@ -236,7 +236,7 @@ fn fast_multipliers_default_vehicle() {
     use railvib::model::vehicle::{Vehicle, VehicleParams};
     let v = Vehicle::build(&VehicleParams::default()).unwrap();
     let mut hb = HbSettings::new(5);
-    hb.modes = railvib::modal::ModeSelection::Count(53);
+    hb.modes = railvib::modes::modal::ModeSelection::Count(53);
     let w = v.derived.omega_c3;
     let (mut p, modes) = build_condensed(&v.model, &hb).unwrap();
     let b = trace(

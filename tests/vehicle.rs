@@ -5,14 +5,14 @@ use faer::linalg::solvers::Solve;
 use faer::Mat;
 use num_complex::Complex64;
 use railvib::continuation::{trace, ContinuationSettings, PointKind, Silent};
-use railvib::frc::{trace_branches, BranchSearch};
-use railvib::hb::{build_condensed, HbProblem, HbSettings};
-use railvib::modal::{ModalBasis, ModeSelection};
+use railvib::harmonic::hb::{build_condensed, HbProblem, HbSettings};
+use railvib::harmonic::response::PeriodicResponse;
+use railvib::jobs::frc::{trace_branches, BranchSearch};
 use railvib::model::vehicle::{
     chain_surge_frequency, Contact, PrimaryModel, Vehicle, VehicleParams,
 };
-use railvib::response::PeriodicResponse;
-use railvib::system::{Damping, LinearSystem};
+use railvib::modes::modal::{ModalBasis, ModeSelection};
+use railvib::structure::system::{Damping, LinearSystem};
 use std::f64::consts::PI;
 
 /// A fixed–fixed chain of `n` masses `m` and `n+1` springs `k`, assembled here independently

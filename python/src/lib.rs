@@ -16,8 +16,8 @@ use railvib::config::{self, Loaded};
 use railvib::continuation::{
     BranchPoint, ContinuationError as LibContinuationError, ContinuationObserver, PointKind,
 };
-use railvib::frc::{BranchSearch, FrcError, FrcOptions, FrcResult};
-use railvib::modal::ModalBasis;
+use railvib::jobs::frc::{BranchSearch, FrcError, FrcOptions, FrcResult};
+use railvib::modes::modal::ModalBasis;
 use railvib::output::plot::{Figure, LineStyle, MarkerShape};
 use railvib::output::vehicle as veh_out;
 use railvib::output::{frc as frc_out, frc_job, speed as speed_out};
@@ -376,8 +376,8 @@ fn curve_dict<'py>(
     result: &FrcResult,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let rows: Vec<(usize, &railvib::frc::FrcRow)> = result.rows().collect();
-    let col = |f: &dyn Fn(&railvib::frc::FrcRow) -> f64| -> Vec<f64> {
+    let rows: Vec<(usize, &railvib::jobs::frc::FrcRow)> = result.rows().collect();
+    let col = |f: &dyn Fn(&railvib::jobs::frc::FrcRow) -> f64| -> Vec<f64> {
         rows.iter().map(|(_, r)| f(r)).collect()
     };
     d.set_item("omega", arr(py, col(&|r| r.omega)))?;
@@ -437,7 +437,7 @@ fn curve_dict<'py>(
     d.set_item("harmonics", harmonics)?;
     d.set_item("harmonic_count", h)?;
     if frc_out::has_stability(result) {
-        let fl = |f: &dyn Fn(&railvib::stability::Floquet) -> f64| -> Vec<f64> {
+        let fl = |f: &dyn Fn(&railvib::analysis::stability::Floquet) -> f64| -> Vec<f64> {
             rows.iter()
                 .map(|(_, r)| r.floquet.as_ref().map(f).unwrap_or(f64::NAN))
                 .collect()
@@ -476,7 +476,7 @@ fn curve_dict<'py>(
 /// The curve's derived results, kept native until Python asks for them.
 enum CurveJob {
     Frc(FrcResult),
-    Speed(Box<railvib::speed::SpeedResult>),
+    Speed(Box<railvib::jobs::speed::SpeedResult>),
 }
 
 /// A traced curve held natively: [`Self::extras`] computes what `Curve` shows lazily.
@@ -611,20 +611,20 @@ fn frc_options(single: bool, stability: bool) -> FrcOptions {
         } else {
             BranchSearch::All
         },
-        stability: stability.then(railvib::stability::StabilitySettings::default),
+        stability: stability.then(railvib::analysis::stability::StabilitySettings::default),
     }
 }
 
-fn speed_err(e: railvib::speed::SpeedError) -> PyErr {
+fn speed_err(e: railvib::jobs::speed::SpeedError) -> PyErr {
     match e {
-        railvib::speed::SpeedError::Frc(f) => frc_err(f),
-        railvib::speed::SpeedError::Range { .. } => ConfigError::new_err(e.to_string()),
-        railvib::speed::SpeedError::Modes(_) => BuildError::new_err(e.to_string()),
+        railvib::jobs::speed::SpeedError::Frc(f) => frc_err(f),
+        railvib::jobs::speed::SpeedError::Range { .. } => ConfigError::new_err(e.to_string()),
+        railvib::jobs::speed::SpeedError::Modes(_) => BuildError::new_err(e.to_string()),
     }
 }
 
-fn continue_err(e: railvib::parameter::ContinueError) -> PyErr {
-    use railvib::parameter::ContinueError as E;
+fn continue_err(e: railvib::jobs::parameter::ContinueError) -> PyErr {
+    use railvib::jobs::parameter::ContinueError as E;
     let m = chain(&e);
     match e {
         E::Setup { .. } => ConfigError::new_err(m),
@@ -691,7 +691,7 @@ impl NativeProblem {
         let (result, mut observer) = observed(
             py,
             callback,
-            |o| railvib::frc::run(job, &options, o),
+            |o| railvib::jobs::frc::run(job, &options, o),
             frc_err,
         )?;
         let failure = failure_of(py, &mut observer, result.failure());
@@ -728,7 +728,7 @@ impl NativeProblem {
         let (result, mut observer) = observed(
             py,
             callback,
-            |o| railvib::speed::run(vjob, from_kmh, to_kmh, &options, o),
+            |o| railvib::jobs::speed::run(vjob, from_kmh, to_kmh, &options, o),
             speed_err,
         )?;
         let failure = failure_of(py, &mut observer, result.frc.failure());
@@ -756,8 +756,8 @@ impl NativeProblem {
         measure: String,
         jobs: Option<usize>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        use railvib::map::{parse_orders, parse_range, MapRows, MapSpec};
-        let map_err = |e: railvib::map::MapError| ConfigError::new_err(e.to_string());
+        use railvib::jobs::map::{parse_orders, parse_range, MapRows, MapSpec};
+        let map_err = |e: railvib::jobs::map::MapError| ConfigError::new_err(e.to_string());
         let Loaded::Vehicle(vjob) = &self.loaded else {
             return Err(ConfigError::new_err(
                 "map needs a vehicle configuration (a general system has no running speed)",
@@ -773,7 +773,7 @@ impl NativeProblem {
             }
         };
         let quantity =
-            railvib::map::quantity(vjob, output.as_deref(), &measure, "output", "measure")
+            railvib::jobs::map::quantity(vjob, output.as_deref(), &measure, "output", "measure")
                 .map_err(map_err)?;
         let spec = MapSpec {
             speeds_kmh: parse_range(&speed, "speed").map_err(map_err)?,
@@ -785,7 +785,7 @@ impl NativeProblem {
             .build()
             .map_err(|e| BuildError::new_err(format!("cannot start the thread pool: {e}")))?;
         let r = py
-            .detach(|| pool.install(|| railvib::map::run(vjob, &spec, &|_| {})))
+            .detach(|| pool.install(|| railvib::jobs::map::run(vjob, &spec, &|_| {})))
             .map_err(map_err)?;
         let d = PyDict::new(py);
         let (nr, ns) = (r.rows.len(), r.speeds_kmh.len());
@@ -793,7 +793,7 @@ impl NativeProblem {
         d.set_item("row_header", r.row_header)?;
         d.set_item("rows", arr(py, r.rows.iter().map(|x| x.value).collect()))?;
         d.set_item("output", &r.output_name)?;
-        let grid = |f: &dyn Fn(&railvib::map::MapCell) -> f64| -> PyResult<Bound<'py, PyAny>> {
+        let grid = |f: &dyn Fn(&railvib::jobs::map::MapCell) -> f64| -> PyResult<Bound<'py, PyAny>> {
             let flat: Vec<f64> = r.rows.iter().flat_map(|x| x.cells.iter().map(f)).collect();
             Ok(PyArray1::from_vec(py, flat).reshape([nr, ns])?.into_any())
         };
@@ -848,7 +848,7 @@ impl NativeProblem {
                 "at must give a finite frequency > 0, got {at}"
             )));
         }
-        let range: railvib::parameter::ParamRange = format!("{key}={start:?}:{end:?}")
+        let range: railvib::jobs::parameter::ParamRange = format!("{key}={start:?}:{end:?}")
             .parse()
             .map_err(ConfigError::new_err)?;
         let (text, file, base) = self.state();
@@ -857,17 +857,17 @@ impl NativeProblem {
                 .map(|l| l.job().clone())
                 .map_err(|e| e.to_string())
         };
-        let job = railvib::parameter::ContinueJob {
+        let job = railvib::jobs::parameter::ContinueJob {
             range,
             omega,
             build: &build,
             force_rebuild: rebuild,
-            stability: stability.then(railvib::stability::StabilitySettings::default),
+            stability: stability.then(railvib::analysis::stability::StabilitySettings::default),
         };
         let (result, mut observer) = observed(
             py,
             callback,
-            |o| railvib::parameter::run(&job, o),
+            |o| railvib::jobs::parameter::run(&job, o),
             continue_err,
         )?;
         let stopped = result.failure();
@@ -1021,7 +1021,7 @@ impl NativeProblem {
         steps: Option<usize>,
         periods: Option<usize>,
     ) -> PyResult<String> {
-        use railvib::timedomain::TimeSettings;
+        use railvib::reference::timedomain::TimeSettings;
         let job = self.loaded.job();
         let mut ts = TimeSettings::default();
         if let Some(s) = steps {
@@ -1058,16 +1058,16 @@ impl NativeProblem {
         }
         let res = py.detach(|| -> Result<_, PyErr> {
             let (mut problem, modes) =
-                railvib::hb::build_condensed(&job.model, &job.hb).map_err(|e| frc_err(e.into()))?;
+                railvib::harmonic::hb::build_condensed(&job.model, &job.hb).map_err(|e| frc_err(e.into()))?;
             let mut silent = railvib::continuation::Silent;
-            let mut traced = railvib::frc::trace_branches(
+            let mut traced = railvib::jobs::frc::trace_branches(
                 &mut problem,
                 &job.continuation,
                 BranchSearch::All,
                 &mut silent,
             )
             .map_err(|e| frc_err(e.into()))?;
-            let switched = railvib::frc::switch_branches(
+            let switched = railvib::jobs::frc::switch_branches(
                 &mut problem,
                 &job.continuation,
                 &traced,
@@ -1077,7 +1077,7 @@ impl NativeProblem {
             .map_err(|e| frc_err(e.into()))?;
             traced.extend(switched);
             let branches: Vec<_> = traced.into_iter().map(|(_, b)| b).collect();
-            railvib::verify::verify_at(
+            railvib::jobs::verify::verify_at(
                 &job.model,
                 &job.hb,
                 &mut problem,
@@ -1098,7 +1098,7 @@ impl NativeProblem {
         Ok(serde_json::to_string(&res).expect("JSON of plain data"))
     }
 
-    /// Seconds of each of `repeats` calls of `railvib::frc::run` alone (no conversion), for
+    /// Seconds of each of `repeats` calls of `railvib::jobs::frc::run` alone (no conversion), for
     /// the benchmark of the Python overhead; `observed` runs it with the observer that
     /// `frc` attaches (signal checks every 50 ms) instead of the silent one.
     #[pyo3(signature = (repeats, single=false, stability=true, observed=false))]
@@ -1116,7 +1116,7 @@ impl NativeProblem {
             } else {
                 BranchSearch::All
             },
-            stability: stability.then(railvib::stability::StabilitySettings::default),
+            stability: stability.then(railvib::analysis::stability::StabilitySettings::default),
         };
         let job = self.loaded.job();
         py.detach(|| {
@@ -1124,9 +1124,9 @@ impl NativeProblem {
                 .map(|_| {
                     let t0 = Instant::now();
                     let r = if observed {
-                        railvib::frc::run(job, &options, &mut PyObserver::new(None))
+                        railvib::jobs::frc::run(job, &options, &mut PyObserver::new(None))
                     } else {
-                        railvib::frc::run(job, &options, &mut railvib::continuation::Silent)
+                        railvib::jobs::frc::run(job, &options, &mut railvib::continuation::Silent)
                     };
                     let t = t0.elapsed().as_secs_f64();
                     r.map(|_| t)
@@ -1151,11 +1151,11 @@ fn frc_csv(
         } else {
             BranchSearch::All
         },
-        stability: stability.then(railvib::stability::StabilitySettings::default),
+        stability: stability.then(railvib::analysis::stability::StabilitySettings::default),
     };
     let job = problem.loaded.job();
     let result = py
-        .detach(|| railvib::frc::run(job, &options, &mut railvib::continuation::Silent))
+        .detach(|| railvib::jobs::frc::run(job, &options, &mut railvib::continuation::Silent))
         .map_err(frc_err)?;
     let extra = frc_job::extra_columns(&result, problem.loaded.vehicle());
     Ok((

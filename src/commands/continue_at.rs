@@ -3,7 +3,7 @@
 //! `continue.png`).
 
 use super::{omega_of, stopped_lines, CommandError, Monitor, Outcome, Source, Status};
-use crate::parameter::{ContinueJob, ContinueResult, ParamRange};
+use crate::jobs::parameter::{ContinueJob, ContinueResult, ParamRange};
 
 /// The arguments of `railvib continue`.
 #[derive(Debug, Clone)]
@@ -47,9 +47,9 @@ pub fn run(
         force_rebuild: args.rebuild,
         stability: args
             .stability
-            .then(crate::stability::StabilitySettings::default),
+            .then(crate::analysis::stability::StabilitySettings::default),
     };
-    let result = crate::parameter::run(&job, monitor)?;
+    let result = crate::jobs::parameter::run(&job, monitor)?;
     monitor.finish();
     let files = crate::output::param::continue_files(&result, &args.source.title(&loaded))?;
     let mut out = Outcome::new(result, files);

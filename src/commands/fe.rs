@@ -3,7 +3,7 @@
 //! that uses them (docs/fe-scale.md).
 
 use super::{CommandError, Outcome};
-use crate::sparse::fe::{write_example, FrameBody, FrameModel};
+use crate::structure::fe::{write_example, FrameBody, FrameModel};
 use std::path::PathBuf;
 
 /// The arguments of `railvib fe`.
@@ -23,7 +23,7 @@ pub struct FeArgs {
 /// Writes the example (the files go straight to `out`, so the outcome's file set is empty)
 /// and returns the model; the standard output names what was written.
 pub fn run(args: &FeArgs) -> Result<Outcome<FrameModel>, CommandError> {
-    let max = crate::sparse::mtx::MAX_MTX_DIM;
+    let max = crate::structure::mtx::MAX_MTX_DIM;
     if !(96..=max).contains(&args.dofs) {
         return Err(CommandError::FeDofs {
             dofs: args.dofs,

@@ -3,8 +3,8 @@
 //! `folds.json`, `folds.svg`, `folds.png`).
 
 use super::{stopped_lines, CommandError, Monitor, Outcome, Source, Status};
-use crate::folds::{CurveKind, FoldsJob, FoldsResult, TurnKind};
-use crate::parameter::ParamRange;
+use crate::jobs::folds::{CurveKind, FoldsJob, FoldsResult, TurnKind};
+use crate::jobs::parameter::ParamRange;
 
 /// The arguments of `railvib folds`.
 #[derive(Debug, Clone)]
@@ -46,7 +46,7 @@ pub fn run(
         force_rebuild: args.rebuild,
         step_factor,
     };
-    let result = crate::folds::run(&job, monitor)?;
+    let result = crate::jobs::folds::run(&job, monitor)?;
     monitor.finish();
     let title = args.source.title(&loaded);
     let files = crate::output::folds::folds_files(&result, &title, omega_c3)?;

@@ -4,7 +4,7 @@
 use super::{
     frc_options, stopped_lines, vehicle_line, CommandError, Monitor, Outcome, Source, Status,
 };
-use crate::frc::FrcResult;
+use crate::jobs::frc::FrcResult;
 
 /// The arguments of `railvib frc`.
 #[derive(Debug, Clone, Default)]
@@ -25,7 +25,7 @@ pub fn run(args: &FrcArgs, monitor: &mut impl Monitor) -> Result<Outcome<FrcResu
     if let Some(v) = loaded.vehicle() {
         monitor.note(&vehicle_line(v));
     }
-    let result = crate::frc::run(
+    let result = crate::jobs::frc::run(
         loaded.job(),
         &frc_options(args.single, args.stability),
         monitor,

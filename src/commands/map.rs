@@ -5,7 +5,7 @@
 use super::speed::vehicle_of;
 use super::{CommandError, Monitor, Outcome, Source, Status};
 use crate::config::Loaded;
-use crate::map::{parse_orders, parse_range, MapResult, MapRows, MapSpec};
+use crate::jobs::map::{parse_orders, parse_range, MapResult, MapRows, MapSpec};
 
 /// The arguments of `railvib map`.
 #[derive(Debug, Clone, Default)]
@@ -18,14 +18,14 @@ pub struct MapArgs {
     pub wavelength: Option<String>,
     /// Wheel orders `FROM:TO`.
     pub order: Option<String>,
-    /// The output or engineering quantity mapped (the default of [`crate::map::quantity`]).
+    /// The output or engineering quantity mapped (the default of [`crate::jobs::map::quantity`]).
     pub output: Option<String>,
     /// `max` or `a1`.
     pub measure: String,
     /// Parallel jobs (every core when `None`).
     pub jobs: Option<usize>,
-    /// The label stride of [`crate::map::label_branch`]: 0 or 1 evaluates every label (the
-    /// default, [`crate::map::LABEL_STRIDE`]); N > 1 infers labels between evaluated ones.
+    /// The label stride of [`crate::jobs::map::label_branch`]: 0 or 1 evaluates every label (the
+    /// default, [`crate::jobs::map::LABEL_STRIDE`]); N > 1 infers labels between evaluated ones.
     pub label_stride: usize,
 }
 
@@ -38,7 +38,7 @@ pub fn run(args: &MapArgs, monitor: &mut impl Monitor) -> Result<Outcome<MapResu
         (None, Some(o)) => MapRows::Order(parse_orders(o)?),
         _ => return Err(CommandError::MapRows),
     };
-    let quantity = crate::map::quantity(
+    let quantity = crate::jobs::map::quantity(
         &v,
         args.output.as_deref(),
         &args.measure,
@@ -56,7 +56,7 @@ pub fn run(args: &MapArgs, monitor: &mut impl Monitor) -> Result<Outcome<MapResu
     monitor.stage(spec.rows.len(), "rows");
     let m = &*monitor;
     let stride = args.label_stride.max(1);
-    let r = pool.install(|| crate::map::run_with(&v, &spec, stride, &|d| m.done(d)))?;
+    let r = pool.install(|| crate::jobs::map::run_with(&v, &spec, stride, &|d| m.done(d)))?;
     monitor.finish();
     let title = if args.source.config.is_some() {
         args.source.title(&Loaded::Vehicle(Box::new(v.clone())))

@@ -95,34 +95,34 @@ pub enum CommandError {
     Config(#[from] ConfigError),
     /// A frequency-response curve failed before any point.
     #[error(transparent)]
-    Frc(#[from] crate::frc::FrcError),
+    Frc(#[from] crate::jobs::frc::FrcError),
     /// Parameter continuation failed before any point.
     #[error(transparent)]
-    Continue(#[from] crate::parameter::ContinueError),
+    Continue(#[from] crate::jobs::parameter::ContinueError),
     /// Fold continuation failed before any point.
     #[error(transparent)]
-    Folds(#[from] crate::folds::FoldsError),
+    Folds(#[from] crate::jobs::folds::FoldsError),
     /// The running-speed curve failed.
     #[error(transparent)]
-    Speed(#[from] crate::speed::SpeedError),
+    Speed(#[from] crate::jobs::speed::SpeedError),
     /// The map failed, or its ranges do not parse.
     #[error(transparent)]
-    Map(#[from] crate::map::MapError),
+    Map(#[from] crate::jobs::map::MapError),
     /// The sweep's grid does not parse.
     #[error(transparent)]
-    Grid(#[from] crate::sweep::GridError),
+    Grid(#[from] crate::jobs::sweep::GridError),
     /// The sweep failed.
     #[error(transparent)]
-    Sweep(#[from] crate::sweep::SweepError),
+    Sweep(#[from] crate::jobs::sweep::SweepError),
     /// The paper's figures failed.
     #[error(transparent)]
-    Paper(#[from] crate::paper::PaperError),
+    Paper(#[from] crate::jobs::paper::PaperError),
     /// Shooting failed.
     #[error(transparent)]
-    Shooting(#[from] crate::shooting::ShootingError),
+    Shooting(#[from] crate::reference::shooting::ShootingError),
     /// A harmonic-balance evaluation failed.
     #[error(transparent)]
-    Hb(#[from] crate::hb::HbError),
+    Hb(#[from] crate::harmonic::hb::HbError),
     /// A plot could not be drawn.
     #[error(transparent)]
     Plot(#[from] crate::output::plot::PlotError),
@@ -309,14 +309,14 @@ fn omega_of(loaded: &Loaded, at: f64, rad_s: bool) -> f64 {
 
 /// The frc options of the command line: every branch or the one from omega_start, with or
 /// without the default stability settings.
-pub fn frc_options(single: bool, stability: bool) -> crate::frc::FrcOptions {
-    crate::frc::FrcOptions {
+pub fn frc_options(single: bool, stability: bool) -> crate::jobs::frc::FrcOptions {
+    crate::jobs::frc::FrcOptions {
         search: if single {
-            crate::frc::BranchSearch::Single
+            crate::jobs::frc::BranchSearch::Single
         } else {
-            crate::frc::BranchSearch::All
+            crate::jobs::frc::BranchSearch::All
         },
-        stability: stability.then(crate::stability::StabilitySettings::default),
+        stability: stability.then(crate::analysis::stability::StabilitySettings::default),
     }
 }
 

@@ -3,7 +3,7 @@
 //! `carbody_shapes.csv`).
 
 use super::{vehicle_line, CommandError, Monitor, Outcome, Source};
-use crate::modal::ModalBasis;
+use crate::modes::modal::ModalBasis;
 
 /// Computes the modes of the configuration (as many as the harmonic balance would retain,
 /// `harmonic_balance.modes`) and builds the table and the files.

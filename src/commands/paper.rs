@@ -2,7 +2,7 @@
 //! `figNN.png`) and `summary.json` with the numbers the paper states.
 
 use super::{CommandError, Monitor, Outcome, Status};
-use crate::paper::PaperFigure;
+use crate::jobs::paper::PaperFigure;
 
 /// The arguments of `railvib paper`.
 #[derive(Debug, Clone, Default)]
@@ -23,10 +23,10 @@ pub fn run(
     let t0 = std::time::Instant::now();
     monitor.stage(1, "curves");
     let m = &*monitor;
-    let figs = crate::paper::regenerate(
+    let figs = crate::jobs::paper::regenerate(
         &args.set,
         args.stability
-            .then(crate::stability::StabilitySettings::default),
+            .then(crate::analysis::stability::StabilitySettings::default),
         &|done, total| {
             m.stage(total, "curves");
             m.done(done);
@@ -35,7 +35,7 @@ pub fn run(
     monitor.finish();
     let wall = t0.elapsed().as_secs_f64();
     let files = crate::output::paper::files(&figs, wall)?;
-    let s = crate::paper::summary(&figs);
+    let s = crate::jobs::paper::summary(&figs);
     let line = format!(
         "Fig. 3 peak ratio at ω_s = 1.004: {:.1} (paper: about 15); Fig. 5 at β = 5: {} connected branch(es), {} folds; {:.1} s",
         s.fig3_peak_ratio.value,

@@ -5,7 +5,7 @@
 use super::{frc_options, vehicle_line, CommandError, Monitor, Outcome, Source, Status};
 use crate::config::vehicle::VehicleJob;
 use crate::config::Loaded;
-use crate::speed::SpeedResult;
+use crate::jobs::speed::SpeedResult;
 
 /// The arguments of `railvib speed`.
 #[derive(Debug, Clone, Default)]
@@ -44,7 +44,7 @@ pub fn run(
     monitor: &mut impl Monitor,
 ) -> Result<Outcome<SpeedResult>, CommandError> {
     let v = vehicle_of(&args.source, monitor)?;
-    let r = crate::speed::run(
+    let r = crate::jobs::speed::run(
         &v,
         args.from,
         args.to,

@@ -3,7 +3,7 @@
 //! one result per point in `points/`), and the merge of a sharded sweep.
 
 use super::{CommandError, Monitor, Outcome, Source, Status};
-use crate::sweep::{self, Combine, Grid, Merged, Shard, ShardReport};
+use crate::jobs::sweep::{self, Combine, Grid, Merged, Shard, ShardReport};
 use std::path::PathBuf;
 
 /// The arguments of `railvib sweep`.

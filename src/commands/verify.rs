@@ -2,14 +2,14 @@
 //! model, at one frequency (every solution there, or with `shooting` the exact periodic
 //! orbits), or over a stepped-frequency sweep overlaid on the curve.
 //!
-//! The curve is traced once, by [`crate::frc::run_with`] on the condensed problem that the
+//! The curve is traced once, by [`crate::jobs::frc::run_with`] on the condensed problem that the
 //! checks then use at the traced points.
 
 use super::{frc_options, CommandError, Monitor, Outcome, Source, Status};
-use crate::frc::FrcResult;
-use crate::shooting::{ShootingCheck, ShootingSettings};
-use crate::timedomain::TimeSettings;
-use crate::verify::{SweepStep, Verification};
+use crate::jobs::frc::FrcResult;
+use crate::jobs::verify::{SweepStep, Verification};
+use crate::reference::shooting::{ShootingCheck, ShootingSettings};
+use crate::reference::timedomain::TimeSettings;
 
 /// The arguments of `railvib verify`.
 #[derive(Debug, Clone, Default)]
@@ -73,7 +73,7 @@ pub fn run(
     ts.max_periods = args.periods.unwrap_or(ts.max_periods);
     crate::limits::check_verify(ts.steps_per_period, ts.max_periods, args.points)
         .map_err(CommandError::Limit)?;
-    let (mut problem, modes) = crate::hb::build_condensed(&job.model, &job.hb)
+    let (mut problem, modes) = crate::harmonic::hb::build_condensed(&job.model, &job.hb)
         .map_err(|e| CommandError::Config(job.setup_error(&e)))?;
     if !modes.complete {
         return Err(CommandError::PartialBasis {
@@ -89,7 +89,7 @@ pub fn run(
     );
     match (args.at, &args.sweep) {
         (Some(at), None) => {
-            let curve = crate::frc::run_with(
+            let curve = crate::jobs::frc::run_with(
                 job,
                 &mut problem,
                 &modes,
@@ -104,7 +104,7 @@ pub fn run(
             }
             if args.shooting {
                 let settings = ShootingSettings::default();
-                let checks = crate::shooting::shoot_at(
+                let checks = crate::reference::shooting::shoot_at(
                     &job.model,
                     &job.hb,
                     &mut problem,
@@ -129,7 +129,7 @@ pub fn run(
                 }
                 return Ok(out);
             }
-            let solutions = crate::verify::verify_at(
+            let solutions = crate::jobs::verify::verify_at(
                 &job.model,
                 &job.hb,
                 &mut problem,
@@ -155,7 +155,7 @@ pub fn run(
                 "down" => false,
                 other => return Err(CommandError::SweepDirection(other.into())),
             };
-            let curve = crate::frc::run_with(
+            let curve = crate::jobs::frc::run_with(
                 job,
                 &mut problem,
                 &modes,
@@ -172,7 +172,7 @@ pub fn run(
             }
             monitor.stage(n, "frequencies");
             let t0 = std::time::Instant::now();
-            let steps = crate::verify::stepped_sweep(
+            let steps = crate::jobs::verify::stepped_sweep(
                 &job.model,
                 &modes,
                 &omegas,

@@ -41,14 +41,16 @@
 
 pub mod vehicle;
 
+use crate::condense::receptance::ReceptanceMethod;
 use crate::continuation::ContinuationSettings;
-use crate::hb::HbSettings;
-use crate::load::HarmonicLoad;
-use crate::modal::ModeSelection;
+use crate::harmonic::hb::HbSettings;
+use crate::model::load::HarmonicLoad;
+use crate::model::nonlinear::{NonlinearElement, NonlinearKind, StopSide};
 use crate::model::{Model, Output};
-use crate::nonlinear::{NonlinearElement, NonlinearKind, StopSide};
-use crate::receptance::ReceptanceMethod;
-use crate::system::{Damping, EigenSolver, LinearSystem, ModalDamping, SparseVector, SystemError};
+use crate::modes::modal::ModeSelection;
+use crate::structure::system::{
+    Damping, EigenSolver, LinearSystem, ModalDamping, SparseVector, SystemError,
+};
 use faer::Mat;
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
@@ -233,7 +235,7 @@ pub struct ModalSection {
     /// "auto" (default), "modal" or "direct".
     pub receptance: ReceptanceMethod,
     /// "auto" (default: sparse for a Matrix Market structure of more than
-    /// [`crate::system::SPARSE_AUTO_DOFS`] DOFs, dense otherwise), "dense" or "sparse".
+    /// [`crate::structure::system::SPARSE_AUTO_DOFS`] DOFs, dense otherwise), "dense" or "sparse".
     pub eigensolver: EigenSolver,
 }
 
@@ -962,7 +964,7 @@ fn sparse_matrix(
     match spec {
         MatrixSpec::File(p) if spec.is_mtx() => {
             let path = base.join(p);
-            let m = crate::sparse::mtx::read_mtx(&path).map_err(|message| ConfigError {
+            let m = crate::structure::mtx::read_mtx(&path).map_err(|message| ConfigError {
                 file: file.into(),
                 key: key.into(),
                 problem: Box::new(ConfigProblem::Rule(message)),
@@ -970,11 +972,11 @@ fn sparse_matrix(
             Ok((m.matrix, path.display().to_string()))
         }
         MatrixSpec::File(p) => Ok((
-            crate::sparse::from_dense(&matrix(spec, base, file, key)?),
+            crate::structure::sparse::from_dense(&matrix(spec, base, file, key)?),
             base.join(p).display().to_string(),
         )),
         MatrixSpec::Rows(_) => Ok((
-            crate::sparse::from_dense(&matrix(spec, base, file, key)?),
+            crate::structure::sparse::from_dense(&matrix(spec, base, file, key)?),
             "the inline matrix".into(),
         )),
     }
@@ -1291,10 +1293,10 @@ impl FrcJob {
     /// The error of turning this job into a harmonic-balance problem, as a configuration error
     /// that names the file and the key to change (the set-up errors are all consequences of
     /// the configuration).
-    pub fn setup_error(&self, e: &crate::hb::BuildError) -> ConfigError {
-        use crate::hb::BuildError as B;
-        use crate::modal::ModalError as M;
-        use crate::receptance::ReceptanceError as R;
+    pub fn setup_error(&self, e: &crate::harmonic::hb::BuildError) -> ConfigError {
+        use crate::condense::receptance::ReceptanceError as R;
+        use crate::harmonic::hb::BuildError as B;
+        use crate::modes::modal::ModalError as M;
         let vehicle = self.kind == JobKind::Vehicle;
         let key = match e {
             B::Modal(M::TooManyModes { .. }) | B::Modal(M::NoModes) => "modal.modes",

@@ -15,12 +15,12 @@
 use super::{
     continuation_section, hb_section, typed, ConfigError, ConfigProblem, FrcJob, HbSection,
 };
+use crate::condense::receptance::ReceptanceMethod;
 use crate::continuation::ContinuationSettings;
-use crate::hb::HbSettings;
-use crate::modal::ModeSelection;
+use crate::harmonic::hb::HbSettings;
 use crate::model::fe_body::FeBody;
 use crate::model::vehicle::{Vehicle, VehicleParams};
-use crate::receptance::ReceptanceMethod;
+use crate::modes::modal::ModeSelection;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 

@@ -7,7 +7,7 @@
 use super::branch::Scaling;
 use super::problem::ContinuationProblem;
 use super::settings::ContinuationSettings;
-use crate::hb::HbError;
+use crate::harmonic::hb::HbError;
 use crate::linalg::{DenseLu, LuError};
 use faer::Mat;
 

@@ -1,8 +1,8 @@
 //! What a run produces: the points of a branch, why the run ended (a typed outcome that
 //! carries the numbers), the work it took, and the scaling its step lengths are measured in.
 
-use crate::hb::HbError;
-use crate::newton::NewtonError;
+use crate::harmonic::hb::HbError;
+use crate::harmonic::newton::NewtonError;
 use serde::Serialize;
 use thiserror::Error;
 

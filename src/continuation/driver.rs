@@ -9,7 +9,7 @@ use super::method::{dot, next_step, norm2, passes_near, range_of, resonance_cap}
 use super::method::{resonances_within, Corrected, PseudoArclength};
 use super::problem::ContinuationProblem;
 use super::settings::Predictor;
-use crate::hb::Resonance;
+use crate::harmonic::hb::Resonance;
 
 /// What a run reports to its observers, as it happens.
 #[derive(Debug, Clone, Copy)]

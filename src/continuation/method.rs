@@ -7,9 +7,9 @@ use super::branch::{BranchPoint, ContinuationError, ContinuationStats, PointKind
 use super::problem::ContinuationProblem;
 use super::roots::{illinois, Bracketed};
 use super::settings::ContinuationSettings;
-use crate::hb::{HbError, Resonance};
+use crate::harmonic::hb::{HbError, Resonance};
+use crate::harmonic::newton::{self, NewtonError, NewtonSettings, NewtonSystem, NewtonWorkspace};
 use crate::linalg::DenseLu;
-use crate::newton::{self, NewtonError, NewtonSettings, NewtonSystem, NewtonWorkspace};
 use faer::Mat;
 
 /// A corrected point in scaled units with its tangent.

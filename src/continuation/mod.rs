@@ -1,6 +1,6 @@
 //! Pseudo-arclength continuation of a harmonic-balance solution over one parameter: the
 //! excitation frequency Ω for a frequency response (paper §3.2, DESIGN.md §4), or any
-//! configuration key at a fixed Ω (`crate::parameter`).
+//! configuration key at a fixed Ω (`crate::jobs::parameter`).
 //!
 //! The concerns are kept apart:
 //! - [`problem`]: the problem trait `R(x; p) = 0` that a parameter *lens* implements
@@ -44,8 +44,8 @@ pub use method::{MethodWorkspace, PseudoArclength};
 pub use problem::{ContinuationProblem, FrequencyLens};
 pub use settings::{ContinuationSettings, Predictor, SettingsError};
 
-use crate::hb::{HbError, HbProblem};
-use crate::newton::{NewtonError, NewtonSettings};
+use crate::harmonic::hb::{HbError, HbProblem};
+use crate::harmonic::newton::{NewtonError, NewtonSettings};
 use bordered::ordered;
 use faer::Mat;
 use method::{dot, norm2, Corrected};

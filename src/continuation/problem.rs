@@ -1,9 +1,9 @@
 //! The problem a continuation traces: `R(x; p) = 0` over one scalar parameter `p`, seen
 //! through a *lens* that says what `p` is. [`FrequencyLens`] makes the excitation frequency Ω
-//! the parameter of any [`HbProblem`]; `crate::parameter` gives lenses for configuration keys
+//! the parameter of any [`HbProblem`]; `crate::jobs::parameter` gives lenses for configuration keys
 //! at a fixed Ω.
 
-use crate::hb::{HbError, HbProblem, Resonance};
+use crate::harmonic::hb::{HbError, HbProblem, Resonance};
 use faer::Mat;
 
 /// A square system `R(x; p) = 0` in `n` unknowns and one parameter `p`, with its analytic

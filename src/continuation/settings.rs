@@ -1,7 +1,7 @@
 //! Settings of a continuation run: the parameter's range, the step lengths (in the scaled
 //! units of [`super`]), the predictor, the step control and the Newton corrector.
 
-use crate::newton::NewtonSettings;
+use crate::harmonic::newton::NewtonSettings;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 

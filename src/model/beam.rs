@@ -160,8 +160,8 @@ impl Beam {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::modal::{ModalBasis, ModeSelection};
-    use crate::system::{Damping, LinearSystem};
+    use crate::modes::modal::{ModalBasis, ModeSelection};
+    use crate::structure::system::{Damping, LinearSystem};
 
     /// Free–free uniform beam: ω_k = (β_k L)² √(EI/(ρA L⁴)) with β_k L = 4.730041, 7.853205,
     /// 10.995608, 14.137165, 17.278760 (the roots of cos βL cosh βL = 1; Blevins, *Formulas

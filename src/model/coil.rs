@@ -30,7 +30,7 @@
 
 use super::vehicle::{DofMap, VehicleError, VehicleParams};
 use super::Output;
-use crate::system::SparseVector;
+use crate::structure::system::SparseVector;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 

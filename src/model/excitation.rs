@@ -40,7 +40,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 use super::vehicle::VehicleError;
-use crate::load::HarmonicLoad;
+use crate::model::load::HarmonicLoad;
 
 /// Which excitation drives the wheelsets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

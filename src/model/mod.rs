@@ -6,11 +6,13 @@ pub mod beam;
 pub mod coil;
 pub mod excitation;
 pub mod fe_body;
+pub mod load;
+pub mod nonlinear;
 pub mod vehicle;
 
-use crate::load::{Attachments, HarmonicLoad};
-use crate::nonlinear::NonlinearElement;
-use crate::system::{LinearSystem, SparseVector};
+use crate::model::load::{Attachments, HarmonicLoad};
+use crate::model::nonlinear::NonlinearElement;
+use crate::structure::system::{LinearSystem, SparseVector};
 
 /// A named output coordinate `o ᵀ x`.
 #[derive(Debug, Clone, PartialEq)]

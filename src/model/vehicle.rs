@@ -21,9 +21,9 @@
 
 use super::beam::Beam;
 use super::{Model, Output};
-use crate::modal::{ModalBasis, ModeSelection};
-use crate::nonlinear::{NonlinearElement, NonlinearKind};
-use crate::system::{Damping, LinearSystem, ModalDamping, SparseVector};
+use crate::model::nonlinear::{NonlinearElement, NonlinearKind};
+use crate::modes::modal::{ModalBasis, ModeSelection};
+use crate::structure::system::{Damping, LinearSystem, ModalDamping, SparseVector};
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;

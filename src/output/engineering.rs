@@ -1,16 +1,16 @@
 //! Columns, JSON entries and the panel figure of the engineering quantities
-//! ([`crate::engineering`]): spring forces, coil stresses, accelerations, Wz and the Wb rms.
+//! ([`crate::analysis::engineering`]): spring forces, coil stresses, accelerations, Wz and the Wb rms.
 //! Every function takes the rows of a result (any job that yields [`FrcRow`]s) and the
 //! vehicle, with the abscissa of the plots given by the caller (Ω/ω_c3, or a speed).
 
 use super::frc::{stretches, Column};
 use super::plot::{Figure, Markers, Series};
+use crate::analysis::engineering::{Layout, RowQuantities, ACCELERATION_POINTS, COMFORT_POINTS};
+use crate::analysis::peaks::{refine_peak, Peak};
 use crate::continuation::PointKind;
-use crate::engineering::{Layout, RowQuantities, ACCELERATION_POINTS, COMFORT_POINTS};
-use crate::frc::{FrcResult, FrcRow};
+use crate::jobs::frc::{FrcResult, FrcRow};
 use crate::model::coil::CoilSet;
 use crate::model::vehicle::{PrimaryModel, Vehicle};
-use crate::peaks::{refine_peak, Peak};
 use serde_json::json;
 use std::f64::consts::PI;
 

@@ -8,7 +8,7 @@ use super::frc::{add_plots, listed, num};
 use super::plot::{Figure, LineStyle, MarkerShape, Markers, Series};
 use super::FileSet;
 use crate::continuation::{PointKind, StopReason};
-use crate::folds::{CurveKind, CurveStop, FoldsResult, TurnKind};
+use crate::jobs::folds::{CurveKind, CurveStop, FoldsResult, TurnKind};
 use serde_json::json;
 
 fn kind_name(k: PointKind) -> &'static str {
@@ -89,7 +89,7 @@ fn stop_json(s: &CurveStop, key: &str) -> serde_json::Value {
             json!({"status": "finished", "reason": "left_band", "omega": omega})
         }
         CurveStop::Failed(e) => {
-            json!({"status": "failed", "message": crate::folds::curve_failure(e, key)})
+            json!({"status": "failed", "message": crate::jobs::folds::curve_failure(e, key)})
         }
     }
 }

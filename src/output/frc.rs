@@ -4,7 +4,7 @@
 use super::plot::{self, Figure, LineStyle, Markers, Series};
 use super::FileSet;
 use crate::continuation::{Outcome, PointKind};
-use crate::frc::FrcResult;
+use crate::jobs::frc::FrcResult;
 use crate::model::Output;
 use serde_json::json;
 
@@ -71,8 +71,8 @@ pub fn stretches(
 /// The series of one output along one branch, split into stable (solid) and unstable (dashed)
 /// stretches, and the branch's folds; `map` turns a row into a plotted point.
 pub fn branch_series(
-    rows: &[crate::frc::FrcRow],
-    map: impl Fn(&crate::frc::FrcRow) -> (f64, f64),
+    rows: &[crate::jobs::frc::FrcRow],
+    map: impl Fn(&crate::jobs::frc::FrcRow) -> (f64, f64),
     label: &str,
     color: usize,
 ) -> (Vec<Series>, Vec<(f64, f64)>) {
@@ -108,7 +108,7 @@ pub fn branch_series(
 )]
 pub fn bifurcation_markers(
     result: &FrcResult,
-    map: impl Fn(&crate::frc::FrcRow) -> (f64, f64),
+    map: impl Fn(&crate::jobs::frc::FrcRow) -> (f64, f64),
 ) -> Vec<Markers> {
     let mut by_label: Vec<(&'static str, Vec<(f64, f64)>)> = Vec::new();
     for b in &result.branches {
@@ -297,7 +297,7 @@ pub fn frc_json(
         None => outcome_json(&result.branches[0].branch.outcome),
     };
     let points: usize = result.branches.iter().map(|b| b.rows.len()).sum();
-    let floquets: Vec<&crate::stability::Floquet> = result
+    let floquets: Vec<&crate::analysis::stability::Floquet> = result
         .rows()
         .filter_map(|(_, r)| r.floquet.as_ref())
         .collect();

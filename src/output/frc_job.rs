@@ -6,7 +6,7 @@ use super::frc::{self as frc_out, Column};
 use super::plot::PlotError;
 use super::{engineering as eng_out, vehicle as veh_out, FileSet};
 use crate::config::Loaded;
-use crate::frc::FrcResult;
+use crate::jobs::frc::FrcResult;
 use crate::model::vehicle::Vehicle;
 
 /// The columns of `frc.csv` between `omega` and the outputs: for a vehicle `omega_norm`, γ and

@@ -5,7 +5,7 @@ use super::frc::num;
 use super::heatmap::{self, HeatMap};
 use super::plot::PlotError;
 use super::FileSet;
-use crate::map::{MapQuantity, MapResult, Measure};
+use crate::jobs::map::{MapQuantity, MapResult, Measure};
 use serde_json::json;
 
 /// What a map shows, the scale from SI to the unit shown, and that unit.

@@ -9,8 +9,8 @@
 
 use super::frc::num;
 use super::{engineering as eng_out, vehicle as veh_out, FileSet, TableError};
-use crate::modal::{EigenSolver, ModalBasis};
 use crate::model::vehicle::{BodyModel, Vehicle};
+use crate::modes::modal::{EigenSolver, ModalBasis};
 use std::fmt::Write;
 
 /// The table for the terminal and the files of a vehicle's modes; `echo` is the

@@ -4,7 +4,7 @@
 use super::frc::{add_plots, num};
 use super::plot::{Figure, Markers, PlotError};
 use super::FileSet;
-use crate::paper::{gamma_points, summary, PaperFigure};
+use crate::jobs::paper::{gamma_points, summary, PaperFigure};
 
 /// The plot of one regenerated figure, in the paper's axes.
 pub fn figure(f: &PaperFigure) -> Figure {
@@ -20,7 +20,7 @@ pub fn figure(f: &PaperFigure) -> Figure {
             .iter()
             .position(|n| n == f.spec.output)
             .expect("vehicle output");
-        let map = |r: &crate::frc::FrcRow| {
+        let map = |r: &crate::jobs::frc::FrcRow| {
             (
                 r.omega / v.derived.omega_c3,
                 r.outputs[oi].amplitude(1) / v.derived.x0,

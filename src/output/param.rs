@@ -7,7 +7,7 @@ use super::frc::{add_plots, num, outcome_json, stretches};
 use super::plot::{Figure, Markers, Series};
 use super::FileSet;
 use crate::continuation::PointKind;
-use crate::parameter::ContinueResult;
+use crate::jobs::parameter::ContinueResult;
 use serde_json::json;
 
 fn kind_name(k: PointKind) -> &'static str {

@@ -3,7 +3,7 @@
 
 use super::frc::num;
 use super::FileSet;
-use crate::shooting::{ShootingCheck, ShootingSettings};
+use crate::reference::shooting::{ShootingCheck, ShootingSettings};
 
 /// A human-readable summary of each check (for the terminal).
 pub fn summary(checks: &[ShootingCheck]) -> String {
@@ -16,8 +16,8 @@ pub fn summary(checks: &[ShootingCheck]) -> String {
             if o.converged { "converged" } else { "NOT converged" },
             o.iterations,
             match o.jacobian {
-                crate::shooting::JacobianKind::Exact => "Newton",
-                crate::shooting::JacobianKind::Chord => "chord",
+                crate::reference::shooting::JacobianKind::Exact => "Newton",
+                crate::reference::shooting::JacobianKind::Chord => "chord",
             },
             o.residuals.last().copied().unwrap_or(f64::NAN),
             o.time_s,

@@ -9,7 +9,7 @@ use super::frc::{self as frc_out, Column};
 use super::plot::{Figure, Markers, Series};
 use super::FileSet;
 use crate::config::vehicle::VehicleJob;
-use crate::speed::SpeedResult;
+use crate::jobs::speed::SpeedResult;
 use serde_json::json;
 
 /// The outputs drawn, with their panel titles: the car body (where B1–B5 show), the front
@@ -39,8 +39,9 @@ pub fn figures(result: &SpeedResult, title: &str) -> Vec<Figure> {
     panels(result)
         .into_iter()
         .map(|(oi, what)| {
-            let map =
-                |r: &crate::frc::FrcRow| (result.speed_kmh(r.omega), r.outputs[oi].max_abs() * 1e3);
+            let map = |r: &crate::jobs::frc::FrcRow| {
+                (result.speed_kmh(r.omega), r.outputs[oi].max_abs() * 1e3)
+            };
             let mut curves = Vec::new();
             let mut folds = Vec::new();
             for b in &result.frc.branches {

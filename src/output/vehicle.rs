@@ -3,9 +3,9 @@
 
 use super::frc::{num, Column};
 use super::plot::{Figure, Markers, Series};
-use crate::frc::FrcResult;
-use crate::modal::ModalBasis;
+use crate::jobs::frc::FrcResult;
 use crate::model::vehicle::{Vehicle, TABLE1_RATIOS};
+use crate::modes::modal::ModalBasis;
 use serde_json::json;
 use std::f64::consts::PI;
 

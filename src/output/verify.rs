@@ -11,10 +11,10 @@
 use super::frc::{self as frc_out, num};
 use super::plot::{MarkerShape, Markers};
 use super::{vehicle as veh_out, FileSet, TableError};
-use crate::frc::FrcResult;
+use crate::jobs::frc::FrcResult;
+use crate::jobs::verify::{SweepStep, Verification};
 use crate::model::vehicle::Vehicle;
-use crate::timedomain::TimeSettings;
-use crate::verify::{SweepStep, Verification};
+use crate::reference::timedomain::TimeSettings;
 use std::fmt::Write;
 
 /// A harmonic above 0 is left out of the table when its HB amplitude is below this share of

@@ -127,7 +127,7 @@ pub(crate) enum Command {
         common: Common,
         /// The key and its range, e.g. primary.beta=0:12.
         #[arg(long, value_name = "KEY=START:END")]
-        param: railvib::parameter::ParamRange,
+        param: railvib::jobs::parameter::ParamRange,
         /// Frequency: ω/ω_c3 for a vehicle (rad/s with --rad-s), rad/s otherwise.
         #[arg(long, value_name = "OMEGA")]
         at: f64,
@@ -150,7 +150,7 @@ pub(crate) enum Command {
         common: Common,
         /// The key and its range, e.g. primary.beta=2:12.
         #[arg(long, value_name = "KEY=START:END")]
-        param: railvib::parameter::ParamRange,
+        param: railvib::jobs::parameter::ParamRange,
         /// Values of the key where the frequency response is searched for folds: the two
         /// ends and evenly spaced values between.
         #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u16).range(2..=64))]
@@ -241,7 +241,7 @@ pub(crate) enum Command {
         /// is a survey: along each branch between its folds, labels at both ends, where
         /// neighbours differ and at least every N solutions; the ones between take the label of
         /// their evaluated neighbours (docs/railway.md says what it can miss).
-        #[arg(long, default_value_t = railvib::map::LABEL_STRIDE as u64, value_parser = clap::value_parser!(u64).range(1..=10000))]
+        #[arg(long, default_value_t = railvib::jobs::map::LABEL_STRIDE as u64, value_parser = clap::value_parser!(u64).range(1..=10000))]
         label_stride: u64,
     },
     /// Benchmark whole jobs against their alternatives and regenerate docs/performance.md

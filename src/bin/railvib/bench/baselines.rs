@@ -5,16 +5,16 @@
 use faer::linalg::solvers::Solve;
 use faer::Mat;
 use railvib::continuation;
-use railvib::hb::HbProblem;
+use railvib::harmonic::hb::HbProblem;
+use railvib::harmonic::newton::NewtonSettings;
 use railvib::model::vehicle::Vehicle;
 use railvib::model::Model;
-use railvib::newton::NewtonSettings;
-use railvib::system::{Damping, LinearSystem};
+use railvib::structure::system::{Damping, LinearSystem};
 
 /// Fixed-Ω solves of the condensed problem at `omegas` from the branch; returns the solutions
 /// (unknowns) found, one per frequency (the first on the branch).
 pub(crate) fn condensed_solutions(
-    prob: &mut railvib::hb::CondensedHb,
+    prob: &mut railvib::harmonic::hb::CondensedHb,
     branch: &continuation::Branch,
     omegas: &[f64],
 ) -> Vec<Vec<f64>> {
@@ -35,7 +35,7 @@ pub(crate) fn condensed_solutions(
 
 /// Newton on the full-order problem with a sparse LU at each step; returns the updates made.
 pub(crate) fn sparse_full_order_solve(
-    full: &mut railvib::hb::FullOrderHb,
+    full: &mut railvib::harmonic::hb::FullOrderHb,
     x: &mut [f64],
     omega: f64,
     tol: f64,

@@ -1,11 +1,11 @@
 //! The FE-scale benchmark (`railvib bench --only fe`, and a section of the full bench): the
-//! beam-frame car body of [`railvib::sparse::fe`] at 10³, 10⁴ and 10⁵ DOFs, from its Matrix Market files
+//! beam-frame car body of [`railvib::structure::fe`] at 10³, 10⁴ and 10⁵ DOFs, from its Matrix Market files
 //! to a traced curve. For each size: the set-up (reading the `.mtx` files, the sparse
 //! eigensolve of 50 modes, the residual flexibility), its peak memory, and the cost per
 //! continuation point; the dense path beside it where it fits.
 
 use railvib::continuation::{trace, ContinuationSettings, Silent};
-use railvib::hb::{build_condensed, HbProblem};
+use railvib::harmonic::hb::{build_condensed, HbProblem};
 use std::fmt::Write;
 use std::time::Instant;
 
@@ -58,8 +58,11 @@ pub const DIRECT_BENCH_DOFS: usize = 20_000;
 /// Median times of one condensed evaluation, modal and direct (see [`FeBenchRow`]), at Ω in
 /// the middle of the curve's range. The direct receptance is timed with `C = 10⁻³·M + 10⁻⁴·K`
 /// (the factorisation's cost depends on the pattern of K ∪ M ∪ C, not on the values).
-fn eval_costs(job: &railvib::config::FrcJob, modes: &railvib::modal::ModalBasis) -> (f64, f64) {
-    use railvib::receptance::{CondensedBlocks, Receptance, ReceptanceMethod};
+fn eval_costs(
+    job: &railvib::config::FrcJob,
+    modes: &railvib::modes::modal::ModalBasis,
+) -> (f64, f64) {
+    use railvib::condense::receptance::{CondensedBlocks, Receptance, ReceptanceMethod};
     let sys = &job.model.system;
     let att = job.model.attachments();
     let h = job.hb.harmonics;
@@ -78,8 +81,8 @@ fn eval_costs(job: &railvib::config::FrcJob, modes: &railvib::modal::ModalBasis)
             .collect(),
     );
     let (m, k, _) = sys.to_sparse_matrices();
-    let c = railvib::sparse::eigen::add_scaled(
-        &railvib::sparse::eigen::add_scaled(&m, &m, -1.0 + 1e-3),
+    let c = railvib::modes::lanczos::add_scaled(
+        &railvib::modes::lanczos::add_scaled(&m, &m, -1.0 + 1e-3),
         &k,
         1e-4,
     );
@@ -88,7 +91,7 @@ fn eval_costs(job: &railvib::config::FrcJob, modes: &railvib::modal::ModalBasis)
         num_complex::Complex64::new(if i == 0 { 1.0 } else { 0.0 }, 0.0)
     });
     let zeros = |len: usize| vec![0.0; len];
-    let d = railvib::sparse::direct::SparseDirect::new(
+    let d = railvib::condense::sparse_direct::SparseDirect::new(
         &k,
         &m,
         Some(&c),
@@ -133,9 +136,9 @@ pub(crate) fn measure(
 ) -> Vec<FeBenchRow> {
     let mut rows = Vec::new();
     for &n in sizes {
-        let body = railvib::sparse::fe::FrameBody::with_dofs(n);
+        let body = railvib::structure::fe::FrameBody::with_dofs(n);
         let dir = std::env::temp_dir().join(format!("railvib-fe-bench-{}-{n}", std::process::id()));
-        railvib::sparse::fe::write_example(&dir, &body, 50, 0.02, 1e4).expect("temporary files");
+        railvib::structure::fe::write_example(&dir, &body, 50, 0.02, 1e4).expect("temporary files");
         let mut solvers = vec![("sparse", "\"sparse\"")];
         if body.dofs() <= dense_max {
             solvers.push(("dense", "\"dense\""));

@@ -26,12 +26,14 @@ pub(crate) mod stability;
 use baselines::{condensed_solutions, rayleigh_vehicle, sparse_full_order_solve};
 use faer::Mat;
 use railvib::continuation::{solve_at, trace, ContinuationSettings, Scaling, Silent};
-use railvib::hb::{build_condensed, build_full_order, full_response, HbProblem, HbSettings};
-use railvib::modal::ModeSelection;
+use railvib::harmonic::hb::{
+    build_condensed, build_full_order, full_response, HbProblem, HbSettings,
+};
+use railvib::harmonic::newton::NewtonSettings;
 use railvib::model::vehicle::{Vehicle, VehicleParams};
-use railvib::newton::NewtonSettings;
+use railvib::modes::modal::ModeSelection;
 use railvib::output::plot::Figure;
-use railvib::timedomain::TimeSettings;
+use railvib::reference::timedomain::TimeSettings;
 use std::fmt::Write;
 use std::time::Instant;
 
@@ -72,8 +74,8 @@ pub(crate) fn vehicle_setup(
     h: usize,
 ) -> (
     Vehicle,
-    railvib::hb::CondensedHb,
-    railvib::modal::ModalBasis,
+    railvib::harmonic::hb::CondensedHb,
+    railvib::modes::modal::ModalBasis,
     HbSettings,
 ) {
     let v = Vehicle::build(p).expect("benchmark vehicles are valid");
@@ -159,21 +161,21 @@ pub(crate) fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
         .map(|v| v * 50.0)
         .collect();
     let att = v.model.attachments();
-    let rec = railvib::receptance::Receptance::new(
+    let rec = railvib::condense::receptance::Receptance::new(
         &v.model.system,
         &modes,
         &att,
         5,
-        railvib::receptance::ReceptanceMethod::Modal,
+        railvib::condense::receptance::ReceptanceMethod::Modal,
         true,
     )
     .expect("receptance");
-    let mut blocks = railvib::receptance::CondensedBlocks::new(5, 8);
+    let mut blocks = railvib::condense::receptance::CondensedBlocks::new(5, 8);
     let (t_rec, _) = timed(500, || rec.condensed(w, &mut blocks).expect("receptance"));
     let mut r = vec![0.0; n];
     let mut jx = Mat::<f64>::zeros(n, n);
     let mut jw = vec![0.0; n];
-    let mut aft = railvib::aft::AftPlan::new(5, 21).expect("plan");
+    let mut aft = railvib::harmonic::aft::AftPlan::new(5, 21).expect("plan");
     let mut f = vec![0.0; 11];
     let mut jf = vec![0.0; 121];
     let mut dw = vec![0.0; 11];
@@ -210,16 +212,29 @@ pub(crate) fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
         let mut y = rhs.clone();
         railvib::linalg::lu_solve_in_place(&bordered, &mut y).is_ok()
     });
-    let fp = railvib::stability::FloquetProblem::new(&modes, &att, &v.model.elements, 5, true);
+    let fp =
+        railvib::analysis::stability::FloquetProblem::new(&modes, &att, &v.model.elements, 5, true);
     let (t_floq, _) = timed(if quick { 3 } else { 9 }, || {
-        fp.floquet(&x_lin, w, &railvib::stability::StabilitySettings::default())
-            .max_abs
+        fp.floquet(
+            &x_lin,
+            w,
+            &railvib::analysis::stability::StabilitySettings::default(),
+        )
+        .max_abs
     });
     let fp_split = fp.clone().with_symmetry(&v.symmetry_blocks());
     let (t_floq_split, split_check) = timed(if quick { 3 } else { 9 }, || {
-        fp_split.floquet(&x_lin, w, &railvib::stability::StabilitySettings::default())
+        fp_split.floquet(
+            &x_lin,
+            w,
+            &railvib::analysis::stability::StabilitySettings::default(),
+        )
     });
-    let whole_check = fp.floquet(&x_lin, w, &railvib::stability::StabilitySettings::default());
+    let whole_check = fp.floquet(
+        &x_lin,
+        w,
+        &railvib::analysis::stability::StabilitySettings::default(),
+    );
     let split_sizes = fp_split
         .subsystems()
         .map(|(s, _)| {
@@ -279,11 +294,11 @@ pub(crate) fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
     let beta_ref = VehicleParams::default().primary.beta;
     let cb = ContinuationSettings::new(0.0, 12.0);
     let (t_beta, bb) = timed(reps, || {
-        let lens = railvib::parameter::ScaledLens::new(
+        let lens = railvib::jobs::parameter::ScaledLens::new(
             prob.clone(),
             w,
             beta_ref,
-            railvib::parameter::LensKind::Elements,
+            railvib::jobs::parameter::LensKind::Elements,
         )
         .expect("the benchmark lens builds");
         railvib::continuation::trace_problem(lens, &cb, &mut Silent).expect("the β curve traces")
@@ -387,7 +402,8 @@ pub(crate) fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
     progress("time integration");
     let ts = TimeSettings::default();
     let t0 = Instant::now();
-    let steps = railvib::verify::stepped_sweep(&v.model, &modes, &omegas, 5, &ts, &mut |_, _| {});
+    let steps =
+        railvib::jobs::verify::stepped_sweep(&v.model, &modes, &omegas, 5, &ts, &mut |_, _| {});
     let t_ti = t0.elapsed().as_secs_f64();
     let periods: usize = steps.iter().map(|s| s.periods).sum();
     let agree = steps
@@ -396,7 +412,7 @@ pub(crate) fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
         .zip(&omegas)
         .map(|((s, x), &om)| {
             let hb = prob.outputs(x, om).expect("outputs");
-            let a = railvib::response::PeriodicResponse {
+            let a = railvib::harmonic::response::PeriodicResponse {
                 coefficients: hb[1].clone(),
                 omega: om,
             }
@@ -430,7 +446,7 @@ pub(crate) fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
     let vs = vehicle_stability(&v, &hbs, &c, reps, &mut md);
     let one_verify = {
         let t0 = Instant::now();
-        let res = railvib::verify::verify_at(
+        let res = railvib::jobs::verify::verify_at(
             &v.model,
             &hbs,
             &mut prob,

@@ -5,12 +5,12 @@
 use super::{fmt_s, median, timed, vehicle_setup};
 use faer::Mat;
 use railvib::continuation::{trace, ContinuationSettings, Silent};
-use railvib::frc::{BranchSearch, FrcOptions};
-use railvib::hb::{build_condensed, HbProblem, HbSettings};
+use railvib::harmonic::hb::{build_condensed, HbProblem, HbSettings};
+use railvib::jobs::frc::{BranchSearch, FrcOptions};
 use railvib::model::vehicle::VehicleParams;
 use railvib::model::Model;
 use railvib::output::plot::{Figure, LineStyle, Markers, Series};
-use railvib::system::{Damping, LinearSystem};
+use railvib::structure::system::{Damping, LinearSystem};
 use std::fmt::Write;
 use std::time::Instant;
 
@@ -31,33 +31,36 @@ pub(crate) fn chain_with_elements(ne: usize) -> Model {
     let sys = LinearSystem::new(
         m,
         k,
-        Damping::Modal(railvib::system::ModalDamping::Uniform(0.02)),
+        Damping::Modal(railvib::structure::system::ModalDamping::Uniform(0.02)),
     )
     .expect("valid chain");
     Model {
         system: sys,
         elements: (0..ne)
-            .map(|l| railvib::nonlinear::NonlinearElement {
+            .map(|l| railvib::model::nonlinear::NonlinearElement {
                 name: format!("c{l}"),
-                kind: railvib::nonlinear::NonlinearKind::Cubic { coefficient: 50.0 },
-                weights: railvib::system::SparseVector::unit(n, (l * n / ne.max(1)).min(n - 1)),
+                kind: railvib::model::nonlinear::NonlinearKind::Cubic { coefficient: 50.0 },
+                weights: railvib::structure::system::SparseVector::unit(
+                    n,
+                    (l * n / ne.max(1)).min(n - 1),
+                ),
             })
             .collect(),
-        loads: vec![railvib::load::HarmonicLoad {
+        loads: vec![railvib::model::load::HarmonicLoad {
             harmonic: 1,
             vector: vec![(n - 1, num_complex::Complex64::new(1.0, 0.0))],
             name: "tip".into(),
         }],
         outputs: vec![railvib::model::Output {
             name: "tip".into(),
-            weights: railvib::system::SparseVector::unit(n, n - 1),
+            weights: railvib::structure::system::SparseVector::unit(n, n - 1),
         }],
     }
 }
 
 /// Per-point cost (s) of a traced curve, and the number of points.
 pub(crate) fn per_point(
-    prob: &mut railvib::hb::CondensedHb,
+    prob: &mut railvib::harmonic::hb::CondensedHb,
     lo: f64,
     hi: f64,
     reps: usize,
@@ -201,7 +204,7 @@ pub(crate) fn parallel_sweep(reps: usize, progress: &dyn Fn(&str), md: &mut Stri
             use rayon::prelude::*;
             jobs.par_iter()
                 .map(|j| {
-                    railvib::frc::run(j, &opts, &mut Silent)
+                    railvib::jobs::frc::run(j, &opts, &mut Silent)
                         .expect("curve")
                         .branches
                         .len()

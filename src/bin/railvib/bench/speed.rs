@@ -19,12 +19,12 @@ pub(crate) fn speed_cases(quick: bool) -> String {
         set.extend(extra.iter().map(|s| s.to_string()));
         railvib::config::vehicle::load_vehicle_job(None, &set).expect("the bench configuration")
     };
-    let single = railvib::frc::FrcOptions {
-        search: railvib::frc::BranchSearch::Single,
+    let single = railvib::jobs::frc::FrcOptions {
+        search: railvib::jobs::frc::BranchSearch::Single,
         ..Default::default()
     };
-    let every_branch = railvib::frc::FrcOptions {
-        search: railvib::frc::BranchSearch::All,
+    let every_branch = railvib::jobs::frc::FrcOptions {
+        search: railvib::jobs::frc::BranchSearch::All,
         stability: None,
     };
     let _ = writeln!(md, "\n\n## Running speed\n\n`railvib speed` over 100–450 km/h and `railvib map`, on the default vehicle. Track: the 6.5 m slab profile with harmonics 1–3 (0.5, 0.2, 0.1 mm), whose axle delays switch the symmetry split off. Force: the paper's in-phase force read as a 6.5 m wavelength (split on). The speed-curve target (400 points with stability in < 1 s) is for the curve from the lowest speed (`--single`, with stability); the search for every branch is timed without stability. Medians of {reps} runs.\n\n| case | points | time | per point | 400 points at this rate |\n|---|---|---|---|---|");
@@ -59,7 +59,7 @@ pub(crate) fn speed_cases(quick: bool) -> String {
         ),
     ] {
         let (t, pts) = timed(reps, || {
-            let r = railvib::speed::run(&v, lo, hi, opts, &mut Silent).expect("speed curve");
+            let r = railvib::jobs::speed::run(&v, lo, hi, opts, &mut Silent).expect("speed curve");
             r.frc.branches.iter().map(|b| b.rows.len()).sum::<usize>()
         });
         let _ = writeln!(
@@ -72,14 +72,14 @@ pub(crate) fn speed_cases(quick: bool) -> String {
     }
     let v = track(&["vehicle.excitation.harmonics=[{order = 1, amplitude = 0.5}]"]);
     let rows = if quick { 4 } else { 40 };
-    let spec = railvib::map::MapSpec {
+    let spec = railvib::jobs::map::MapSpec {
         speeds_kmh: (0..400).map(|i| 100.0 + 350.0 * i as f64 / 399.0).collect(),
-        rows: railvib::map::MapRows::Wavelength(
+        rows: railvib::jobs::map::MapRows::Wavelength(
             (0..rows)
                 .map(|i| 1.0 + 6.0 * i as f64 / (rows - 1) as f64)
                 .collect(),
         ),
-        quantity: railvib::map::MapQuantity::Output {
+        quantity: railvib::jobs::map::MapQuantity::Output {
             index: v
                 .job
                 .model
@@ -87,7 +87,7 @@ pub(crate) fn speed_cases(quick: bool) -> String {
                 .iter()
                 .position(|o| o.name == "spring1_mid")
                 .unwrap_or(0),
-            measure: railvib::map::Measure::Max,
+            measure: railvib::jobs::map::Measure::Max,
         },
     };
     let pool = rayon::ThreadPoolBuilder::new()
@@ -96,7 +96,7 @@ pub(crate) fn speed_cases(quick: bool) -> String {
         .expect("thread pool");
     let t0 = Instant::now();
     let r = pool
-        .install(|| railvib::map::run(&v, &spec, &|_| {}))
+        .install(|| railvib::jobs::map::run(&v, &spec, &|_| {}))
         .expect("map");
     let t = t0.elapsed().as_secs_f64();
     let points: usize = r.rows.iter().map(|x| x.points).sum();

@@ -4,8 +4,8 @@
 
 use super::{fmt_s, machine, median, timed, vehicle_setup};
 use railvib::continuation::{ContinuationSettings, Silent};
-use railvib::frc::{BranchSearch, FrcOptions};
-use railvib::hb::HbSettings;
+use railvib::harmonic::hb::HbSettings;
+use railvib::jobs::frc::{BranchSearch, FrcOptions};
 use railvib::model::vehicle::{Vehicle, VehicleParams};
 use std::fmt::Write;
 use std::path::Path;
@@ -39,7 +39,7 @@ pub(crate) fn vehicle_stability(
     // The curve without and with stability alternate, so that a drift of the machine affects
     // both alike; the ratio is the median of the paired ratios.
     let run_frc = |stability: bool| {
-        railvib::frc::run(
+        railvib::jobs::frc::run(
             &frc_job,
             &FrcOptions {
                 search: BranchSearch::Single,
@@ -147,7 +147,7 @@ pub(crate) fn beside_the_curve(
             continue;
         };
         let run_job = |stability: bool| {
-            railvib::frc::run(
+            railvib::jobs::frc::run(
                 &job,
                 &FrcOptions {
                     search: BranchSearch::All,
@@ -168,14 +168,14 @@ pub(crate) fn beside_the_curve(
             last = Some(r);
         }
         let r = last.expect("at least one repetition");
-        let floquets: Vec<&railvib::stability::Floquet> = r
+        let floquets: Vec<&railvib::analysis::stability::Floquet> = r
             .rows()
             .filter_map(|(_, row)| row.floquet.as_ref())
             .collect();
         let steps = floquets.iter().map(|f| f.steps).max().unwrap_or(0);
-        let modes = railvib::modal::ModalBasis::new(&job.model.system, job.hb.modes)
+        let modes = railvib::modes::modal::ModalBasis::new(&job.model.system, job.hb.modes)
             .map(|m| {
-                railvib::stability::FloquetProblem::new(
+                railvib::analysis::stability::FloquetProblem::new(
                     &m,
                     &job.model.attachments(),
                     &job.model.elements,
@@ -187,7 +187,7 @@ pub(crate) fn beside_the_curve(
                         .omega_start
                         .abs()
                         .max(job.continuation.omega_end.abs()),
-                    railvib::stability::StabilitySettings::default().cut_tolerance,
+                    railvib::analysis::stability::StabilitySettings::default().cut_tolerance,
                 )
                 .modes()
                 .to_string()
@@ -222,9 +222,11 @@ pub(crate) fn beside_the_curve(
     let (mut pp, mut ps) = (Vec::new(), Vec::new());
     let mut paper_points = 0;
     for _ in 0..paper_reps {
-        let (a, _) = timed(1, || railvib::paper::regenerate(&[], None, &|_, _| {}));
+        let (a, _) = timed(1, || {
+            railvib::jobs::paper::regenerate(&[], None, &|_, _| {})
+        });
         let (b, r) = timed(1, || {
-            railvib::paper::regenerate(&[], Some(Default::default()), &|_, _| {})
+            railvib::jobs::paper::regenerate(&[], Some(Default::default()), &|_, _| {})
         });
         pp.push(a);
         ps.push(b);

@@ -1,0 +1,1030 @@
+//! The receptance `H(Ω) = (K − Ω²M + iΩC)⁻¹`, condensed onto the few coordinates that the
+//! harmonic balance needs: `Bᵀ H(kΩ) B` (element × element), `Bᵀ H(kΩ) P_k` (element × load)
+//! for every harmonic `k = 0..H`, their derivatives with respect to Ω, and the output rows
+//! `Oᵀ H(kΩ) B`, `Oᵀ H(kΩ) P_k` for post-processing.
+//!
+//! Two evaluations are offered:
+//! - **modal** (paper Eq. 19): `H(Ω) = Σ_{j≤h} φ_j φ_jᵀ / (ω_j² − Ω² + iΩ c_j) + G_res`, with
+//!   `c_j = 2ξ_jω_j` and the static residual flexibility of the truncated elastic modes
+//!   `G_res = Σ_{j>h, ω_j>0} φ_j φ_jᵀ / ω_j²` (equal to `K⁻¹ − Σ_{j≤h} φ_jφ_jᵀ/ω_j²` when K is
+//!   regular). It is exact when every mode is retained and the damping is proportional.
+//! - **direct**: one complex LU of the dynamic stiffness per harmonic and frequency, solved for
+//!   the needed columns. Exact for any C; the reference in the tests.
+//!
+//! Rigid-body modes (ω_j = 0) drop out of harmonic 0, where only the elastic static
+//! flexibility acts; that is valid because every harmonic-0 load must be orthogonal to them
+//! (checked when the receptance is built).
+
+use crate::model::load::Attachments;
+use crate::modes::modal::ModalBasis;
+use crate::structure::system::{LinearSystem, SparseVector};
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+use num_complex::Complex64;
+use thiserror::Error;
+
+/// Which receptance evaluation to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReceptanceMethod {
+    /// Modal when the damping is proportional, direct otherwise.
+    Auto,
+    /// Modal sum over the retained modes (paper Eq. 19).
+    Modal,
+    /// Direct solution of the dynamic stiffness.
+    Direct,
+}
+
+/// `1/z` by Smith's algorithm (Smith, "Algorithm 116: Complex division", CACM 5(8), 1962):
+/// the naive `z̄/|z|²` overflows to 0 once |z| passes 1.3e154 (a stiff mode, ω² ≥ 1e154), and
+/// underflows to inf below 1e-154; scaling by the larger component avoids both. `1/0` stays
+/// non-finite.
+pub fn recip(z: Complex64) -> Complex64 {
+    if z.re.abs() >= z.im.abs() {
+        let r = z.im / z.re;
+        let d = z.re + z.im * r;
+        Complex64::new(1.0 / d, -r / d)
+    } else {
+        let r = z.re / z.im;
+        let d = z.re * r + z.im;
+        Complex64::new(r / d, -1.0 / d)
+    }
+}
+
+/// Errors in building the receptance.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ReceptanceError {
+    /// A static (harmonic-0) load or a nonlinear element is not orthogonal to a rigid-body mode.
+    #[error(
+        "{what} is not orthogonal to rigid-body mode {mode} (|bᵀφ| = {projection:e} against a \
+         scale of {scale:e}); a static (harmonic-0) load on a free structure has no steady state. \
+         Connect the structure to ground or make the load self-equilibrated"
+    )]
+    RigidBodyLoad {
+        /// The load or element, named (`static load 'x'`, `nonlinear element 'y'`).
+        what: String,
+        /// Index of the rigid-body mode (0-based).
+        mode: usize,
+        /// `|bᵀφ_r|`, in the load's or weight's units times those of the M-normalised mode.
+        projection: f64,
+        /// The size `|bᵀφ_r|` is measured against (same units); the tolerance is 1e-6 of it.
+        scale: f64,
+    },
+    /// The modal receptance was asked for with a damping matrix that couples the modes.
+    #[error(
+        "the damping matrix is not proportional (ΦᵀCΦ has off-diagonal terms up to {coupling:e} \
+         of its diagonal), so the modal receptance would drop the modal coupling; use the direct \
+         receptance (receptance = \"direct\" or \"auto\")"
+    )]
+    NonProportionalDamping {
+        /// `max |(ΦᵀCΦ)_ij, i≠j| / max |(ΦᵀCΦ)_jj|` (dimensionless).
+        coupling: f64,
+    },
+    /// Fewer modes are retained than the structure has rigid-body modes.
+    #[error(
+        "only {retained} modes are retained but the structure has {rigid} rigid-body modes; \
+         retain at least every rigid-body mode"
+    )]
+    RigidModesTruncated {
+        /// Modes retained.
+        retained: usize,
+        /// Rigid-body modes of the structure.
+        rigid: usize,
+    },
+    /// The dynamic stiffness `K − (kΩ)²M + ikΩC` of the direct receptance (or the condensed
+    /// linear system, reported as harmonic 0) is singular.
+    #[error("the dynamic stiffness is singular at Ω = {omega} rad/s (harmonic {harmonic})")]
+    SingularDynamic {
+        /// The excitation frequency Ω (rad/s).
+        omega: f64,
+        /// The harmonic `k`, so the frequency is `kΩ`.
+        harmonic: usize,
+    },
+    /// The direct receptance was asked for (`receptance = "direct"`) on a sparse basis whose
+    /// damping is given as modal ratios: the damping matrix they imply, `MΦ diag(c_j) ΦᵀM`,
+    /// needs every mode.
+    #[error(
+        "the direct receptance of a sparse basis ({dofs} DOFs) needs the damping as a matrix \
+         (system.damping), but it is given as modal ratios, which define C only through every \
+         mode; use receptance = \"modal\" (exact for modal damping), or modal.eigensolver = \
+         \"dense\" where the structure fits"
+    )]
+    DirectNeedsDense {
+        /// DOFs of the structure.
+        dofs: usize,
+    },
+    /// The symbolic sparse LU of the dynamic stiffness could not be set up (out of memory).
+    #[error(
+        "the sparse LU of the dynamic stiffness K − Ω²M + iΩC ({dofs} DOFs) could not be set \
+         up: {message}"
+    )]
+    SparseLu {
+        /// DOFs of the structure.
+        dofs: usize,
+        /// What faer's sparse LU reported.
+        message: String,
+    },
+    /// The static solve of the residual flexibility failed.
+    #[error("the static solve of the residual flexibility failed: {0}")]
+    Residual(#[from] crate::modes::modal::ModalError),
+}
+
+/// `Bᵀ H(kΩ) B`, `Bᵀ H(kΩ) P_k` and their Ω-derivatives for `k = 0..=H`.
+///
+/// `bb[k][l·n_e + m]` is element × element; `bp[k][l]` is element × load (zero when there is
+/// no load at harmonic `k`). `d_bb`, `d_bp` are `d/dΩ` of the same quantities at fixed `k`,
+/// that is `k·H'(kΩ)`.
+#[derive(Debug, Clone)]
+pub struct CondensedBlocks {
+    /// `Bᵀ H(kΩ) B` per harmonic `k`, element × element, row-major (m/N).
+    pub bb: Vec<Vec<Complex64>>,
+    /// `Bᵀ H(kΩ) P_k` per harmonic `k`, one entry per element (m).
+    pub bp: Vec<Vec<Complex64>>,
+    /// `d/dΩ` of `bb` at fixed `k` (m/N per rad/s).
+    pub d_bb: Vec<Vec<Complex64>>,
+    /// `d/dΩ` of `bp` at fixed `k` (m per rad/s).
+    pub d_bp: Vec<Vec<Complex64>>,
+}
+
+impl CondensedBlocks {
+    /// Zeroed blocks for `h` harmonics and `ne` elements.
+    pub fn new(h: usize, ne: usize) -> Self {
+        let z = Complex64::new(0.0, 0.0);
+        Self {
+            bb: vec![vec![z; ne * ne]; h + 1],
+            bp: vec![vec![z; ne]; h + 1],
+            d_bb: vec![vec![z; ne * ne]; h + 1],
+            d_bp: vec![vec![z; ne]; h + 1],
+        }
+    }
+}
+
+/// `Oᵀ H(kΩ) B` (`ob[k][o·n_e + l]`) and `Oᵀ H(kΩ) P_k` (`op[k][o]`) for `k = 0..=H`.
+#[derive(Debug, Clone)]
+pub struct OutputBlocks {
+    /// `Oᵀ H(kΩ) B` per harmonic `k`, output × element, row-major (m/N).
+    pub ob: Vec<Vec<Complex64>>,
+    /// `Oᵀ H(kΩ) P_k` per harmonic `k`, one entry per output (m).
+    pub op: Vec<Vec<Complex64>>,
+}
+
+impl OutputBlocks {
+    /// Zeroed blocks for `h` harmonics, `ne` elements and `no` outputs.
+    pub fn new(h: usize, ne: usize, no: usize) -> Self {
+        let z = Complex64::new(0.0, 0.0);
+        Self {
+            ob: vec![vec![z; no * ne]; h + 1],
+            op: vec![vec![z; no]; h + 1],
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct ModalReceptance {
+    /// ω_j of the retained modes (rad/s).
+    omega: Vec<f64>,
+    /// c_j = 2ξ_jω_j of the retained modes (1/s).
+    damping: Vec<f64>,
+    /// The first `rigid` retained modes are rigid-body modes.
+    rigid: usize,
+    /// `b_lᵀφ_j`, `[l·h + j]`.
+    bphi: Vec<f64>,
+    /// `o_oᵀφ_j`, `[o·h + j]`.
+    ophi: Vec<f64>,
+    /// `φ_jᵀ P` per load, `[load][j]`.
+    pphi: Vec<Vec<Complex64>>,
+    /// Residual flexibility blocks: `BᵀG_resB`, `OᵀG_resB` (real) and, per load,
+    /// `BᵀG_resP`, `OᵀG_resP`.
+    res_bb: Vec<f64>,
+    res_ob: Vec<f64>,
+    res_bp: Vec<Vec<Complex64>>,
+    res_op: Vec<Vec<Complex64>>,
+}
+
+#[derive(Debug, Clone)]
+struct DirectReceptance {
+    mass: Mat<f64>,
+    stiffness: Mat<f64>,
+    damping: Mat<f64>,
+    /// Dense B (n × n_e).
+    b: Mat<f64>,
+    /// Dense load vectors, one column per load (n × n_loads).
+    p: Mat<Complex64>,
+    /// Dense O (n × n_o).
+    o: Mat<f64>,
+    /// Static blocks at harmonic 0 (Ω-independent): BᵀG₀B, BᵀG₀P₀, OᵀG₀B, OᵀG₀P₀ with G₀ the
+    /// elastic static flexibility.
+    static_bb: Vec<f64>,
+    static_bp: Vec<f64>,
+    static_ob: Vec<f64>,
+    static_op: Vec<f64>,
+}
+
+// One receptance exists per problem: the size of the variants does not matter.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone)]
+enum Inner {
+    Modal(ModalReceptance),
+    Direct(DirectReceptance),
+    /// The direct receptance of a sparse structure, by sparse complex LU per harmonic
+    /// ([`crate::condense::sparse_direct`]).
+    SparseDirect(crate::condense::sparse_direct::SparseDirect),
+}
+
+/// The condensed receptance of a structure, ready to be evaluated at any Ω.
+#[derive(Debug, Clone)]
+pub struct Receptance {
+    inner: Inner,
+    harmonics: usize,
+    ne: usize,
+    no: usize,
+    /// `load_index[k]` is the load at harmonic k, if any.
+    load_index: Vec<Option<usize>>,
+}
+
+fn dense_columns(n: usize, vectors: &[SparseVector]) -> Mat<f64> {
+    let mut m = Mat::<f64>::zeros(n, vectors.len());
+    for (c, v) in vectors.iter().enumerate() {
+        for &(i, w) in v.entries() {
+            m[(i, c)] += w;
+        }
+    }
+    m
+}
+
+impl Receptance {
+    /// Builds the receptance for harmonics `0..=harmonics`.
+    ///
+    /// `residual_correction` adds the static flexibility of the truncated modes to the modal
+    /// sum (ignored by the direct method, which is exact). With [`ReceptanceMethod::Auto`] the
+    /// modal sum is used when the damping is proportional and the direct solution otherwise;
+    /// [`Receptance::is_modal`] tells which was chosen.
+    pub fn new(
+        system: &LinearSystem,
+        modes: &ModalBasis,
+        attachments: &Attachments,
+        harmonics: usize,
+        method: ReceptanceMethod,
+        residual_correction: bool,
+    ) -> Result<Self, ReceptanceError> {
+        let n = system.dofs();
+        let ne = attachments.elements.len();
+        let no = attachments.outputs.len();
+        let mut load_index = vec![None; harmonics + 1];
+        for (i, l) in attachments.loads.iter().enumerate() {
+            if l.harmonic <= harmonics {
+                load_index[l.harmonic] = Some(i);
+            }
+        }
+        check_rigid_orthogonality(modes, attachments)?;
+
+        let use_modal = match method {
+            ReceptanceMethod::Modal => {
+                if !modes.is_proportional() {
+                    return Err(ReceptanceError::NonProportionalDamping {
+                        coupling: modes.damping_coupling,
+                    });
+                }
+                true
+            }
+            ReceptanceMethod::Direct => false,
+            ReceptanceMethod::Auto => modes.is_proportional(),
+        };
+
+        let b = dense_columns(n, &attachments.elements);
+        let o = dense_columns(n, &attachments.outputs);
+        let nl = attachments.loads.len();
+        let mut p = Mat::<Complex64>::zeros(n, nl);
+        for (c, l) in attachments.loads.iter().enumerate() {
+            for &(i, v) in &l.vector {
+                p[(i, c)] += v;
+            }
+        }
+
+        let inner = if !use_modal && !modes.complete {
+            Inner::SparseDirect(sparse_direct(system, modes, attachments, &load_index, p)?)
+        } else if use_modal {
+            let h = modes.retained;
+            if h < modes.rigid {
+                return Err(ReceptanceError::RigidModesTruncated {
+                    retained: h,
+                    rigid: modes.rigid,
+                });
+            }
+            let phi = modes.shapes.subcols(0, h);
+            let bphi_m = b.transpose() * phi; // ne × h
+            let ophi_m = o.transpose() * phi; // no × h
+            let mut bphi = vec![0.0; ne * h];
+            let mut ophi = vec![0.0; no * h];
+            for j in 0..h {
+                for l in 0..ne {
+                    bphi[l * h + j] = bphi_m[(l, j)];
+                }
+                for oi in 0..no {
+                    ophi[oi * h + j] = ophi_m[(oi, j)];
+                }
+            }
+            let pphi: Vec<Vec<Complex64>> = (0..nl)
+                .map(|c| {
+                    (0..h)
+                        .map(|j| (0..n).map(|i| p[(i, c)] * phi[(i, j)]).sum())
+                        .collect()
+                })
+                .collect();
+            // Residual flexibility of the truncated elastic modes.
+            let mut res_bb = vec![0.0; ne * ne];
+            let mut res_ob = vec![0.0; no * ne];
+            let mut res_bp = vec![vec![Complex64::new(0.0, 0.0); ne]; nl];
+            let mut res_op = vec![vec![Complex64::new(0.0, 0.0); no]; nl];
+            if residual_correction && !modes.complete {
+                // Sparse path: G_res [B | Re P | Im P] from static solves.
+                let mut rhs = Mat::<f64>::zeros(n, ne + 2 * nl);
+                for l in 0..ne {
+                    rhs.col_mut(l).copy_from(b.col(l));
+                }
+                for c in 0..nl {
+                    for i in 0..n {
+                        rhs[(i, ne + 2 * c)] = p[(i, c)].re;
+                        rhs[(i, ne + 2 * c + 1)] = p[(i, c)].im;
+                    }
+                }
+                let x = modes.truncated_flexibility(system, &rhs)?;
+                let btx = b.transpose() * &x;
+                let otx = o.transpose() * &x;
+                for l in 0..ne {
+                    for m in 0..ne {
+                        res_bb[l * ne + m] = 0.5 * (btx[(l, m)] + btx[(m, l)]);
+                    }
+                    for c in 0..nl {
+                        res_bp[c][l] =
+                            Complex64::new(btx[(l, ne + 2 * c)], btx[(l, ne + 2 * c + 1)]);
+                    }
+                }
+                for oi in 0..no {
+                    for m in 0..ne {
+                        res_ob[oi * ne + m] = otx[(oi, m)];
+                    }
+                    for c in 0..nl {
+                        res_op[c][oi] =
+                            Complex64::new(otx[(oi, ne + 2 * c)], otx[(oi, ne + 2 * c + 1)]);
+                    }
+                }
+            } else if residual_correction {
+                for j in h..n {
+                    let w2 = modes.omega[j] * modes.omega[j];
+                    let bj: Vec<f64> = (0..ne)
+                        .map(|l| attachments.elements[l].dot_col(&modes.shapes, j))
+                        .collect();
+                    let oj: Vec<f64> = (0..no)
+                        .map(|l| attachments.outputs[l].dot_col(&modes.shapes, j))
+                        .collect();
+                    let pj: Vec<Complex64> = (0..nl)
+                        .map(|c| (0..n).map(|i| p[(i, c)] * modes.shapes[(i, j)]).sum())
+                        .collect();
+                    for l in 0..ne {
+                        for m in 0..ne {
+                            res_bb[l * ne + m] += bj[l] * bj[m] / w2;
+                        }
+                        for c in 0..nl {
+                            res_bp[c][l] += pj[c] * (bj[l] / w2);
+                        }
+                    }
+                    for oi in 0..no {
+                        for m in 0..ne {
+                            res_ob[oi * ne + m] += oj[oi] * bj[m] / w2;
+                        }
+                        for c in 0..nl {
+                            res_op[c][oi] += pj[c] * (oj[oi] / w2);
+                        }
+                    }
+                }
+            }
+            Inner::Modal(ModalReceptance {
+                omega: modes.omega[..h].to_vec(),
+                damping: modes.modal_damping[..h].to_vec(),
+                rigid: modes.rigid,
+                bphi,
+                ophi,
+                pphi,
+                res_bb,
+                res_ob,
+                res_bp,
+                res_op,
+            })
+        } else {
+            // Static blocks from the elastic static flexibility.
+            let p0 = load_index[0].map(|c| Mat::<f64>::from_fn(n, 1, |i, _| p[(i, c)].re));
+            let mut rhs = Mat::<f64>::zeros(n, ne + 1);
+            for l in 0..ne {
+                for i in 0..n {
+                    rhs[(i, l)] = b[(i, l)];
+                }
+            }
+            if let Some(p0) = &p0 {
+                for i in 0..n {
+                    rhs[(i, ne)] = p0[(i, 0)];
+                }
+            }
+            let x = modes.elastic_static_solve(system, &rhs);
+            let btx = b.transpose() * &x;
+            let otx = o.transpose() * &x;
+            let static_bb = (0..ne * ne).map(|idx| btx[(idx / ne, idx % ne)]).collect();
+            let static_bp = (0..ne).map(|l| btx[(l, ne)]).collect();
+            let static_ob = (0..no * ne).map(|idx| otx[(idx / ne, idx % ne)]).collect();
+            let static_op = (0..no).map(|oi| otx[(oi, ne)]).collect();
+            Inner::Direct(DirectReceptance {
+                mass: system.mass().clone(),
+                stiffness: system.stiffness().clone(),
+                damping: modes.damping_matrix(system),
+                b,
+                p,
+                o,
+                static_bb,
+                static_bp,
+                static_ob,
+                static_op,
+            })
+        };
+        Ok(Self {
+            inner,
+            harmonics,
+            ne,
+            no,
+            load_index,
+        })
+    }
+
+    /// True when the modal sum is used, false for the direct solution.
+    pub fn is_modal(&self) -> bool {
+        matches!(self.inner, Inner::Modal(_))
+    }
+
+    /// Number of harmonics H.
+    pub fn harmonics(&self) -> usize {
+        self.harmonics
+    }
+
+    /// Number of nonlinear elements.
+    pub fn elements(&self) -> usize {
+        self.ne
+    }
+
+    /// Number of outputs.
+    pub fn outputs(&self) -> usize {
+        self.no
+    }
+
+    /// True when some load acts at harmonic `k`.
+    pub fn has_load(&self, k: usize) -> bool {
+        self.load_index.get(k).is_some_and(|x| x.is_some())
+    }
+
+    /// Evaluates the condensed blocks at the fundamental frequency `omega` (rad/s).
+    pub fn condensed(&self, omega: f64, out: &mut CondensedBlocks) -> Result<(), ReceptanceError> {
+        match &self.inner {
+            Inner::Modal(m) => {
+                self.modal_condensed(m, omega, out);
+                Ok(())
+            }
+            Inner::Direct(d) => self.direct_blocks(d, omega, Some(out), None),
+            Inner::SparseDirect(d) => d
+                .blocks(omega, &self.load_index, Some(out), None)
+                .map_err(|e| singular(e, omega)),
+        }
+    }
+
+    /// Evaluates the output blocks at `omega` (rad/s).
+    pub fn output_blocks(&self, omega: f64, out: &mut OutputBlocks) -> Result<(), ReceptanceError> {
+        match &self.inner {
+            Inner::Modal(m) => {
+                self.modal_outputs(m, omega, out);
+                Ok(())
+            }
+            Inner::Direct(d) => self.direct_blocks(d, omega, None, Some(out)),
+            Inner::SparseDirect(d) => d
+                .blocks(omega, &self.load_index, None, Some(out))
+                .map_err(|e| singular(e, omega)),
+        }
+    }
+
+    /// The outputs' harmonics for the element forces `forces[k][l]` (complex harmonic k of
+    /// element l), `X_{o,k} = Oᵀ H(kΩ) P_k − Oᵀ H(kΩ) B F_k`, written to `out[k][o]`.
+    ///
+    /// With a modal receptance this goes through the modal coordinates,
+    /// `q_{j,k} = (φ_jᵀP_k − Σ_l b_lᵀφ_j F_{l,k}) / (ω_j² − (kΩ)² + i kΩ c_j)` and
+    /// `X_{o,k} = Σ_j o_oᵀφ_j q_{j,k}` plus the residual flexibility, so it costs
+    /// O(modes·(n_e + n_o)) per harmonic instead of the O(modes·n_e·n_o) of
+    /// [`Self::output_blocks`]; it equals the blocks' product to rounding. A term whose
+    /// numerator is exactly zero adds nothing, even through an infinite receptance (an
+    /// undamped mode at a harmonic of Ω that nothing excites). The direct receptance falls back
+    /// to the blocks, evaluated into `blocks`.
+    pub fn output_response(
+        &self,
+        omega: f64,
+        forces: &[Vec<Complex64>],
+        blocks: &mut OutputBlocks,
+        out: &mut [Vec<Complex64>],
+    ) -> Result<(), ReceptanceError> {
+        let (ne, no) = (self.ne, self.no);
+        let z = Complex64::new(0.0, 0.0);
+        let m = match &self.inner {
+            Inner::Modal(m) => m,
+            Inner::Direct(_) | Inner::SparseDirect(_) => {
+                self.output_blocks(omega, blocks)?;
+                for k in 0..=self.harmonics {
+                    for o in 0..no {
+                        let mut v = blocks.op[k][o];
+                        for l in 0..ne {
+                            let fk = forces[k][l];
+                            if fk != z {
+                                v -= blocks.ob[k][o * ne + l] * fk;
+                            }
+                        }
+                        out[k][o] = v;
+                    }
+                }
+                return Ok(());
+            }
+        };
+        let h = m.omega.len();
+        for k in 0..=self.harmonics {
+            let w = k as f64 * omega;
+            let load = self.load_index[k];
+            let fk = &forces[k];
+            let xk = &mut out[k];
+            // Residual flexibility: OᵀG_resP_k − OᵀG_resB F_k.
+            for (o, x) in xk.iter_mut().enumerate() {
+                let mut v = match load {
+                    Some(c) => m.res_op[c][o],
+                    None => z,
+                };
+                for (l, f) in fk.iter().enumerate() {
+                    if *f != z {
+                        v -= m.res_ob[o * ne + l] * f;
+                    }
+                }
+                *x = v;
+            }
+            let first = if k == 0 { m.rigid } else { 0 };
+            for j in first..h {
+                let mut g = match load {
+                    Some(c) => m.pphi[c][j],
+                    None => z,
+                };
+                for (l, f) in fk.iter().enumerate() {
+                    let bl = m.bphi[l * h + j];
+                    if bl != 0.0 && *f != z {
+                        g -= f * bl;
+                    }
+                }
+                if g == z {
+                    continue;
+                }
+                let q = g * recip(Complex64::new(
+                    m.omega[j] * m.omega[j] - w * w,
+                    w * m.damping[j],
+                ));
+                for (o, x) in xk.iter_mut().enumerate() {
+                    let oj = m.ophi[o * h + j];
+                    if oj != 0.0 {
+                        *x += q * oj;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn modal_condensed(&self, m: &ModalReceptance, omega: f64, out: &mut CondensedBlocks) {
+        let ne = self.ne;
+        let h = m.omega.len();
+        for k in 0..=self.harmonics {
+            let kf = k as f64;
+            let w = kf * omega;
+            let load = self.load_index[k];
+            let bb = &mut out.bb[k];
+            let dbb = &mut out.d_bb[k];
+            for (idx, v) in bb.iter_mut().enumerate() {
+                *v = Complex64::new(m.res_bb[idx], 0.0);
+            }
+            dbb.fill(Complex64::new(0.0, 0.0));
+            let bp = &mut out.bp[k];
+            let dbp = &mut out.d_bp[k];
+            match load {
+                Some(c) => bp.copy_from_slice(&m.res_bp[c]),
+                None => bp.fill(Complex64::new(0.0, 0.0)),
+            }
+            dbp.fill(Complex64::new(0.0, 0.0));
+            let first = if k == 0 { m.rigid } else { 0 };
+            for j in first..h {
+                let den = Complex64::new(m.omega[j] * m.omega[j] - w * w, w * m.damping[j]);
+                let inv = recip(den);
+                // d(den)/dΩ at fixed k: −2k²Ω + i k c_j.
+                let dden = Complex64::new(-2.0 * kf * w, kf * m.damping[j]);
+                let dinv = -inv * inv * dden;
+                for l in 0..ne {
+                    let bl = m.bphi[l * h + j];
+                    if bl == 0.0 {
+                        continue;
+                    }
+                    // A mode that a coordinate does not touch adds exactly nothing, even where
+                    // its denominator vanishes (an undamped mode at a harmonic of Ω).
+                    for mm in l..ne {
+                        let prod = bl * m.bphi[mm * h + j];
+                        if prod != 0.0 {
+                            bb[l * ne + mm] += inv * prod;
+                            dbb[l * ne + mm] += dinv * prod;
+                        }
+                    }
+                    if let Some(c) = load {
+                        let pj = m.pphi[c][j] * bl;
+                        if pj != Complex64::new(0.0, 0.0) {
+                            bp[l] += inv * pj;
+                            dbp[l] += dinv * pj;
+                        }
+                    }
+                }
+            }
+            for l in 0..ne {
+                for mm in 0..l {
+                    bb[l * ne + mm] = bb[mm * ne + l];
+                    dbb[l * ne + mm] = dbb[mm * ne + l];
+                }
+            }
+        }
+    }
+
+    fn modal_outputs(&self, m: &ModalReceptance, omega: f64, out: &mut OutputBlocks) {
+        let (ne, no) = (self.ne, self.no);
+        let h = m.omega.len();
+        for k in 0..=self.harmonics {
+            let w = k as f64 * omega;
+            let load = self.load_index[k];
+            let ob = &mut out.ob[k];
+            for (idx, v) in ob.iter_mut().enumerate() {
+                *v = Complex64::new(m.res_ob[idx], 0.0);
+            }
+            let op = &mut out.op[k];
+            match load {
+                Some(c) => op.copy_from_slice(&m.res_op[c]),
+                None => op.fill(Complex64::new(0.0, 0.0)),
+            }
+            let first = if k == 0 { m.rigid } else { 0 };
+            for j in first..h {
+                let inv = recip(Complex64::new(
+                    m.omega[j] * m.omega[j] - w * w,
+                    w * m.damping[j],
+                ));
+                for oi in 0..no {
+                    let oj = m.ophi[oi * h + j];
+                    if oj == 0.0 {
+                        continue;
+                    }
+                    for l in 0..ne {
+                        let prod = oj * m.bphi[l * h + j];
+                        if prod != 0.0 {
+                            ob[oi * ne + l] += inv * prod;
+                        }
+                    }
+                    if let Some(c) = load {
+                        let pj = m.pphi[c][j] * oj;
+                        if pj != Complex64::new(0.0, 0.0) {
+                            op[oi] += inv * pj;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn direct_blocks(
+        &self,
+        d: &DirectReceptance,
+        omega: f64,
+        mut condensed: Option<&mut CondensedBlocks>,
+        mut outputs: Option<&mut OutputBlocks>,
+    ) -> Result<(), ReceptanceError> {
+        let (ne, no) = (self.ne, self.no);
+        let n = d.mass.nrows();
+        let z = Complex64::new(0.0, 0.0);
+        for k in 0..=self.harmonics {
+            let load = self.load_index[k];
+            if k == 0 {
+                if let Some(c) = condensed.as_deref_mut() {
+                    for idx in 0..ne * ne {
+                        c.bb[0][idx] = Complex64::new(d.static_bb[idx], 0.0);
+                        c.d_bb[0][idx] = z;
+                    }
+                    for l in 0..ne {
+                        c.bp[0][l] = if load.is_some() {
+                            Complex64::new(d.static_bp[l], 0.0)
+                        } else {
+                            z
+                        };
+                        c.d_bp[0][l] = z;
+                    }
+                }
+                if let Some(o) = outputs.as_deref_mut() {
+                    for idx in 0..no * ne {
+                        o.ob[0][idx] = Complex64::new(d.static_ob[idx], 0.0);
+                    }
+                    for oi in 0..no {
+                        o.op[0][oi] = if load.is_some() {
+                            Complex64::new(d.static_op[oi], 0.0)
+                        } else {
+                            z
+                        };
+                    }
+                }
+                continue;
+            }
+            let kf = k as f64;
+            let w = kf * omega;
+            let dyn_stiff = Mat::<Complex64>::from_fn(n, n, |i, j| {
+                Complex64::new(
+                    d.stiffness[(i, j)] - w * w * d.mass[(i, j)],
+                    w * d.damping[(i, j)],
+                )
+            });
+            let ncols = ne + 1;
+            let mut x = Mat::<Complex64>::zeros(n, ncols);
+            for l in 0..ne {
+                for i in 0..n {
+                    x[(i, l)] = Complex64::new(d.b[(i, l)], 0.0);
+                }
+            }
+            if let Some(c) = load {
+                for i in 0..n {
+                    x[(i, ne)] = d.p[(i, c)];
+                }
+            }
+            let lu = dyn_stiff.partial_piv_lu();
+            lu.solve_in_place(x.as_mut());
+            if x.col_iter()
+                .any(|c| c.iter().any(|v| !v.re.is_finite() || !v.im.is_finite()))
+            {
+                return Err(ReceptanceError::SingularDynamic { omega, harmonic: k });
+            }
+            let bc = d.b.as_ref();
+            let proj = |weights: faer::MatRef<'_, f64>, row: usize, col: usize| -> Complex64 {
+                (0..n).map(|i| x[(i, col)] * weights[(i, row)]).sum()
+            };
+            if let Some(c) = condensed.as_deref_mut() {
+                // D'(Ω) X_B and D'(Ω) X_P with D' = d/dΩ [K − k²Ω²M + ikΩC] = k(−2kΩ M + i C).
+                let mut dx = Mat::<Complex64>::zeros(n, ncols);
+                for col in 0..ncols {
+                    for j in 0..n {
+                        let xj = x[(j, col)];
+                        if xj == z {
+                            continue;
+                        }
+                        for i in 0..n {
+                            let dij = Complex64::new(
+                                -2.0 * kf * w * d.mass[(i, j)],
+                                kf * d.damping[(i, j)],
+                            );
+                            dx[(i, col)] += dij * xj;
+                        }
+                    }
+                }
+                for l in 0..ne {
+                    for m in 0..ne {
+                        c.bb[k][l * ne + m] = proj(bc, l, m);
+                        let v: Complex64 = (0..n).map(|i| x[(i, l)] * dx[(i, m)]).sum();
+                        c.d_bb[k][l * ne + m] = -v;
+                    }
+                    if load.is_some() {
+                        c.bp[k][l] = proj(bc, l, ne);
+                        let v: Complex64 = (0..n).map(|i| x[(i, l)] * dx[(i, ne)]).sum();
+                        c.d_bp[k][l] = -v;
+                    } else {
+                        c.bp[k][l] = z;
+                        c.d_bp[k][l] = z;
+                    }
+                }
+            }
+            if let Some(o) = outputs.as_deref_mut() {
+                for oi in 0..no {
+                    for l in 0..ne {
+                        o.ob[k][oi * ne + l] = proj(d.o.as_ref(), oi, l);
+                    }
+                    o.op[k][oi] = if load.is_some() {
+                        proj(d.o.as_ref(), oi, ne)
+                    } else {
+                        z
+                    };
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn singular(e: crate::condense::sparse_direct::DirectError, omega: f64) -> ReceptanceError {
+    match e {
+        crate::condense::sparse_direct::DirectError::Singular { harmonic } => {
+            ReceptanceError::SingularDynamic { omega, harmonic }
+        }
+    }
+}
+
+/// The direct receptance of a sparse basis ([`crate::condense::sparse_direct`]): the sparse K, M and C
+/// (a dense system converted), the symbolic LU of their union pattern, and the harmonic-0
+/// blocks from the elastic static flexibility `G₀ = Σ_{ω_j>0} φ_jφ_jᵀ/ω_j²`, by sparse static
+/// solves with the rigid-body modes deflated ([`crate::modes::lanczos::truncated_flexibility`]).
+fn sparse_direct(
+    system: &LinearSystem,
+    modes: &ModalBasis,
+    attachments: &Attachments,
+    load_index: &[Option<usize>],
+    p: Mat<Complex64>,
+) -> Result<crate::condense::sparse_direct::SparseDirect, ReceptanceError> {
+    let n = system.dofs();
+    if !system.has_damping_matrix()
+        && matches!(
+            system.damping(),
+            crate::structure::system::Damping::Modal(_)
+        )
+    {
+        return Err(ReceptanceError::DirectNeedsDense { dofs: n });
+    }
+    let (m, k, c) = system.to_sparse_matrices();
+    let (ne, no) = (attachments.elements.len(), attachments.outputs.len());
+    let mut rhs = Mat::<f64>::zeros(n, ne + 1);
+    for (l, b) in attachments.elements.iter().enumerate() {
+        for &(i, w) in b.entries() {
+            rhs[(i, l)] += w;
+        }
+    }
+    if let Some(c0) = load_index[0] {
+        for i in 0..n {
+            rhs[(i, ne)] = p[(i, c0)].re;
+        }
+    }
+    let rigid = modes.rigid;
+    let lam1 = match (rigid, modes.first_elastic_lambda) {
+        (0, l) => l.unwrap_or(1.0),
+        (_, Some(l)) => l,
+        (_, None) => return Err(crate::modes::modal::ModalError::EigenFailed.into()),
+    };
+    let x = crate::modes::lanczos::truncated_flexibility(
+        &k,
+        &m,
+        modes.shapes.subcols(0, rigid),
+        rigid,
+        lam1,
+        &rhs,
+    )?;
+    let dot = |v: &SparseVector, col: usize| -> f64 {
+        v.entries().iter().map(|&(i, w)| w * x[(i, col)]).sum()
+    };
+    let els = &attachments.elements;
+    let outs = &attachments.outputs;
+    // BᵀG₀B symmetrised (G₀ is symmetric; the solves leave round-off asymmetry).
+    let static_bb = (0..ne * ne)
+        .map(|idx| 0.5 * (dot(&els[idx / ne], idx % ne) + dot(&els[idx % ne], idx / ne)))
+        .collect();
+    let static_bp = (0..ne).map(|l| dot(&els[l], ne)).collect();
+    let static_ob = (0..no * ne)
+        .map(|idx| dot(&outs[idx / ne], idx % ne))
+        .collect();
+    let static_op = (0..no).map(|o| dot(&outs[o], ne)).collect();
+    crate::condense::sparse_direct::SparseDirect::new(
+        &k,
+        &m,
+        c.as_ref(),
+        els.clone(),
+        outs.clone(),
+        p,
+        [static_bb, static_bp, static_ob, static_op],
+    )
+    .map_err(|e| ReceptanceError::SparseLu {
+        dofs: n,
+        message: format!("{e:?}"),
+    })
+}
+
+/// Relative size below which `|bᵀφ_r|` counts as zero, against `max(Σ|b_i φ_ri|, Σ|b_i|·max|φ_r|)`. The rigid-body
+/// modes of a stiff assembly (a cluster of zero eigenvalues beside ω² of 1e8 and more) come out
+/// of the eigensolver accurate to about 1e-8 relative, not to ε; a load that really is not
+/// self-equilibrated gives a ratio of order one.
+const ORTHOGONALITY_TOLERANCE: f64 = 1e-6;
+
+fn check_rigid_orthogonality(
+    modes: &ModalBasis,
+    attachments: &Attachments,
+) -> Result<(), ReceptanceError> {
+    for r in 0..modes.rigid {
+        // The size a projection would have on a DOF the mode moves: a vertical element on a
+        // body whose rigid mode is a horizontal translation sees only the mode's round-off
+        // there, which must not count against the round-off itself.
+        let mode_size = modes.shapes.col(r).norm_max();
+        for (l, b) in attachments.elements.iter().enumerate() {
+            let projection = b.dot_col(&modes.shapes, r).abs();
+            let weights: f64 = b.entries().iter().map(|e| e.1.abs()).sum();
+            let scale = b.abs_dot_col(&modes.shapes, r).max(weights * mode_size);
+            if projection > ORTHOGONALITY_TOLERANCE * scale.max(f64::MIN_POSITIVE) {
+                return Err(ReceptanceError::RigidBodyLoad {
+                    what: format!("nonlinear element '{}'", attachments.element_names[l]),
+                    mode: r,
+                    projection,
+                    scale,
+                });
+            }
+        }
+        for load in attachments.loads.iter().filter(|l| l.harmonic == 0) {
+            let projection = load
+                .vector
+                .iter()
+                .map(|&(i, v)| v * modes.shapes[(i, r)])
+                .sum::<Complex64>()
+                .norm();
+            let scale: f64 = load
+                .vector
+                .iter()
+                .map(|&(i, v)| (v * modes.shapes[(i, r)]).norm())
+                .sum::<f64>()
+                .max(load.vector.iter().map(|e| e.1.norm()).sum::<f64>() * mode_size);
+            if projection > ORTHOGONALITY_TOLERANCE * scale.max(f64::MIN_POSITIVE) {
+                return Err(ReceptanceError::RigidBodyLoad {
+                    what: format!("static load '{}'", load.name),
+                    mode: r,
+                    projection,
+                    scale,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The receptance applied to a full load vector at harmonic `k` of `omega` (rad/s):
+/// `x = H(kΩ) r` for every DOF, the uncondensed counterpart of [`Receptance::output_response`].
+///
+/// - With `damping = Some(C)` (the direct receptance) and `k > 0`: one complex LU of the
+///   dynamic stiffness, `x = (K − (kΩ)²M + ikΩC)⁻¹ r`; exact for any C. It needs every DOF
+///   of a dense structure.
+/// - Otherwise (modal, and harmonic 0 of either): the modal sum over every computed mode,
+///   `x = Σ_{j≤h} φ_j (φ_jᵀr) / (ω_j² − (kΩ)² + ikΩc_j)` over the retained modes (rigid ones
+///   left out of harmonic 0, where no load may excite them) plus, with
+///   `residual_correction`, the static flexibility `Σ_{j>h, ω_j>0} φ_j (φ_jᵀr) / ω_j²` of the
+///   truncated elastic modes.
+///
+/// `r` has one complex amplitude per DOF (N or m, whatever unit the load carries) and the
+/// result is in the unit of the response (m for a force in N).
+///
+/// # Panics
+/// When `r` does not have one entry per DOF of `system`.
+pub fn full_vector(
+    system: &LinearSystem,
+    modes: &ModalBasis,
+    damping: Option<&Mat<f64>>,
+    residual_correction: bool,
+    k: usize,
+    omega: f64,
+    r: &[Complex64],
+) -> Vec<Complex64> {
+    let n = system.dofs();
+    assert_eq!(r.len(), n, "one load amplitude per DOF");
+    let w = k as f64 * omega;
+    match damping {
+        Some(c) if k > 0 => {
+            let (m, kk) = (system.mass(), system.stiffness());
+            let d = Mat::<Complex64>::from_fn(n, n, |i, j| {
+                Complex64::new(kk[(i, j)] - w * w * m[(i, j)], w * c[(i, j)])
+            });
+            let mut rhs = Mat::<Complex64>::from_fn(n, 1, |i, _| r[i]);
+            d.partial_piv_lu().solve_in_place(rhs.as_mut());
+            (0..n).map(|i| rhs[(i, 0)]).collect()
+        }
+        _ => {
+            let mut xk = vec![Complex64::new(0.0, 0.0); n];
+            for j in 0..n {
+                // Exact: a rigid-body mode is stored with ω = 0 exactly (see ModalBasis).
+                #[allow(clippy::float_cmp)]
+                let rigid = modes.omega[j] == 0.0;
+                let factor = if j < modes.retained {
+                    if k == 0 && rigid {
+                        continue;
+                    }
+                    recip(Complex64::new(
+                        modes.omega[j] * modes.omega[j] - w * w,
+                        w * modes.modal_damping[j],
+                    ))
+                } else if residual_correction && !rigid {
+                    Complex64::new(1.0 / (modes.omega[j] * modes.omega[j]), 0.0)
+                } else {
+                    continue;
+                };
+                let cj: Complex64 = (0..n)
+                    .map(|i| r[i] * modes.shapes[(i, j)])
+                    .sum::<Complex64>()
+                    * factor;
+                for i in 0..n {
+                    xk[i] += cj * modes.shapes[(i, j)];
+                }
+            }
+            xk
+        }
+    }
+}

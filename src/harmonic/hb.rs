@@ -1,0 +1,915 @@
+//! Harmonic balance: the condensed residual of the paper's §3 and the full-order reference.
+//!
+//! **Condensed** (unknowns: the `2H+1` Fourier coefficients of each element coordinate
+//! `q_l = b_lᵀx`, element-major, `N_e·(2H+1)` in all, independent of the model size):
+//!
+//! `R_k(Q, Ω) = Q_k − Bᵀ H(kΩ) P_k + [Bᵀ H(kΩ) B] F_k(Q, Ω) = 0`, `k = 0..H`,
+//!
+//! in the real form of the crate docs: with `G = Bᵀ H B = G_r + i G_i` and `g = Bᵀ H P`,
+//! `R_{c,k} = Q_{c,k} − Re g + G_r F_{c,k} + G_i F_{s,k}` and
+//! `R_{s,k} = Q_{s,k} + Im g + G_r F_{s,k} − G_i F_{c,k}`. Residuals are in metres.
+//!
+//! **Full order** (unknowns: the coefficients of every DOF, DOF-major, `n·(2H+1)`), NLvib's
+//! formulation: `S(Ω) X + Σ_l b_l F_l(b_lᵀX) − P = 0`, where harmonic `k` of `S` is
+//! `[[K − k²Ω²M, kΩC], [−kΩC, K − k²Ω²M]]` on `(X_c, X_s)`. Residuals are in newtons. It is
+//! kept as the reference that the condensed solver is tested against.
+
+use crate::condense::receptance::{CondensedBlocks, OutputBlocks, Receptance, ReceptanceError};
+use crate::harmonic::aft::{coefficient_count, AftPlan};
+use crate::model::load::Attachments;
+use crate::model::nonlinear::NonlinearElement;
+use crate::modes::modal::ModalBasis;
+use crate::structure::system::{LinearSystem, SparseVector};
+use faer::Mat;
+use num_complex::Complex64;
+use thiserror::Error;
+
+/// Errors raised while evaluating a harmonic-balance residual.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum HbError {
+    /// Building or evaluating the receptance failed.
+    #[error(transparent)]
+    Receptance(#[from] ReceptanceError),
+    /// A Fourier coefficient of the element forces from the AFT is NaN or infinite.
+    #[error("the nonlinear forces are not finite at Ω = {omega} rad/s")]
+    NonFiniteForce {
+        /// The excitation frequency Ω (rad/s).
+        omega: f64,
+    },
+    /// An output's harmonics are not finite (an undamped mode resonant at a harmonic of Ω).
+    #[error(
+        "output {output} (0-based) is not finite at Ω = {omega} rad/s: an undamped mode that the loads \
+         or the elements drive is resonant at a harmonic of Ω there; add damping or move the range"
+    )]
+    NonFiniteResponse {
+        /// The excitation frequency Ω (rad/s).
+        omega: f64,
+        /// Index of the output (0-based).
+        output: usize,
+    },
+    /// A continuation parameter's model could not be rebuilt at `value`.
+    #[error("cannot rebuild the model with {key} = {value}: {message}")]
+    Rebuild {
+        /// The configuration key `p`.
+        key: String,
+        /// The value of `p`, in the key's units.
+        value: f64,
+        /// Why the build failed, as the configuration reported it.
+        message: String,
+    },
+}
+
+/// A harmonic-balance residual `R(x, Ω)` with its analytic Jacobian, as the continuation sees
+/// it.
+pub trait HbProblem {
+    /// Number of real unknowns.
+    fn unknowns(&self) -> usize;
+    /// Number of harmonics H.
+    fn harmonics(&self) -> usize;
+    /// Units of the residual per unit of the unknowns (1 for the condensed residual, a
+    /// stiffness for the full-order one), so that a tolerance can be made relative.
+    fn residual_scale(&self) -> f64;
+    /// `R(x, Ω)`.
+    fn residual(&mut self, x: &[f64], omega: f64, r: &mut [f64]) -> Result<(), HbError>;
+    /// `R`, `∂R/∂x` (dense) and `∂R/∂Ω`.
+    fn residual_and_jacobian(
+        &mut self,
+        x: &[f64],
+        omega: f64,
+        r: &mut [f64],
+        jx: &mut Mat<f64>,
+        jw: &mut [f64],
+    ) -> Result<(), HbError>;
+    /// The solution without nonlinear forces (the linear response), a starting guess.
+    fn linear_solution(&mut self, omega: f64) -> Result<Vec<f64>, HbError>;
+    /// The resonances of the linear response: `ω_j / k` for the loaded harmonics `k`, with
+    /// their half-power half-bandwidths. The continuation samples the linear response there to
+    /// scale itself and refines its Ω steps near them.
+    fn resonances(&self) -> Vec<Resonance>;
+    /// Fourier coefficients (`2H+1`) of every output at the solution `x`.
+    fn outputs(&mut self, x: &[f64], omega: f64) -> Result<Vec<Vec<f64>>, HbError>;
+}
+
+/// A resonance of the linear structure as seen by the harmonic-balance frequency Ω.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Resonance {
+    /// Ω at which harmonic `k` meets mode `j`: `ω_j / k` (rad/s).
+    pub omega: f64,
+    /// Half-power half-bandwidth in Ω, `c_j / (2k)` with `c_j = 2 ξ_j ω_j` (rad/s).
+    pub half_bandwidth: f64,
+}
+
+/// The resonances `ω_j / k` of every elastic mode for every loaded harmonic `k ≥ 1`, sorted.
+pub fn resonances_of(modes: &ModalBasis, attachments: &Attachments) -> Vec<Resonance> {
+    let mut out = Vec::new();
+    for load in attachments.loads.iter().filter(|l| l.harmonic > 0) {
+        let k = load.harmonic as f64;
+        for (j, &w) in modes.omega.iter().enumerate() {
+            if w > 0.0 {
+                out.push(Resonance {
+                    omega: w / k,
+                    half_bandwidth: modes.modal_damping[j].abs() / (2.0 * k),
+                });
+            }
+        }
+    }
+    out.sort_by(|a, b| a.omega.total_cmp(&b.omega));
+    out
+}
+
+/// The condensed harmonic-balance problem (paper §3.1).
+#[derive(Debug, Clone)]
+pub struct CondensedHb {
+    h: usize,
+    elements: Vec<NonlinearElement>,
+    receptance: Receptance,
+    aft: AftPlan,
+    blocks: CondensedBlocks,
+    blocks_omega: Option<f64>,
+    out_blocks: OutputBlocks,
+    resonances: Vec<Resonance>,
+    // Workspaces, element-major.
+    forces: Vec<f64>,
+    force_jac: Vec<f64>,
+    force_dw: Vec<f64>,
+}
+
+impl CondensedHb {
+    /// Assembles the problem from its receptance and elements, with an AFT on `samples`
+    /// samples per period.
+    ///
+    /// # Panics
+    /// If the number of elements differs from the receptance's (a programming error).
+    pub fn new(
+        receptance: Receptance,
+        elements: Vec<NonlinearElement>,
+        aft: AftPlan,
+        modes: &ModalBasis,
+        attachments: &Attachments,
+    ) -> Self {
+        assert_eq!(receptance.elements(), elements.len());
+        assert_eq!(receptance.harmonics(), aft.harmonics());
+        let h = receptance.harmonics();
+        let ne = elements.len();
+        let nc = coefficient_count(h);
+        let resonances = resonances_of(modes, attachments);
+        Self {
+            h,
+            blocks: CondensedBlocks::new(h, ne),
+            out_blocks: OutputBlocks::new(h, ne, receptance.outputs()),
+            blocks_omega: None,
+            elements,
+            receptance,
+            aft,
+            resonances,
+            forces: vec![0.0; ne * nc],
+            force_jac: vec![0.0; ne * nc * nc],
+            force_dw: vec![0.0; ne * nc],
+        }
+    }
+
+    /// Number of nonlinear elements.
+    pub fn elements(&self) -> &[NonlinearElement] {
+        &self.elements
+    }
+
+    /// The receptance.
+    pub fn receptance(&self) -> &Receptance {
+        &self.receptance
+    }
+
+    /// Number of AFT samples per period.
+    pub fn samples(&self) -> usize {
+        self.aft.samples()
+    }
+
+    fn update_blocks(&mut self, omega: f64) -> Result<(), HbError> {
+        if self.blocks_omega != Some(omega) {
+            self.blocks_omega = None;
+            self.receptance.condensed(omega, &mut self.blocks)?;
+            self.blocks_omega = Some(omega);
+        }
+        Ok(())
+    }
+
+    fn element_forces(
+        &mut self,
+        x: &[f64],
+        omega: f64,
+        with_jacobian: bool,
+    ) -> Result<(), HbError> {
+        let nc = coefficient_count(self.h);
+        for (l, e) in self.elements.iter().enumerate() {
+            let q = &x[l * nc..(l + 1) * nc];
+            let f = &mut self.forces[l * nc..(l + 1) * nc];
+            if with_jacobian {
+                let j = &mut self.force_jac[l * nc * nc..(l + 1) * nc * nc];
+                let dw = &mut self.force_dw[l * nc..(l + 1) * nc];
+                self.aft.element_forces(e, q, omega, f, Some(j), Some(dw));
+            } else {
+                self.aft.element_forces(e, q, omega, f, None, None);
+            }
+        }
+        if self.forces.iter().any(|v| !v.is_finite()) {
+            return Err(HbError::NonFiniteForce { omega });
+        }
+        Ok(())
+    }
+
+    /// The nonlinear force coefficients of every element at `(x, Ω)`, element-major.
+    pub fn forces(&mut self, x: &[f64], omega: f64) -> Result<Vec<f64>, HbError> {
+        self.element_forces(x, omega, false)?;
+        Ok(self.forces.clone())
+    }
+
+    fn write_residual(&self, x: &[f64], r: &mut [f64]) {
+        let ne = self.elements.len();
+        let nc = coefficient_count(self.h);
+        let f = &self.forces;
+        for l in 0..ne {
+            // k = 0
+            let g0 = &self.blocks.bb[0];
+            let mut v = x[l * nc] - self.blocks.bp[0][l].re;
+            for m in 0..ne {
+                v += g0[l * ne + m].re * f[m * nc];
+            }
+            r[l * nc] = v;
+            for k in 1..=self.h {
+                let g = &self.blocks.bb[k];
+                let p = self.blocks.bp[k][l];
+                let (ic, is) = (2 * k - 1, 2 * k);
+                let mut rc = x[l * nc + ic] - p.re;
+                let mut rs = x[l * nc + is] + p.im;
+                for m in 0..ne {
+                    let gm = g[l * ne + m];
+                    let (fc, fs) = (f[m * nc + ic], f[m * nc + is]);
+                    rc += gm.re * fc + gm.im * fs;
+                    rs += gm.re * fs - gm.im * fc;
+                }
+                r[l * nc + ic] = rc;
+                r[l * nc + is] = rs;
+            }
+        }
+    }
+}
+
+impl HbProblem for CondensedHb {
+    fn unknowns(&self) -> usize {
+        self.elements.len() * coefficient_count(self.h)
+    }
+
+    fn harmonics(&self) -> usize {
+        self.h
+    }
+
+    fn residual_scale(&self) -> f64 {
+        1.0
+    }
+
+    fn residual(&mut self, x: &[f64], omega: f64, r: &mut [f64]) -> Result<(), HbError> {
+        self.update_blocks(omega)?;
+        self.element_forces(x, omega, false)?;
+        self.write_residual(x, r);
+        Ok(())
+    }
+
+    fn residual_and_jacobian(
+        &mut self,
+        x: &[f64],
+        omega: f64,
+        r: &mut [f64],
+        jx: &mut Mat<f64>,
+        jw: &mut [f64],
+    ) -> Result<(), HbError> {
+        self.update_blocks(omega)?;
+        self.element_forces(x, omega, true)?;
+        self.write_residual(x, r);
+        let ne = self.elements.len();
+        let nc = coefficient_count(self.h);
+        let f = &self.forces;
+        let jf = &self.force_jac;
+        let dfw = &self.force_dw;
+        // ∂R/∂Q = I + Ĝ J_F, harmonic rows against element-block columns.
+        for l in 0..ne {
+            for m in 0..ne {
+                let jm = &jf[m * nc * nc..(m + 1) * nc * nc];
+                // k = 0 row
+                let g0 = self.blocks.bb[0][l * ne + m].re;
+                for b in 0..nc {
+                    jx[(l * nc, m * nc + b)] = g0 * jm[b];
+                }
+                for k in 1..=self.h {
+                    let g = self.blocks.bb[k][l * ne + m];
+                    let (ic, is) = (2 * k - 1, 2 * k);
+                    for b in 0..nc {
+                        let (jc, js) = (jm[ic * nc + b], jm[is * nc + b]);
+                        jx[(l * nc + ic, m * nc + b)] = g.re * jc + g.im * js;
+                        jx[(l * nc + is, m * nc + b)] = g.re * js - g.im * jc;
+                    }
+                }
+            }
+        }
+        for i in 0..ne * nc {
+            jx[(i, i)] += 1.0;
+        }
+        // ∂R/∂Ω = −g' + G' F + G ∂F/∂Ω.
+        for l in 0..ne {
+            let mut v = -self.blocks.d_bp[0][l].re;
+            for m in 0..ne {
+                v += self.blocks.d_bb[0][l * ne + m].re * f[m * nc]
+                    + self.blocks.bb[0][l * ne + m].re * dfw[m * nc];
+            }
+            jw[l * nc] = v;
+            for k in 1..=self.h {
+                let (ic, is) = (2 * k - 1, 2 * k);
+                let dp = self.blocks.d_bp[k][l];
+                let mut vc = -dp.re;
+                let mut vs = dp.im;
+                for m in 0..ne {
+                    let g = self.blocks.bb[k][l * ne + m];
+                    let dg = self.blocks.d_bb[k][l * ne + m];
+                    let (fc, fs) = (f[m * nc + ic], f[m * nc + is]);
+                    let (dfc, dfs) = (dfw[m * nc + ic], dfw[m * nc + is]);
+                    vc += dg.re * fc + dg.im * fs + g.re * dfc + g.im * dfs;
+                    vs += dg.re * fs - dg.im * fc + g.re * dfs - g.im * dfc;
+                }
+                jw[l * nc + ic] = vc;
+                jw[l * nc + is] = vs;
+            }
+        }
+        Ok(())
+    }
+
+    fn linear_solution(&mut self, omega: f64) -> Result<Vec<f64>, HbError> {
+        self.update_blocks(omega)?;
+        let ne = self.elements.len();
+        let nc = coefficient_count(self.h);
+        let mut x = vec![0.0; ne * nc];
+        for l in 0..ne {
+            x[l * nc] = self.blocks.bp[0][l].re;
+            for k in 1..=self.h {
+                let p = self.blocks.bp[k][l];
+                x[l * nc + 2 * k - 1] = p.re;
+                x[l * nc + 2 * k] = -p.im;
+            }
+        }
+        Ok(x)
+    }
+
+    fn resonances(&self) -> Vec<Resonance> {
+        self.resonances.clone()
+    }
+
+    /// `X_{o,k} = Oᵀ H(kΩ) P_k − [Oᵀ H(kΩ) B] F_k` ([`Receptance::output_response`]).
+    fn outputs(&mut self, x: &[f64], omega: f64) -> Result<Vec<Vec<f64>>, HbError> {
+        self.element_forces(x, omega, false)?;
+        let ne = self.elements.len();
+        let no = self.receptance.outputs();
+        let nc = coefficient_count(self.h);
+        let forces: Vec<Vec<Complex64>> = (0..=self.h)
+            .map(|k| {
+                (0..ne)
+                    .map(|l| {
+                        if k == 0 {
+                            Complex64::new(self.forces[l * nc], 0.0)
+                        } else {
+                            Complex64::new(
+                                self.forces[l * nc + 2 * k - 1],
+                                -self.forces[l * nc + 2 * k],
+                            )
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut xk = vec![vec![Complex64::new(0.0, 0.0); no]; self.h + 1];
+        self.receptance
+            .output_response(omega, &forces, &mut self.out_blocks, &mut xk)?;
+        let mut out = vec![vec![0.0; nc]; no];
+        for (o, coeffs) in out.iter_mut().enumerate() {
+            coeffs[0] = xk[0][o].re;
+            for k in 1..=self.h {
+                coeffs[2 * k - 1] = xk[k][o].re;
+                coeffs[2 * k] = -xk[k][o].im;
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// The full-order harmonic balance over every DOF (NLvib's formulation), the reference solver.
+#[derive(Debug, Clone)]
+pub struct FullOrderHb {
+    h: usize,
+    mass: Mat<f64>,
+    stiffness: Mat<f64>,
+    damping: Mat<f64>,
+    elements: Vec<NonlinearElement>,
+    /// Load coefficient vectors: `loads[i·(2H+1) + j]`.
+    loads: Vec<f64>,
+    outputs: Vec<SparseVector>,
+    aft: AftPlan,
+    resonances: Vec<Resonance>,
+    stiffness_scale: f64,
+    q: Vec<f64>,
+    f: Vec<f64>,
+    jf: Vec<f64>,
+    dfw: Vec<f64>,
+}
+
+impl FullOrderHb {
+    /// Builds the full-order problem. The damping matrix is the physical one implied by the
+    /// modal basis (see [`ModalBasis::damping_matrix`]).
+    pub fn new(
+        system: &LinearSystem,
+        modes: &ModalBasis,
+        attachments: &Attachments,
+        elements: Vec<NonlinearElement>,
+        aft: AftPlan,
+    ) -> Self {
+        let h = aft.harmonics();
+        let n = system.dofs();
+        let nc = coefficient_count(h);
+        let mut loads = vec![0.0; n * nc];
+        for load in attachments.loads.iter().filter(|l| l.harmonic <= h) {
+            for &(i, v) in &load.vector {
+                if load.harmonic == 0 {
+                    loads[i * nc] += v.re;
+                } else {
+                    loads[i * nc + 2 * load.harmonic - 1] += v.re;
+                    loads[i * nc + 2 * load.harmonic] += -v.im;
+                }
+            }
+        }
+        let stiffness_scale = (0..n)
+            .map(|i| system.stiffness()[(i, i)].abs())
+            .fold(0.0f64, f64::max)
+            .max(f64::MIN_POSITIVE);
+        let resonances = resonances_of(modes, attachments);
+        let ne = elements.len();
+        Self {
+            h,
+            mass: system.mass().clone(),
+            stiffness: system.stiffness().clone(),
+            damping: modes.damping_matrix(system),
+            elements,
+            loads,
+            outputs: attachments.outputs.clone(),
+            aft,
+            resonances,
+            stiffness_scale,
+            q: vec![0.0; nc],
+            f: vec![0.0; ne * nc],
+            jf: vec![0.0; ne * nc * nc],
+            dfw: vec![0.0; ne * nc],
+        }
+    }
+
+    fn dofs(&self) -> usize {
+        self.mass.nrows()
+    }
+
+    /// Linear part `S(Ω) X − P` into `r`; with `jx`, `S(Ω)` into `jx` and `∂S/∂Ω X` into `jw`.
+    fn linear_part(
+        &self,
+        x: &[f64],
+        omega: f64,
+        r: &mut [f64],
+        mut jac: Option<(&mut Mat<f64>, &mut [f64])>,
+    ) {
+        let n = self.dofs();
+        let nc = coefficient_count(self.h);
+        for (ri, li) in r.iter_mut().zip(&self.loads) {
+            *ri = -li;
+        }
+        if let Some((jx, jw)) = jac.as_mut() {
+            jx.fill(0.0);
+            jw.fill(0.0);
+        }
+        for i in 0..n {
+            for j in 0..n {
+                let (k, m, c) = (
+                    self.stiffness[(i, j)],
+                    self.mass[(i, j)],
+                    self.damping[(i, j)],
+                );
+                if k == 0.0 && m == 0.0 && c == 0.0 {
+                    continue;
+                }
+                r[i * nc] += k * x[j * nc];
+                if let Some((jx, _)) = jac.as_mut() {
+                    jx[(i * nc, j * nc)] = k;
+                }
+                for kk in 1..=self.h {
+                    let kf = kk as f64;
+                    let w = kf * omega;
+                    let (ic, is) = (2 * kk - 1, 2 * kk);
+                    let a = k - w * w * m;
+                    let b = w * c;
+                    let (xc, xs) = (x[j * nc + ic], x[j * nc + is]);
+                    r[i * nc + ic] += a * xc + b * xs;
+                    r[i * nc + is] += a * xs - b * xc;
+                    if let Some((jx, jw)) = jac.as_mut() {
+                        jx[(i * nc + ic, j * nc + ic)] = a;
+                        jx[(i * nc + ic, j * nc + is)] = b;
+                        jx[(i * nc + is, j * nc + ic)] = -b;
+                        jx[(i * nc + is, j * nc + is)] = a;
+                        let da = -2.0 * kf * w * m;
+                        let db = kf * c;
+                        jw[i * nc + ic] += da * xc + db * xs;
+                        jw[i * nc + is] += da * xs - db * xc;
+                    }
+                }
+            }
+        }
+    }
+
+    fn add_forces(
+        &mut self,
+        x: &[f64],
+        omega: f64,
+        r: &mut [f64],
+        mut jac: Option<(&mut Mat<f64>, &mut [f64])>,
+    ) -> Result<(), HbError> {
+        let nc = coefficient_count(self.h);
+        for (l, e) in self.elements.iter().enumerate() {
+            self.q.fill(0.0);
+            for &(i, w) in e.weights.entries() {
+                for j in 0..nc {
+                    self.q[j] += w * x[i * nc + j];
+                }
+            }
+            let f = &mut self.f[l * nc..(l + 1) * nc];
+            if jac.is_some() {
+                let jf = &mut self.jf[l * nc * nc..(l + 1) * nc * nc];
+                let dw = &mut self.dfw[l * nc..(l + 1) * nc];
+                self.aft
+                    .element_forces(e, &self.q, omega, f, Some(jf), Some(dw));
+            } else {
+                self.aft.element_forces(e, &self.q, omega, f, None, None);
+            }
+            if f.iter().any(|v| !v.is_finite()) {
+                return Err(HbError::NonFiniteForce { omega });
+            }
+            for &(i, wi) in e.weights.entries() {
+                for a in 0..nc {
+                    r[i * nc + a] += wi * f[a];
+                }
+                if let Some((jx, jw)) = jac.as_mut() {
+                    let jf = &self.jf[l * nc * nc..(l + 1) * nc * nc];
+                    for a in 0..nc {
+                        jw[i * nc + a] += wi * self.dfw[l * nc + a];
+                        for &(j, wj) in e.weights.entries() {
+                            for b in 0..nc {
+                                jx[(i * nc + a, j * nc + b)] += wi * wj * jf[a * nc + b];
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl FullOrderHb {
+    /// The residual and the nonzeros of `∂R/∂x` as triplets (for a sparse factorisation):
+    /// the harmonic blocks of `S(Ω)` from the nonzeros of M, K and C, plus each element's
+    /// `b bᵀ ⊗ ∂F/∂Q`.
+    pub fn residual_and_sparse_jacobian(
+        &mut self,
+        x: &[f64],
+        omega: f64,
+        r: &mut [f64],
+    ) -> Result<Vec<faer::sparse::Triplet<usize, usize, f64>>, HbError> {
+        use faer::sparse::Triplet;
+        let n = self.dofs();
+        let nc = coefficient_count(self.h);
+        self.residual(x, omega, r)?;
+        let mut t = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                let (k, m, c) = (
+                    self.stiffness[(i, j)],
+                    self.mass[(i, j)],
+                    self.damping[(i, j)],
+                );
+                if k == 0.0 && m == 0.0 && c == 0.0 {
+                    continue;
+                }
+                t.push(Triplet::new(i * nc, j * nc, k));
+                for kk in 1..=self.h {
+                    let w = kk as f64 * omega;
+                    let (ic, is) = (2 * kk - 1, 2 * kk);
+                    let a = k - w * w * m;
+                    let b = w * c;
+                    t.push(Triplet::new(i * nc + ic, j * nc + ic, a));
+                    t.push(Triplet::new(i * nc + is, j * nc + is, a));
+                    if b != 0.0 {
+                        t.push(Triplet::new(i * nc + ic, j * nc + is, b));
+                        t.push(Triplet::new(i * nc + is, j * nc + ic, -b));
+                    }
+                }
+            }
+        }
+        for (l, e) in self.elements.iter().enumerate() {
+            self.q.fill(0.0);
+            for &(i, w) in e.weights.entries() {
+                for j in 0..nc {
+                    self.q[j] += w * x[i * nc + j];
+                }
+            }
+            let f = &mut self.f[l * nc..(l + 1) * nc];
+            let jf = &mut self.jf[l * nc * nc..(l + 1) * nc * nc];
+            let dw = &mut self.dfw[l * nc..(l + 1) * nc];
+            self.aft
+                .element_forces(e, &self.q, omega, f, Some(jf), Some(dw));
+            for &(i, wi) in e.weights.entries() {
+                for &(j, wj) in e.weights.entries() {
+                    for a in 0..nc {
+                        for b in 0..nc {
+                            let v = wi * wj * jf[a * nc + b];
+                            if v != 0.0 {
+                                t.push(Triplet::new(i * nc + a, j * nc + b, v));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Ok(t)
+    }
+}
+
+impl HbProblem for FullOrderHb {
+    fn unknowns(&self) -> usize {
+        self.dofs() * coefficient_count(self.h)
+    }
+
+    fn harmonics(&self) -> usize {
+        self.h
+    }
+
+    fn residual_scale(&self) -> f64 {
+        self.stiffness_scale
+    }
+
+    fn residual(&mut self, x: &[f64], omega: f64, r: &mut [f64]) -> Result<(), HbError> {
+        self.linear_part(x, omega, r, None);
+        self.add_forces(x, omega, r, None)
+    }
+
+    fn residual_and_jacobian(
+        &mut self,
+        x: &[f64],
+        omega: f64,
+        r: &mut [f64],
+        jx: &mut Mat<f64>,
+        jw: &mut [f64],
+    ) -> Result<(), HbError> {
+        self.linear_part(x, omega, r, Some((jx, jw)));
+        self.add_forces(x, omega, r, Some((jx, jw)))
+    }
+
+    fn linear_solution(&mut self, omega: f64) -> Result<Vec<f64>, HbError> {
+        let n = self.unknowns();
+        let x0 = vec![0.0; n];
+        let mut r = vec![0.0; n];
+        let mut jx = Mat::<f64>::zeros(n, n);
+        let mut jw = vec![0.0; n];
+        self.linear_part(&x0, omega, &mut r, Some((&mut jx, &mut jw)));
+        let mut rhs = Mat::<f64>::from_fn(n, 1, |i, _| -r[i]);
+        if let Err(e) = crate::linalg::lu_solve_in_place(&jx, &mut rhs) {
+            // The linear part's Jacobian is the dynamic stiffness, block-diagonal in the
+            // harmonics: singular only at an undamped resonance of one harmonic. Partial
+            // pivoting permutes rows only, so pivot k is unknown k, coefficient k mod (2H+1)
+            // of its DOF, harmonic ⌈(k mod (2H+1))/2⌉.
+            return Err(HbError::Receptance(ReceptanceError::SingularDynamic {
+                omega,
+                harmonic: (e.pivot % coefficient_count(self.h)).div_ceil(2),
+            }));
+        }
+        Ok((0..n).map(|i| rhs[(i, 0)]).collect())
+    }
+
+    fn resonances(&self) -> Vec<Resonance> {
+        self.resonances.clone()
+    }
+
+    fn outputs(&mut self, x: &[f64], _omega: f64) -> Result<Vec<Vec<f64>>, HbError> {
+        let nc = coefficient_count(self.h);
+        Ok(self
+            .outputs
+            .iter()
+            .map(|o| {
+                let mut c = vec![0.0; nc];
+                for &(i, w) in o.entries() {
+                    for j in 0..nc {
+                        c[j] += w * x[i * nc + j];
+                    }
+                }
+                c
+            })
+            .collect())
+    }
+}
+
+/// How to discretise and condense a [`Model`](crate::model::Model).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HbSettings {
+    /// Number of harmonics H ≥ 1.
+    pub harmonics: usize,
+    /// AFT samples per period; `None` picks [`default_samples`].
+    pub samples: Option<usize>,
+    /// Modes kept by the modal receptance.
+    pub modes: crate::modes::modal::ModeSelection,
+    /// Modal or direct receptance.
+    pub receptance: crate::condense::receptance::ReceptanceMethod,
+    /// Static residual flexibility of the truncated modes (modal receptance only).
+    pub residual_correction: bool,
+}
+
+impl HbSettings {
+    /// `harmonics` harmonics, default samples, every mode, automatic receptance with residual
+    /// correction.
+    pub fn new(harmonics: usize) -> Self {
+        Self {
+            harmonics,
+            samples: None,
+            modes: crate::modes::modal::ModeSelection::All,
+            receptance: crate::condense::receptance::ReceptanceMethod::Auto,
+            residual_correction: true,
+        }
+    }
+}
+
+/// The default number of AFT samples: exact for the highest polynomial degree among the
+/// elements, `(d+1)·H + 1`; for a non-smooth law (a stop), `max(256, 16·(2H+1))`, where the
+/// error of the force coefficients falls as N⁻² (a kink in the force's slope).
+pub fn default_samples(elements: &[NonlinearElement], harmonics: usize) -> usize {
+    let mut n = 2 * harmonics + 1;
+    for e in elements {
+        n = n.max(match e.kind.degree() {
+            Some(d) => crate::harmonic::aft::exact_sample_count(harmonics, d),
+            None => 256.max(16 * (2 * harmonics + 1)),
+        });
+    }
+    n
+}
+
+/// Errors in turning a model into a harmonic-balance problem.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum BuildError {
+    /// The modal analysis failed.
+    #[error(transparent)]
+    Modal(#[from] crate::modes::modal::ModalError),
+    /// The receptance could not be built.
+    #[error(transparent)]
+    Receptance(#[from] ReceptanceError),
+    /// The AFT plan could not be made.
+    #[error(transparent)]
+    Aft(#[from] crate::harmonic::aft::AftError),
+    /// A load acts at a harmonic above those of the balance.
+    #[error("a load acts at harmonic {load}, above the {harmonics} harmonics of the balance")]
+    LoadAboveHarmonics {
+        /// The load's harmonic.
+        load: usize,
+        /// Harmonics H of the balance.
+        harmonics: usize,
+    },
+}
+
+/// The modal basis and condensed problem of a model.
+pub fn build_condensed(
+    model: &crate::model::Model,
+    settings: &HbSettings,
+) -> Result<(CondensedHb, ModalBasis), BuildError> {
+    let modes = ModalBasis::new(&model.system, settings.modes)?;
+    let problem = condensed_from_modes(model, &modes, settings)?;
+    Ok((problem, modes))
+}
+
+/// The condensed problem of a model whose modes are already known.
+pub fn condensed_from_modes(
+    model: &crate::model::Model,
+    modes: &ModalBasis,
+    settings: &HbSettings,
+) -> Result<CondensedHb, BuildError> {
+    let h = settings.harmonics;
+    if model.highest_load_harmonic() > h {
+        return Err(BuildError::LoadAboveHarmonics {
+            load: model.highest_load_harmonic(),
+            harmonics: h,
+        });
+    }
+    let attachments = model.attachments();
+    let receptance = Receptance::new(
+        &model.system,
+        modes,
+        &attachments,
+        h,
+        settings.receptance,
+        settings.residual_correction,
+    )?;
+    let samples = settings
+        .samples
+        .unwrap_or_else(|| default_samples(&model.elements, h));
+    let aft = AftPlan::new(h, samples)?;
+    Ok(CondensedHb::new(
+        receptance,
+        model.elements.clone(),
+        aft,
+        modes,
+        &attachments,
+    ))
+}
+
+/// The full-order reference problem of a model.
+pub fn build_full_order(
+    model: &crate::model::Model,
+    settings: &HbSettings,
+) -> Result<FullOrderHb, BuildError> {
+    let modes = ModalBasis::new(&model.system, crate::modes::modal::ModeSelection::All)?;
+    let h = settings.harmonics;
+    if model.highest_load_harmonic() > h {
+        return Err(BuildError::LoadAboveHarmonics {
+            load: model.highest_load_harmonic(),
+            harmonics: h,
+        });
+    }
+    let samples = settings
+        .samples
+        .unwrap_or_else(|| default_samples(&model.elements, h));
+    let aft = AftPlan::new(h, samples)?;
+    Ok(FullOrderHb::new(
+        &model.system,
+        &modes,
+        &model.attachments(),
+        model.elements.clone(),
+        aft,
+    ))
+}
+
+/// Fourier coefficients of every DOF (`[dof][coefficient]`) at a condensed solution `x`:
+/// `X_k = H(kΩ)(P_k − B F_k)`, with the same receptance as the condensed problem — the retained
+/// modes dynamically and, with residual correction, the truncated elastic modes statically; or
+/// the direct solution of the dynamic stiffness when the problem's receptance is direct. The
+/// element forces come from the problem's AFT; `H(kΩ)` from [`crate::condense::receptance::full_vector`].
+pub fn full_response(
+    problem: &mut CondensedHb,
+    model: &crate::model::Model,
+    modes: &ModalBasis,
+    residual_correction: bool,
+    x: &[f64],
+    omega: f64,
+) -> Result<Vec<Vec<f64>>, HbError> {
+    let h = problem.h;
+    let nc = coefficient_count(h);
+    let n = model.system.dofs();
+    let forces = problem.forces(x, omega)?;
+    let loads = model.attachments().loads;
+    let direct = !problem.receptance.is_modal();
+    let damping = if direct {
+        Some(modes.damping_matrix(&model.system))
+    } else {
+        None
+    };
+    let mut out = vec![vec![0.0; nc]; n];
+    for k in 0..=h {
+        // r = P_k − B F_k (complex amplitude).
+        let mut r = vec![Complex64::new(0.0, 0.0); n];
+        for l in loads.iter().filter(|l| l.harmonic == k) {
+            for &(i, v) in &l.vector {
+                r[i] += v;
+            }
+        }
+        for (l, e) in model.elements.iter().enumerate() {
+            let f = if k == 0 {
+                Complex64::new(forces[l * nc], 0.0)
+            } else {
+                Complex64::new(forces[l * nc + 2 * k - 1], -forces[l * nc + 2 * k])
+            };
+            for &(i, w) in e.weights.entries() {
+                r[i] -= f * w;
+            }
+        }
+        let xk = crate::condense::receptance::full_vector(
+            &model.system,
+            modes,
+            damping.as_ref(),
+            residual_correction,
+            k,
+            omega,
+            &r,
+        );
+        for i in 0..n {
+            if k == 0 {
+                out[i][0] = xk[i].re;
+            } else {
+                out[i][2 * k - 1] = xk[i].re;
+                out[i][2 * k] = -xk[i].im;
+            }
+        }
+    }
+    Ok(out)
+}

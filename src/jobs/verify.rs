@@ -1,0 +1,377 @@
+//! `verify`: the harmonic-balance solution against direct time integration of the full model.
+//!
+//! At a frequency Ω every solution of the traced branches is taken in turn. Its orbit is first
+//! refined with every mode retained (so that the time integration starts on the full model's
+//! own periodic orbit, not merely near it — with ξ0 = 0.001 a start that is off by the modal
+//! truncation would need thousands of periods to settle), then integrated with HHT-α until the
+//! outputs repeat from one period to the next. The last period's harmonics are compared with
+//! the harmonic-balance solution as traced.
+
+use crate::analysis::stability::{FloquetProblem, StabilitySettings};
+use crate::continuation::{solutions_at, solve_at, Branch};
+use crate::harmonic::hb::{
+    build_condensed, full_response, CondensedHb, HbError, HbProblem, HbSettings,
+};
+use crate::harmonic::newton::{NewtonError, NewtonSettings};
+use crate::harmonic::response::PeriodicResponse;
+use crate::model::Model;
+use crate::modes::modal::{ModalBasis, ModeSelection};
+use crate::reference::timedomain::{
+    state_from_coefficients, steady_state, State, SteadyState, StepConvergence, TimeSettings,
+};
+use serde::Serialize;
+
+/// One harmonic of one output, harmonic balance against time domain.
+#[derive(Debug, Clone, Serialize)]
+pub struct HarmonicComparison {
+    /// Name of the output.
+    pub output: String,
+    /// The harmonic k (0 is the mean).
+    pub harmonic: usize,
+    /// Harmonic-balance amplitude of harmonic k (`|x₀|` for k = 0), in the output's units
+    /// (m for the vehicle).
+    pub hb_amplitude: f64,
+    /// Time-domain amplitude of harmonic k over the last integrated period, in the output's
+    /// units (m for the vehicle).
+    pub td_amplitude: f64,
+    /// Phase of `a cos(kΩt + φ)` (rad).
+    pub hb_phase: f64,
+    /// Time-domain phase φ of harmonic k (rad), same convention as `hb_phase`.
+    pub td_phase: f64,
+    /// `|X_td − X_hb| / |X_hb,1|`: the complex difference relative to the output's
+    /// first-harmonic amplitude.
+    pub difference: f64,
+}
+
+/// The check of one harmonic-balance solution.
+#[derive(Debug, Clone, Serialize)]
+pub struct Verification {
+    /// The excitation frequency Ω (rad/s).
+    pub omega: f64,
+    /// The branch the solution lies on.
+    pub branch: usize,
+    /// Floquet label of the harmonic-balance solution.
+    pub stable: Option<bool>,
+    /// Largest Floquet multiplier modulus `|μ|` of the harmonic-balance solution (dimensionless).
+    pub max_multiplier: Option<f64>,
+    /// Excitation periods integrated to reach the steady state.
+    pub periods: usize,
+    /// True when the change per period fell below the time-domain tolerance.
+    pub converged: bool,
+    /// How the implicit steps' Newton iterations ended.
+    pub step_newton: StepConvergence,
+    /// Where the integration started.
+    pub start: StartOrigin,
+    /// The last change per period (fraction of the peak).
+    pub change: f64,
+    /// Relative difference of the first-harmonic amplitude, worst over the outputs.
+    pub first_harmonic_error: f64,
+    /// One comparison per harmonic of each user-visible output.
+    pub comparisons: Vec<HarmonicComparison>,
+    /// Seconds of time integration.
+    pub time_s: f64,
+}
+
+/// Compares harmonic-balance outputs with time-domain ones.
+pub fn compare(
+    names: &[String],
+    hb: &[PeriodicResponse],
+    td: &[PeriodicResponse],
+) -> (Vec<HarmonicComparison>, f64) {
+    let mut out = Vec::new();
+    let mut worst: f64 = 0.0;
+    for ((name, a), b) in names.iter().zip(hb).zip(td) {
+        // The spring chain's internal link coordinates serve the engineering outputs; the
+        // comparison is over the outputs the user sees.
+        if crate::model::Output::is_internal(name) {
+            continue;
+        }
+        let a1 = a.amplitude(1).max(f64::MIN_POSITIVE);
+        for k in 0..=a.harmonics() {
+            let (ca, cb) = if k == 0 {
+                ((a.coefficients[0], 0.0), (b.coefficients[0], 0.0))
+            } else {
+                (
+                    (a.coefficients[2 * k - 1], a.coefficients[2 * k]),
+                    (b.coefficients[2 * k - 1], b.coefficients[2 * k]),
+                )
+            };
+            let diff = (ca.0 - cb.0).hypot(ca.1 - cb.1) / a1;
+            out.push(HarmonicComparison {
+                output: name.clone(),
+                harmonic: k,
+                hb_amplitude: a.amplitude(k),
+                td_amplitude: b.amplitude(k),
+                hb_phase: a.phase(k),
+                td_phase: b.phase(k),
+                difference: diff,
+            });
+        }
+        worst = worst.max((b.amplitude(1) - a.amplitude(1)).abs() / a1);
+    }
+    (out, worst)
+}
+
+/// The full model's viscous damping matrix (the same damping as the harmonic balance).
+pub fn damping_of(model: &Model, modes: &ModalBasis) -> faer::Mat<f64> {
+    modes.damping_matrix(&model.system)
+}
+
+/// Steady state of the full model at `omega` from `start`: in modal coordinates (every mode)
+/// when the damping is proportional, in physical coordinates otherwise.
+pub fn full_model_steady_state(
+    model: &Model,
+    modes: &ModalBasis,
+    omega: f64,
+    start: &State,
+    harmonics: usize,
+    settings: &TimeSettings,
+) -> SteadyState {
+    if modes.is_proportional() {
+        crate::reference::timedomain::steady_state_modal(
+            model, modes, omega, start, harmonics, settings,
+        )
+    } else {
+        steady_state(
+            model,
+            &damping_of(model, modes),
+            omega,
+            start,
+            harmonics,
+            settings,
+        )
+    }
+}
+
+/// Why the refinement of a start orbit with every mode retained failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RefineFailure {
+    /// The harmonic balance with every mode could not be built.
+    #[error("the harmonic balance with every mode could not be built: {0}")]
+    Build(crate::harmonic::hb::BuildError),
+    /// Newton with every mode, from the traced solution, failed.
+    #[error("Newton with every mode retained failed: {0}")]
+    Solve(NewtonError<HbError>),
+    /// The full response of the refined solution could not be rebuilt.
+    #[error("the full response of the refined solution could not be rebuilt: {0}")]
+    Response(HbError),
+}
+
+impl Serialize for RefineFailure {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+/// Where a time integration started.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum StartOrigin {
+    /// At rest (`--from-rest`).
+    Rest,
+    /// On the harmonic-balance orbit refined with every mode retained.
+    Refined,
+    /// On the traced solution's own full response (its retained modes, with the residual
+    /// correction when it is on), because the refinement failed for `reason`.
+    Unrefined {
+        /// Why the refinement failed.
+        reason: RefineFailure,
+    },
+}
+
+impl std::fmt::Display for StartOrigin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Rest => write!(f, "from rest"),
+            Self::Refined => write!(f, "from the orbit refined with every mode"),
+            Self::Unrefined { reason } => {
+                write!(
+                    f,
+                    "from the traced orbit, not refined with every mode ({reason})"
+                )
+            }
+        }
+    }
+}
+
+/// The solution `x` (of `problem`) refined with every mode retained: Newton at fixed `omega`
+/// to `‖R‖∞ ≤ 1e-11` (relative, at most 20 updates), and its full-model response.
+fn refined_start(
+    model: &Model,
+    hb: &HbSettings,
+    x: &[f64],
+    omega: f64,
+    scaling: crate::continuation::Scaling,
+) -> Result<State, RefineFailure> {
+    let mut all = hb.clone();
+    all.modes = ModeSelection::All;
+    let (mut pa, ma) = build_condensed(model, &all).map_err(RefineFailure::Build)?;
+    let tight = NewtonSettings {
+        max_iterations: 20,
+        tolerance: 1e-11,
+    };
+    let (xa, _) = solve_at(&mut pa, omega, x, scaling, &tight).map_err(RefineFailure::Solve)?;
+    let full =
+        full_response(&mut pa, model, &ma, false, &xa, omega).map_err(RefineFailure::Response)?;
+    Ok(state_from_coefficients(&full, omega))
+}
+
+/// The full-model orbit to start the time integration from: the solution `x` (of `problem`),
+/// refined with every mode retained when possible, and where it came from (with the reason when
+/// the refinement failed and the traced orbit's own full response is used instead).
+///
+/// # Errors
+/// The traced orbit's full response failed too.
+pub fn start_state(
+    model: &Model,
+    hb: &HbSettings,
+    problem: &mut CondensedHb,
+    modes: &ModalBasis,
+    x: &[f64],
+    omega: f64,
+    scaling: crate::continuation::Scaling,
+) -> Result<(State, StartOrigin), HbError> {
+    match refined_start(model, hb, x, omega, scaling) {
+        Ok(s) => Ok((s, StartOrigin::Refined)),
+        Err(reason) => {
+            let full = full_response(problem, model, modes, hb.residual_correction, x, omega)?;
+            Ok((
+                state_from_coefficients(&full, omega),
+                StartOrigin::Unrefined { reason },
+            ))
+        }
+    }
+}
+
+/// Verifies every solution of `branches` at `omega` (only the stable ones with
+/// `stable_only`).
+#[allow(clippy::too_many_arguments)]
+pub fn verify_at(
+    model: &Model,
+    hb: &HbSettings,
+    problem: &mut CondensedHb,
+    modes: &ModalBasis,
+    branches: &[Branch],
+    omega: f64,
+    settings: &TimeSettings,
+    from_rest: bool,
+    stable_only: bool,
+) -> Result<Vec<Verification>, HbError> {
+    let names: Vec<String> = model.outputs.iter().map(|o| o.name.clone()).collect();
+    let fp = FloquetProblem::new(
+        modes,
+        &model.attachments(),
+        &model.elements,
+        hb.harmonics,
+        hb.residual_correction && problem.receptance().is_modal(),
+    )
+    .with_quasi_static_above(omega, StabilitySettings::default().cut_tolerance);
+    let newton = NewtonSettings {
+        max_iterations: 20,
+        tolerance: 1e-11,
+    };
+    let mut out = Vec::new();
+    let mut seen: Vec<Vec<f64>> = Vec::new();
+    for (bi, b) in branches.iter().enumerate() {
+        for x in solutions_at(problem, b, omega, &newton) {
+            let dup = seen.iter().any(|y| {
+                y.iter()
+                    .zip(&x)
+                    .all(|(p, q)| (p - q).abs() <= 1e-7 * b.scaling.unknowns)
+            });
+            if dup {
+                continue;
+            }
+            seen.push(x.clone());
+            let hbo: Vec<PeriodicResponse> = problem
+                .outputs(&x, omega)?
+                .into_iter()
+                .map(|c| PeriodicResponse {
+                    coefficients: c,
+                    omega,
+                })
+                .collect();
+            let fl = fp.floquet(&x, omega, &StabilitySettings::default());
+            if stable_only && !fl.is_stable() {
+                continue;
+            }
+            let (start, origin) = if from_rest {
+                (
+                    State {
+                        x: vec![0.0; model.system.dofs()],
+                        v: vec![0.0; model.system.dofs()],
+                    },
+                    StartOrigin::Rest,
+                )
+            } else {
+                start_state(model, hb, problem, modes, &x, omega, b.scaling)?
+            };
+            let t0 = std::time::Instant::now();
+            let ss: SteadyState =
+                full_model_steady_state(model, modes, omega, &start, hb.harmonics, settings);
+            let time_s = t0.elapsed().as_secs_f64();
+            let (comparisons, first_harmonic_error) = compare(&names, &hbo, &ss.outputs);
+            out.push(Verification {
+                omega,
+                branch: bi,
+                stable: Some(fl.is_stable()),
+                max_multiplier: Some(fl.max_abs),
+                periods: ss.periods,
+                converged: ss.converged,
+                step_newton: ss.newton,
+                start: origin,
+                change: ss.change,
+                first_harmonic_error,
+                comparisons,
+                time_s,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// One step of a stepped-frequency sweep in the time domain.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepStep {
+    /// The excitation frequency Ω of the step (rad/s).
+    pub omega: f64,
+    /// Excitation periods integrated at this step.
+    pub periods: usize,
+    /// True when the change per period fell below the time-domain tolerance.
+    pub converged: bool,
+    /// How the implicit steps' Newton iterations ended at this frequency.
+    pub step_newton: StepConvergence,
+    /// First-harmonic amplitude of each output.
+    pub amplitudes: Vec<f64>,
+}
+
+/// A stepped-frequency time simulation over `omegas` (in order), carrying the state from
+/// each frequency to the next and starting from rest; `progress` is called after each step.
+pub fn stepped_sweep(
+    model: &Model,
+    modes: &ModalBasis,
+    omegas: &[f64],
+    harmonics: usize,
+    settings: &TimeSettings,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Vec<SweepStep> {
+    let n = model.system.dofs();
+    let mut state = State {
+        x: vec![0.0; n],
+        v: vec![0.0; n],
+    };
+    let mut out = Vec::new();
+    for (i, &w) in omegas.iter().enumerate() {
+        let ss = full_model_steady_state(model, modes, w, &state, harmonics, settings);
+        out.push(SweepStep {
+            omega: w,
+            periods: ss.periods,
+            converged: ss.converged,
+            step_newton: ss.newton,
+            amplitudes: ss.outputs.iter().map(|o| o.amplitude(1)).collect(),
+        });
+        state = ss.state;
+        progress(i + 1, omegas.len());
+    }
+    out
+}
