@@ -5,42 +5,59 @@
 //! primary springs — computed in the frequency domain by harmonic balance condensed onto the
 //! nonlinear elements, and traced over frequency by pseudo-arclength continuation.
 //!
-//! ## Data flow (one module per stage)
+//! ## Data flow (one folder per stage)
 //!
-//! Dependencies point up this list: a stage uses the stages above it. [`config`], which turns
-//! TOML into the settings of every stage, is the exception that reaches down to
-//! [`continuation`].
+//! Dependencies point up this list, with no exception: the code of a stage uses only the
+//! stages above it (comments and doc links may name any module). `tests/layering.rs` checks
+//! it on the source files.
 //!
-//! 1. **Structure.** [`structure::system`] (M, K, damping, sparse weight vectors) and [`structure::sparse`]
-//!    (Matrix Market input, sparse storage, an FE generator).
-//! 2. **Model.** [`model`] (beam, vehicle, excitation) builds a [`model::Model`]: the
-//!    structure with its nonlinear elements, outputs and [`model::load`]s (the harmonic loads and the
-//!    [`model::load::Attachments`] the receptance is evaluated against). [`config`] turns TOML into
-//!    models and jobs.
-//! 3. **Modes.** [`modes::modal`] (K φ = ω² M φ, dense or shift-invert Lanczos; damping; residual
-//!    flexibility).
-//! 4. **Receptance.** [`condense::receptance`] (Bᵀ H(nΩ) B, Bᵀ H(nΩ) P, the output rows, and H(nΩ)
-//!    applied to a full load vector).
-//! 5. **Harmonic balance.** [`harmonic::aft`] + [`model::nonlinear`] (element forces by the alternating
-//!    frequency–time scheme) → [`harmonic::hb`] (condensed residual and analytic Jacobian; the
-//!    full-order reference; every DOF's response through the receptance) → [`harmonic::newton`] (with
-//!    [`linalg`]) → [`continuation`] (problem, method, state, driver) → [`harmonic::response`]
-//!    (post-processing of any DOF).
-//! 6. **Analysis.** [`analysis::stability`] (Floquet multipliers, symmetry split), [`analysis::branching`]
-//!    (branch points and switching), [`analysis::peaks`]; the time-domain references [`reference::timedomain`],
-//!    [`reference::radau`], [`reference::variational`], [`reference::shooting`]; the railway quantities [`analysis::engineering`],
-//!    [`analysis::comfort`].
-//! 7. **Jobs.** [`jobs::frc`] (every branch of a curve), [`jobs::parameter`] (`continue`), [`jobs::folds`],
-//!    [`jobs::speed`], [`jobs::map`], [`jobs::sweep`], [`jobs::paper`], [`jobs::verify`]: each builds a problem, drives it
-//!    and returns a typed result; [`limits`] bounds their work.
-//! 8. **Output.** [`output`]: results in, CSV, JSON and plots out, written atomically.
-//! 9. **Commands.** [`commands`]: one module per command of the `railvib` binary, from its
-//!    arguments to an outcome (the typed result, the files, the tables, the summary). The
-//!    binary (`src/bin/railvib/`) parses the command line, shows progress, writes the
-//!    outcome and prints it, knowing only the commands, the output and the continuation
-//!    observer it implements for its progress bar; the benchmarks
-//!    (`railvib bench`, `src/bin/railvib/bench/`) belong to it too and use the library
-//!    through its public interface.
+//! 0. **Foundations.** [`linalg`] (dense kernels: the LU solve with a typed pivot error, the
+//!    eigenvalues of a nonsymmetric matrix) and [`limits`] (bounds on work and memory, derived from the machine or the
+//!    problem), used by every stage.
+//! 1. **Structure.** [`structure`]: [`structure::system`] (M, K, damping, sparse weight
+//!    vectors), [`structure::sparse`] (sparse storage), [`structure::mtx`] (Matrix Market
+//!    files), [`structure::fe`] (an FE generator).
+//! 2. **Modes.** [`modes`]: [`modes::modal`] (K φ = ω² M φ, dense, with damping and the
+//!    residual flexibility) and [`modes::lanczos`] (the lowest modes by shift-invert Lanczos,
+//!    sparse static solves).
+//! 3. **Model.** [`model`] (beam, vehicle, excitation, coil, FE modal body) builds a
+//!    [`model::Model`]: the structure with its [`model::nonlinear`] elements, outputs and
+//!    [`model::load`]s (the harmonic loads and the [`model::load::Attachments`] the receptance
+//!    is evaluated against). The vehicle builder uses the modes of its car body.
+//! 4. **Condensation.** [`condense`]: [`condense::receptance`] (Bᵀ H(nΩ) B, Bᵀ H(nΩ) P, the
+//!    output rows, and H(nΩ) applied to a full load vector) and [`condense::sparse_direct`]
+//!    (one sparse complex LU per harmonic).
+//! 5. **Harmonic balance.** [`harmonic`]: [`harmonic::aft`] (element forces by the
+//!    alternating frequency–time scheme) → [`harmonic::hb`] (condensed residual and analytic
+//!    Jacobian; the full-order reference; every DOF's response through the receptance) →
+//!    [`harmonic::newton`]; [`harmonic::response`] (post-processing of any DOF).
+//! 6. **Continuation.** [`continuation`] (problem, method, state, driver) over Ω or any
+//!    parameter a problem exposes.
+//! 7. **Analysis.** [`analysis`]: [`analysis::stability`] (Floquet multipliers, symmetry
+//!    split), [`analysis::branching`] (branch points and switching), [`analysis::peaks`], and
+//!    the railway quantities [`analysis::engineering`], [`analysis::comfort`].
+//! 8. **References.** [`mod@reference`]: the time-domain references of the full model
+//!    [`reference::timedomain`], [`reference::radau`], [`reference::variational`],
+//!    [`reference::shooting`], and [`reference::compare`] (their harmonics against the
+//!    harmonic balance).
+//! 9. **Configuration.** [`config`] turns TOML into models and the settings of every stage
+//!    above; the jobs take what it builds.
+//! 10. **Jobs.** [`jobs`]: [`jobs::frc`] (every branch of a curve), [`jobs::parameter`]
+//!     (`continue`), [`jobs::folds`], [`jobs::speed`], [`jobs::map`], [`jobs::paper`],
+//!     [`jobs::verify`]: each builds a problem, drives it and returns a typed result;
+//!     [`jobs::sweep`] holds the points of a parameter study.
+//! 11. **Output.** [`output`]: results in, CSV, JSON and plots out, written atomically.
+//! 12. **Commands.** [`commands`]: one module per command of the `railvib` binary, from its
+//!     arguments to an outcome (the typed result, the files, the tables, the summary); the
+//!     sweep's study ([`commands::sweep::study`]) runs the points of a grid and writes each
+//!     result as it finishes, so that shards resume and merge. The binary
+//!     (`src/bin/railvib/`) parses the command line, shows progress, writes the outcome and
+//!     prints it, knowing only the commands, the output and the continuation observer it
+//!     implements for its progress bar; the benchmarks (`railvib bench`,
+//!     `src/bin/railvib/bench/`) belong to it too and use the library through its public
+//!     interface.
+//!
+//! [`test_models`] holds the models the tests share; it is no stage.
 //!
 //! ## Conventions
 //!

@@ -46,7 +46,7 @@ fn static_spring_force_is_kpz_times_deflection() {
     let layout = Layout::new(v, &r.output_names).unwrap();
     let rel = r.output_names.iter().position(|n| n == "spring1").unwrap();
     for (_, row) in r.rows() {
-        let f = layout.spring_force(row, 0);
+        let f = layout.spring_force(&row.outputs, 0);
         assert_eq!(f.links.len(), 1);
         for (a, d) in f.links[0]
             .coefficients
@@ -81,7 +81,7 @@ fn chain_force_is_uniform_below_surge_and_matches_the_static_spring() {
     let ls = Layout::new(&js.vehicle, &rs.output_names).unwrap();
     let (row_d, row_s) = (&rd.branches[0].rows[0], &rs.branches[0].rows[0]);
     assert!((row_d.omega / row_s.omega - 1.0).abs() < 1e-12);
-    let fd = ld.spring_force(row_d, 0);
+    let fd = ld.spring_force(&row_d.outputs, 0);
     let amps: Vec<f64> = fd.links.iter().map(|l| l.amplitude(1)).collect();
     let (lo, hi) = amps
         .iter()
@@ -95,7 +95,7 @@ fn chain_force_is_uniform_below_surge_and_matches_the_static_spring() {
     let eps = 2.0 * jd.vehicle.derived.spring_mass * w * w * row_d.outputs[mid].amplitude(1) / lo;
     assert!(eps < 0.05, "ε = {eps}");
     assert!(hi / lo - 1.0 < eps, "{amps:?}, ε = {eps}");
-    let fs = ls.spring_force(row_s, 0).end_a1();
+    let fs = ls.spring_force(&row_s.outputs, 0).end_a1();
     assert!(
         (fd.end_a1() / fs - 1.0).abs() < eps,
         "{} against {fs}, ε = {eps}",

@@ -628,7 +628,7 @@ fn engineering_map_cells_match_direct_solves() {
                     .collect(),
                 floquet: None,
             };
-            layout.quantities(&row)
+            layout.quantities(&row.outputs)
         })
         .collect();
     for (name, want) in [

@@ -1,8 +1,8 @@
 //! Engineering quantities of a vehicle's steady state, from the same periodic solution as γ:
 //! the dynamic force along each primary spring and the shear stress in its coils, vertical
 //! accelerations of the car body and the bogies, and ride comfort ([`crate::analysis::comfort`]).
-//! Everything is a function of a post-processed row ([`FrcRow`]) and the vehicle, so any job
-//! that yields rows (frequency response, running speed, maps, sweeps) can report it. SI units
+//! Everything is a function of the outputs' responses at one point (the `outputs` of a
+//! post-processed row, [`crate::jobs::frc::FrcRow`]) and the vehicle, so any job that yields rows (frequency response, running speed, maps, sweeps) can report it. SI units
 //! throughout: N, Pa, m/s², Hz.
 //!
 //! **Spring force.** Link j of the chain of wheelset s (j = 0 at the wheelset, N at the bogie;
@@ -22,8 +22,7 @@
 use crate::analysis::comfort;
 use crate::harmonic::aft::evaluate_at;
 use crate::harmonic::response::PeriodicResponse;
-use crate::jobs::frc::FrcRow;
-use crate::model::coil::link_output_name;
+use crate::model::coil::{link_output_name, CoilSet};
 use crate::model::vehicle::{middle_block, PrimaryModel, Vehicle};
 use std::f64::consts::PI;
 
@@ -147,10 +146,11 @@ impl Layout {
         })
     }
 
-    /// The force along spring `s` (0-based) of a row.
-    pub fn spring_force(&self, row: &FrcRow, s: usize) -> SpringForce {
+    /// The force along spring `s` (0-based) at one point, from the responses of the outputs
+    /// there (in the order of the model's outputs).
+    pub fn spring_force(&self, outputs: &[PeriodicResponse], s: usize) -> SpringForce {
         let idx = &self.links[s];
-        let nc = row.outputs[idx[0]].coefficients.len();
+        let nc = outputs[idx[0]].coefficients.len();
         let h = (nc - 1) / 2;
         let halves = [(0, self.lower_end + 1), (self.lower_end + 1, idx.len())];
         let cubic_of_half: Vec<Vec<f64>> = halves
@@ -158,7 +158,7 @@ impl Layout {
             .map(|&(a, b)| {
                 let mut q = vec![0.0; nc];
                 for &o in &idx[a..b] {
-                    for (qi, c) in q.iter_mut().zip(&row.outputs[o].coefficients) {
+                    for (qi, c) in q.iter_mut().zip(&outputs[o].coefficients) {
                         *qi += c;
                     }
                 }
@@ -170,7 +170,7 @@ impl Layout {
             .enumerate()
             .map(|(j, &o)| {
                 let half = usize::from(j > self.lower_end);
-                let coefficients = row.outputs[o]
+                let coefficients = outputs[o]
                     .coefficients
                     .iter()
                     .zip(&cubic_of_half[half])
@@ -178,24 +178,24 @@ impl Layout {
                     .collect();
                 PeriodicResponse {
                     coefficients,
-                    omega: row.omega,
+                    omega: outputs[o].omega,
                 }
             })
             .collect();
         SpringForce { links }
     }
 
-    /// Every quantity of a row.
-    pub fn quantities(&self, row: &FrcRow) -> RowQuantities {
-        let springs = (0..4).map(|s| self.spring_force(row, s)).collect();
+    /// Every quantity at one point, from the responses of the outputs there.
+    pub fn quantities(&self, outputs: &[PeriodicResponse]) -> RowQuantities {
+        let springs = (0..4).map(|s| self.spring_force(outputs, s)).collect();
         let accelerations: Vec<PeriodicResponse> = self
             .accel
             .iter()
-            .map(|&o| acceleration(&row.outputs[o]))
+            .map(|&o| acceleration(&outputs[o]))
             .collect();
         let (mut wz, mut wb) = (Vec::new(), Vec::new());
         for &o in &self.comfort {
-            let a = acceleration(&row.outputs[o]);
+            let a = acceleration(&outputs[o]);
             let hs = harmonics_hz(&a);
             wz.push(comfort::sperling(&hs));
             wb.push(comfort::wb_rms(&hs));
@@ -250,6 +250,156 @@ pub fn cube_coefficients(q: &[f64], h: usize, c: f64) -> Vec<f64> {
         }
     }
     out
+}
+
+/// The largest static force in a primary spring (N): at its wheelset end,
+/// `(M_c/4 + M_b/2 + m_s) g` (the mass of the chain above that end included).
+pub fn static_force(v: &Vehicle) -> f64 {
+    let p = &v.params;
+    (p.body.mass / 4.0 + p.bogie.mass / 2.0 + v.derived.spring_mass) * p.gravity
+}
+
+/// Coil quantities of one row, from its spring forces.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CoilRow {
+    /// `[spring][kind]`: largest |F(t)| over the chain and the period in one coil (N).
+    pub coil_force: Vec<Vec<f64>>,
+    /// `[spring][kind]`: the shear-stress amplitude there (Pa).
+    pub stress: Vec<Vec<f64>>,
+    /// Largest stress amplitude over springs and kinds (Pa).
+    pub max_stress: f64,
+    /// `max_stress / allowable_stress`, when given.
+    pub ratio: Option<f64>,
+    /// Whether static + dynamic stress exceeds `stress_limit`, when given.
+    pub over_limit: Option<bool>,
+}
+
+/// The coil quantities of a row.
+pub fn coil_row(q: &RowQuantities, coils: &CoilSet, static_f: f64) -> CoilRow {
+    let mut coil_force = Vec::new();
+    let mut stress = Vec::new();
+    for s in &q.springs {
+        let f = s.max();
+        coil_force.push((0..coils.kinds.len()).map(|i| coils.share(i) * f).collect());
+        stress.push(
+            (0..coils.kinds.len())
+                .map(|i| coils.stress(i, f))
+                .collect::<Vec<_>>(),
+        );
+    }
+    let max_stress = stress.iter().flatten().cloned().fold(0.0, f64::max);
+    // Static + dynamic: the largest static stress of any kind plus the largest dynamic one of
+    // the same kind (the force shares are fixed, so the most stressed kind is the same).
+    let over_limit = coils.stress_limit.map(|lim| {
+        (0..coils.kinds.len()).any(|i| {
+            let dynamic = stress.iter().map(|s: &Vec<f64>| s[i]).fold(0.0, f64::max);
+            coils.stress(i, static_f) + dynamic > lim
+        })
+    });
+    CoilRow {
+        coil_force,
+        stress,
+        max_stress,
+        ratio: coils.allowable_stress.map(|a| max_stress / a),
+        over_limit,
+    }
+}
+
+/// The headers of the engineering columns ([`crate::output::engineering::columns`]), in order, for a vehicle and H harmonics.
+pub fn headers(v: &Vehicle, harmonics: usize) -> Vec<String> {
+    let mut out = Vec::new();
+    for n in 1..=4 {
+        for k in ["force_end_a1", "force_a1", "force_max"] {
+            out.push(format!("spring{n}_{k}"));
+        }
+    }
+    if let Some(coils) = &v.derived.coil {
+        for s in 1..=4 {
+            for i in 1..=coils.kinds.len() {
+                out.push(format!("spring{s}_coil{i}_force_max"));
+                out.push(format!("spring{s}_coil{i}_stress"));
+            }
+        }
+        out.push("coil_stress".into());
+        if coils.allowable_stress.is_some() {
+            out.push("coil_stress_ratio".into());
+        }
+        if coils.stress_limit.is_some() {
+            out.push("coil_over_limit".into());
+        }
+    }
+    for name in ACCELERATION_POINTS {
+        for k in 1..=harmonics {
+            out.push(format!("{name}_acc_a{k}"));
+        }
+        out.push(format!("{name}_acc_max"));
+    }
+    for name in COMFORT_POINTS {
+        out.push(format!("{name}_wz"));
+        out.push(format!("{name}_awb_rms"));
+    }
+    out
+}
+
+/// The value of the column `header` (see [`headers`]) at one row, from the row's quantities
+/// and, with the coil geometry, its coil quantities; `None` for a header that is not a
+/// column (or a coil column without the geometry).
+pub fn quantity(header: &str, q: &RowQuantities, coil: Option<&CoilRow>) -> Option<f64> {
+    let spring = || -> Option<(usize, &str)> {
+        let (n, tail) = header.strip_prefix("spring")?.split_once('_')?;
+        let s: usize = n.parse().ok()?;
+        (1..=q.springs.len()).contains(&s).then_some((s - 1, tail))
+    };
+    if let Some((s, tail)) = spring() {
+        let f = &q.springs[s];
+        return match tail {
+            "force_end_a1" => Some(f.end_a1()),
+            "force_a1" => Some(f.a1()),
+            "force_max" => Some(f.max()),
+            t => {
+                let (i, what) = t.strip_prefix("coil")?.split_once('_')?;
+                let i: usize = i.parse().ok()?;
+                let c = coil?;
+                let i = i.checked_sub(1).filter(|&i| i < c.stress[s].len())?;
+                match what {
+                    "force_max" => Some(c.coil_force[s][i]),
+                    "stress" => Some(c.stress[s][i]),
+                    _ => None,
+                }
+            }
+        };
+    }
+    match header {
+        "coil_stress" => return coil.map(|c| c.max_stress),
+        "coil_stress_ratio" => return coil.and_then(|c| c.ratio),
+        "coil_over_limit" => {
+            return coil
+                .and_then(|c| c.over_limit)
+                .map(|o| f64::from(u8::from(o)))
+        }
+        _ => {}
+    }
+    for (p, name) in ACCELERATION_POINTS.iter().enumerate() {
+        if let Some(t) = header
+            .strip_prefix(name)
+            .and_then(|t| t.strip_prefix("_acc_"))
+        {
+            let a = &q.accelerations[p];
+            if t == "max" {
+                return Some(a.max_abs());
+            }
+            let k: usize = t.strip_prefix('a')?.parse().ok()?;
+            return (1..=a.harmonics()).contains(&k).then(|| a.amplitude(k));
+        }
+    }
+    for (p, name) in COMFORT_POINTS.iter().enumerate() {
+        match header.strip_prefix(name) {
+            Some("_wz") => return Some(q.wz[p]),
+            Some("_awb_rms") => return Some(q.wb_rms[p]),
+            _ => {}
+        }
+    }
+    None
 }
 
 #[cfg(test)]

@@ -4,8 +4,10 @@
 //! line into the arguments here, shows the progress that a [`Monitor`] receives, writes the
 //! files, prints, and turns the [`Status`] or the [`CommandError`] into an exit code.
 //!
-//! Nothing here writes to a terminal or a file: a caller that is not the binary (a test, a
-//! notebook) gets the same outcome and decides what to do with it.
+//! Nothing here writes to a terminal, and only the sweep's study ([`sweep::study`]) writes files
+//! itself (each point's result as it finishes, so that a killed or sharded study resumes): a
+//! caller that is not the binary (a test, a notebook) gets the same outcome and decides what
+//! to do with it.
 
 pub mod continue_at;
 pub mod fe;
@@ -113,7 +115,7 @@ pub enum CommandError {
     Grid(#[from] crate::jobs::sweep::GridError),
     /// The sweep failed.
     #[error(transparent)]
-    Sweep(#[from] crate::jobs::sweep::SweepError),
+    Sweep(#[from] sweep::study::SweepError),
     /// The paper's figures failed.
     #[error(transparent)]
     Paper(#[from] crate::jobs::paper::PaperError),

@@ -1,6 +1,7 @@
 //! Pseudo-arclength continuation of a harmonic-balance solution over one parameter: the
-//! excitation frequency Ω for a frequency response (paper §3.2, DESIGN.md §4), or any
-//! configuration key at a fixed Ω (`crate::jobs::parameter`).
+//! excitation frequency Ω for a frequency response (paper §3.2, DESIGN.md §4), or any other
+//! scalar that a [`ContinuationProblem`] exposes (the jobs make configuration keys at a fixed Ω
+//! such parameters).
 //!
 //! The concerns are kept apart:
 //! - [`problem`]: the problem trait `R(x; p) = 0` that a parameter *lens* implements

@@ -1,7 +1,7 @@
 //! The problem a continuation traces: `R(x; p) = 0` over one scalar parameter `p`, seen
 //! through a *lens* that says what `p` is. [`FrequencyLens`] makes the excitation frequency Ω
-//! the parameter of any [`HbProblem`]; `crate::jobs::parameter` gives lenses for configuration keys
-//! at a fixed Ω.
+//! the parameter of any [`HbProblem`]; a lens over a configuration key at a fixed Ω belongs to
+//! the job that varies that key.
 
 use crate::harmonic::hb::{HbError, HbProblem, Resonance};
 use faer::Mat;

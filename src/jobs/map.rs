@@ -96,7 +96,7 @@ pub enum MapQuantity {
         measure: Measure,
     },
     /// An engineering quantity of the vehicle, named by its column header in `frc.csv` and
-    /// `speed.csv` ([`crate::output::engineering::headers`]): `coil_stress` (Pa),
+    /// `speed.csv` ([`crate::analysis::engineering::headers`]): `coil_stress` (Pa),
     /// `spring1_force_max` (N), `carbody_acc_max` (m/s²), `carbody_wz`, … in SI units.
     Engineering(String),
 }
@@ -290,9 +290,9 @@ pub fn check(vjob: &VehicleJob, spec: &MapSpec) -> Result<(), MapError> {
 }
 
 /// The engineering quantities a map can show for a vehicle job: every column header of
-/// [`crate::output::engineering::headers`] except the 0/1 flag `coil_over_limit`.
+/// [`crate::analysis::engineering::headers`] except the 0/1 flag `coil_over_limit`.
 pub fn engineering_quantities(vjob: &VehicleJob) -> Vec<String> {
-    crate::output::engineering::headers(&vjob.vehicle, vjob.job.hb.harmonics)
+    crate::analysis::engineering::headers(&vjob.vehicle, vjob.job.hb.harmonics)
         .into_iter()
         .filter(|h| h != "coil_over_limit")
         .collect()
@@ -468,15 +468,15 @@ fn cell_value<'a>(
             let v = &rj.vehicle;
             let layout = crate::analysis::engineering::Layout::new(v, names)
                 .ok_or_else(|| "the vehicle's engineering outputs are missing".to_string())?;
-            let sf = crate::output::engineering::static_force(v);
+            let sf = crate::analysis::engineering::static_force(v);
             Ok(Box::new(move |r: &FrcRow| {
-                let q = layout.quantities(r);
+                let q = layout.quantities(&r.outputs);
                 let coil = v
                     .derived
                     .coil
                     .as_ref()
-                    .map(|c| crate::output::engineering::coil_row(&q, c, sf));
-                crate::output::engineering::quantity(name, &q, coil.as_ref())
+                    .map(|c| crate::analysis::engineering::coil_row(&q, c, sf));
+                crate::analysis::engineering::quantity(name, &q, coil.as_ref())
                     .expect("checked against the vehicle's quantities")
             }))
         }

@@ -7,7 +7,8 @@
 //! - [`folds`]: two-parameter continuation of the folds, and their cusps.
 //! - [`speed`]: the frequency response over running speed.
 //! - [`map`]: the response over speed × wavelength or speed × wheel order.
-//! - [`sweep`]: parameter studies on a grid, sharded, resumable and merged.
+//! - [`sweep`]: the points of a parameter study on a grid, and their shards (the study that
+//!   runs them and writes their files is [`crate::commands::sweep::study`]).
 //! - [`paper`]: the paper's figures and the numbers it states.
 //! - [`verify`]: the harmonic-balance solution against time integration of the full model.
 

@@ -1,6 +1,15 @@
 //! A model: the linear structure with its loads, nonlinear elements and outputs — everything
 //! the solver needs, independent of how it was described (TOML matrices or the vehicle
 //! builder).
+//!
+//! - [`load`]: harmonic loads `p(t) = Re(P e^{ikΩt})` (N) and the attachments B, P, O the
+//!   receptance is evaluated against.
+//! - [`nonlinear`]: the local nonlinear elements, forces `f(q, q̇)` (N) on relative coordinates
+//!   `q = bᵀx` (m).
+//! - [`beam`]: the Euler–Bernoulli beam of the car body; [`fe_body`]: a car body from FE modal
+//!   data; [`coil`]: the primary coil spring from its geometry.
+//! - [`excitation`]: how the vehicle is driven; [`vehicle`]: the paper's high-speed vehicle,
+//!   whose builder uses the modes of its car body ([`crate::modes`]).
 
 pub mod beam;
 pub mod coil;

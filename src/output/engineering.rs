@@ -5,73 +5,26 @@
 
 use super::frc::{stretches, Column};
 use super::plot::{Figure, Markers, Series};
-use crate::analysis::engineering::{Layout, RowQuantities, ACCELERATION_POINTS, COMFORT_POINTS};
+use crate::analysis::engineering::{
+    coil_row, headers, quantity, static_force, CoilRow, Layout, RowQuantities,
+};
 use crate::analysis::peaks::{refine_peak, Peak};
 use crate::continuation::PointKind;
 use crate::jobs::frc::{FrcResult, FrcRow};
-use crate::model::coil::CoilSet;
 use crate::model::vehicle::{PrimaryModel, Vehicle};
 use serde_json::json;
 use std::f64::consts::PI;
-
-/// The largest static force in a primary spring (N): at its wheelset end,
-/// `(M_c/4 + M_b/2 + m_s) g` (the mass of the chain above that end included).
-pub fn static_force(v: &Vehicle) -> f64 {
-    let p = &v.params;
-    (p.body.mass / 4.0 + p.bogie.mass / 2.0 + v.derived.spring_mass) * p.gravity
-}
-
-/// Coil quantities of one row, from its spring forces.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CoilRow {
-    /// `[spring][kind]`: largest |F(t)| over the chain and the period in one coil (N).
-    pub coil_force: Vec<Vec<f64>>,
-    /// `[spring][kind]`: the shear-stress amplitude there (Pa).
-    pub stress: Vec<Vec<f64>>,
-    /// Largest stress amplitude over springs and kinds (Pa).
-    pub max_stress: f64,
-    /// `max_stress / allowable_stress`, when given.
-    pub ratio: Option<f64>,
-    /// Whether static + dynamic stress exceeds `stress_limit`, when given.
-    pub over_limit: Option<bool>,
-}
-
-/// The coil quantities of a row.
-pub fn coil_row(q: &RowQuantities, coils: &CoilSet, static_f: f64) -> CoilRow {
-    let mut coil_force = Vec::new();
-    let mut stress = Vec::new();
-    for s in &q.springs {
-        let f = s.max();
-        coil_force.push((0..coils.kinds.len()).map(|i| coils.share(i) * f).collect());
-        stress.push(
-            (0..coils.kinds.len())
-                .map(|i| coils.stress(i, f))
-                .collect::<Vec<_>>(),
-        );
-    }
-    let max_stress = stress.iter().flatten().cloned().fold(0.0, f64::max);
-    // Static + dynamic: the largest static stress of any kind plus the largest dynamic one of
-    // the same kind (the force shares are fixed, so the most stressed kind is the same).
-    let over_limit = coils.stress_limit.map(|lim| {
-        (0..coils.kinds.len()).any(|i| {
-            let dynamic = stress.iter().map(|s: &Vec<f64>| s[i]).fold(0.0, f64::max);
-            coils.stress(i, static_f) + dynamic > lim
-        })
-    });
-    CoilRow {
-        coil_force,
-        stress,
-        max_stress,
-        ratio: coils.allowable_stress.map(|a| max_stress / a),
-        over_limit,
-    }
-}
 
 /// Every row's quantities, in [`FrcResult::rows`] order; `None` when the result does not come
 /// from this vehicle.
 pub fn row_quantities(result: &FrcResult, v: &Vehicle) -> Option<Vec<RowQuantities>> {
     let layout = Layout::new(v, &result.output_names)?;
-    Some(result.rows().map(|(_, r)| layout.quantities(r)).collect())
+    Some(
+        result
+            .rows()
+            .map(|(_, r)| layout.quantities(&r.outputs))
+            .collect(),
+    )
 }
 
 /// The CSV columns (SI units): per spring s = 1–4 `spring{s}_force_end_a1`,
@@ -81,7 +34,7 @@ pub fn row_quantities(result: &FrcResult, v: &Vehicle) -> Option<Vec<RowQuantiti
 /// `spring{s}_coil{i}_force_max` (N, one physical coil) and `spring{s}_coil{i}_stress` (Pa),
 /// then `coil_stress` (Pa, the largest), `coil_stress_ratio` (to `allowable_stress`) and
 /// `coil_over_limit` (0/1, static + dynamic above `stress_limit`) when those are given; per
-/// point p of [`ACCELERATION_POINTS`] `{p}_acc_a{k}` (m/s², harmonic k) and `{p}_acc_max`
+/// point p of [`crate::analysis::engineering::ACCELERATION_POINTS`] `{p}_acc_a{k}` (m/s², harmonic k) and `{p}_acc_max`
 /// (m/s², over the period); per car-body point `{p}_wz` (Sperling) and `{p}_awb_rms` (m/s²).
 pub fn columns(result: &FrcResult, v: &Vehicle) -> Vec<Column> {
     let Some(q) = row_quantities(result, v) else {
@@ -106,103 +59,6 @@ pub fn columns(result: &FrcResult, v: &Vehicle) -> Vec<Column> {
             Column { header, values }
         })
         .collect()
-}
-
-/// The headers of [`columns`], in order, for a vehicle and H harmonics.
-pub fn headers(v: &Vehicle, harmonics: usize) -> Vec<String> {
-    let mut out = Vec::new();
-    for n in 1..=4 {
-        for k in ["force_end_a1", "force_a1", "force_max"] {
-            out.push(format!("spring{n}_{k}"));
-        }
-    }
-    if let Some(coils) = &v.derived.coil {
-        for s in 1..=4 {
-            for i in 1..=coils.kinds.len() {
-                out.push(format!("spring{s}_coil{i}_force_max"));
-                out.push(format!("spring{s}_coil{i}_stress"));
-            }
-        }
-        out.push("coil_stress".into());
-        if coils.allowable_stress.is_some() {
-            out.push("coil_stress_ratio".into());
-        }
-        if coils.stress_limit.is_some() {
-            out.push("coil_over_limit".into());
-        }
-    }
-    for name in ACCELERATION_POINTS {
-        for k in 1..=harmonics {
-            out.push(format!("{name}_acc_a{k}"));
-        }
-        out.push(format!("{name}_acc_max"));
-    }
-    for name in COMFORT_POINTS {
-        out.push(format!("{name}_wz"));
-        out.push(format!("{name}_awb_rms"));
-    }
-    out
-}
-
-/// The value of the column `header` (see [`columns`]) at one row, from the row's quantities
-/// and, with the coil geometry, its coil quantities; `None` for a header that is not a
-/// column (or a coil column without the geometry).
-pub fn quantity(header: &str, q: &RowQuantities, coil: Option<&CoilRow>) -> Option<f64> {
-    let spring = || -> Option<(usize, &str)> {
-        let (n, tail) = header.strip_prefix("spring")?.split_once('_')?;
-        let s: usize = n.parse().ok()?;
-        (1..=q.springs.len()).contains(&s).then_some((s - 1, tail))
-    };
-    if let Some((s, tail)) = spring() {
-        let f = &q.springs[s];
-        return match tail {
-            "force_end_a1" => Some(f.end_a1()),
-            "force_a1" => Some(f.a1()),
-            "force_max" => Some(f.max()),
-            t => {
-                let (i, what) = t.strip_prefix("coil")?.split_once('_')?;
-                let i: usize = i.parse().ok()?;
-                let c = coil?;
-                let i = i.checked_sub(1).filter(|&i| i < c.stress[s].len())?;
-                match what {
-                    "force_max" => Some(c.coil_force[s][i]),
-                    "stress" => Some(c.stress[s][i]),
-                    _ => None,
-                }
-            }
-        };
-    }
-    match header {
-        "coil_stress" => return coil.map(|c| c.max_stress),
-        "coil_stress_ratio" => return coil.and_then(|c| c.ratio),
-        "coil_over_limit" => {
-            return coil
-                .and_then(|c| c.over_limit)
-                .map(|o| f64::from(u8::from(o)))
-        }
-        _ => {}
-    }
-    for (p, name) in ACCELERATION_POINTS.iter().enumerate() {
-        if let Some(t) = header
-            .strip_prefix(name)
-            .and_then(|t| t.strip_prefix("_acc_"))
-        {
-            let a = &q.accelerations[p];
-            if t == "max" {
-                return Some(a.max_abs());
-            }
-            let k: usize = t.strip_prefix('a')?.parse().ok()?;
-            return (1..=a.harmonics()).contains(&k).then(|| a.amplitude(k));
-        }
-    }
-    for (p, name) in COMFORT_POINTS.iter().enumerate() {
-        match header.strip_prefix(name) {
-            Some("_wz") => return Some(q.wz[p]),
-            Some("_awb_rms") => return Some(q.wb_rms[p]),
-            _ => {}
-        }
-    }
-    None
 }
 
 /// The scale and unit in which a quantity is shown on a plot: MPa for stresses, kN for forces,

@@ -247,7 +247,7 @@ pub fn files(
         let mut series = Vec::new();
         let mut folds = Vec::new();
         for (i, p) in points.iter().enumerate() {
-            let label = crate::jobs::sweep::grid::label(keys, p.values);
+            let label = crate::jobs::sweep::label(keys, p.values);
             for line in p.curve.panels.get(pi).into_iter().flatten() {
                 series.extend(stretches(&line.points, &line.stable).into_iter().map(
                     |(style, points)| Series {

@@ -5,8 +5,10 @@
 //! - [`timedomain`]: HHT-α integration to the steady state.
 //! - [`radau`]: adaptive Radau IIA (order 5) integration in physical coordinates.
 //! - [`variational`]: the variational equations about an orbit, the full-model monodromy.
+//! - [`compare`]: the harmonics of a time-domain orbit against the harmonic-balance ones.
 //! - [`shooting`]: the exact periodic orbit by Newton's method on the period map.
 
+pub mod compare;
 pub mod radau;
 pub mod shooting;
 pub mod timedomain;

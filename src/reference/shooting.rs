@@ -24,10 +24,10 @@
 use crate::harmonic::hb::{build_condensed, CondensedHb, HbError, HbProblem, HbSettings};
 use crate::harmonic::newton::NewtonSettings;
 use crate::harmonic::response::PeriodicResponse;
-use crate::jobs::verify::{compare, HarmonicComparison};
 use crate::model::nonlinear::NonlinearElement;
 use crate::model::Model;
 use crate::modes::modal::{ModalBasis, ModeSelection};
+use crate::reference::compare::{compare, HarmonicComparison};
 use crate::reference::radau::{
     integrate, Dynamics, RadauError, RadauSettings, RadauStats, Structure,
 };

@@ -1,7 +1,7 @@
-//! Sparse structures at FE scale: Matrix Market input ([`super::mtx`]), the shift-invert Lanczos
-//! modal analysis of the lowest modes and the sparse static solves of the residual
-//! flexibility ([`crate::modes::lanczos`]), the direct receptance by one sparse complex LU per harmonic ([`crate::condense::sparse_direct`]), and an FE model
-//! generator ([`super::fe`]).
+//! Sparse structures at FE scale: the storage that the Matrix Market input ([`super::mtx`]),
+//! the FE generator ([`super::fe`]), the shift-invert Lanczos modes and sparse static solves
+//! ([`crate::modes::lanczos`]) and the direct receptance ([`crate::condense::sparse_direct`])
+//! share, with its symmetry check and products.
 //!
 //! Sparse matrices are `faer::sparse::SparseColMat<usize, f64>` in full storage (both
 //! triangles), exactly symmetric after [`symmetric_part`].

@@ -3,8 +3,11 @@
 //! one result per point in `points/`), and the merge of a sharded sweep.
 
 use super::{CommandError, Monitor, Outcome, Source, Status};
-use crate::jobs::sweep::{self, Combine, Grid, Merged, Shard, ShardReport};
+pub mod study;
+
+use crate::jobs::sweep::{self, Combine, Grid, Shard};
 use std::path::PathBuf;
+use study::{Merged, ShardReport};
 
 /// The arguments of `railvib sweep`.
 #[derive(Debug, Clone, Default)]
@@ -76,7 +79,7 @@ pub fn run(
         crate::limits::check_jobs(j).map_err(CommandError::Limit)?;
     }
     let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
-    let study = sweep::Study {
+    let study = study::Study {
         config: args.source.config.clone(),
         sets: args.source.set.clone(),
         grid,
@@ -86,7 +89,7 @@ pub fn run(
     let range = shard.unwrap_or(Shard::ALL).range(study.grid.len());
     monitor.stage(range.len(), "points");
     let m = &*monitor;
-    let report = sweep::run_shard(
+    let report = study::run_shard(
         &study,
         &args.out,
         shard.unwrap_or(Shard::ALL),
@@ -139,8 +142,8 @@ pub fn run(
 /// Collects the points of `dirs` (every point of the study must be there) into the combined
 /// files; stopped early when a point's curve stopped early.
 pub fn merge(dirs: &[PathBuf]) -> Result<Outcome<Merged>, CommandError> {
-    let merged = sweep::collect(dirs)?;
-    let files = sweep::merged_files(&merged)?;
+    let merged = study::collect(dirs)?;
+    let files = study::merged_files(&merged)?;
     let mut summary = vec![format!(
         "{} curves over {}",
         merged.records.len(),

@@ -2,6 +2,7 @@
 //! atomic results, merge and the bytes of merged against unsharded files.
 
 use super::*;
+use crate::jobs::sweep::{parse_axis, Combine};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("railvib-sweep-{}-{name}", std::process::id()));

@@ -1,4 +1,4 @@
-//! Parameter studies that scale: a grid of points ([`grid`]), split into deterministic shards,
+//! Parameter studies that scale: a grid of points ([`crate::jobs::sweep`]), split into deterministic shards,
 //! one result file per point written atomically, resumable, and merged into the files of an
 //! unsharded sweep.
 //!
@@ -25,12 +25,9 @@
 //! With `resume`, a point is skipped when its result file exists, reads back, holds the same
 //! keys and values, did not fail, and has the same config hash; every other point is computed.
 
-pub mod grid;
-
-pub use grid::{parse_axis, Axis, Combine, Grid, GridError, Shard};
-
 use crate::config::{self, ConfigError, Loaded};
 use crate::jobs::frc::{BranchSearch, FrcOptions};
+use crate::jobs::sweep::{self as grid, Grid, GridError, Shard};
 use crate::output::sweep::{Curve, SweepPoint};
 use crate::output::FileSet;
 use rayon::prelude::*;
