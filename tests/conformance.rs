@@ -24,14 +24,14 @@
 //! on 53, 106 and every mode, the error falling as the basis grows and vanishing to round-off
 //! on every mode.
 
+use railvib::condense::receptance::ReceptanceMethod;
 use railvib::continuation::{
     solve_at, trace, ContinuationSettings, Outcome, PointKind, Scaling, Silent,
 };
-use railvib::hb::{build_condensed, build_full_order, HbProblem, HbSettings};
-use railvib::modal::ModeSelection;
+use railvib::harmonic::hb::{build_condensed, build_full_order, HbProblem, HbSettings};
+use railvib::harmonic::newton::NewtonSettings;
+use railvib::modes::modal::ModeSelection;
 use railvib::model::Model;
-use railvib::newton::NewtonSettings;
-use railvib::receptance::ReceptanceMethod;
 use railvib::test_models::{chain_model, duffing, nlvib_ex02, nlvib_ex02_damping, rayleigh};
 
 /// Relative agreement required of the three solvers (module docs).
@@ -248,7 +248,7 @@ fn vehicle_presets_truncated_basis_direct_and_full_order_agree() {
                 *e = worst_relative(&p.outputs(&xm, w).unwrap(), &od);
             }
             let guess: Vec<f64> =
-                railvib::hb::full_response(&mut direct, &job.model, &all_modes, false, &xd, w)
+                railvib::harmonic::hb::full_response(&mut direct, &job.model, &all_modes, false, &xd, w)
                     .unwrap()
                     .into_iter()
                     .flatten()

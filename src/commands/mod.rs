@@ -4,8 +4,10 @@
 //! line into the arguments here, shows the progress that a [`Monitor`] receives, writes the
 //! files, prints, and turns the [`Status`] or the [`CommandError`] into an exit code.
 //!
-//! Nothing here writes to a terminal or a file: a caller that is not the binary (a test, a
-//! notebook) gets the same outcome and decides what to do with it.
+//! Nothing here writes to a terminal, and only the sweep's study ([`sweep::study`]) writes files
+//! itself (each point's result as it finishes, so that a killed or sharded study resumes): a
+//! caller that is not the binary (a test, a notebook) gets the same outcome and decides what
+//! to do with it.
 
 pub mod continue_at;
 pub mod fe;
@@ -95,34 +97,34 @@ pub enum CommandError {
     Config(#[from] ConfigError),
     /// A frequency-response curve failed before any point.
     #[error(transparent)]
-    Frc(#[from] crate::frc::FrcError),
+    Frc(#[from] crate::jobs::frc::FrcError),
     /// Parameter continuation failed before any point.
     #[error(transparent)]
-    Continue(#[from] crate::parameter::ContinueError),
+    Continue(#[from] crate::jobs::parameter::ContinueError),
     /// Fold continuation failed before any point.
     #[error(transparent)]
-    Folds(#[from] crate::folds::FoldsError),
+    Folds(#[from] crate::jobs::folds::FoldsError),
     /// The running-speed curve failed.
     #[error(transparent)]
-    Speed(#[from] crate::speed::SpeedError),
+    Speed(#[from] crate::jobs::speed::SpeedError),
     /// The map failed, or its ranges do not parse.
     #[error(transparent)]
-    Map(#[from] crate::map::MapError),
+    Map(#[from] crate::jobs::map::MapError),
     /// The sweep's grid does not parse.
     #[error(transparent)]
-    Grid(#[from] crate::sweep::GridError),
+    Grid(#[from] crate::jobs::sweep::GridError),
     /// The sweep failed.
     #[error(transparent)]
-    Sweep(#[from] crate::sweep::SweepError),
+    Sweep(#[from] sweep::study::SweepError),
     /// The paper's figures failed.
     #[error(transparent)]
-    Paper(#[from] crate::paper::PaperError),
+    Paper(#[from] crate::jobs::paper::PaperError),
     /// Shooting failed.
     #[error(transparent)]
-    Shooting(#[from] crate::shooting::ShootingError),
+    Shooting(#[from] crate::reference::shooting::ShootingError),
     /// A harmonic-balance evaluation failed.
     #[error(transparent)]
-    Hb(#[from] crate::hb::HbError),
+    Hb(#[from] crate::harmonic::hb::HbError),
     /// A plot could not be drawn.
     #[error(transparent)]
     Plot(#[from] crate::output::plot::PlotError),
@@ -309,14 +311,14 @@ fn omega_of(loaded: &Loaded, at: f64, rad_s: bool) -> f64 {
 
 /// The frc options of the command line: every branch or the one from omega_start, with or
 /// without the default stability settings.
-pub fn frc_options(single: bool, stability: bool) -> crate::frc::FrcOptions {
-    crate::frc::FrcOptions {
+pub fn frc_options(single: bool, stability: bool) -> crate::jobs::frc::FrcOptions {
+    crate::jobs::frc::FrcOptions {
         search: if single {
-            crate::frc::BranchSearch::Single
+            crate::jobs::frc::BranchSearch::Single
         } else {
-            crate::frc::BranchSearch::All
+            crate::jobs::frc::BranchSearch::All
         },
-        stability: stability.then(crate::stability::StabilitySettings::default),
+        stability: stability.then(crate::analysis::stability::StabilitySettings::default),
     }
 }
 
