@@ -1,0 +1,416 @@
+//! The high-speed vehicle of the paper's §2 (DESIGN.md §2): a flexible car body, two bogies
+//! (bounce, pitch), four wheelsets (bounce) on the wheel–rail contact, secondary suspensions
+//! (spring + damper) and primary springs that are either massless (`static`) or chains of `N`
+//! rigid blocks (`dispersed`), with the cubic hardening as two nonlinear elements per spring.
+//!
+//! Coordinates: x runs along the car body from its front end (m); every displacement is
+//! vertical, upwards (m); pitch angles are slopes `dz/dx` (rad). DOFs, in order: the car body
+//! (beam nodes `(w, θ)`, or modal coordinates when it is given as modal data), bogie 1 `(z, φ)`,
+//! bogie 2 `(z, φ)`, wheelsets 1–4, then the blocks of springs 1–4 from the wheelset up.
+//! Bogie 1 and wheelsets 1, 2 are at the front; wheelset 1 is at `x_b1 − l_w`.
+//!
+//! The user gives the paper's dimensionless parameters: `omega_s` = ω̄/ω_c3 (the first surge
+//! frequency of the fixed–fixed chain over the third vehicle bending frequency), `beta` =
+//! K_p3 x0²/(8 K_pz) (Eq. 3), `alpha` = P/W and `xi0`. The builder derives
+//! - ω_c3 from the static-spring vehicle (the mode with the most kinetic energy in the third
+//!   free–free bending shape of the car body), so that it does not depend on the spring mass;
+//! - `m_s = N (N+1) K_pz [2 sin(π/(2(N+1))) / ω̄]²`, from ω̄ = 2 √(K_pzn/m_sn) sin(π/(2(N+1)));
+//! - `x0 = (M_c/4 + M_b/2 + m_s/2) g / K_pz`, the static compression of one primary spring;
+//! - `W = (M_c/4 + M_b/2 + M_w + m_s) g`, the axle load, and `P = α W`;
+//! - `K_p3 = 8 β K_pz / x0²`.
+//!
+//! The parameters and their validation (`params`), the assembly of the linear system
+//! (`assembly`) and the labels of the modes (`labels`, energy shares and ω_c3) are private
+//! submodules; their items are used through this module.
+
+use super::beam::Beam;
+use super::{Model, Output};
+use crate::model::nonlinear::{NonlinearElement, NonlinearKind};
+use crate::structure::system::SparseVector;
+use faer::Mat;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+mod assembly;
+mod labels;
+mod params;
+
+pub use assembly::{chain_surge_frequency, spring_mass_for};
+pub use labels::EnergyShares;
+pub use params::*;
+
+use assembly::{assemble, beam_modes, derived, stations};
+use labels::static_omega_c3;
+
+/// Quantities the builder derives from the dimensionless parameters.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Derived {
+    /// ω_c3, the third bending frequency of the (static-spring) vehicle system (rad/s).
+    pub omega_c3: f64,
+    /// ω̄ = ω_s ω_c3, the first surge frequency of the fixed–fixed chain (rad/s); zero for the
+    /// static spring.
+    pub omega_bar: f64,
+    /// m_s, the mass of one primary spring (kg); zero for the static spring.
+    pub spring_mass: f64,
+    /// π √(K_pz/m_s), the continuous spring's first surge frequency (rad/s); zero for static.
+    pub continuous_surge: f64,
+    /// x0, the static compression of one primary spring (m).
+    pub x0: f64,
+    /// W, the axle load (N).
+    pub axle_load: f64,
+    /// P = α W, the excitation amplitude per wheelset (N).
+    pub amplitude: f64,
+    /// K_p3 = 8 β K_pz / x0² (N/m³).
+    pub cubic: f64,
+    /// The coils of one wheelset, when their geometry is given.
+    pub coil: Option<super::coil::CoilSet>,
+}
+
+/// How the car body is represented.
+#[derive(Debug, Clone)]
+pub enum BodyModel {
+    /// The beam's nodal DOFs.
+    Beam(Beam),
+    /// Modal coordinates `[bounce, pitch, B1, …]`; `shapes` holds the mass-normalised beam mode
+    /// shapes that give the displacement at a point.
+    Modal {
+        /// The beam the mode shapes come from.
+        beam: Beam,
+        /// Mass-normalised beam mode shapes `[bounce, pitch, B1, …]`, beam DOFs × modes.
+        shapes: Mat<f64>,
+        /// Free–free bending frequencies ω of B1, B2, … (rad/s, from the Hz given).
+        frequencies: Vec<f64>,
+    },
+    /// Modal coordinates `[bounce, pitch, elastic…]` of FE modal data, known at the pivots and
+    /// the centre only.
+    Fe(super::fe_body::FeBody),
+}
+
+/// The points where the vehicle attaches to the car body or observes it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BodyPoint {
+    /// The front secondary-suspension point (pivot) of the car body.
+    FrontPivot,
+    /// The rear secondary-suspension point (pivot) of the car body.
+    RearPivot,
+    /// The car body's mid-length point.
+    Centre,
+}
+
+impl BodyModel {
+    /// Weights `(body DOF, w)` such that the car body's deflection at station `x` (m from the
+    /// front end) is `Σ w·u_DOF`; `None` for FE modal data, which is known only at its points.
+    pub fn point_weights(&self, x: f64) -> Option<Vec<(usize, f64)>> {
+        match self {
+            BodyModel::Beam(beam) => Some(beam.deflection_weights(x)),
+            BodyModel::Modal { beam, shapes, .. } => {
+                let w = beam.deflection_weights(x);
+                Some(
+                    (0..shapes.ncols())
+                        .map(|j| (j, w.iter().map(|&(d, c)| c * shapes[(d, j)]).sum::<f64>()))
+                        .collect(),
+                )
+            }
+            BodyModel::Fe(_) => None,
+        }
+    }
+
+    /// The weights of the deflection at `point`, which lies at station `x` (m).
+    pub fn weights_at(&self, point: BodyPoint, x: f64) -> Vec<(usize, f64)> {
+        match self {
+            BodyModel::Fe(fe) => fe.point_weights(point as usize),
+            _ => self
+                .point_weights(x)
+                .expect("a beam body is known everywhere"),
+        }
+    }
+}
+
+/// Where the parts of the vehicle sit in the DOF vector.
+#[derive(Debug, Clone)]
+pub struct DofMap {
+    /// Number of car-body DOFs (first in the vector).
+    pub body: usize,
+    /// `[z, φ]` of bogies 1 and 2.
+    pub bogie: [[usize; 2]; 2],
+    /// Wheelsets 1–4.
+    pub wheelset: [usize; 4],
+    /// First block of each spring (none for the static spring).
+    pub spring_start: [usize; 4],
+    /// Blocks per spring (0 for the static spring).
+    pub blocks: usize,
+    /// Total DOFs.
+    pub total: usize,
+}
+
+/// A built vehicle: the solver's model plus everything needed to interpret it.
+#[derive(Debug, Clone)]
+pub struct Vehicle {
+    /// The parameters it was built from, as validated.
+    pub params: VehicleParams,
+    /// The solver's model: structure, nonlinear elements, loads and outputs.
+    pub model: Model,
+    /// Quantities derived from the parameters (x0, m_s, K_p3, ω_c3, …).
+    pub derived: Derived,
+    /// Where each part sits in the DOF vector.
+    pub dofs: DofMap,
+    /// How the car body is represented.
+    pub body: BodyModel,
+    /// Car-body free–free mode shapes over the body DOFs, mass-normalised:
+    /// `[bounce, pitch, B1, B2, …]` (for the modal body these are unit vectors).
+    pub body_modes: Mat<f64>,
+    /// Mass matrix of the car body alone (for energy shares).
+    pub body_mass: Mat<f64>,
+}
+
+impl Vehicle {
+    /// Builds the vehicle: validates the parameters, finds ω_c3 on the static-spring variant,
+    /// derives m_s, x0, W, P and K_p3, and assembles the model with its nonlinear elements,
+    /// loads and outputs.
+    pub fn build(params: &VehicleParams) -> Result<Self, VehicleError> {
+        // The coil geometry, when given, sets K_pz here and m_s (so ω_s) below.
+        let coil = super::coil::resolve_into(params)?;
+        let resolved = coil.as_ref().map(|(p, _)| p);
+        let params = resolved.unwrap_or(params);
+        params.validate()?;
+        let omega_c3 = derived(
+            "primary.stiffness",
+            "ω_c3 (rad/s)",
+            static_omega_c3(params)?,
+            false,
+        )?;
+        let p = &params.primary;
+        let (omega_bar, spring_mass) = match (p.model, &coil) {
+            (PrimaryModel::Dispersed, Some((_, c))) => {
+                (chain_surge_frequency(p.stiffness, c.mass, p.blocks), c.mass)
+            }
+            (PrimaryModel::Dispersed, None) => {
+                let wb = derived("primary.omega_s", "ω̄ (rad/s)", p.omega_s * omega_c3, false)?;
+                let ms = spring_mass_for(p.stiffness, wb, p.blocks);
+                let ms = derived(
+                    "primary.omega_s",
+                    "spring mass m_s (kg, from primary.stiffness and primary.omega_s)",
+                    ms,
+                    false,
+                )?;
+                // Each block must carry a normal (not subnormal) mass, or the mass matrix
+                // loses its positive definiteness in round-off.
+                if !(ms / p.blocks as f64).is_normal() {
+                    return Err(VehicleError {
+                        key: "primary.omega_s".into(),
+                        message: format!(
+                            "gives a block mass m_s/N = {:e} kg that is below the range of \
+                             floating point",
+                            ms / p.blocks as f64
+                        ),
+                    });
+                }
+                (wb, ms)
+            }
+            (PrimaryModel::Static, _) => (0.0, 0.0),
+        };
+        let mut params = params.clone();
+        if coil.is_some() && p.model == PrimaryModel::Dispersed {
+            params.primary.omega_s = omega_bar / omega_c3;
+        }
+        let params = &params;
+        let p = &params.primary;
+        let g = params.gravity;
+        let mc = params.body.mass;
+        let mb = params.bogie.mass;
+        let x0 = (mc / 4.0 + mb / 2.0 + spring_mass / 2.0) * g / p.stiffness;
+        let x0 = derived("primary.stiffness", "static deflection x0 (m)", x0, false)?;
+        let axle_load = (mc / 4.0 + mb / 2.0 + params.wheelset.mass + spring_mass) * g;
+        let axle_load = derived("primary.omega_s", "axle load W (N)", axle_load, false)?;
+        let amplitude = params.excitation.alpha * axle_load;
+        let amplitude = derived("excitation.alpha", "amplitude P (N)", amplitude, true)?;
+        let cubic = 8.0 * p.beta * p.stiffness / (x0 * x0);
+        let cubic = derived("primary.beta", "cubic stiffness K_p3 (N/m³)", cubic, true)?;
+        let asm = assemble(params, p.model, spring_mass);
+        let system = asm.linear_system(params, "primary.omega_s")?;
+        let n = asm.dofs.total;
+        let d = &asm.dofs;
+        let lw = params.bogie.half_wheelbase;
+        let mut elements = Vec::new();
+        for s in 0..4 {
+            let gi = s / 2;
+            let arm = if s % 2 == 0 { -lw } else { lw };
+            let w = d.wheelset[s];
+            let (zb, pb) = (d.bogie[gi][0], d.bogie[gi][1]);
+            match p.model {
+                PrimaryModel::Dispersed => {
+                    let mid = d.spring_start[s] + middle_block(d.blocks);
+                    elements.push(NonlinearElement {
+                        name: format!("spring{}-lower", s + 1),
+                        kind: NonlinearKind::Cubic { coefficient: cubic },
+                        weights: SparseVector::new(n, [(w, 1.0), (mid, -1.0)]),
+                    });
+                    elements.push(NonlinearElement {
+                        name: format!("spring{}-upper", s + 1),
+                        kind: NonlinearKind::Cubic { coefficient: cubic },
+                        weights: SparseVector::new(n, [(mid, 1.0), (zb, -1.0), (pb, -arm)]),
+                    });
+                }
+                PrimaryModel::Static => elements.push(NonlinearElement {
+                    name: format!("spring{}", s + 1),
+                    kind: NonlinearKind::Cubic {
+                        coefficient: cubic / 8.0,
+                    },
+                    weights: SparseVector::new(n, [(w, 1.0), (zb, -1.0), (pb, -arm)]),
+                }),
+            }
+        }
+        let loads = params.excitation.loads(
+            d.wheelset,
+            super::excitation::wheelset_positions(params),
+            params.wheelset.contact_stiffness,
+            amplitude,
+        );
+        let mut outputs = vec![
+            Output {
+                name: "carbody".into(),
+                weights: SparseVector::new(n, asm.centroid_w.iter().copied()),
+            },
+            Output {
+                name: "bogie1".into(),
+                weights: SparseVector::unit(n, d.bogie[0][0]),
+            },
+            Output {
+                name: "wheelset1".into(),
+                weights: SparseVector::unit(n, d.wheelset[0]),
+            },
+            Output {
+                name: "spring1".into(),
+                weights: SparseVector::new(
+                    n,
+                    [
+                        (d.wheelset[0], 1.0),
+                        (d.bogie[0][0], -1.0),
+                        (d.bogie[0][1], lw),
+                    ],
+                ),
+            },
+        ];
+        if p.model == PrimaryModel::Dispersed {
+            outputs.push(Output {
+                name: "spring1_mid".into(),
+                weights: SparseVector::unit(n, d.spring_start[0] + middle_block(d.blocks)),
+            });
+        }
+        let st = stations(params);
+        outputs.extend(super::coil::engineering_outputs(
+            &asm.dofs,
+            [
+                asm.body.weights_at(BodyPoint::FrontPivot, st.pivots[0]),
+                asm.body.weights_at(BodyPoint::RearPivot, st.pivots[1]),
+            ],
+            lw,
+        ));
+        Ok(Self {
+            params: params.clone(),
+            model: Model {
+                system,
+                elements,
+                loads,
+                outputs,
+            },
+            derived: Derived {
+                omega_c3,
+                omega_bar,
+                spring_mass,
+                continuous_surge: if spring_mass > 0.0 {
+                    PI * (p.stiffness / spring_mass).sqrt()
+                } else {
+                    0.0
+                },
+                x0,
+                axle_load,
+                amplitude,
+                cubic,
+                coil: coil.map(|(_, c)| c),
+            },
+            dofs: asm.dofs,
+            body: asm.body,
+            body_modes: asm.body_modes,
+            body_mass: asm.body_mass,
+        })
+    }
+
+    /// The car body's free–free modes as FE modal data: the modes and shapes CSV files that
+    /// `[vehicle.body.modal_data]` reads (docs/fe-modal-body.md), with mass-normalised shapes at
+    /// the pivots, the centre and (for a beam) every beam node. Reading them back gives the same
+    /// vehicle: the beam's full modal set is an exact change of coordinates.
+    pub fn body_modal_data(&self) -> (Vec<u8>, Vec<u8>) {
+        let st = stations(&self.params);
+        let mut points: Vec<super::fe_body::ExportPoint> = [
+            (BodyPoint::FrontPivot, st.pivots[0]),
+            (BodyPoint::RearPivot, st.pivots[1]),
+            (BodyPoint::Centre, st.centroid),
+        ]
+        .iter()
+        .map(|&(p, x)| {
+            (
+                super::fe_body::POINTS[p as usize].to_string(),
+                x,
+                self.body.weights_at(p, x),
+            )
+        })
+        .collect();
+        let omega = match &self.body {
+            BodyModel::Beam(beam) => {
+                for (i, &x) in beam.nodes.iter().enumerate() {
+                    points.push((format!("node_{i}"), x, vec![(2 * i, 1.0)]));
+                }
+                beam_modes(beam).1
+            }
+            BodyModel::Modal { frequencies, .. } => frequencies.clone(),
+            BodyModel::Fe(fe) => fe.omega[2..].to_vec(),
+        };
+        super::fe_body::export_csv(&self.body_modes, &omega, &points)
+    }
+
+    /// The invariant subspaces of the element coordinates under the vehicle's symmetry, when
+    /// every load acts alike on the four wheelsets (otherwise none: axle delays, unequal phases
+    /// or a defect on some wheels break the symmetry). Elements are ordered spring by
+    /// spring (lower, upper for the dispersed spring). The group is generated by the flip of
+    /// each bogie about its centre (springs 1↔2, 3↔4, bogie pitch reversed) and the fore–aft
+    /// mirror (1↔4, 2↔3); its subspaces over the four springs are: symmetric (1, 1, 1, 1)/2,
+    /// bogie-antisymmetric (1, 1, −1, −1)/2, and the pitch of each bogie (1, −1, 0, 0)/√2 and
+    /// (0, 0, 1, −1)/√2; each is taken for every element of a spring.
+    pub fn symmetry_blocks(&self) -> Vec<super::SymmetryBlock> {
+        if !super::excitation::in_phase(&self.model.loads, self.dofs.wheelset) {
+            return Vec::new();
+        }
+        let per = self.model.elements.len() / 4;
+        let ne = self.model.elements.len();
+        let r2 = std::f64::consts::FRAC_1_SQRT_2;
+        let patterns: [(&str, [f64; 4]); 4] = [
+            ("symmetric", [0.5, 0.5, 0.5, 0.5]),
+            ("bogie_antisymmetric", [0.5, 0.5, -0.5, -0.5]),
+            ("bogie1_pitch", [r2, -r2, 0.0, 0.0]),
+            ("bogie2_pitch", [0.0, 0.0, r2, -r2]),
+        ];
+        patterns
+            .iter()
+            .map(|(name, w)| super::SymmetryBlock {
+                name: name.to_string(),
+                basis: Mat::from_fn(ne, per, |l, k| if l % per == k { w[l / per] } else { 0.0 }),
+            })
+            .collect()
+    }
+
+    /// DOF of the middle block of spring `s` (0-based), or `None` for the static spring.
+    pub fn middle_block_dof(&self, s: usize) -> Option<usize> {
+        (self.dofs.blocks > 0).then(|| self.dofs.spring_start[s] + middle_block(self.dofs.blocks))
+    }
+}
+
+/// The block where the two cubic elements meet: block N/2 (1-based) for even N, as the paper's
+/// `x_{s n/2}`, and the exact middle (N+1)/2 for odd N; returned 0-based.
+pub fn middle_block(blocks: usize) -> usize {
+    if blocks % 2 == 0 {
+        blocks / 2 - 1
+    } else {
+        blocks / 2
+    }
+}
