@@ -48,15 +48,38 @@ pub enum HbError {
         output: usize,
     },
     /// A continuation parameter's model could not be rebuilt at `value`.
-    #[error("cannot rebuild the model with {key} = {value}: {message}")]
+    #[error("cannot rebuild the model with {key} = {value}: {cause}")]
     Rebuild {
         /// The configuration key `p`.
         key: String,
         /// The value of `p`, in the key's units.
         value: f64,
-        /// Why the build failed, as the configuration reported it.
-        message: String,
+        /// Why the build failed (part of this error's text; boxed, to keep the error small).
+        cause: Box<RebuildError>,
     },
+    /// A problem that has no linear response to start from was asked for one (the extended
+    /// system of a fold curve, which starts from a located fold).
+    #[error(
+        "the {problem} has no linear response at p = {value} to start from: it starts from a \
+         located fold"
+    )]
+    NoLinearResponse {
+        /// Which problem (`fold system`).
+        problem: &'static str,
+        /// The parameter value asked for, in its units.
+        value: f64,
+    },
+}
+
+/// Why a model could not be rebuilt at a parameter value.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum RebuildError {
+    /// The configuration with the key set to the value does not load.
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigError),
+    /// The model loads but cannot be turned into a harmonic-balance problem.
+    #[error(transparent)]
+    Build(#[from] BuildError),
 }
 
 /// A harmonic-balance residual `R(x, Ω)` with its analytic Jacobian, as the continuation sees

@@ -1,8 +1,9 @@
 //! Bounds on the work and memory a run may take, derived from the machine or from the problem,
 //! so that no input, however extreme, runs without bound, fills the memory or blocks forever.
 //!
-//! Each bound states where it comes from; each check returns a message that names the value,
-//! the bound and the reason.
+//! Each bound states where it comes from; each check returns a typed error ([`LimitError`],
+//! [`ReadError`]) that carries the value and the bound, and whose message names them and the
+//! reason.
 
 use std::io::Read;
 use std::path::Path;
@@ -29,36 +30,78 @@ pub fn max_input_bytes() -> u64 {
     (available_memory() / 8).clamp(16 << 20, 1 << 30)
 }
 
+/// Why [`read_bounded`] refused or failed to read an input file.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReadError {
+    /// The path names a directory.
+    #[error("it is a directory, not a file")]
+    Directory,
+    /// The path names a FIFO, a socket or a device, which could block or never end.
+    #[error("it is not a regular file (a FIFO, socket or device cannot be read as input)")]
+    NotRegular,
+    /// The file is larger than the limit.
+    #[error(
+        "it has {bytes} bytes or more, above the limit of {limit} bytes (an eighth of this \
+         machine's available memory, at most 1 GiB)"
+    )]
+    TooLarge {
+        /// Bytes found (at least this many).
+        bytes: u64,
+        /// The limit (bytes).
+        limit: u64,
+    },
+    /// The bytes are not UTF-8.
+    #[error("it is not UTF-8 text: the byte at offset {valid_up_to} starts an invalid sequence")]
+    NotUtf8 {
+        /// Length of the valid UTF-8 prefix (bytes).
+        valid_up_to: usize,
+    },
+    /// The operating system refused (not found, no permission, …). The kind and the system's
+    /// text are kept rather than the `std::io::Error`, which is neither `Clone` nor
+    /// `PartialEq` as the errors that carry this one are.
+    #[error("{message}")]
+    Io {
+        /// What kind of failure.
+        kind: std::io::ErrorKind,
+        /// The operating system's description.
+        message: String,
+    },
+}
+
+impl From<std::io::Error> for ReadError {
+    fn from(e: std::io::Error) -> Self {
+        ReadError::Io {
+            kind: e.kind(),
+            message: e.to_string(),
+        }
+    }
+}
+
 /// Reads a text file of at most `limit` bytes. Only regular files are read: a FIFO or a
 /// character device (`/dev/zero`) would block forever or never end, so they are refused
 /// before any byte is read.
-pub fn read_bounded(path: &Path, limit: u64) -> Result<String, String> {
-    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+pub fn read_bounded(path: &Path, limit: u64) -> Result<String, ReadError> {
+    let meta = std::fs::metadata(path)?;
     if !meta.is_file() {
         return Err(if meta.is_dir() {
-            "it is a directory, not a file".into()
+            ReadError::Directory
         } else {
-            "it is not a regular file (a FIFO, socket or device cannot be read as input)".into()
+            ReadError::NotRegular
         });
     }
-    let too_big = |n: u64| {
-        format!(
-            "it has {n} bytes or more, above the limit of {limit} bytes (an eighth of this \
-             machine's available memory, at most 1 GiB)"
-        )
-    };
+    let too_big = |bytes: u64| ReadError::TooLarge { bytes, limit };
     if meta.len() > limit {
         return Err(too_big(meta.len()));
     }
-    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let file = std::fs::File::open(path)?;
     let mut bytes = Vec::new();
-    file.take(limit + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| e.to_string())?;
+    file.take(limit + 1).read_to_end(&mut bytes)?;
     if bytes.len() as u64 > limit {
         return Err(too_big(bytes.len() as u64));
     }
-    String::from_utf8(bytes).map_err(|e| format!("it is not UTF-8 text: {e}"))
+    String::from_utf8(bytes).map_err(|e| ReadError::NotUtf8 {
+        valid_up_to: e.utf8_error().valid_up_to(),
+    })
 }
 
 /// Most DOFs of a dense structure: the dense eigensolution holds about 16 n × n matrices of
@@ -68,15 +111,74 @@ pub fn max_dense_dofs() -> usize {
     ((available_memory() / 2 / (16 * 8)) as f64).sqrt() as usize
 }
 
+/// A request beyond a bound of this module: the option or quantity, the value and the
+/// bound, with where the bound comes from.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LimitError {
+    /// A dense structure larger than [`max_dense_dofs`].
+    #[error(
+        "has {dofs} DOFs, but the dense modal solve of more than {max} DOFs does not fit in \
+         half of this machine's available memory ({available_mib} MiB)"
+    )]
+    DenseDofs {
+        /// DOFs of the structure.
+        dofs: usize,
+        /// The bound [`max_dense_dofs`].
+        max: usize,
+        /// Memory available when the bound was taken (MiB).
+        available_mib: u64,
+    },
+    /// `--jobs` outside `1..=JOBS_PER_CORE·cores`.
+    #[error(
+        "--jobs must lie in 1..={max} ({JOBS_PER_CORE} per core on this machine's {cores} \
+         cores), got {jobs}"
+    )]
+    Jobs {
+        /// The value given.
+        jobs: usize,
+        /// The bound, [`JOBS_PER_CORE`] · `cores`.
+        max: usize,
+        /// Cores of this machine.
+        cores: usize,
+    },
+    /// A verification option outside its range `min..=max`.
+    #[error(
+        "{option} must lie in {min}..={max}, got {value}{}",
+        verify_reason(option)
+    )]
+    Verify {
+        /// The option (`--steps`, `--periods` or `--points`).
+        option: &'static str,
+        /// The value given.
+        value: usize,
+        /// Smallest allowed value.
+        min: usize,
+        /// Largest allowed value.
+        max: usize,
+    },
+}
+
+/// Where the bound of a verification option comes from, as a clause after its range.
+fn verify_reason(option: &str) -> String {
+    match option {
+        "--steps" => format!(
+            ": beyond {MAX_STEPS_PER_PERIOD} the period error of the integration (1/steps²) \
+             is far below the steady-state tolerance"
+        ),
+        "--points" => " (one per pixel of the plot)".into(),
+        _ => String::new(),
+    }
+}
+
 /// Checks the size `n` of a dense structure against [`max_dense_dofs`].
-pub fn check_dense_dofs(n: usize) -> Result<(), String> {
+pub fn check_dense_dofs(n: usize) -> Result<(), LimitError> {
     let max = max_dense_dofs();
     if n > max {
-        return Err(format!(
-            "has {n} DOFs, but the dense modal solve of more than {max} DOFs does not fit in \
-             half of this machine's available memory ({} MiB)",
-            available_memory() >> 20
-        ));
+        return Err(LimitError::DenseDofs {
+            dofs: n,
+            max,
+            available_mib: available_memory() >> 20,
+        });
     }
     Ok(())
 }
@@ -93,14 +195,14 @@ pub fn cores() -> usize {
 }
 
 /// Checks a requested number of parallel jobs: at least 1, at most [`JOBS_PER_CORE`] per core.
-pub fn check_jobs(jobs: usize) -> Result<(), String> {
+pub fn check_jobs(jobs: usize) -> Result<(), LimitError> {
     let max = JOBS_PER_CORE * cores();
     if jobs == 0 || jobs > max {
-        return Err(format!(
-            "--jobs must lie in 1..={max} ({JOBS_PER_CORE} per core on this machine's {} cores), \
-             got {jobs}",
-            cores()
-        ));
+        return Err(LimitError::Jobs {
+            jobs,
+            max,
+            cores: cores(),
+        });
     }
     Ok(())
 }
@@ -119,24 +221,20 @@ pub const MAX_PERIODS: usize = 3000;
 pub const MAX_SWEEP_POINTS: usize = 1100;
 
 /// Checks the verification settings against their bounds.
-pub fn check_verify(steps: usize, periods: usize, points: usize) -> Result<(), String> {
-    if !(16..=MAX_STEPS_PER_PERIOD).contains(&steps) {
-        return Err(format!(
-            "--steps must lie in 16..={MAX_STEPS_PER_PERIOD}, got {steps}: beyond \
-             {MAX_STEPS_PER_PERIOD} the period error of the integration (1/steps²) is far below \
-             the steady-state tolerance"
-        ));
-    }
-    if !(2..=MAX_PERIODS).contains(&periods) {
-        return Err(format!(
-            "--periods must lie in 2..={MAX_PERIODS}, got {periods}"
-        ));
-    }
-    if !(2..=MAX_SWEEP_POINTS).contains(&points) {
-        return Err(format!(
-            "--points must lie in 2..={MAX_SWEEP_POINTS} (one per pixel of the plot), got \
-             {points}"
-        ));
+pub fn check_verify(steps: usize, periods: usize, points: usize) -> Result<(), LimitError> {
+    for (option, value, min, max) in [
+        ("--steps", steps, 16, MAX_STEPS_PER_PERIOD),
+        ("--periods", periods, 2, MAX_PERIODS),
+        ("--points", points, 2, MAX_SWEEP_POINTS),
+    ] {
+        if !(min..=max).contains(&value) {
+            return Err(LimitError::Verify {
+                option,
+                value,
+                min,
+                max,
+            });
+        }
     }
     Ok(())
 }
@@ -148,14 +246,15 @@ mod tests {
     #[test]
     fn a_fifo_and_a_device_are_refused_without_blocking() {
         let e = read_bounded(Path::new("/dev/zero"), 1 << 20).unwrap_err();
-        assert!(e.contains("not a regular file"), "{e}");
+        assert_eq!(e, ReadError::NotRegular);
+        assert!(e.to_string().contains("not a regular file"), "{e}");
         let dir = std::env::temp_dir().join(format!("railvib-fifo-{}", std::process::id()));
         let _ = std::fs::remove_file(&dir);
         let made = std::process::Command::new("mkfifo").arg(&dir).status();
         if made.map(|s| s.success()).unwrap_or(false) {
             let e = read_bounded(&dir, 1 << 20).unwrap_err();
             let _ = std::fs::remove_file(&dir);
-            assert!(e.contains("not a regular file"), "{e}");
+            assert_eq!(e, ReadError::NotRegular);
         }
     }
 
@@ -166,16 +265,53 @@ mod tests {
         let e = read_bounded(&p, 1024).unwrap_err();
         let ok = read_bounded(&p, 4096).map(|s| s.len());
         let _ = std::fs::remove_file(&p);
-        assert!(e.contains("above the limit of 1024 bytes"), "{e}");
+        assert_eq!(
+            e,
+            ReadError::TooLarge {
+                bytes: 2048,
+                limit: 1024
+            }
+        );
+        assert!(
+            e.to_string().contains("above the limit of 1024 bytes"),
+            "{e}"
+        );
         assert_eq!(ok, Ok(2048));
     }
 
     #[test]
     fn verify_and_jobs_bounds() {
         assert!(check_verify(256, 300, 41).is_ok());
-        assert!(check_verify(100_000_000, 300, 41).is_err());
-        assert!(check_verify(256, 300, 100_000).is_err());
-        assert!(check_jobs(0).is_err());
+        let e = check_verify(100_000_000, 300, 41).unwrap_err();
+        assert_eq!(
+            e,
+            LimitError::Verify {
+                option: "--steps",
+                value: 100_000_000,
+                min: 16,
+                max: MAX_STEPS_PER_PERIOD
+            }
+        );
+        assert!(
+            e.to_string()
+                .starts_with("--steps must lie in 16..=16384, got 100000000: beyond 16384"),
+            "{e}"
+        );
+        let e = check_verify(256, 1, 41).unwrap_err();
+        assert_eq!(e.to_string(), "--periods must lie in 2..=3000, got 1");
+        let e = check_verify(256, 300, 100_000).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "--points must lie in 2..=1100 (one per pixel of the plot), got 100000"
+        );
+        assert_eq!(
+            check_jobs(0),
+            Err(LimitError::Jobs {
+                jobs: 0,
+                max: JOBS_PER_CORE * cores(),
+                cores: cores()
+            })
+        );
         assert!(check_jobs(100_000).is_err());
         assert!(check_jobs(1).is_ok());
     }

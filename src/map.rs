@@ -142,7 +142,7 @@ pub struct MapRow {
     /// Folds located on the row's branches.
     pub folds: usize,
     /// The first continuation failure, if any (its points are kept).
-    pub failure: Option<String>,
+    pub failure: Option<crate::continuation::ContinuationError>,
     /// Floquet evaluations spent on the row.
     pub floquet_points: usize,
     /// Cell solutions whose label was taken from the evaluated points on either side of them
@@ -664,7 +664,7 @@ pub fn run_row(
         points: branches.iter().map(|b| b.points.len()).sum(),
         folds: branches.iter().map(|b| b.stats.folds).sum(),
         failure: branches.iter().find_map(|b| match &b.outcome {
-            crate::continuation::Outcome::Failed(e) => Some(e.to_string()),
+            crate::continuation::Outcome::Failed(e) => Some(e.clone()),
             _ => None,
         }),
         floquet_points: evaluated,

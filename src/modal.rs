@@ -68,7 +68,11 @@ pub fn generalized_eigen(m: &Mat<f64>, k: &Mat<f64>) -> Result<(Vec<f64>, Mat<f6
     let sym = |a: &Mat<f64>, i: usize, j: usize| 0.5 * (a[(i, j)] + a[(j, i)]);
     let ms = Mat::from_fn(n, n, |i, j| d[i] * sym(m, i, j) * d[j]);
     let kscaled = Mat::from_fn(n, n, |i, j| d[i] * sym(k, i, j) * d[j]);
-    let llt = ms.llt(Side::Lower).map_err(|_| ModalError::EigenFailed)?;
+    let llt = ms.llt(Side::Lower).map_err(|e| match e {
+        faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } => {
+            ModalError::MassNotPositiveDefinite { pivot: index }
+        }
+    })?;
     let l = llt.L();
     // A = L⁻¹ K L⁻ᵀ: solve L Y = K, then L Aᵀ = Yᵀ.
     let mut y = kscaled;
@@ -112,10 +116,19 @@ pub enum ModeSelection {
 /// Errors of the modal analysis.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ModalError {
-    /// The dense or sparse eigensolver failed: no convergence, or the Cholesky factor of the
-    /// scaled M does not exist (dense path).
+    /// The dense or sparse eigensolver failed to converge.
     #[error("the eigenvalue solver failed to converge")]
     EigenFailed,
+    /// The mass matrix has no Cholesky factor (dense path): M, scaled by `1/√M_ii`, is not
+    /// positive definite.
+    #[error(
+        "the mass matrix is not positive definite: its Cholesky factorisation (after scaling \
+         each DOF by 1/√M_ii) meets a pivot ≤ 0 at DOF {pivot} (0-based)"
+    )]
+    MassNotPositiveDefinite {
+        /// The DOF (0-based) whose pivot is not positive.
+        pivot: usize,
+    },
     /// A mode has ω² ≤ 0 but is not a rigid-body mode: K is not positive semi-definite.
     #[error(
         "stiffness matrix is not positive semi-definite: mode {mode} has ω² = {value:e} (rad/s)², \
@@ -728,6 +741,22 @@ fn refine_low_modes(system: &LinearSystem, lambda: &mut [f64], shapes: &mut Mat<
 mod tests {
     use super::*;
     use crate::system::ModalDamping;
+
+    /// A mass matrix that is not positive definite is named as such, with the DOF whose
+    /// pivot fails: M = [[1, 2], [2, 1]] (eigenvalues 3 and −1; after the unit diagonal
+    /// scaling the second Cholesky pivot is 1 − 2² = −3).
+    #[test]
+    fn an_indefinite_mass_matrix_is_reported_as_such() {
+        let m = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 2.0 });
+        let k = Mat::<f64>::identity(2, 2);
+        let e = generalized_eigen(&m, &k).unwrap_err();
+        assert_eq!(e, ModalError::MassNotPositiveDefinite { pivot: 1 });
+        assert!(
+            e.to_string()
+                .starts_with("the mass matrix is not positive definite"),
+            "{e}"
+        );
+    }
 
     /// A chain of three unit masses between walls with unit springs: ω² = 2 − √2, 2, 2 + √2
     /// (the standard fixed–fixed chain result, 2 − 2cos(jπ/4)).

@@ -22,12 +22,14 @@
 //!   error is `O(h²)` ≈ 1e-10 of the span's curvature, below the corrector's tolerance; each
 //!   Jacobian costs three model builds, so it is slow for large models.
 
-use crate::config::FrcJob;
+use crate::config::{ConfigError, FrcJob};
 use crate::continuation::{
     self, Branch, ContinuationError, ContinuationObserver, ContinuationProblem,
     ContinuationSettings, Outcome, PointKind,
 };
-use crate::hb::{build_condensed, condensed_from_modes, BuildError, CondensedHb, HbError};
+use crate::hb::{
+    build_condensed, condensed_from_modes, BuildError, CondensedHb, HbError, RebuildError,
+};
 use crate::hb::{HbProblem, Resonance};
 use crate::modal::ModalBasis;
 use crate::model::Model;
@@ -98,38 +100,112 @@ impl std::str::FromStr for ParamRange {
 
 /// Builds the job with the key set to a value (the caller applies the configuration's
 /// overrides and this one).
-pub type Rebuilder<'a> = dyn Fn(f64) -> Result<FrcJob, String> + Sync + 'a;
+pub type Rebuilder<'a> = dyn Fn(f64) -> Result<FrcJob, ConfigError> + Sync + 'a;
+
+/// The step of a continuation's start (at the range's first value `p₀`) that failed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StartStep {
+    /// The linear response at `p₀`, the first point's guess.
+    LinearResponse,
+    /// The linear response over the range, on the 41 values from `p₀` to `end` (and at the
+    /// resonances within), which scales the unknowns.
+    Scaling {
+        /// The range's other end, in the key's units.
+        end: f64,
+    },
+    /// Newton at `p₀` from the linear response (or the first point's evaluation).
+    FirstPoint,
+    /// The tangent at the converged first point.
+    FirstTangent,
+}
+
+impl StartStep {
+    /// The step, with the key and its values, as a phrase.
+    pub fn describe(&self, key: &str, value: f64) -> String {
+        match self {
+            StartStep::LinearResponse => {
+                format!("the linear response at {key} = {value} (the first point's guess)")
+            }
+            StartStep::Scaling { end } => format!(
+                "the linear response over {key} = {value}…{end} (which scales the unknowns)"
+            ),
+            StartStep::FirstPoint => {
+                format!("Newton at {key} = {value} from the linear response")
+            }
+            StartStep::FirstTangent => {
+                format!("the tangent at the first point at {key} = {value}")
+            }
+        }
+    }
+
+    /// Advice for the step, as a line that starts with a newline (empty where there is none).
+    pub fn hint(&self, key: &str, value: f64) -> String {
+        match self {
+            StartStep::FirstPoint => format!(
+                "\nhint: the first point is solved at {key} = {value} from the linear response; \
+                 start the range where the response is mildly nonlinear (a smaller nonlinear \
+                 coefficient or load), or continue in that parameter up to the value wanted"
+            ),
+            _ => String::new(),
+        }
+    }
+}
+
+/// Traces `lens` from the range's first value as [`continuation::trace_problem`] does, saying
+/// which step of the start failed.
+fn trace_from_start<L: ContinuationProblem>(
+    mut lens: L,
+    settings: &ContinuationSettings,
+    observer: &mut dyn ContinuationObserver,
+) -> Result<Branch, (StartStep, ContinuationError)> {
+    let (p0, p1) = (settings.omega_start, settings.omega_end);
+    let guess = lens
+        .linear_solution(p0)
+        .map_err(|e| (StartStep::LinearResponse, e.into()))?;
+    let scaling = continuation::bordered::scaling_for(&mut lens, settings)
+        .map_err(|e| (StartStep::Scaling { end: p1 }, e.into()))?;
+    let direction = if p1 > p0 { 1.0 } else { -1.0 };
+    continuation::within(lens, settings, p0, direction, &guess, scaling, observer).map_err(|e| {
+        let step = match e {
+            ContinuationError::SingularTangent { .. } => StartStep::FirstTangent,
+            _ => StartStep::FirstPoint,
+        };
+        (step, e)
+    })
+}
 
 /// Why a `continue` job produced nothing.
 #[derive(Debug, Error)]
 pub enum ContinueError {
     /// The job cannot be built at a value of the range.
-    #[error("cannot set up the problem with {key} = {value}: {message}")]
+    #[error("cannot set up the problem with {key} = {value}: {cause}")]
     Setup {
         /// The configuration key `p`.
         key: String,
         /// The value of `p` at which the build failed, in the key's units.
         value: f64,
-        /// Why the build failed, as the configuration reported it.
-        message: String,
+        /// Why the build failed (part of this error's text; boxed, to keep the error small).
+        cause: Box<ConfigError>,
     },
     /// Building the condensed harmonic-balance problem failed.
     #[error("cannot set up the problem: {0}")]
     Build(#[from] BuildError),
-    /// The continuation could not start at `start` (its first point, solved from the linear
-    /// response, did not converge or could not be evaluated).
+    /// The continuation could not start at `start`: `step` says which step of the start
+    /// failed.
     #[error(
-        "{source}\nhint: the first point is solved at {key} = {value} from the linear response; \
-         start the range where the response is mildly nonlinear (a smaller nonlinear \
-         coefficient or load), or continue in that parameter up to the value wanted"
+        "the continuation in {key} could not start: {}: {cause}{}",
+        step.describe(key, *value),
+        step.hint(key, *value)
     )]
     Start {
         /// The configuration key `p`.
         key: String,
         /// The value `start` of `p`, in the key's units.
         value: f64,
-        /// The continuation's error.
-        source: ContinuationError,
+        /// The step of the start that failed.
+        step: StartStep,
+        /// The continuation's error (part of this error's text, not a separate cause).
+        cause: ContinuationError,
     },
     /// The continuation failed.
     #[error(transparent)]
@@ -418,15 +494,15 @@ impl<'a> RebuildLens<'a> {
     }
 
     fn build_at(&self, p: f64) -> Result<CondensedHb, HbError> {
-        let err = |message: String| HbError::Rebuild {
+        let err = |e: RebuildError| HbError::Rebuild {
             key: self.key.clone(),
             value: p,
-            message,
+            cause: Box::new(e),
         };
-        let job = (self.build)(p).map_err(err)?;
+        let job = (self.build)(p).map_err(|e| err(e.into()))?;
         build_condensed(&job.model, &job.hb)
             .map(|(c, _)| c)
-            .map_err(|e| err(e.to_string()))
+            .map_err(|e| err(e.into()))
     }
 
     #[expect(
@@ -515,10 +591,10 @@ fn model_at(
         LensKind::Elements => (scaled_elements(&reference.0.model, s), None),
         LensKind::Loads => (scaled_loads(&reference.0.model, s), None),
         LensKind::Rebuild => {
-            let j = (job.build)(p).map_err(|message| ContinueError::Setup {
+            let j = (job.build)(p).map_err(|cause| ContinueError::Setup {
                 key: job.range.key.clone(),
                 value: p,
-                message,
+                cause: Box::new(cause),
             })?;
             let modes = ModalBasis::new(&j.model.system, j.hb.modes).map_err(BuildError::from)?;
             (j.model, Some(modes))
@@ -540,10 +616,10 @@ pub fn run(
     let key = job.range.key.clone();
     let setup = |value: f64| {
         let key = key.clone();
-        move |message: String| ContinueError::Setup {
+        move |cause: ConfigError| ContinueError::Setup {
             key,
             value,
-            message,
+            cause: Box::new(cause),
         }
     };
     let (p0, p1) = (job.range.start, job.range.end);
@@ -571,17 +647,18 @@ pub fn run(
                 (p_ref, problem.clone())
             };
             let l = RebuildLens::new(&key, job.build, job.omega, p1 - p0, start_at);
-            continuation::trace_problem(l, &settings, observer)
+            trace_from_start(l, &settings, observer)
         }
         kind => {
             let l = ScaledLens::new(problem.clone(), job.omega, p_ref, kind)?;
-            continuation::trace_problem(l, &settings, observer)
+            trace_from_start(l, &settings, observer)
         }
     };
-    let branch = traced.map_err(|source| ContinueError::Start {
+    let branch = traced.map_err(|(step, cause)| ContinueError::Start {
         key: key.clone(),
         value: p0,
-        source,
+        step,
+        cause,
     })?;
     let trace_time = t_trace.elapsed().as_secs_f64();
     let reference = (at_ref, modes, p_ref);

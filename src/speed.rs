@@ -35,9 +35,9 @@ pub enum SpeedError {
     /// The frequency-response run failed.
     #[error(transparent)]
     Frc(#[from] FrcError),
-    /// The vehicle's eigenproblem failed (its message).
+    /// The vehicle's eigenproblem failed.
     #[error("the vehicle's eigenproblem failed: {0}")]
-    Modes(String),
+    Modes(crate::modal::ModalError),
 }
 
 /// Checks a speed range (km/h): both finite and > 0, and `from` ≠ `to`.
@@ -95,8 +95,8 @@ pub fn natural_frequencies(
     vehicle: &Vehicle,
     surge_groups: usize,
 ) -> Result<Vec<NaturalFrequency>, SpeedError> {
-    let modes = ModalBasis::new(&vehicle.model.system, ModeSelection::All)
-        .map_err(|e| SpeedError::Modes(e.to_string()))?;
+    let modes =
+        ModalBasis::new(&vehicle.model.system, ModeSelection::All).map_err(SpeedError::Modes)?;
     let mut out = Vec::new();
     for k in 1..=5 {
         if let Some((j, share)) = vehicle.bending_mode(&modes, k) {

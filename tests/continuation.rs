@@ -22,11 +22,14 @@ fn duffing_job(overrides: &[String]) -> FrcJob {
 }
 
 /// The job with `key = p` on top of `base` overrides.
-fn builder(key: &'static str, base: Vec<String>) -> impl Fn(f64) -> Result<FrcJob, String> + Sync {
+fn builder(
+    key: &'static str,
+    base: Vec<String>,
+) -> impl Fn(f64) -> Result<FrcJob, railvib::config::ConfigError> + Sync {
     move |p: f64| {
         let mut set = base.clone();
         set.push(format!("{key}={p:?}"));
-        load_system_job(&duffing_path(), &set).map_err(|e| e.to_string())
+        load_system_job(&duffing_path(), &set)
     }
 }
 
@@ -285,4 +288,74 @@ fn strongly_nonlinear_first_points_start() {
         let worst = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         assert!(worst <= 1e-8 * b.scaling.unknowns, "{set:?}: {worst:e}");
     }
+}
+
+/// A parameter's range may hold zero and negative values: it is not a frequency range,
+/// although the continuation carries it in `omega_start`/`omega_end`. The cubic coefficient
+/// from −0.02 (softening) through 0 to 0.1 at Ω = 0.5 rad/s, on the elements lens and on the
+/// rebuild lens, is traced from its start to its end, and every point solves the model
+/// rebuilt at its value.
+#[test]
+fn a_parameter_range_through_zero_is_traced() {
+    let key = "nonlinear.0.coefficient";
+    for rebuild in [false, true] {
+        let r = run_continue(key, -0.02, 0.1, 0.5, rebuild);
+        assert!(r.branch.outcome.is_complete(), "{:?}", r.branch.outcome);
+        let first = r.branch.points.first().unwrap().omega;
+        let last = r.branch.points.last().unwrap().omega;
+        assert!(
+            (first + 0.02).abs() <= 1e-12 && (last - 0.1).abs() <= 1e-12,
+            "{first} {last}"
+        );
+        assert!(r.branch.points.iter().any(|p| p.omega < 0.0));
+        assert!(r.branch.points.iter().any(|p| p.omega > 0.0));
+        assert_points_solve_rebuilt_model(key, &r);
+    }
+}
+
+/// A start that fails says which step failed, at which value: without damping, Ω = 1 rad/s is
+/// the undamped resonance of the Duffing structure (κ = μ = 1), where the linear response,
+/// and so the forces of the first Newton iterate, are not finite: the first point at γ = 0.1
+/// does not converge.
+#[test]
+fn a_failed_start_names_its_step_and_value() {
+    let key = "nonlinear.0.coefficient";
+    let build = builder(key, vec!["system.damping=[[0.0]]".into()]);
+    let job = ContinueJob {
+        range: ParamRange {
+            key: key.into(),
+            start: 0.1,
+            end: 0.2,
+        },
+        omega: 1.0,
+        build: &build,
+        force_rebuild: false,
+        stability: None,
+    };
+    let e = parameter::run(&job, &mut Silent).unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            parameter::ContinueError::Start {
+                step: parameter::StartStep::FirstPoint,
+                value,
+                cause: railvib::continuation::ContinuationError::StartNotConverged { .. },
+                ..
+            } if value.to_bits() == 0.1_f64.to_bits()
+        ),
+        "{e:?}"
+    );
+    let text = e.to_string();
+    assert!(
+        text.starts_with(
+            "the continuation in nonlinear.0.coefficient could not start: Newton at \
+             nonlinear.0.coefficient = 0.1 from the linear response: the first point at 0.1 \
+             did not converge"
+        ),
+        "{text}"
+    );
+    assert!(
+        text.contains("\nhint: the first point is solved at"),
+        "{text}"
+    );
 }

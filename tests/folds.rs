@@ -25,21 +25,19 @@ fn builder(
     path: PathBuf,
     key: &'static str,
     base: Vec<String>,
-) -> impl Fn(f64) -> Result<FrcJob, String> + Sync {
+) -> impl Fn(f64) -> Result<FrcJob, railvib::config::ConfigError> + Sync {
     move |p: f64| {
         let mut set = base.clone();
         set.push(format!("{key}={p:?}"));
-        load_system_job(&path, &set).map_err(|e| e.to_string())
+        load_system_job(&path, &set)
     }
 }
 
 /// The default vehicle's job with `key = p`.
-fn vehicle_builder(key: &'static str) -> impl Fn(f64) -> Result<FrcJob, String> + Sync {
-    move |p: f64| {
-        railvib::config::load(None, &[format!("{key}={p:?}")])
-            .map(|l| l.job().clone())
-            .map_err(|e| e.to_string())
-    }
+fn vehicle_builder(
+    key: &'static str,
+) -> impl Fn(f64) -> Result<FrcJob, railvib::config::ConfigError> + Sync {
+    move |p: f64| railvib::config::load(None, &[format!("{key}={p:?}")]).map(|l| l.job().clone())
 }
 
 fn run_folds(
@@ -217,7 +215,10 @@ fn duffing_cusp_in_the_damping_ratio_meets_the_closed_form() {
 }
 
 /// `frc`'s whole search (every branch, no stability) at `p`, with its job.
-fn frc_at(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64) -> (FrcJob, frc::FrcResult) {
+fn frc_at(
+    build: &dyn Fn(f64) -> Result<FrcJob, railvib::config::ConfigError>,
+    p: f64,
+) -> (FrcJob, frc::FrcResult) {
     let job = build(p).unwrap();
     let opts = FrcOptions {
         search: BranchSearch::All,
@@ -230,7 +231,11 @@ fn frc_at(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64) -> (FrcJob, frc
 /// The folds `frc` locates at `p` (by the sign change of the tangent's Ω part along the
 /// frequency response) on the branches it switched onto at branch points (`switched`), or on
 /// those from the ends and the resonances.
-fn frc_folds_on(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64, switched: bool) -> Vec<f64> {
+fn frc_folds_on(
+    build: &dyn Fn(f64) -> Result<FrcJob, railvib::config::ConfigError>,
+    p: f64,
+    switched: bool,
+) -> Vec<f64> {
     let (_, r) = frc_at(build, p);
     r.branches
         .iter()
@@ -253,7 +258,10 @@ fn frc_folds_on(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64, switched:
 }
 
 /// The folds `frc` locates at `p` on the branches from the ends and the resonances.
-fn frc_folds(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64) -> Vec<f64> {
+fn frc_folds(
+    build: &dyn Fn(f64) -> Result<FrcJob, railvib::config::ConfigError>,
+    p: f64,
+) -> Vec<f64> {
     frc_folds_on(build, p, false)
 }
 
@@ -477,6 +485,14 @@ fn extended_jacobian_matches_finite_differences() {
     }
     let m = z.len();
     let mut lens = &mut sys;
+    // The extended system has no linear response: a fold curve starts from a located fold.
+    assert_eq!(
+        lens.linear_solution(p),
+        Err(railvib::hb::HbError::NoLinearResponse {
+            problem: "fold system",
+            value: p
+        })
+    );
     let mut f = vec![0.0; m];
     let mut jz = faer::Mat::zeros(m, m);
     let mut jp = vec![0.0; m];
@@ -625,9 +641,10 @@ fn failing_fold_curve_keeps_its_points_and_says_why() {
     let path = duffing_path();
     let build = move |p: f64| {
         if p > 0.14 && p < 0.15 {
-            return Err(format!("no model for force.0.amplitude = {p} (test gap)"));
+            // A configuration that cannot be read: the model cannot be built in the gap.
+            return load_system_job(Path::new("no-model-in-the-test-gap.toml"), &[]);
         }
-        load_system_job(&path, &[format!("force.0.amplitude={p:?}")]).map_err(|e| e.to_string())
+        load_system_job(&path, &[format!("force.0.amplitude={p:?}")])
     };
     let job = FoldsJob {
         range: ParamRange {
@@ -644,7 +661,7 @@ fn failing_fold_curve_keeps_its_points_and_says_why() {
     assert!(!r.is_complete());
     let why = r.first_problem().expect("the run is incomplete");
     eprintln!("{why}");
-    assert!(why.contains("test gap"), "{why}");
+    assert!(why.contains("no-model-in-the-test-gap.toml"), "{why}");
     // The value where it stopped, named by the key (the gap's edge, 0.14, up to min_step).
     let at: f64 = why
         .split("min_step = 1e-7 at force.0.amplitude = ")
@@ -712,7 +729,10 @@ fn cli_stopped_early_writes_its_points_and_the_reason() {
 /// The symmetry-breaking branch points that `frc` locates at `p` on the branches it traces
 /// from the ends and the resonances (before switching onto the new branches): the sign change
 /// of an antisymmetric block's determinant along a symmetric branch, then regula falsi.
-fn frc_branch_points(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64) -> Vec<f64> {
+fn frc_branch_points(
+    build: &dyn Fn(f64) -> Result<FrcJob, railvib::config::ConfigError>,
+    p: f64,
+) -> Vec<f64> {
     let (job, r) = frc_at(build, p);
     let (mut problem, _) = build_condensed(&job.model, &job.hb).unwrap();
     let mut w = Vec::new();
@@ -824,6 +844,9 @@ fn frc_branch_points_lie_on_the_vehicle_branch_point_curve_in_beta() {
 }
 
 /// The folds `frc` locates at `p` on the branches it switched onto at branch points.
-fn frc_switched_folds(build: &dyn Fn(f64) -> Result<FrcJob, String>, p: f64) -> Vec<f64> {
+fn frc_switched_folds(
+    build: &dyn Fn(f64) -> Result<FrcJob, railvib::config::ConfigError>,
+    p: f64,
+) -> Vec<f64> {
     frc_folds_on(build, p, true)
 }

@@ -38,7 +38,6 @@ pub fn run(
         args.source
             .load_with(&args.param.key, p)
             .map(|l| l.job().clone())
-            .map_err(|e| e.to_string())
     };
     let job = ContinueJob {
         range: args.param.clone(),

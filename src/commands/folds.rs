@@ -37,7 +37,6 @@ pub fn run(
         args.source
             .load_with(&args.param.key, p)
             .map(|l| l.job().clone())
-            .map_err(|e| e.to_string())
     };
     let job = FoldsJob {
         range: args.param.clone(),

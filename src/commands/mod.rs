@@ -138,10 +138,10 @@ pub enum CommandError {
     /// A file could not be written (`fe`) or a table could not be finished.
     #[error(transparent)]
     Io(#[from] std::io::Error),
-    /// An option is outside the range the machine or the method allows (the message of
-    /// [`crate::limits`], which names the option and its range).
-    #[error("{0}")]
-    Limit(String),
+    /// An option is outside the range the machine or the method allows (the option, the
+    /// value and the bound).
+    #[error(transparent)]
+    Limit(#[from] crate::limits::LimitError),
     /// The shooting files could not be written.
     #[error("{0}")]
     ShootingFiles(String),

@@ -43,8 +43,10 @@ pub mod vehicle;
 
 use crate::continuation::ContinuationSettings;
 use crate::hb::HbSettings;
+use crate::limits::ReadError;
 use crate::load::HarmonicLoad;
 use crate::modal::ModeSelection;
+use crate::model::vehicle::VehicleError;
 use crate::model::{Model, Output};
 use crate::nonlinear::{NonlinearElement, NonlinearKind, StopSide};
 use crate::receptance::ReceptanceMethod;
@@ -67,11 +69,31 @@ pub struct ConfigError {
     pub problem: Box<ConfigProblem>,
 }
 
-/// What is wrong with a configuration value. The numeric checks carry their numbers; the
-/// other rules (a missing table, two keys that exclude each other, a parse error) are
-/// described in words.
+/// What is wrong with a configuration value, with the values involved and what is allowed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ConfigProblem {
+    /// The file could not be read.
+    #[error("cannot read the file: {source}")]
+    Read {
+        /// Why.
+        source: ReadError,
+    },
+    /// The text is not TOML.
+    #[error("invalid TOML: {}", source.to_string().trim_end())]
+    Parse {
+        /// The TOML parser's error (with the line and column).
+        source: toml::de::Error,
+    },
+    /// The TOML does not fit the file's layout: an unknown key, a missing one, a value of the
+    /// wrong type. The message names the key and, when the file's own text was read, the line.
+    #[error("{}", source.to_string().trim_end())]
+    Layout {
+        /// The deserialiser's error.
+        source: toml::de::Error,
+    },
+    /// A `key=value` override is malformed or addresses nothing.
+    #[error(transparent)]
+    Override(#[from] OverrideError),
     /// An integer outside the closed range `min..=max`; `why` (may be empty) says where the
     /// bound comes from, rendered in parentheses.
     #[error("must lie in {min}..={max}{}, got {value}", parenthesised(why))]
@@ -84,6 +106,45 @@ pub enum ConfigProblem {
         max: i64,
         /// Where the range comes from (`the model has 12 DOFs`), or empty.
         why: String,
+    },
+    /// An integer below its least value (no upper bound); `why` (may be empty) is rendered in
+    /// parentheses.
+    #[error("must be at least {min}{}, got {value}", parenthesised(why))]
+    TooSmall {
+        /// The value given.
+        value: i64,
+        /// Smallest allowed value.
+        min: i64,
+        /// What the bound means (`0 is a constant force`), or empty.
+        why: &'static str,
+    },
+    /// A number that must be finite and > 0 was not.
+    #[error("must be a finite {quantity} > 0 {unit}, got {value}")]
+    NotPositive {
+        /// The value given.
+        value: f64,
+        /// What it is (`frequency`).
+        quantity: &'static str,
+        /// Its unit (`rad/s`).
+        unit: &'static str,
+    },
+    /// A number that must be ≥ 0 was negative.
+    #[error("must be ≥ 0 {unit}, got {value}")]
+    Negative {
+        /// The value given.
+        value: f64,
+        /// Its unit (`m`).
+        unit: &'static str,
+    },
+    /// A list with a number of entries outside `min..=max`.
+    #[error("must have {min} to {max} entries, got {got}")]
+    EntryCount {
+        /// Entries given.
+        got: usize,
+        /// Fewest allowed.
+        min: usize,
+        /// Most allowed.
+        max: usize,
     },
     /// A DOF index outside `0..dofs`.
     #[error(
@@ -104,12 +165,270 @@ pub enum ConfigProblem {
         /// The value given (∞ or NaN).
         value: f64,
     },
+    /// A name that is not one of those allowed.
+    #[error("unknown {what} `{given}`; allowed: {}", allowed.join(", "))]
+    UnknownName {
+        /// What is named (`kind`, `preset`).
+        what: &'static str,
+        /// The name given.
+        given: String,
+        /// The names allowed.
+        allowed: Vec<String>,
+    },
+    /// A value of the wrong TOML type.
+    #[error("must be {expected}, got {got}")]
+    WrongType {
+        /// What is expected (`a number (ω/ω_c3)`).
+        expected: &'static str,
+        /// The value given, as TOML.
+        got: String,
+    },
+    /// Two keys that exclude each other were both given.
+    #[error("give either {one} or {other}, not both")]
+    Exclusive {
+        /// The first key, with what it means.
+        one: &'static str,
+        /// The second key, with what it means.
+        other: &'static str,
+    },
+    /// Neither of two keys, one of which is required, was given.
+    #[error("give exactly one of {one} or {other}; neither is given")]
+    NeitherGiven {
+        /// The first key.
+        one: &'static str,
+        /// The second key.
+        other: &'static str,
+    },
+    /// A key that this `kind` of element requires is missing.
+    #[error("is required for kind = \"{kind}\"{hint}")]
+    MissingForKind {
+        /// The element's kind.
+        kind: String,
+        /// What the key means for the kind (` (f = Σ c_p q^p, p = 1, 2, …)`), or empty.
+        hint: &'static str,
+    },
+    /// A key that this `kind` of element does not use was given.
+    #[error("is not used by kind = \"{kind}\"")]
+    UnusedForKind {
+        /// The element's kind.
+        kind: String,
+    },
+    /// An element without DOFs.
+    #[error("must list at least one DOF")]
+    NoDofs,
+    /// `weights` with a number of entries other than that of `dofs`.
+    #[error("has {got} entries but dofs has {expected}")]
+    LengthMismatch {
+        /// Entries of `dofs`.
+        expected: usize,
+        /// Entries of `weights`.
+        got: usize,
+    },
+    /// More than two DOFs without their weights.
+    #[error("must be given when more than two DOFs are listed (dofs has {dofs})")]
+    WeightsRequired {
+        /// Entries of `dofs`.
+        dofs: usize,
+    },
+    /// `weights` beside a single `dof`.
+    #[error("goes with dofs = [...], not with dof")]
+    WeightsWithSingleDof,
+    /// A DOF listed twice in one weighted sum.
+    #[error("lists DOF {dof} twice; list each DOF once with its total weight")]
+    DuplicateDof {
+        /// The DOF (0-based).
+        dof: usize,
+    },
+    /// Every weight of a weighted sum is zero.
+    #[error("every weight is zero, so the {what} acts on q = 0 and does nothing")]
+    ZeroWeights {
+        /// What the sum belongs to (`element`, `output`).
+        what: &'static str,
+    },
+    /// No `[[output]]`.
+    #[error(
+        "at least one [[output]] is required: every result (frc.csv, the plots, verify, \
+         sweep) is given in output coordinates; add, for example, [[output]] name = \"x0\" \
+         dof = 0"
+    )]
+    NoOutputs,
+    /// An output name that is empty or uses other characters than letters, digits, `_`, `-`.
+    #[error("`{name}` must be non-empty and use only letters, digits, `_` and `-`")]
+    InvalidName {
+        /// The name given.
+        name: String,
+    },
+    /// Two outputs of one name.
+    #[error("`{name}` is used by two outputs")]
+    DuplicateName {
+        /// The name.
+        name: String,
+    },
+    /// Per-mode damping ratios whose count is not the number of modes.
+    #[error(
+        "lists {given} ratios but the system has {modes} modes: give exactly one per mode (in \
+         ascending frequency), or one number for every mode"
+    )]
+    RatioCount {
+        /// Ratios given.
+        given: usize,
+        /// Modes of the structure (its DOFs).
+        modes: usize,
+    },
+    /// A loaded harmonic above the harmonics of the balance.
+    #[error(
+        "is {harmonics}, but load '{load}' acts at harmonic {harmonic}; raise harmonics to at \
+         least {harmonic}"
+    )]
+    HarmonicsBelowLoad {
+        /// Harmonics H given.
+        harmonics: usize,
+        /// The load's name.
+        load: String,
+        /// The harmonic it acts at.
+        harmonic: usize,
+    },
+    /// A vehicle excitation above the harmonics of the balance.
+    #[error(
+        "is {harmonics}, but {source_key} excites harmonic {highest} of the base frequency; \
+         allowed: harmonics ≥ {highest} (≥ {} leaves room above it)",
+        highest + 2
+    )]
+    HarmonicsBelowExcitation {
+        /// Harmonics H given.
+        harmonics: usize,
+        /// The excitation key that sets the highest harmonic.
+        source_key: String,
+        /// The highest excited harmonic.
+        highest: usize,
+    },
+    /// A matrix file that cannot be read or parsed.
+    #[error(transparent)]
+    MatrixFile(#[from] MatrixFileError),
+    /// A Matrix Market file that cannot be read or parsed.
+    #[error(transparent)]
+    Mtx(#[from] crate::sparse::mtx::MtxError),
+    /// A matrix without rows.
+    #[error("the matrix is empty")]
+    EmptyMatrix,
+    /// A dense matrix with a row of the wrong length.
+    #[error("the matrix must be square: it has {rows} rows but row {row} has {entries} entries")]
+    RaggedMatrix {
+        /// Rows of the matrix.
+        rows: usize,
+        /// The first row of another length (0-based).
+        row: usize,
+        /// Its entries.
+        entries: usize,
+    },
+    /// A dense matrix too large for this machine.
+    #[error("the matrix {0}")]
+    TooLarge(crate::limits::LimitError),
+    /// A sparse matrix whose size differs from the stiffness matrix's.
+    #[error(
+        "the {matrix} matrix ({matrix_file}) is {rows}×{cols}, but the stiffness matrix \
+         ({stiffness_file}) is {dofs}×{dofs}: the matrices must all have the same size"
+    )]
+    SizeMismatch {
+        /// Which matrix (`mass`, `damping`).
+        matrix: &'static str,
+        /// Where it came from.
+        matrix_file: String,
+        /// Its rows.
+        rows: usize,
+        /// Its columns.
+        cols: usize,
+        /// Where the stiffness matrix came from.
+        stiffness_file: String,
+        /// The stiffness matrix's size.
+        dofs: usize,
+    },
     /// The structure's matrices are inconsistent.
     #[error(transparent)]
     System(SystemError),
-    /// Any other rule, stated with what is allowed.
-    #[error("{0}")]
-    Rule(String),
+    /// The structure's matrices are inconsistent, found in a matrix that came from a file.
+    #[error("{matrix_file}: {source}")]
+    SystemInFile {
+        /// The file the offending matrix came from.
+        matrix_file: String,
+        /// What is wrong.
+        source: SystemError,
+    },
+    /// An invalid `[continuation]` setting.
+    #[error(transparent)]
+    Continuation(crate::continuation::SettingsProblem),
+    /// A vehicle parameter out of its range (its key is the error's key).
+    #[error("{}", .0.message)]
+    Vehicle(VehicleError),
+    /// The model of a valid file cannot be turned into a harmonic-balance problem.
+    #[error(transparent)]
+    Setup(crate::hb::BuildError),
+}
+
+/// A malformed `section.key=value` override, or one whose path addresses nothing.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OverrideError {
+    /// No `=`.
+    #[error("an override must have the form section.key=value")]
+    NoEquals,
+    /// A value that opens an array, a table or a quoted string but is not valid TOML.
+    #[error("the value `{value}` is not valid TOML: {}", source.message().trim_end())]
+    InvalidValue {
+        /// The value given.
+        value: String,
+        /// The TOML parser's error.
+        source: toml::de::Error,
+    },
+    /// An empty segment (`a..b`).
+    #[error("empty segment in the key path")]
+    EmptySegment,
+    /// A segment under an array that is not an index.
+    #[error("`{segment}` must be an index into the array `{parent}`")]
+    NotAnIndex {
+        /// The segment given.
+        segment: String,
+        /// The array's key.
+        parent: String,
+    },
+    /// An index past the end of an array.
+    #[error("index {index} is out of range: `{parent}` has {len} entries")]
+    IndexOutOfRange {
+        /// The index given.
+        index: usize,
+        /// The array's key.
+        parent: String,
+        /// The array's length.
+        len: usize,
+    },
+    /// A path that continues below a value that is not a table.
+    #[error("`{parent}` is a value, not a table")]
+    NotATable {
+        /// The key of the value.
+        parent: String,
+    },
+}
+
+/// Why a whitespace-separated matrix file could not be read.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MatrixFileError {
+    /// The file could not be read.
+    #[error("cannot read matrix file {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// Why.
+        source: ReadError,
+    },
+    /// A token that is not a number.
+    #[error("{path}: line {line}: `{token}` is not a number")]
+    NotANumber {
+        /// The file.
+        path: String,
+        /// The line (1-based).
+        line: usize,
+        /// The token.
+        token: String,
+    },
 }
 
 fn parenthesised(why: &str) -> String {
@@ -440,16 +759,13 @@ pub fn apply_overrides(
     file: &str,
 ) -> Result<(), ConfigError> {
     for ov in overrides {
-        let err = |key: &str, message: String| ConfigError {
+        let err = |key: &str, e: OverrideError| ConfigError {
             file: file.to_string(),
             key: key.to_string(),
-            problem: Box::new(ConfigProblem::Rule(message)),
+            problem: Box::new(ConfigProblem::Override(e)),
         };
         let Some((path, raw)) = ov.split_once('=') else {
-            return Err(err(
-                ov,
-                "an override must have the form section.key=value".into(),
-            ));
+            return Err(err(ov, OverrideError::NoEquals));
         };
         let path = path.trim();
         let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
@@ -457,28 +773,27 @@ pub fn apply_overrides(
             // A value that opens an array, a table or a quoted string was meant as TOML: say
             // why it does not parse rather than take it as a bare word (a matrix key would then
             // read it as a file path).
-            Err(e) if raw.trim_start().starts_with(['[', '{', '"', '\'']) => {
+            Err(source) if raw.trim_start().starts_with(['[', '{', '"', '\'']) => {
                 return Err(err(
                     path.trim(),
-                    format!(
-                        "the value `{}` is not valid TOML: {}",
-                        raw.trim(),
-                        e.message().trim_end()
-                    ),
+                    OverrideError::InvalidValue {
+                        value: raw.trim().to_string(),
+                        source,
+                    },
                 ));
             }
             Err(_) => toml::Value::String(raw.trim().to_string()),
         };
         let parts: Vec<&str> = path.split('.').collect();
         if parts.iter().any(|p| p.is_empty()) {
-            return Err(err(path, "empty segment in the key path".into()));
+            return Err(err(path, OverrideError::EmptySegment));
         }
         set_in_table(table, &parts, value).map_err(|m| err(path, m))?;
     }
     Ok(())
 }
 
-fn set_in_table(t: &mut toml::Table, parts: &[&str], v: toml::Value) -> Result<(), String> {
+fn set_in_table(t: &mut toml::Table, parts: &[&str], v: toml::Value) -> Result<(), OverrideError> {
     let (first, rest) = parts.split_first().expect("paths are non-empty");
     if rest.is_empty() {
         t.insert(first.to_string(), v);
@@ -495,17 +810,22 @@ fn set_in_value(
     parts: &[&str],
     v: toml::Value,
     parent: &str,
-) -> Result<(), String> {
+) -> Result<(), OverrideError> {
     match cur {
         toml::Value::Table(t) => set_in_table(t, parts, v),
         toml::Value::Array(a) => {
-            let idx: usize = parts[0].parse().map_err(|_| {
-                format!("`{}` must be an index into the array `{parent}`", parts[0])
+            let idx: usize = parts[0].parse().map_err(|_| OverrideError::NotAnIndex {
+                segment: parts[0].to_string(),
+                parent: parent.to_string(),
             })?;
             let len = a.len();
-            let slot = a.get_mut(idx).ok_or_else(|| {
-                format!("index {idx} is out of range: `{parent}` has {len} entries")
-            })?;
+            let slot = a
+                .get_mut(idx)
+                .ok_or_else(|| OverrideError::IndexOutOfRange {
+                    index: idx,
+                    parent: parent.to_string(),
+                    len,
+                })?;
             if parts.len() == 1 {
                 *slot = v;
                 Ok(())
@@ -513,7 +833,9 @@ fn set_in_value(
                 set_in_value(slot, &parts[1..], v, parts[0])
             }
         }
-        _ => Err(format!("`{parent}` is a value, not a table")),
+        _ => Err(OverrideError::NotATable {
+            parent: parent.to_string(),
+        }),
     }
 }
 
@@ -521,11 +843,11 @@ fn set_in_value(
 pub fn load_table(path: &Path, overrides: &[String]) -> Result<(toml::Table, String), ConfigError> {
     let file = path.display().to_string();
     let text =
-        crate::limits::read_bounded(path, crate::limits::max_input_bytes()).map_err(|e| {
+        crate::limits::read_bounded(path, crate::limits::max_input_bytes()).map_err(|source| {
             ConfigError {
                 file: file.clone(),
                 key: String::new(),
-                problem: Box::new(ConfigProblem::Rule(format!("cannot read the file: {e}"))),
+                problem: Box::new(ConfigProblem::Read { source }),
             }
         })?;
     parse_table(&text, &file, overrides)
@@ -537,13 +859,10 @@ pub fn parse_table(
     file: &str,
     overrides: &[String],
 ) -> Result<(toml::Table, String), ConfigError> {
-    let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError {
+    let mut table: toml::Table = toml::from_str(text).map_err(|source| ConfigError {
         file: file.to_string(),
         key: String::new(),
-        problem: Box::new(ConfigProblem::Rule(format!(
-            "invalid TOML: {}",
-            e.to_string().trim_end()
-        ))),
+        problem: Box::new(ConfigProblem::Parse { source }),
     })?;
     apply_overrides(&mut table, overrides, file)?;
     Ok((table, text.to_string()))
@@ -559,23 +878,26 @@ pub fn typed<T: serde::de::DeserializeOwned>(
     overridden: bool,
 ) -> Result<T, ConfigError> {
     let res = if overridden {
-        toml::Value::Table(table.clone())
-            .try_into::<T>()
-            .map_err(|e| e.to_string())
+        toml::Value::Table(table.clone()).try_into::<T>()
     } else {
-        toml::from_str::<T>(text).map_err(|e| e.to_string())
+        toml::from_str::<T>(text)
     };
-    res.map_err(|m| ConfigError {
+    res.map_err(|source| ConfigError {
         file: file.to_string(),
         key: String::new(),
-        problem: Box::new(ConfigProblem::Rule(m.trim_end().to_string())),
+        problem: Box::new(ConfigProblem::Layout { source }),
     })
 }
 
 /// Reads a whitespace-separated matrix file (one row per line; `#` and `%` start comments).
-pub fn read_matrix_file(path: &Path) -> Result<Vec<Vec<f64>>, String> {
-    let text = crate::limits::read_bounded(path, crate::limits::max_input_bytes())
-        .map_err(|e| format!("cannot read matrix file {}: {e}", path.display()))?;
+pub fn read_matrix_file(path: &Path) -> Result<Vec<Vec<f64>>, MatrixFileError> {
+    let text =
+        crate::limits::read_bounded(path, crate::limits::max_input_bytes()).map_err(|source| {
+            MatrixFileError::Read {
+                path: path.display().to_string(),
+                source,
+            }
+        })?;
     let mut rows = Vec::new();
     for (ln, line) in text.lines().enumerate() {
         let line = line.split(['#', '%']).next().unwrap_or("");
@@ -587,12 +909,10 @@ pub fn read_matrix_file(path: &Path) -> Result<Vec<Vec<f64>>, String> {
             .split(|c: char| c.is_whitespace() || c == ',')
             .filter(|t| !t.is_empty())
         {
-            let v: f64 = tok.parse().map_err(|_| {
-                format!(
-                    "{}: line {}: `{tok}` is not a number",
-                    path.display(),
-                    ln + 1
-                )
+            let v: f64 = tok.parse().map_err(|_| MatrixFileError::NotANumber {
+                path: path.display().to_string(),
+                line: ln + 1,
+                token: tok.to_string(),
             })?;
             row.push(v);
         }
@@ -602,26 +922,29 @@ pub fn read_matrix_file(path: &Path) -> Result<Vec<Vec<f64>>, String> {
 }
 
 fn matrix(spec: &MatrixSpec, base: &Path, file: &str, key: &str) -> Result<Mat<f64>, ConfigError> {
-    let err = |message: String| ConfigError {
+    let err = |problem: ConfigProblem| ConfigError {
         file: file.to_string(),
         key: key.to_string(),
-        problem: Box::new(ConfigProblem::Rule(message)),
+        problem: Box::new(problem),
     };
     let rows = match spec {
         MatrixSpec::Rows(r) => r.clone(),
-        MatrixSpec::File(p) => read_matrix_file(&base.join(p)).map_err(err)?,
+        MatrixSpec::File(p) => {
+            read_matrix_file(&base.join(p)).map_err(|e| err(ConfigProblem::MatrixFile(e)))?
+        }
     };
     if rows.is_empty() {
-        return Err(err("the matrix is empty".into()));
+        return Err(err(ConfigProblem::EmptyMatrix));
     }
     let n = rows.len();
-    crate::limits::check_dense_dofs(n).map_err(|m| err(format!("the matrix {m}")))?;
+    crate::limits::check_dense_dofs(n).map_err(|e| err(ConfigProblem::TooLarge(e)))?;
     for (i, r) in rows.iter().enumerate() {
         if r.len() != n {
-            return Err(err(format!(
-                "the matrix must be square: it has {n} rows but row {i} has {} entries",
-                r.len()
-            )));
+            return Err(err(ConfigProblem::RaggedMatrix {
+                rows: n,
+                row: i,
+                entries: r.len(),
+            }));
         }
     }
     Ok(Mat::from_fn(n, n, |i, j| rows[i][j]))
@@ -645,24 +968,20 @@ fn acts_on_something(
     weights: &[f64],
     file: &str,
     key: &str,
-    what: &str,
+    what: &'static str,
 ) -> Result<(), ConfigError> {
-    let err = |message: String| ConfigError {
+    let err = |problem: ConfigProblem| ConfigError {
         file: file.into(),
         key: key.into(),
-        problem: Box::new(ConfigProblem::Rule(message)),
+        problem: Box::new(problem),
     };
     for (i, d) in dofs.iter().enumerate() {
         if dofs[..i].contains(d) {
-            return Err(err(format!(
-                "lists DOF {d} twice; list each DOF once with its total weight"
-            )));
+            return Err(err(ConfigProblem::DuplicateDof { dof: *d }));
         }
     }
     if weights.iter().all(|&w| w == 0.0) {
-        return Err(err(format!(
-            "every weight is zero, so the {what} acts on q = 0 and does nothing"
-        )));
+        return Err(err(ConfigProblem::ZeroWeights { what }));
     }
     Ok(())
 }
@@ -707,13 +1026,13 @@ pub fn nonlinear_element(
     file: &str,
 ) -> Result<NonlinearElement, ConfigError> {
     let key = |k: &str| format!("nonlinear[{index}].{k}");
-    let err = |k: &str, message: String| ConfigError {
+    let err = |k: &str, problem: ConfigProblem| ConfigError {
         file: file.into(),
         key: key(k),
-        problem: Box::new(ConfigProblem::Rule(message)),
+        problem: Box::new(problem),
     };
     if s.dofs.is_empty() {
-        return Err(err("dofs", "must list at least one DOF".into()));
+        return Err(err("dofs", ConfigProblem::NoDofs));
     }
     let dofs: Vec<usize> = s
         .dofs
@@ -724,31 +1043,42 @@ pub fn nonlinear_element(
         (Some(w), _) if w.len() != dofs.len() => {
             return Err(err(
                 "weights",
-                format!("has {} entries but dofs has {}", w.len(), dofs.len()),
+                ConfigProblem::LengthMismatch {
+                    expected: dofs.len(),
+                    got: w.len(),
+                },
             ))
         }
         (Some(w), _) => w.clone(),
         (None, 1) => vec![1.0],
         (None, 2) => vec![1.0, -1.0],
-        (None, _) => {
-            return Err(err(
-                "weights",
-                "must be given when more than two DOFs are listed".into(),
-            ))
-        }
+        (None, d) => return Err(err("weights", ConfigProblem::WeightsRequired { dofs: d })),
     };
     for &w in &weights {
         finite(w, file, &key("weights"), "each weight")?;
     }
     acts_on_something(&dofs, &weights, file, &key("dofs"), "element")?;
     let need = |k: &str, v: Option<f64>| -> Result<f64, ConfigError> {
-        let v = v.ok_or_else(|| err(k, format!("is required for kind = \"{}\"", s.kind)))?;
+        let v = v.ok_or_else(|| {
+            err(
+                k,
+                ConfigProblem::MissingForKind {
+                    kind: s.kind.clone(),
+                    hint: "",
+                },
+            )
+        })?;
         finite(v, file, &key(k), k)
     };
     let unused = |names: &[(&str, bool)]| -> Result<(), ConfigError> {
         for (k, present) in names {
             if *present {
-                return Err(err(k, format!("is not used by kind = \"{}\"", s.kind)));
+                return Err(err(
+                    k,
+                    ConfigProblem::UnusedForKind {
+                        kind: s.kind.clone(),
+                    },
+                ));
             }
         }
         Ok(())
@@ -778,13 +1108,20 @@ pub fn nonlinear_element(
             let c = s.coefficients.clone().ok_or_else(|| {
                 err(
                     "coefficients",
-                    "is required for kind = \"polynomial\" (f = Σ c_p q^p, p = 1, 2, …)".into(),
+                    ConfigProblem::MissingForKind {
+                        kind: s.kind.clone(),
+                        hint: " (f = Σ c_p q^p, p = 1, 2, …)",
+                    },
                 )
             })?;
             if c.is_empty() || c.len() > 12 {
                 return Err(err(
                     "coefficients",
-                    format!("must have 1 to 12 entries, got {}", c.len()),
+                    ConfigProblem::EntryCount {
+                        got: c.len(),
+                        min: 1,
+                        max: 12,
+                    },
                 ));
             }
             for &v in &c {
@@ -800,7 +1137,13 @@ pub fn nonlinear_element(
             let k = need("stiffness", s.stiffness)?;
             let g = need("gap", s.gap)?;
             if g < 0.0 {
-                return Err(err("gap", format!("must be ≥ 0 m, got {g}")));
+                return Err(err(
+                    "gap",
+                    ConfigProblem::Negative {
+                        value: g,
+                        unit: "m",
+                    },
+                ));
             }
             NonlinearKind::Stop {
                 stiffness: k,
@@ -811,9 +1154,13 @@ pub fn nonlinear_element(
         other => {
             return Err(err(
                 "kind",
-                format!(
-                "unknown kind `{other}`; allowed: cubic, polynomial, viscous, cubic_damper, stop"
-            ),
+                ConfigProblem::UnknownName {
+                    what: "kind",
+                    given: other.to_string(),
+                    allowed: ["cubic", "polynomial", "viscous", "cubic_damper", "stop"]
+                        .map(String::from)
+                        .to_vec(),
+                },
             ))
         }
     };
@@ -866,21 +1213,35 @@ pub fn hb_section(s: &HbSection, file: &str) -> Result<(usize, Option<usize>), C
 
 /// Validates `[modal]` into a mode selection.
 pub fn modal_section(s: &ModalSection, file: &str) -> Result<ModeSelection, ConfigError> {
-    let err = |k: &str, message: String| ConfigError {
+    let err = |k: &str, problem: ConfigProblem| ConfigError {
         file: file.into(),
         key: format!("modal.{k}"),
-        problem: Box::new(ConfigProblem::Rule(message)),
+        problem: Box::new(problem),
     };
     match (s.modes, s.cutoff) {
         (Some(_), Some(_)) => Err(err(
             "cutoff",
-            "give either modes or cutoff, not both".into(),
+            ConfigProblem::Exclusive {
+                one: "modes",
+                other: "cutoff",
+            },
         )),
-        (Some(m), None) if m < 1 => Err(err("modes", format!("must be at least 1, got {m}"))),
+        (Some(m), None) if m < 1 => Err(err(
+            "modes",
+            ConfigProblem::TooSmall {
+                value: m,
+                min: 1,
+                why: "",
+            },
+        )),
         (Some(m), None) => Ok(ModeSelection::Count(m as usize)),
         (None, Some(c)) if !(c.is_finite() && c > 0.0) => Err(err(
             "cutoff",
-            format!("must be a frequency > 0 rad/s, got {c}"),
+            ConfigProblem::NotPositive {
+                value: c,
+                quantity: "frequency",
+                unit: "rad/s",
+            },
         )),
         (None, Some(c)) => Ok(ModeSelection::Cutoff(c)),
         (None, None) => Ok(ModeSelection::All),
@@ -892,7 +1253,7 @@ pub fn continuation_section(c: &ContinuationSettings, file: &str) -> Result<(), 
     c.validate().map_err(|e| ConfigError {
         file: file.into(),
         key: format!("continuation.{}", e.key),
-        problem: Box::new(ConfigProblem::Rule(e.message)),
+        problem: Box::new(ConfigProblem::Continuation(e.problem)),
     })
 }
 
@@ -922,9 +1283,10 @@ pub fn system_job(
             return Err(ConfigError {
                 file: file.into(),
                 key: "system.modal_damping".into(),
-                problem: Box::new(ConfigProblem::Rule(
-                    "give either damping (a matrix) or modal_damping (ratios), not both".into(),
-                )),
+                problem: Box::new(ConfigProblem::Exclusive {
+                    one: "damping (a matrix)",
+                    other: "modal_damping (ratios)",
+                }),
             })
         }
         (Some(c), None) => Damping::Matrix(matrix(c, base, file, "system.damping")?),
@@ -934,11 +1296,10 @@ pub fn system_job(
                 return Err(ConfigError {
                     file: file.into(),
                     key: "system.modal_damping".into(),
-                    problem: Box::new(ConfigProblem::Rule(format!(
-                        "lists {} ratios but the system has {n} modes: give exactly one per \
-                         mode (in ascending frequency), or one number for every mode",
-                        v.len()
-                    ))),
+                    problem: Box::new(ConfigProblem::RatioCount {
+                        given: v.len(),
+                        modes: n,
+                    }),
                 });
             }
             Damping::Modal(ModalDamping::PerMode(v.clone()))
@@ -962,10 +1323,10 @@ fn sparse_matrix(
     match spec {
         MatrixSpec::File(p) if spec.is_mtx() => {
             let path = base.join(p);
-            let m = crate::sparse::mtx::read_mtx(&path).map_err(|message| ConfigError {
+            let m = crate::sparse::mtx::read_mtx(&path).map_err(|e| ConfigError {
                 file: file.into(),
                 key: key.into(),
-                problem: Box::new(ConfigProblem::Rule(message)),
+                problem: Box::new(ConfigProblem::Mtx(e)),
             })?;
             Ok((m.matrix, path.display().to_string()))
         }
@@ -997,40 +1358,27 @@ fn sparse_system_job(
         .map(|c| sparse_matrix(c, base, file, "system.damping"))
         .transpose()?;
     let n = stiffness.nrows();
-    let size_err = |key: &str, what: &str, a: usize, b: usize| ConfigError {
-        file: file.into(),
-        key: key.into(),
-        problem: Box::new(ConfigProblem::Rule(format!(
-            "{what} is {a}×{b}, but the stiffness matrix ({kfile}) is {n}×{n}: the matrices \
-             must all have the same size"
-        ))),
-    };
-    if stiffness.ncols() != n {
-        return Err(ConfigError {
+    let size_err =
+        |matrix: &'static str, matrix_file: &str, rows: usize, cols: usize| ConfigError {
             file: file.into(),
-            key: "system.stiffness".into(),
-            problem: Box::new(ConfigProblem::Rule(format!(
-                "{kfile} is {n}×{}: it must be square",
-                stiffness.ncols()
-            ))),
-        });
-    }
+            key: format!("system.{matrix}"),
+            problem: Box::new(ConfigProblem::SizeMismatch {
+                matrix,
+                matrix_file: matrix_file.into(),
+                rows,
+                cols,
+                stiffness_file: kfile.clone(),
+                dofs: n,
+            }),
+        };
+    // Both readers return square matrices (the Matrix Market reader and `matrix` refuse any
+    // other), so only the sizes can differ.
     if mass.nrows() != n || mass.ncols() != n {
-        return Err(size_err(
-            "system.mass",
-            &format!("the mass matrix ({mfile})"),
-            mass.nrows(),
-            mass.ncols(),
-        ));
+        return Err(size_err("mass", &mfile, mass.nrows(), mass.ncols()));
     }
     if let Some((c, cfile)) = &damping {
         if c.nrows() != n || c.ncols() != n {
-            return Err(size_err(
-                "system.damping",
-                &format!("the damping matrix ({cfile})"),
-                c.nrows(),
-                c.ncols(),
-            ));
+            return Err(size_err("damping", cfile, c.nrows(), c.ncols()));
         }
     }
     let modal = match (&f.system.damping, &f.system.modal_damping) {
@@ -1038,9 +1386,10 @@ fn sparse_system_job(
             return Err(ConfigError {
                 file: file.into(),
                 key: "system.modal_damping".into(),
-                problem: Box::new(ConfigProblem::Rule(
-                    "give either damping (a matrix) or modal_damping (ratios), not both".into(),
-                )),
+                problem: Box::new(ConfigProblem::Exclusive {
+                    one: "damping (a matrix)",
+                    other: "modal_damping (ratios)",
+                }),
             })
         }
         (None, Some(RatioSpec::Uniform(x))) => Damping::Modal(ModalDamping::Uniform(*x)),
@@ -1055,8 +1404,11 @@ fn sparse_system_job(
                 "system.stiffness" => Some(&kfile),
                 _ => None,
             };
-            if let Some(w) = which {
-                ce.problem = Box::new(ConfigProblem::Rule(format!("{w}: {}", ce.problem)));
+            if let (Some(w), ConfigProblem::System(source)) = (which, ce.problem.as_ref()) {
+                ce.problem = Box::new(ConfigProblem::SystemInFile {
+                    matrix_file: w.clone(),
+                    source: source.clone(),
+                });
             }
             ce
         })?;
@@ -1082,10 +1434,11 @@ fn system_job_rest(
             return Err(ConfigError {
                 file: file.into(),
                 key: key("harmonic"),
-                problem: Box::new(ConfigProblem::Rule(format!(
-                    "must be ≥ 0 (0 is a constant force), got {}",
-                    fs.harmonic
-                ))),
+                problem: Box::new(ConfigProblem::TooSmall {
+                    value: fs.harmonic,
+                    min: 0,
+                    why: "0 is a constant force",
+                }),
             });
         }
         loads.push(HarmonicLoad {
@@ -1106,10 +1459,11 @@ fn system_job_rest(
         return Err(ConfigError {
             file: file.into(),
             key: "harmonic_balance.harmonics".into(),
-            problem: Box::new(ConfigProblem::Rule(format!(
-                "is {harmonics}, but load '{}' acts at harmonic {}; raise harmonics to at least {}",
-                l.name, l.harmonic, l.harmonic
-            ))),
+            problem: Box::new(ConfigProblem::HarmonicsBelowLoad {
+                harmonics,
+                load: l.name.clone(),
+                harmonic: l.harmonic,
+            }),
         });
     }
     let modes = modal_section(&f.modal, file)?;
@@ -1141,21 +1495,16 @@ fn outputs(list: &[OutputSection], n: usize, file: &str) -> Result<Vec<Output>, 
         return Err(ConfigError {
             file: file.into(),
             key: "output".into(),
-            problem: Box::new(ConfigProblem::Rule(
-                "at least one [[output]] is required: every result (frc.csv, the plots, \
-                      verify, sweep) is given in output coordinates; add, for example, \
-                      [[output]] name = \"x0\" dof = 0"
-                    .into(),
-            )),
+            problem: Box::new(ConfigProblem::NoOutputs),
         });
     }
     let mut out: Vec<Output> = Vec::new();
     for (i, o) in list.iter().enumerate() {
         let key = |k: &str| format!("output[{i}].{k}");
-        let err = |k: &str, message: String| ConfigError {
+        let err = |k: &str, problem: ConfigProblem| ConfigError {
             file: file.into(),
             key: key(k),
-            problem: Box::new(ConfigProblem::Rule(message)),
+            problem: Box::new(problem),
         };
         let valid_name = !o.name.is_empty()
             && o.name
@@ -1164,31 +1513,38 @@ fn outputs(list: &[OutputSection], n: usize, file: &str) -> Result<Vec<Output>, 
         if !valid_name {
             return Err(err(
                 "name",
-                format!(
-                    "`{}` must be non-empty and use only letters, digits, `_` and `-`",
-                    o.name
-                ),
+                ConfigProblem::InvalidName {
+                    name: o.name.clone(),
+                },
             ));
         }
         if out.iter().any(|p| p.name == o.name) {
-            return Err(err("name", format!("`{}` is used by two outputs", o.name)));
+            return Err(err(
+                "name",
+                ConfigProblem::DuplicateName {
+                    name: o.name.clone(),
+                },
+            ));
         }
         let weights = match (o.dof, &o.dofs) {
             (Some(d), None) => {
                 if o.weights.is_some() {
-                    return Err(err(
-                        "weights",
-                        "goes with dofs = [...], not with dof".into(),
-                    ));
+                    return Err(err("weights", ConfigProblem::WeightsWithSingleDof));
                 }
                 SparseVector::unit(n, dof_index(d, n, file, &key("dof"))?)
             }
             (None, Some(ds)) => {
+                if ds.is_empty() {
+                    return Err(err("dofs", ConfigProblem::NoDofs));
+                }
                 let w = o.weights.clone().unwrap_or_else(|| vec![1.0; ds.len()]);
-                if w.len() != ds.len() || ds.is_empty() {
+                if w.len() != ds.len() {
                     return Err(err(
                         "weights",
-                        format!("has {} entries but dofs has {}", w.len(), ds.len()),
+                        ConfigProblem::LengthMismatch {
+                            expected: ds.len(),
+                            got: w.len(),
+                        },
                     ));
                 }
                 let idx = ds
@@ -1201,10 +1557,22 @@ fn outputs(list: &[OutputSection], n: usize, file: &str) -> Result<Vec<Output>, 
                 acts_on_something(&idx, &w, file, &key("dofs"), "output")?;
                 SparseVector::new(n, idx.into_iter().zip(w))
             }
-            _ => {
+            (Some(_), Some(_)) => {
                 return Err(err(
                     "dof",
-                    "give exactly one of dof = i or dofs = [i, …]".into(),
+                    ConfigProblem::Exclusive {
+                        one: "dof = i",
+                        other: "dofs = [i, …]",
+                    },
+                ))
+            }
+            (None, None) => {
+                return Err(err(
+                    "dof",
+                    ConfigProblem::NeitherGiven {
+                        one: "dof = i",
+                        other: "dofs = [i, …]",
+                    },
                 ))
             }
         };
@@ -1303,6 +1671,13 @@ impl FrcJob {
             B::Modal(M::SparseTooSmall { .. }) | B::Modal(M::NotOrthonormal { .. }) => {
                 "modal.eigensolver"
             }
+            B::Modal(M::MassNotPositiveDefinite { .. }) => {
+                if vehicle {
+                    "vehicle"
+                } else {
+                    "system.mass"
+                }
+            }
             B::Modal(M::EigenFailed)
             | B::Modal(M::NegativeStiffness { .. })
             | B::Modal(M::FrequencyOverflow { .. }) => {
@@ -1325,7 +1700,7 @@ impl FrcJob {
         ConfigError {
             file: self.source.clone(),
             key: key.into(),
-            problem: Box::new(ConfigProblem::Rule(e.to_string())),
+            problem: Box::new(ConfigProblem::Setup(e.clone())),
         }
     }
 }

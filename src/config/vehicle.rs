@@ -97,14 +97,11 @@ pub fn preset_table(name: &str, file: &str) -> Result<toml::Table, ConfigError> 
         .ok_or_else(|| ConfigError {
             file: file.into(),
             key: "preset".into(),
-            problem: Box::new(ConfigProblem::Rule(format!(
-                "unknown preset `{name}`; allowed: {}",
-                PRESETS
-                    .iter()
-                    .map(|(n, _)| *n)
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ))),
+            problem: Box::new(ConfigProblem::UnknownName {
+                what: "preset",
+                given: name.to_string(),
+                allowed: PRESETS.iter().map(|(n, _)| n.to_string()).collect(),
+            }),
         })?;
     let mut own: toml::Table = toml::from_str(text).expect("the embedded presets are valid TOML");
     match own.remove("preset") {
@@ -153,9 +150,10 @@ pub fn vehicle_job_in(
             return Err(ConfigError {
                 file: file.into(),
                 key: "preset".into(),
-                problem: Box::new(ConfigProblem::Rule(format!(
-                    "must be a string such as \"paper\", got {other}"
-                ))),
+                problem: Box::new(ConfigProblem::WrongType {
+                    expected: "a string such as \"paper\"",
+                    got: other.to_string(),
+                }),
             })
         }
     };
@@ -177,7 +175,7 @@ pub fn vehicle_job_in(
         let fe = FeBody::read(md, base, &parsed.vehicle).map_err(|e| ConfigError {
             file: file.into(),
             key: format!("vehicle.{}", e.key),
-            problem: Box::new(ConfigProblem::Rule(e.message)),
+            problem: Box::new(ConfigProblem::Vehicle(e)),
         })?;
         if let Some(md) = parsed.vehicle.body.modal_data.as_mut() {
             md.loaded = Some(fe);
@@ -186,7 +184,7 @@ pub fn vehicle_job_in(
     let vehicle = Vehicle::build(&parsed.vehicle).map_err(|e| ConfigError {
         file: file.into(),
         key: format!("vehicle.{}", e.key),
-        problem: Box::new(ConfigProblem::Rule(e.message)),
+        problem: Box::new(ConfigProblem::Vehicle(e)),
     })?;
     let (harmonics, samples) = hb_section(&parsed.harmonic_balance, file)?;
     let (highest, source_key) = parsed.vehicle.excitation.highest_harmonic();
@@ -194,11 +192,11 @@ pub fn vehicle_job_in(
         return Err(ConfigError {
             file: file.into(),
             key: "harmonic_balance.harmonics".into(),
-            problem: Box::new(ConfigProblem::Rule(format!(
-                "is {harmonics}, but {source_key} excites harmonic {highest} of the base \
-                 frequency; allowed: harmonics ≥ {highest} (≥ {} leaves room above it)",
-                highest + 2
-            ))),
+            problem: Box::new(ConfigProblem::HarmonicsBelowExcitation {
+                harmonics,
+                source_key: source_key.to_string(),
+                highest,
+            }),
         });
     }
     let warnings = parsed.vehicle.excitation.harmonic_warnings(harmonics);
@@ -264,7 +262,7 @@ fn check_coil_stiffness(
         .map_err(|e| ConfigError {
             file: file.into(),
             key: format!("vehicle.{}", e.key),
-            problem: Box::new(ConfigProblem::Rule(e.message)),
+            problem: Box::new(ConfigProblem::Vehicle(e)),
         })
 }
 
@@ -276,18 +274,26 @@ pub fn continuation_from(
     file: &str,
 ) -> Result<ContinuationSettings, ConfigError> {
     let mut t = t.clone();
-    for (norm, abs) in [
-        ("omega_norm_start", "omega_start"),
-        ("omega_norm_end", "omega_end"),
+    for (norm, abs, one, other) in [
+        (
+            "omega_norm_start",
+            "omega_start",
+            "omega_norm_start (ω/ω_c3)",
+            "omega_start (rad/s)",
+        ),
+        (
+            "omega_norm_end",
+            "omega_end",
+            "omega_norm_end (ω/ω_c3)",
+            "omega_end (rad/s)",
+        ),
     ] {
         if let Some(v) = t.remove(norm) {
             if t.contains_key(abs) {
                 return Err(ConfigError {
                     file: file.into(),
                     key: format!("continuation.{norm}"),
-                    problem: Box::new(ConfigProblem::Rule(format!(
-                        "give either {norm} (ω/ω_c3) or {abs} (rad/s), not both"
-                    ))),
+                    problem: Box::new(ConfigProblem::Exclusive { one, other }),
                 });
             }
             let x = v
@@ -296,9 +302,10 @@ pub fn continuation_from(
                 .ok_or_else(|| ConfigError {
                     file: file.into(),
                     key: format!("continuation.{norm}"),
-                    problem: Box::new(ConfigProblem::Rule(format!(
-                        "must be a number (ω/ω_c3), got {v}"
-                    ))),
+                    problem: Box::new(ConfigProblem::WrongType {
+                        expected: "a number (ω/ω_c3)",
+                        got: v.to_string(),
+                    }),
                 })?;
             t.insert(abs.into(), toml::Value::Float(x * omega_c3));
         }
@@ -306,10 +313,10 @@ pub fn continuation_from(
     let settings: ContinuationSettings =
         toml::Value::Table(t)
             .try_into()
-            .map_err(|e: toml::de::Error| ConfigError {
+            .map_err(|source: toml::de::Error| ConfigError {
                 file: file.into(),
                 key: "continuation".into(),
-                problem: Box::new(ConfigProblem::Rule(e.to_string().trim_end().to_string())),
+                problem: Box::new(ConfigProblem::Layout { source }),
             })?;
     continuation_section(&settings, file)?;
     Ok(settings)

@@ -42,7 +42,7 @@ pub use branch::{
 pub use driver::{BranchState, ContinuationObserver, Driver, Event, Silent, Step};
 pub use method::{MethodWorkspace, PseudoArclength};
 pub use problem::{ContinuationProblem, FrequencyLens};
-pub use settings::{ContinuationSettings, Predictor, SettingsError};
+pub use settings::{ContinuationSettings, Predictor, SettingsError, SettingsProblem};
 
 use crate::hb::{HbError, HbProblem};
 use crate::newton::{NewtonError, NewtonSettings};

@@ -107,90 +107,104 @@ impl ContinuationSettings {
         reason = "an empty range is one whose two ends are the same number"
     )]
     pub fn validate(&self) -> Result<(), SettingsError> {
-        let err = |key: &'static str, message: String| Err(SettingsError { key, message });
-        for (key, v) in [
+        use SettingsProblem as P;
+        let err = |key: &'static str, problem: SettingsProblem| Err(SettingsError { key, problem });
+        for (key, value) in [
             ("omega_start", self.omega_start),
             ("omega_end", self.omega_end),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return err(
-                    key,
-                    format!("must be a finite frequency > 0 rad/s, got {v}"),
-                );
+            if !(value.is_finite() && value > 0.0) {
+                return err(key, P::FrequencyNotPositive { value });
             }
         }
         if self.omega_start == self.omega_end {
             return err(
                 "omega_end",
-                format!(
-                    "must differ from omega_start (both are {})",
-                    self.omega_start
-                ),
+                P::EmptyRange {
+                    value: self.omega_start,
+                },
             );
         }
-        for (key, v) in [
+        for (key, value) in [
             ("step", self.step),
             ("min_step", self.min_step),
             ("max_step", self.max_step),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return err(key, format!("must be > 0, got {v}"));
+            if !(value.is_finite() && value > 0.0) {
+                return err(key, P::NotPositive { value });
             }
         }
         if self.min_step > self.step {
             return err(
                 "min_step",
-                format!("must be ≤ step = {}, got {}", self.step, self.min_step),
+                P::AboveBound {
+                    value: self.min_step,
+                    bound_key: "step",
+                    bound: self.step,
+                },
             );
         }
         if self.step > self.max_step {
             return err(
                 "step",
-                format!("must be ≤ max_step = {}, got {}", self.max_step, self.step),
+                P::AboveBound {
+                    value: self.step,
+                    bound_key: "max_step",
+                    bound: self.max_step,
+                },
             );
         }
         if self.max_points < 2 {
             return err(
                 "max_points",
-                format!("must be at least 2, got {}", self.max_points),
+                P::TooFew {
+                    value: self.max_points,
+                    min: 2,
+                },
             );
         }
         if self.target_iterations == 0 {
-            return err("target_iterations", "must be at least 1".into());
+            return err(
+                "target_iterations",
+                P::TooFew {
+                    value: self.target_iterations,
+                    min: 1,
+                },
+            );
         }
         if !(self.max_angle > 0.0 && self.max_angle < std::f64::consts::FRAC_PI_2) {
             return err(
                 "max_angle",
-                format!("must lie in (0, π/2) rad, got {}", self.max_angle),
+                P::MaxAngle {
+                    value: self.max_angle,
+                },
             );
         }
         if !(self.resonance_resolution > 0.0 && self.resonance_resolution <= 1.0) {
             return err(
                 "resonance_resolution",
-                format!("must lie in (0, 1], got {}", self.resonance_resolution),
+                P::ResonanceResolution {
+                    value: self.resonance_resolution,
+                },
             );
         }
         if !(1..=MAX_NEWTON_ITERATIONS).contains(&self.newton.max_iterations) {
             return err(
                 "newton.max_iterations",
-                format!(
-                    "must lie in 1..={MAX_NEWTON_ITERATIONS}, got {}: Newton at its slowest \
-                     (linear convergence at a singular root, the error halved per update) \
-                     reaches round-off from an error of order one in 53 updates, so more \
-                     only repeat a stalled iteration",
-                    self.newton.max_iterations
-                ),
+                P::NewtonIterations {
+                    value: self.newton.max_iterations,
+                    max: MAX_NEWTON_ITERATIONS,
+                },
             );
         }
         if !(self.newton.tolerance >= MIN_NEWTON_TOLERANCE && self.newton.tolerance < 1e-2) {
             return err(
                 "newton.tolerance",
-                format!(
-                    "must lie in [{MIN_NEWTON_TOLERANCE:e}, 1e-2), got {:e}: the residual is \
-                     relative to the point's own solution and load, and its round-off alone \
-                     (a few ε = 2.2e-16 per term) is about 1e-15 of that",
-                    self.newton.tolerance
-                ),
+                P::NewtonTolerance {
+                    value: self.newton.tolerance,
+                    min: MIN_NEWTON_TOLERANCE,
+                    max: 1e-2,
+                },
             );
         }
         Ok(())
@@ -211,10 +225,89 @@ pub const MIN_NEWTON_TOLERANCE: f64 = 1e-15;
 
 /// An invalid continuation setting.
 #[derive(Debug, Error, Clone, PartialEq)]
-#[error("{key}: {message}")]
+#[error("{key}: {problem}")]
 pub struct SettingsError {
     /// The `[continuation]` key at fault.
     pub key: &'static str,
-    /// What is wrong and what is allowed.
-    pub message: String,
+    /// What is wrong, with the value and what is allowed.
+    pub problem: SettingsProblem,
+}
+
+/// What is wrong with a continuation setting: the value given and the bound it breaks.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SettingsProblem {
+    /// An end of the frequency range that is not a finite Ω > 0.
+    #[error("must be a finite frequency > 0 rad/s, got {value}")]
+    FrequencyNotPositive {
+        /// The value given (rad/s).
+        value: f64,
+    },
+    /// `omega_end` equal to `omega_start`.
+    #[error("must differ from omega_start (both are {value})")]
+    EmptyRange {
+        /// The common value (rad/s).
+        value: f64,
+    },
+    /// A step length that is not finite and > 0.
+    #[error("must be > 0, got {value}")]
+    NotPositive {
+        /// The value given (scaled arclength).
+        value: f64,
+    },
+    /// A step length above the one that bounds it (`min_step ≤ step ≤ max_step`).
+    #[error("must be ≤ {bound_key} = {bound}, got {value}")]
+    AboveBound {
+        /// The value given (scaled arclength).
+        value: f64,
+        /// The key that bounds it.
+        bound_key: &'static str,
+        /// That key's value.
+        bound: f64,
+    },
+    /// A count below its least value.
+    #[error("must be at least {min}, got {value}")]
+    TooFew {
+        /// The value given.
+        value: usize,
+        /// The least value allowed.
+        min: usize,
+    },
+    /// `max_angle` outside (0, π/2) rad.
+    #[error("must lie in (0, π/2) rad, got {value}")]
+    MaxAngle {
+        /// The value given (rad).
+        value: f64,
+    },
+    /// `resonance_resolution` outside (0, 1].
+    #[error("must lie in (0, 1], got {value}")]
+    ResonanceResolution {
+        /// The value given (dimensionless).
+        value: f64,
+    },
+    /// `newton.max_iterations` outside `1..=max`.
+    #[error(
+        "must lie in 1..={max}, got {value}: Newton at its slowest (linear convergence at a \
+         singular root, the error halved per update) reaches round-off from an error of order \
+         one in 53 updates, so more only repeat a stalled iteration"
+    )]
+    NewtonIterations {
+        /// The value given.
+        value: usize,
+        /// [`MAX_NEWTON_ITERATIONS`].
+        max: usize,
+    },
+    /// `newton.tolerance` outside `[min, max)`.
+    #[error(
+        "must lie in [{min:e}, {max:e}), got {value:e}: the residual is relative to the \
+         point's own solution and load, and its round-off alone (a few ε = 2.2e-16 per term) \
+         is about 1e-15 of that"
+    )]
+    NewtonTolerance {
+        /// The value given (relative residual).
+        value: f64,
+        /// [`MIN_NEWTON_TOLERANCE`].
+        min: f64,
+        /// The largest tolerance that still asks for a converged point (exclusive).
+        max: f64,
+    },
 }

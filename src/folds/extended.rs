@@ -358,10 +358,9 @@ impl<F: Family> ContinuationProblem for &mut FoldSystem<F> {
     }
     fn linear_solution(&mut self, p: f64) -> Result<Vec<f64>, HbError> {
         // A fold has no linear guess: every fold curve starts from a located fold.
-        Err(HbError::Rebuild {
-            key: "fold system".into(),
+        Err(HbError::NoLinearResponse {
+            problem: "fold system",
             value: p,
-            message: "a fold curve starts from a located fold, not from a linear response".into(),
         })
     }
     fn resonances(&self) -> Vec<Resonance> {

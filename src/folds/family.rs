@@ -382,7 +382,7 @@ pub fn scaled_problem(
         condensed_from_modes(&m, &md, hb).map_err(|e| HbError::Rebuild {
             key: key.to_string(),
             value: p,
-            message: e.to_string(),
+            cause: Box::new(e.into()),
         }),
     )
 }

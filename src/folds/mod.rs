@@ -28,15 +28,16 @@
 pub mod extended;
 pub mod family;
 
-use crate::config::FrcJob;
+use crate::config::{ConfigError, FrcJob};
 use crate::continuation::{
     self, bordered, Branch, BranchPoint, ContinuationError, ContinuationObserver,
     ContinuationSettings, ContinuationStats, Event, FrequencyLens, Outcome, PointKind,
     PseudoArclength, Scaling, StopReason,
 };
 use crate::frc::{self, BranchSearch};
-use crate::hb::{condensed_from_modes, BuildError, CondensedHb, HbError, HbProblem};
+use crate::hb::{condensed_from_modes, BuildError, CondensedHb, HbError, HbProblem, RebuildError};
 use crate::modal::ModalBasis;
+use crate::newton::NewtonError;
 use crate::parameter::{ParamRange, Rebuilder};
 use crate::response::PeriodicResponse;
 use extended::{null_vector, FoldSystem};
@@ -56,9 +57,7 @@ type CurveStates = (Option<Subspaces>, Vec<(f64, Vec<f64>)>);
 pub enum FoldsError {
     /// The model cannot be built at a value of the range (an unknown or non-numeric key, or a
     /// value the key does not admit).
-    #[error(
-        "--param {key}={start}:{end}: cannot set up the problem at {key} = {value}: {message}"
-    )]
+    #[error("--param {key}={start}:{end}: cannot set up the problem at {key} = {value}: {cause}")]
     Setup {
         /// The configuration key `p` (dotted, as given to `--param`).
         key: String,
@@ -68,8 +67,8 @@ pub enum FoldsError {
         end: f64,
         /// The value of `p` at which the build failed, in the key's units.
         value: f64,
-        /// Why the build failed, as the configuration reported it.
-        message: String,
+        /// Why the build failed (part of this error's text; boxed, to keep the error small).
+        cause: Box<ConfigError>,
     },
     /// The range is not two distinct finite values.
     #[error("--param {key}={start}:{end}: the range must be two distinct finite values")]
@@ -241,12 +240,63 @@ pub struct SeedReport {
     pub started: usize,
     /// Of which lay on a curve already traced.
     pub covered: usize,
-    /// Of which could not be converged on the extended system (with why).
-    pub failed: Vec<(f64, String)>,
+    /// Of which could not be converged on the extended system, or located (with why).
+    pub failed: Vec<SeedFailure>,
     /// Why the frequency response could not be traced there, if it could not.
     pub error: Option<ContinuationError>,
     /// How its branches ended, for those that stopped early (their folds may be missing).
     pub early_stops: Vec<Outcome>,
+}
+
+/// Why a fold or branch point of a seed's frequency response started no curve.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SeedFailure {
+    /// The symmetry-breaking branch points of the seed's branches could not be located.
+    #[error("branch points: {0}")]
+    BranchPoints(HbError),
+    /// The residual or the Jacobian at the fold could not be evaluated.
+    #[error("at Ω = {omega} rad/s: {source}")]
+    Evaluation {
+        /// The fold's Ω (rad/s).
+        omega: f64,
+        /// Why.
+        source: HbError,
+    },
+    /// The Jacobian at the fold has no computable null vector.
+    #[error("at Ω = {omega} rad/s: the Jacobian's null vector could not be computed")]
+    NullVector {
+        /// The fold's Ω (rad/s).
+        omega: f64,
+    },
+    /// Newton on the extended system at the seed's `p` did not converge.
+    #[error("at Ω = {omega} rad/s: {source}")]
+    NotConverged {
+        /// The fold's Ω (rad/s).
+        omega: f64,
+        /// The last Newton failure.
+        source: NewtonError<HbError>,
+    },
+    /// The curve from the converged seed could not be traced.
+    #[error("at Ω = {omega} rad/s: {source}")]
+    Trace {
+        /// The fold's Ω (rad/s).
+        omega: f64,
+        /// The continuation's error.
+        source: ContinuationError,
+    },
+}
+
+impl SeedFailure {
+    /// The fold's Ω (rad/s), where the failure concerns one fold.
+    pub fn omega(&self) -> Option<f64> {
+        match self {
+            SeedFailure::BranchPoints(_) => None,
+            SeedFailure::Evaluation { omega, .. }
+            | SeedFailure::NullVector { omega }
+            | SeedFailure::NotConverged { omega, .. }
+            | SeedFailure::Trace { omega, .. } => Some(*omega),
+        }
+    }
 }
 
 /// The result of a `folds` job.
@@ -333,11 +383,18 @@ impl FoldsResult {
                     self.key, s.value
                 ));
             }
-            if let Some((w, m)) = s.failed.first() {
-                return Some(format!(
-                    "the fold at {} = {}, Ω = {w} rad/s did not converge on the extended system: {m}",
-                    self.key, s.value
-                ));
+            if let Some(f) = s.failed.first() {
+                return Some(match f {
+                    SeedFailure::BranchPoints(e) => format!(
+                        "the branch points of the frequency response at {} = {} could not be \
+                         located: {e}",
+                        self.key, s.value
+                    ),
+                    _ => format!(
+                        "a fold at {} = {} did not converge on the extended system: {f}",
+                        self.key, s.value
+                    ),
+                });
             }
         }
         for (i, c) in self.curves.iter().enumerate() {
@@ -435,12 +492,12 @@ impl<'a> Setup<'a> {
         }
         let setup = |value: f64| {
             let key = key.clone();
-            move |message: String| FoldsError::Setup {
+            move |cause: ConfigError| FoldsError::Setup {
                 key,
                 start: p0,
                 end: p1,
                 value,
-                message,
+                cause: Box::new(cause),
             }
         };
         let p_ref = if p1.abs() >= p0.abs() { p1 } else { p0 };
@@ -521,15 +578,15 @@ impl<'a> Setup<'a> {
         ) {
             return c;
         }
-        let err = |message: String| HbError::Rebuild {
+        let err = |e: RebuildError| HbError::Rebuild {
             key: self.key.clone(),
             value: p,
-            message,
+            cause: Box::new(e),
         };
-        let job = (self.build)(p).map_err(err)?;
+        let job = (self.build)(p).map_err(|e| err(e.into()))?;
         crate::hb::build_condensed(&job.model, &job.hb)
             .map(|(c, _)| c)
-            .map_err(|e| err(e.to_string()))
+            .map_err(|e| err(e.into()))
     }
 
     /// The outputs' Fourier coefficients at the fold `(x, Ω)` at `p`. With the elements ∝ `p`
@@ -669,7 +726,7 @@ fn converge_seed<F: Family>(
     p: f64,
     x: &[f64],
     omega: f64,
-) -> Result<Vec<f64>, String> {
+) -> Result<Vec<f64>, SeedFailure> {
     let n = system.n();
     let mut r = vec![0.0; n];
     let mut jx = Mat::zeros(n, n);
@@ -677,13 +734,13 @@ fn converge_seed<F: Family>(
     system
         .family
         .evaluate(x, omega, p, &mut r, &mut jx, &mut jw, None)
-        .map_err(|e| e.to_string())?;
+        .map_err(|source| SeedFailure::Evaluation { omega, source })?;
     // The null vector within P_v: of the block P_vᵀ J P_v (the whole J without restriction).
     // At a branch point the full J has it too, but a nearby fold of the symmetric block
     // would compete for the smallest direction there.
     let pv = system.null_space();
     let block = pv.transpose() * &jx * pv;
-    let b = null_vector(&block).ok_or("the Jacobian's null vector could not be computed")?;
+    let b = null_vector(&block).ok_or(SeedFailure::NullVector { omega })?;
     let v: Vec<f64> = (0..n)
         .map(|i| (0..b.len()).map(|k| pv[(i, k)] * b[k]).sum())
         .collect();
@@ -691,7 +748,7 @@ fn converge_seed<F: Family>(
     let mut m = PseudoArclength::new(&mut *system, settings, scaling);
     m.solve_fixed(&z, p)
         .map(|(z, _)| z)
-        .map_err(|e| e.to_string())
+        .map_err(|source| SeedFailure::NotConverged { omega, source })
 }
 
 /// The solutions of the extended system at `p` along the traced curves (each in its own
@@ -1056,9 +1113,7 @@ pub fn run(
                     report.branch_points = bps.len();
                     starts.extend(bps);
                 }
-                Err(e) => report
-                    .failed
-                    .push((f64::NAN, format!("branch points: {e}"))),
+                Err(e) => report.failed.push(SeedFailure::BranchPoints(e)),
             }
             for CurveSeed {
                 kind,
@@ -1099,8 +1154,8 @@ pub fn run(
                 system.restrict(sub.clone());
                 let z = match converge_seed(system, &setup.settings, scaling, p, &x, omega) {
                     Ok(z) => z,
-                    Err(m) => {
-                        report.failed.push((omega, m));
+                    Err(f) => {
+                        report.failed.push(f);
                         continue;
                     }
                 };
@@ -1118,7 +1173,7 @@ pub fn run(
                             stats,
                         });
                     }
-                    Err(e) => report.failed.push((omega, e.to_string())),
+                    Err(source) => report.failed.push(SeedFailure::Trace { omega, source }),
                 }
                 system.restrict(None);
                 trace_time += t.elapsed().as_secs_f64();

@@ -156,7 +156,7 @@ pub fn folds_json(result: &FoldsResult, title: &str, omega_norm: Option<f64>) ->
                 "branch_points": s.branch_points,
                 "started": s.started,
                 "covered": s.covered,
-                "failed": s.failed.iter().map(|(w, m)| json!({"omega": w, "message": m})).collect::<Vec<_>>(),
+                "failed": s.failed.iter().map(|f| json!({"omega": f.omega(), "message": f.to_string()})).collect::<Vec<_>>(),
                 "error": s.error.as_ref().map(|e| e.to_string()),
             })
         })

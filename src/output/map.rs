@@ -135,7 +135,7 @@ pub fn files(
             "floquet_points": r.floquet_points,
             "labels_inferred": r.labels_inferred,
             "bistable_cells": r.cells.iter().filter(|c| c.bistable).count(),
-            "failure": r.failure,
+            "failure": r.failure.as_ref().map(|e| e.to_string()),
         })).collect::<Vec<_>>(),
         "wall_time_s": result.wall_time,
     });

@@ -28,11 +28,40 @@ pub struct MtxMatrix {
 /// any entry is read.
 pub const MAX_MTX_DIM: usize = 50_000_000;
 
+/// Why a `.mtx` file could not be read.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MtxError {
+    /// The file could not be read.
+    #[error("cannot read Matrix Market file {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// Why.
+        source: crate::limits::ReadError,
+    },
+    /// The text is not a Matrix Market coordinate file of the accepted kinds.
+    #[error("{path}: {message}")]
+    Format {
+        /// The file.
+        path: String,
+        /// What is wrong, with the line (1-based), as [`parse_mtx`] states it.
+        message: String,
+    },
+}
+
 /// Reads a `.mtx` file (see the module documentation).
-pub fn read_mtx(path: &Path) -> Result<MtxMatrix, String> {
-    let text = crate::limits::read_bounded(path, crate::limits::max_input_bytes())
-        .map_err(|e| format!("cannot read Matrix Market file {}: {e}", path.display()))?;
-    parse_mtx(&text).map_err(|e| format!("{}: {e}", path.display()))
+pub fn read_mtx(path: &Path) -> Result<MtxMatrix, MtxError> {
+    let text =
+        crate::limits::read_bounded(path, crate::limits::max_input_bytes()).map_err(|source| {
+            MtxError::Read {
+                path: path.display().to_string(),
+                source,
+            }
+        })?;
+    parse_mtx(&text).map_err(|message| MtxError::Format {
+        path: path.display().to_string(),
+        message,
+    })
 }
 
 /// Parses the text of a `.mtx` file; errors name the line (1-based).
