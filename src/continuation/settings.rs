@@ -293,7 +293,7 @@ pub enum SettingsProblem {
     NewtonIterations {
         /// The value given.
         value: usize,
-        /// [`MAX_NEWTON_ITERATIONS`].
+        /// The bound, `MAX_NEWTON_ITERATIONS` (100).
         max: usize,
     },
     /// `newton.tolerance` outside `[min, max)`.
@@ -305,7 +305,7 @@ pub enum SettingsProblem {
     NewtonTolerance {
         /// The value given (relative residual).
         value: f64,
-        /// [`MIN_NEWTON_TOLERANCE`].
+        /// The bound, `MIN_NEWTON_TOLERANCE` (1e-15).
         min: f64,
         /// The largest tolerance that still asks for a converged point (exclusive).
         max: f64,
