@@ -812,7 +812,10 @@ impl NativeProblem {
         )?;
         d.set_item(
             "failures",
-            r.rows.iter().map(|x| x.failure.clone()).collect::<Vec<_>>(),
+            r.rows
+                .iter()
+                .map(|x| x.failure.as_ref().map(|e| e.to_string()))
+                .collect::<Vec<_>>(),
         )?;
         d.set_item("wall_time", r.wall_time)?;
         d.set_item("csv", PyBytes::new(py, &railvib::output::map::map_csv(&r)))?;
@@ -855,7 +858,6 @@ impl NativeProblem {
         let build = |p: f64| {
             load_state_table(&text, &file, &base, vec![format!("{key}={p:?}")])
                 .map(|l| l.job().clone())
-                .map_err(|e| e.to_string())
         };
         let job = railvib::parameter::ContinueJob {
             range,
