@@ -22,6 +22,7 @@ use crate::modes::modal::ModalBasis;
 use crate::structure::system::{LinearSystem, SparseVector};
 use faer::Mat;
 use num_complex::Complex64;
+use std::sync::Arc;
 use thiserror::Error;
 
 /// Errors raised while evaluating a harmonic-balance residual.
@@ -48,15 +49,59 @@ pub enum HbError {
         output: usize,
     },
     /// A continuation parameter's model could not be rebuilt at `value`.
-    #[error("cannot rebuild the model with {key} = {value}: {message}")]
+    #[error("cannot rebuild the model with {key} = {value}: {cause}")]
     Rebuild {
         /// The configuration key `p`.
         key: String,
         /// The value of `p`, in the key's units.
         value: f64,
-        /// Why the build failed, as the configuration reported it.
-        message: String,
+        /// Why the build failed (part of this error's text; boxed, to keep the error small).
+        cause: RebuildCause,
     },
+    /// A problem that has no linear response to start from was asked for one (the extended
+    /// system of a fold curve, which starts from a located fold).
+    #[error(
+        "the {problem} has no linear response at p = {value} to start from: it starts from a \
+         located fold"
+    )]
+    NoLinearResponse {
+        /// Which problem (`fold system`).
+        problem: &'static str,
+        /// The parameter value asked for, in its units.
+        value: f64,
+    },
+}
+
+/// Why a continuation parameter's model could not be rebuilt at a value: the error of the
+/// stage that rebuilds it (a configuration that does not load, or a model that cannot be turned
+/// into a harmonic-balance problem; `jobs::parameter::RebuildError`). It is shared, so that
+/// [`HbError`] stays `Clone`; [`RebuildCause::error`] gives it back, to downcast. Two causes are
+/// equal when their texts are.
+#[derive(Debug, Clone)]
+pub struct RebuildCause(Arc<dyn std::error::Error + Send + Sync + 'static>);
+
+impl RebuildCause {
+    /// Wraps the error of the stage that rebuilds the model.
+    pub fn new(error: impl std::error::Error + Send + Sync + 'static) -> Self {
+        Self(Arc::new(error))
+    }
+
+    /// The wrapped error.
+    pub fn error(&self) -> &(dyn std::error::Error + Send + Sync + 'static) {
+        &*self.0
+    }
+}
+
+impl std::fmt::Display for RebuildCause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl PartialEq for RebuildCause {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0) || self.0.to_string() == other.0.to_string()
+    }
 }
 
 /// A harmonic-balance residual `R(x, Ω)` with its analytic Jacobian, as the continuation sees

@@ -23,8 +23,10 @@
 //! (every element law has `f(0, 0) = 0`).
 
 use crate::config::FrcJob;
-use crate::harmonic::hb::{condensed_from_modes, CondensedHb, HbError, HbProblem, HbSettings};
-use crate::jobs::parameter::{detect_lens, scaled_elements, scaled_loads, LensKind};
+use crate::harmonic::hb::{
+    condensed_from_modes, CondensedHb, HbError, HbProblem, HbSettings, RebuildCause,
+};
+use crate::jobs::parameter::{detect_lens, scaled_elements, scaled_loads, LensKind, RebuildError};
 use crate::model::Model;
 use crate::modes::modal::ModalBasis;
 use faer::Mat;
@@ -382,7 +384,7 @@ pub fn scaled_problem(
         condensed_from_modes(&m, &md, hb).map_err(|e| HbError::Rebuild {
             key: key.to_string(),
             value: p,
-            message: e.to_string(),
+            cause: RebuildCause::new(RebuildError::from(e)),
         }),
     )
 }

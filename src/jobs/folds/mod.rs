@@ -38,21 +38,23 @@ mod trace;
 
 pub use result::{
     curve_failure, CurveKind, CurveStop, Cusp, FoldCurve, FoldPoint, FoldsError, FoldsJob,
-    FoldsResult, SeedReport, Subspaces, TurnKind,
+    FoldsResult, SeedFailure, SeedReport, Subspaces, TurnKind,
 };
 
 use cusps::turning_points;
 use trace::*;
 
-use crate::config::FrcJob;
+use crate::config::{ConfigError, FrcJob};
 use crate::continuation::{
     bordered, ContinuationError, ContinuationObserver, ContinuationSettings, FrequencyLens,
     PointKind, Scaling,
 };
-use crate::harmonic::hb::{condensed_from_modes, BuildError, CondensedHb, HbError, HbProblem};
+use crate::harmonic::hb::{
+    condensed_from_modes, BuildError, CondensedHb, HbError, HbProblem, RebuildCause,
+};
 use crate::harmonic::response::PeriodicResponse;
 use crate::jobs::frc::{self, BranchSearch};
-use crate::jobs::parameter::Rebuilder;
+use crate::jobs::parameter::{RebuildError, Rebuilder};
 use crate::modes::modal::ModalBasis;
 use extended::FoldSystem;
 use faer::Mat;
@@ -90,12 +92,12 @@ impl<'a> Setup<'a> {
         }
         let setup = |value: f64| {
             let key = key.clone();
-            move |message: String| FoldsError::Setup {
+            move |cause: ConfigError| FoldsError::Setup {
                 key,
                 start: p0,
                 end: p1,
                 value,
-                message,
+                cause: Box::new(cause),
             }
         };
         let p_ref = if p1.abs() >= p0.abs() { p1 } else { p0 };
@@ -176,15 +178,15 @@ impl<'a> Setup<'a> {
         ) {
             return c;
         }
-        let err = |message: String| HbError::Rebuild {
+        let err = |e: RebuildError| HbError::Rebuild {
             key: self.key.clone(),
             value: p,
-            message,
+            cause: RebuildCause::new(e),
         };
-        let job = (self.build)(p).map_err(err)?;
+        let job = (self.build)(p).map_err(|e| err(e.into()))?;
         crate::harmonic::hb::build_condensed(&job.model, &job.hb)
             .map(|(c, _)| c)
-            .map_err(|e| err(e.to_string()))
+            .map_err(|e| err(e.into()))
     }
 
     /// The outputs' Fourier coefficients at the fold `(x, Ω)` at `p`. With the elements ∝ `p`
@@ -393,9 +395,7 @@ pub fn run(
                     report.branch_points = bps.len();
                     starts.extend(bps);
                 }
-                Err(e) => report
-                    .failed
-                    .push((f64::NAN, format!("branch points: {e}"))),
+                Err(e) => report.failed.push(SeedFailure::BranchPoints(e)),
             }
             for CurveSeed {
                 kind,
@@ -436,8 +436,8 @@ pub fn run(
                 system.restrict(sub.clone());
                 let z = match converge_seed(system, &setup.settings, scaling, p, &x, omega) {
                     Ok(z) => z,
-                    Err(m) => {
-                        report.failed.push((omega, m));
+                    Err(f) => {
+                        report.failed.push(f);
                         continue;
                     }
                 };
@@ -455,7 +455,7 @@ pub fn run(
                             stats,
                         });
                     }
-                    Err(e) => report.failed.push((omega, e.to_string())),
+                    Err(source) => report.failed.push(SeedFailure::Trace { omega, source }),
                 }
                 system.restrict(None);
                 trace_time += t.elapsed().as_secs_f64();

@@ -3,8 +3,10 @@
 //! each seed, and the errors that stop a job.
 
 use super::family::FamilyKind;
+use crate::config::ConfigError;
 use crate::continuation::{ContinuationError, ContinuationStats, Outcome, PointKind, StopReason};
 use crate::harmonic::hb::{BuildError, HbError};
+use crate::harmonic::newton::NewtonError;
 use crate::harmonic::response::PeriodicResponse;
 use crate::jobs::parameter::{ParamRange, Rebuilder};
 use faer::Mat;
@@ -18,9 +20,7 @@ pub type Subspaces = (Mat<f64>, Mat<f64>);
 pub enum FoldsError {
     /// The model cannot be built at a value of the range (an unknown or non-numeric key, or a
     /// value the key does not admit).
-    #[error(
-        "--param {key}={start}:{end}: cannot set up the problem at {key} = {value}: {message}"
-    )]
+    #[error("--param {key}={start}:{end}: cannot set up the problem at {key} = {value}: {cause}")]
     Setup {
         /// The configuration key `p` (dotted, as given to `--param`).
         key: String,
@@ -30,8 +30,8 @@ pub enum FoldsError {
         end: f64,
         /// The value of `p` at which the build failed, in the key's units.
         value: f64,
-        /// Why the build failed, as the configuration reported it.
-        message: String,
+        /// Why the build failed (part of this error's text; boxed, to keep the error small).
+        cause: Box<ConfigError>,
     },
     /// The range is not two distinct finite values.
     #[error("--param {key}={start}:{end}: the range must be two distinct finite values")]
@@ -203,12 +203,63 @@ pub struct SeedReport {
     pub started: usize,
     /// Of which lay on a curve already traced.
     pub covered: usize,
-    /// Of which could not be converged on the extended system (with why).
-    pub failed: Vec<(f64, String)>,
+    /// Of which could not be converged on the extended system, or located (with why).
+    pub failed: Vec<SeedFailure>,
     /// Why the frequency response could not be traced there, if it could not.
     pub error: Option<ContinuationError>,
     /// How its branches ended, for those that stopped early (their folds may be missing).
     pub early_stops: Vec<Outcome>,
+}
+
+/// Why a fold or branch point of a seed's frequency response started no curve.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SeedFailure {
+    /// The symmetry-breaking branch points of the seed's branches could not be located.
+    #[error("branch points: {0}")]
+    BranchPoints(HbError),
+    /// The residual or the Jacobian at the fold could not be evaluated.
+    #[error("at Ω = {omega} rad/s: {source}")]
+    Evaluation {
+        /// The fold's Ω (rad/s).
+        omega: f64,
+        /// Why.
+        source: HbError,
+    },
+    /// The Jacobian at the fold has no computable null vector.
+    #[error("at Ω = {omega} rad/s: the Jacobian's null vector could not be computed")]
+    NullVector {
+        /// The fold's Ω (rad/s).
+        omega: f64,
+    },
+    /// Newton on the extended system at the seed's `p` did not converge.
+    #[error("at Ω = {omega} rad/s: {source}")]
+    NotConverged {
+        /// The fold's Ω (rad/s).
+        omega: f64,
+        /// The last Newton failure.
+        source: NewtonError<HbError>,
+    },
+    /// The curve from the converged seed could not be traced.
+    #[error("at Ω = {omega} rad/s: {source}")]
+    Trace {
+        /// The fold's Ω (rad/s).
+        omega: f64,
+        /// The continuation's error.
+        source: ContinuationError,
+    },
+}
+
+impl SeedFailure {
+    /// The fold's Ω (rad/s), where the failure concerns one fold.
+    pub fn omega(&self) -> Option<f64> {
+        match self {
+            SeedFailure::BranchPoints(_) => None,
+            SeedFailure::Evaluation { omega, .. }
+            | SeedFailure::NullVector { omega }
+            | SeedFailure::NotConverged { omega, .. }
+            | SeedFailure::Trace { omega, .. } => Some(*omega),
+        }
+    }
 }
 
 /// The result of a `folds` job.
@@ -295,11 +346,18 @@ impl FoldsResult {
                     self.key, s.value
                 ));
             }
-            if let Some((w, m)) = s.failed.first() {
-                return Some(format!(
-                    "the fold at {} = {}, Ω = {w} rad/s did not converge on the extended system: {m}",
-                    self.key, s.value
-                ));
+            if let Some(f) = s.failed.first() {
+                return Some(match f {
+                    SeedFailure::BranchPoints(e) => format!(
+                        "the branch points of the frequency response at {} = {} could not be \
+                         located: {e}",
+                        self.key, s.value
+                    ),
+                    _ => format!(
+                        "a fold at {} = {} did not converge on the extended system: {f}",
+                        self.key, s.value
+                    ),
+                });
             }
         }
         for (i, c) in self.curves.iter().enumerate() {

@@ -63,7 +63,7 @@ pub(super) fn converge_seed<F: Family>(
     p: f64,
     x: &[f64],
     omega: f64,
-) -> Result<Vec<f64>, String> {
+) -> Result<Vec<f64>, SeedFailure> {
     let n = system.n();
     let mut r = vec![0.0; n];
     let mut jx = Mat::zeros(n, n);
@@ -71,13 +71,13 @@ pub(super) fn converge_seed<F: Family>(
     system
         .family
         .evaluate(x, omega, p, &mut r, &mut jx, &mut jw, None)
-        .map_err(|e| e.to_string())?;
+        .map_err(|source| SeedFailure::Evaluation { omega, source })?;
     // The null vector within P_v: of the block P_vᵀ J P_v (the whole J without restriction).
     // At a branch point the full J has it too, but a nearby fold of the symmetric block
     // would compete for the smallest direction there.
     let pv = system.null_space();
     let block = pv.transpose() * &jx * pv;
-    let b = null_vector(&block).ok_or("the Jacobian's null vector could not be computed")?;
+    let b = null_vector(&block).ok_or(SeedFailure::NullVector { omega })?;
     let v: Vec<f64> = (0..n)
         .map(|i| (0..b.len()).map(|k| pv[(i, k)] * b[k]).sum())
         .collect();
@@ -85,7 +85,7 @@ pub(super) fn converge_seed<F: Family>(
     let mut m = PseudoArclength::new(&mut *system, settings, scaling);
     m.solve_fixed(&z, p)
         .map(|(z, _)| z)
-        .map_err(|e| e.to_string())
+        .map_err(|source| SeedFailure::NotConverged { omega, source })
 }
 
 /// The solutions of the extended system at `p` along the traced curves (each in its own
