@@ -410,7 +410,7 @@ mod tests {
         for &(w, c, t) in &[(3.0, 0.2, 0.7), (1.0, 3.0, 0.4), (2.0, 4.0, 0.3)] {
             let a = [0.0, 1.0, -w * w, -c];
             let [e, f1, f2] = block_functions(a, t);
-            let p = super::super::oscillator_propagator(w, c, t);
+            let p = super::super::problem::oscillator_propagator(w, c, t);
             for k in 0..4 {
                 assert!((e[k] - p[k]).abs() < 1e-12, "{e:?} vs {p:?}");
             }
