@@ -256,7 +256,7 @@ fn vehicle_floquet_problem() -> (
 fn vehicle_floquet_point(b: divan::Bencher) {
     let (_, fp, x, w) = vehicle_floquet_problem();
     let st = railvib::stability::StabilitySettings::default();
-    b.bench_local(|| divan::black_box(fp.floquet(&x, w, &st).max_abs));
+    b.bench_local(|| divan::black_box(fp.floquet(&x, w, &st).expect("multipliers").max_abs));
 }
 
 /// The same point, its monodromy split into the invariant subsystems of the vehicle's symmetry
@@ -267,5 +267,5 @@ fn vehicle_floquet_point_by_symmetry(b: divan::Bencher) {
     let fp = fp.with_symmetry(&v.symmetry_blocks());
     assert!(fp.subsystems().is_some(), "the vehicle splits by symmetry");
     let st = railvib::stability::StabilitySettings::default();
-    b.bench_local(|| divan::black_box(fp.floquet(&x, w, &st).max_abs));
+    b.bench_local(|| divan::black_box(fp.floquet(&x, w, &st).expect("multipliers").max_abs));
 }

@@ -17,7 +17,7 @@ use crate::hb::{build_condensed, BuildError, CondensedHb, HbError, HbProblem};
 use crate::modal::ModalBasis;
 use crate::response::PeriodicResponse;
 use crate::stability::{
-    bifurcation_between, crossing_fraction, BifurcationKind, Floquet, FloquetProblem,
+    bifurcation_between, crossing_fraction, BifurcationKind, FloquetProblem, Stability,
     StabilitySettings,
 };
 use rayon::prelude::*;
@@ -61,8 +61,9 @@ pub struct FrcRow {
     pub residual: f64,
     /// One response per output, in the order of the model's outputs.
     pub outputs: Vec<PeriodicResponse>,
-    /// Floquet multipliers, when stability was computed.
-    pub floquet: Option<Floquet>,
+    /// The Floquet analysis of the point, when stability was asked for: its multipliers, or
+    /// why they could not be computed.
+    pub floquet: Option<Stability>,
 }
 
 /// Where a branch was started.
@@ -145,7 +146,8 @@ pub struct Bifurcation {
     pub multipliers: usize,
     /// Ω at the crossing, interpolated (rad/s).
     pub omega: f64,
-    /// The crossing lies between rows `after` and `after + 1` of the branch.
+    /// The crossing lies between row `after` of the branch and the next row whose multipliers
+    /// were computed (normally `after + 1`).
     pub after: usize,
 }
 
@@ -572,12 +574,12 @@ fn both_ways<P: HbProblem>(
     })
 }
 
-/// The Floquet multipliers of every point of a branch, in parallel over the points.
-pub fn stability_of(fp: &FloquetProblem, s: &StabilitySettings, branch: &Branch) -> Vec<Floquet> {
+/// The Floquet analysis of every point of a branch, in parallel over the points.
+pub fn stability_of(fp: &FloquetProblem, s: &StabilitySettings, branch: &Branch) -> Vec<Stability> {
     branch
         .points
         .par_iter()
-        .map(|p| fp.floquet(&p.unknowns, p.omega, s))
+        .map(|p| fp.floquet(&p.unknowns, p.omega, s).into())
         .collect()
 }
 
@@ -589,20 +591,25 @@ const FOLD_NEIGHBOURHOOD: usize = 4;
 /// The bifurcations between neighbouring rows, from the multipliers. At each fold located by
 /// the continuation, one real multiplier crossing +1 nearby (within a few rows) is the `fold`;
 /// any other multiplier crossing +1 (a symmetric structure's pitchforks beside its folds, or a
-/// crossing away from any fold) is a `branch_point`.
+/// crossing away from any fold) is a `branch_point`. Rows whose multipliers were not computed
+/// are passed over: the crossings are sought between neighbouring computed rows, and one found
+/// across such rows is placed after the first of the two.
 pub fn bifurcations_of(rows: &[FrcRow]) -> Vec<Bifurcation> {
     let mut crossings: Vec<(usize, BifurcationKind, usize, f64)> = Vec::new();
-    for i in 0..rows.len().saturating_sub(1) {
-        let (Some(a), Some(b)) = (&rows[i].floquet, &rows[i + 1].floquet) else {
-            continue;
-        };
+    let computed: Vec<(usize, &crate::stability::Floquet)> = rows
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| Some((i, r.floquet.as_ref()?.computed()?)))
+        .collect();
+    for pair in computed.windows(2) {
+        let ((i, a), (j, b)) = (pair[0], pair[1]);
         for (kind, count) in bifurcation_between(a, b) {
             let f = crossing_fraction(a, b, kind);
             crossings.push((
                 i,
                 kind,
                 count,
-                rows[i].omega + f * (rows[i + 1].omega - rows[i].omega),
+                rows[i].omega + f * (rows[j].omega - rows[i].omega),
             ));
         }
     }

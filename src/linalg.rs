@@ -467,20 +467,34 @@ pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
 
 /// Inverts the n × n matrix `a` (column-major, `a[j·n + i]`, destroyed) into `inv` (also
 /// column-major) by Gauss–Jordan elimination with partial pivoting, without allocating.
-/// Returns false when `a` is singular; `inv` is then unspecified.
-pub fn invert_in_place(a: &mut [f64], n: usize, inv: &mut [f64]) -> bool {
+///
+/// # Errors
+/// [`LuError`] naming the elimination step `k` whose largest candidate pivot is zero or not
+/// finite (a singular matrix, or a NaN/∞ in `a`), with the largest pivot before it for scale;
+/// `inv` is then unspecified.
+///
+/// # Panics
+/// When `a` or `inv` does not hold n × n entries.
+pub fn invert_in_place(a: &mut [f64], n: usize, inv: &mut [f64]) -> Result<(), LuError> {
     assert!(a.len() == n * n && inv.len() == n * n);
     for (i, v) in inv.iter_mut().enumerate() {
         *v = f64::from(i % n == i / n);
     }
+    let mut largest: f64 = 0.0;
     for k in 0..n {
         let p = (k..n)
             .max_by(|&i, &j| a[k * n + i].abs().total_cmp(&a[k * n + j].abs()))
             .expect("non-empty range");
         let pivot = a[k * n + p];
         if pivot == 0.0 || !pivot.is_finite() {
-            return false;
+            return Err(LuError {
+                n,
+                pivot: k,
+                size: pivot.abs(),
+                largest,
+            });
         }
+        largest = largest.max(pivot.abs());
         if p != k {
             for j in 0..n {
                 a.swap(j * n + k, j * n + p);
@@ -510,7 +524,7 @@ pub fn invert_in_place(a: &mut [f64], n: usize, inv: &mut [f64]) -> bool {
             a[k * n + i] = f64::from(i == k);
         }
     }
-    true
+    Ok(())
 }
 
 /// The determinant of a square matrix by LU with partial pivoting (own elimination, so that the
@@ -643,7 +657,7 @@ mod tests {
         });
         let mut a: Vec<f64> = (0..n * n).map(|idx| m[(idx % n, idx / n)]).collect();
         let mut flat = vec![0.0; n * n];
-        assert!(invert_in_place(&mut a, n, &mut flat));
+        invert_in_place(&mut a, n, &mut flat).unwrap();
         let inv = Mat::<f64>::from_fn(n, n, |i, j| flat[j * n + i]);
         let p = &m * &inv;
         for i in 0..n {
@@ -651,8 +665,17 @@ mod tests {
                 assert!((p[(i, j)] - f64::from(i == j)).abs() < 1e-13, "{i} {j}");
             }
         }
+        // Rank 1: the second column is twice the first, and the elimination (one step with the
+        // pivot 2) leaves an exactly zero second pivot.
         let mut singular = vec![1.0, 2.0, 2.0, 4.0];
-        assert!(!invert_in_place(&mut singular, 2, &mut [0.0; 4]));
+        let e = invert_in_place(&mut singular, 2, &mut [0.0; 4]).unwrap_err();
+        assert!(
+            e.n == 2 && e.pivot == 1 && e.size == 0.0 && (e.largest - 2.0).abs() < 1e-15,
+            "{e:?}"
+        );
+        let mut nan = vec![1.0, 0.0, 0.0, f64::NAN];
+        let e = invert_in_place(&mut nan, 2, &mut [0.0; 4]).unwrap_err();
+        assert!(e.pivot == 1 && e.size.is_nan(), "{e:?}");
     }
     use faer::linalg::solvers::Solve;
 

@@ -29,7 +29,7 @@ use crate::frc::{post_process, switch_branches, trace_branches, BranchSearch, Fr
 use crate::hb::build_condensed;
 use crate::model::excitation::{wheelset_positions, ExcitationKind, ProfileHarmonic};
 use crate::speed::KMH;
-use crate::stability::{FloquetProblem, StabilitySettings};
+use crate::stability::{FloquetProblem, Stability, StabilityLabel, StabilitySettings};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use thiserror::Error;
@@ -119,6 +119,10 @@ pub struct MapCell {
     pub solutions: usize,
     /// Of those, the ones labelled stable (counted only when there are two or more).
     pub stable: usize,
+    /// Of those, the ones whose multipliers could not be computed
+    /// ([`crate::stability::FloquetFailure`]), neither stable nor unstable (counted only when
+    /// there are two or more).
+    pub not_computed: usize,
     /// Largest value among the solutions, in the quantity's units (m for an output's amplitude;
     /// Pa, N, m/s² or the index itself for an engineering quantity); 0 when none.
     pub value: f64,
@@ -494,7 +498,8 @@ fn cell_value<'a>(
 pub const LABEL_STRIDE: usize = 1;
 
 /// The stability labels of the points `points` (ascending indices) of one branch, with the
-/// number of Floquet evaluations spent, by `eval(point) = stable`.
+/// number of Floquet evaluations spent, by `eval(point)` = the label (any label type: the
+/// map's is [`StabilityLabel`]).
 ///
 /// Along a branch the label changes only where a multiplier crosses the unit circle: at a fold
 /// (a real multiplier through +1), at a branch point, a period doubling or a Neimark–Sacker
@@ -505,16 +510,16 @@ pub const LABEL_STRIDE: usize = 1;
 /// with the same label and at most `stride` apart take that label. With `stride` = 1 every
 /// point is evaluated. What this can miss is a pair of changes (a Neimark–Sacker bubble, say)
 /// that opens and closes within `stride` points and does not straddle an evaluated one.
-pub fn label_branch(
+pub fn label_branch<L: Copy + PartialEq>(
     points: &[usize],
     folds: &[usize],
     stride: usize,
-    mut eval: impl FnMut(usize) -> bool,
-) -> (HashMap<usize, bool>, usize) {
+    mut eval: impl FnMut(usize) -> L,
+) -> (HashMap<usize, L>, usize) {
     let stride = stride.max(1);
     let mut out = HashMap::new();
     let mut n = 0;
-    let mut eval = |i: usize, out: &mut HashMap<usize, bool>| -> bool {
+    let mut eval = |i: usize, out: &mut HashMap<usize, L>| -> L {
         if let Some(&l) = out.get(&points[i]) {
             return l;
         }
@@ -624,23 +629,27 @@ pub fn run_row(
             needed[b].insert(p);
         }
     }
-    let mut labels: HashMap<(usize, usize), bool> = HashMap::new();
+    let mut labels: HashMap<(usize, usize), StabilityLabel> = HashMap::new();
     let mut evaluated = 0;
     for (b, branch) in branches.iter().enumerate() {
         let points: Vec<usize> = needed[b].iter().copied().collect();
         let (found, n) = label_branch(&points, &branch.fold_indices(), labels_every, |p| {
             let pt = &branch.points[p];
-            fp.floquet(&pt.unknowns, pt.omega, stability).is_stable()
+            Stability::from(fp.floquet(&pt.unknowns, pt.omega, stability)).label()
         });
         evaluated += n;
         labels.extend(found.into_iter().map(|(p, st)| ((b, p), st)));
     }
     let mut cells = Vec::with_capacity(spec.speeds_kmh.len());
     for sols in &sols_at {
-        let mut stable = 0;
+        let (mut stable, mut not_computed) = (0, 0);
         if sols.len() >= 2 {
             for &(b, p, _) in sols {
-                stable += usize::from(labels[&(b, p)]);
+                match labels[&(b, p)] {
+                    StabilityLabel::Stable => stable += 1,
+                    StabilityLabel::NotComputed => not_computed += 1,
+                    StabilityLabel::Unstable => {}
+                }
             }
         }
         let (mut mx, mut mn) = (0.0f64, f64::INFINITY);
@@ -651,6 +660,7 @@ pub fn run_row(
         cells.push(MapCell {
             solutions: sols.len(),
             stable,
+            not_computed,
             value: mx,
             min_value: if sols.is_empty() { 0.0 } else { mn },
             bistable: stable >= 2,

@@ -33,7 +33,7 @@ use crate::modal::ModalBasis;
 use crate::model::Model;
 use crate::nonlinear::NonlinearKind;
 use crate::response::PeriodicResponse;
-use crate::stability::{Floquet, FloquetProblem, StabilitySettings};
+use crate::stability::{FloquetProblem, Stability, StabilitySettings};
 use faer::Mat;
 use rayon::prelude::*;
 use thiserror::Error;
@@ -152,8 +152,9 @@ pub struct ContinueRow {
     pub residual: f64,
     /// One response per output, in the order of the model's outputs (at Ω).
     pub outputs: Vec<PeriodicResponse>,
-    /// Floquet multipliers and stability at the point, when asked for.
-    pub floquet: Option<Floquet>,
+    /// The Floquet analysis of the point, when asked for: its multipliers and label, or why
+    /// they could not be computed.
+    pub floquet: Option<Stability>,
 }
 
 /// The result of a `continue` job.
@@ -613,6 +614,7 @@ pub fn run(
                 )
                 .with_symmetry(&symmetry)
                 .floquet(&pt.unknowns, job.omega, s)
+                .into()
             });
             Ok(ContinueRow {
                 value: pt.omega,

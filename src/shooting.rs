@@ -99,6 +99,10 @@ pub enum ShootingError {
     /// The model has rigid-body modes (their count), so its periodic orbits are not isolated.
     #[error("the model has {0} rigid-body modes: its periodic orbits are not isolated, so shooting needs a phase condition that railvib does not have")]
     RigidBodyModes(usize),
+    /// The Floquet multipliers of the harmonic-balance solution, or the monodromy of the
+    /// modal model, could not be computed.
+    #[error("the Floquet analysis: {0}")]
+    Floquet(#[from] crate::stability::FloquetFailure),
     /// Ω is not positive and finite (the value given, rad/s).
     #[error("Ω = {0} rad/s: the frequency must be positive and finite")]
     BadFrequency(f64),
@@ -331,7 +335,7 @@ pub fn chord_jacobian(
         false,
     );
     let steps = fp.steps(omega, &crate::stability::StabilitySettings::default());
-    let zm = fp.monodromy(unknowns, omega, steps);
+    let zm = fp.monodromy(unknowns, omega, steps)?;
     let n = modes.dofs();
     let phi = &modes.shapes;
     let phit_m = phi.transpose() * model.system.mass();
@@ -573,7 +577,8 @@ pub fn shoot_at(
                 worst_difference(&compare(&names, &ao, &orbit.outputs).0)
             });
             let multipliers = match &orbit.monodromy {
-                Some(z) => crate::linalg::eigenvalues(z).map_err(|_| ShootingError::Singular)?,
+                Some(z) => crate::linalg::eigenvalues(z)
+                    .map_err(crate::stability::FloquetFailure::Eigenvalues)?,
                 None => {
                     let modes_all = ModalBasis::new(&model.system, ModeSelection::All)?;
                     crate::stability::FloquetProblem::new(
@@ -583,7 +588,7 @@ pub fn shoot_at(
                         hb.harmonics,
                         false,
                     )
-                    .floquet(&orbit.element_coefficients, omega, &stab)
+                    .floquet(&orbit.element_coefficients, omega, &stab)?
                     .multipliers
                 }
             };
@@ -598,7 +603,7 @@ pub fn shoot_at(
                 stable: max_multiplier <= 1.0 + stab.margin,
                 max_multiplier,
                 multipliers,
-                hb_max_multiplier: fast.floquet(&x, omega, &stab).max_abs,
+                hb_max_multiplier: fast.floquet(&x, omega, &stab)?.max_abs,
                 orbit,
             });
             progress(out.len());

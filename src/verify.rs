@@ -13,7 +13,7 @@ use crate::modal::{ModalBasis, ModeSelection};
 use crate::model::Model;
 use crate::newton::{NewtonError, NewtonSettings};
 use crate::response::PeriodicResponse;
-use crate::stability::{FloquetProblem, StabilitySettings};
+use crate::stability::{FloquetProblem, Stability, StabilitySettings};
 use crate::timedomain::{
     state_from_coefficients, steady_state, State, SteadyState, StepConvergence, TimeSettings,
 };
@@ -48,9 +48,11 @@ pub struct Verification {
     pub omega: f64,
     /// The branch the solution lies on.
     pub branch: usize,
-    /// Floquet label of the harmonic-balance solution.
+    /// Floquet label of the harmonic-balance solution: `None` when its multipliers could not
+    /// be computed ([`crate::stability::FloquetFailure`]).
     pub stable: Option<bool>,
-    /// Largest Floquet multiplier modulus `|μ|` of the harmonic-balance solution (dimensionless).
+    /// Largest Floquet multiplier modulus `|μ|` of the harmonic-balance solution
+    /// (dimensionless), when the multipliers were computed.
     pub max_multiplier: Option<f64>,
     /// Excitation periods integrated to reach the steady state.
     pub periods: usize,
@@ -287,8 +289,8 @@ pub fn verify_at(
                     omega,
                 })
                 .collect();
-            let fl = fp.floquet(&x, omega, &StabilitySettings::default());
-            if stable_only && !fl.is_stable() {
+            let fl = Stability::from(fp.floquet(&x, omega, &StabilitySettings::default()));
+            if stable_only && fl.stable() != Some(true) {
                 continue;
             }
             let (start, origin) = if from_rest {
@@ -310,8 +312,8 @@ pub fn verify_at(
             out.push(Verification {
                 omega,
                 branch: bi,
-                stable: Some(fl.is_stable()),
-                max_multiplier: Some(fl.max_abs),
+                stable: fl.stable(),
+                max_multiplier: fl.computed().map(|f| f.max_abs),
                 periods: ss.periods,
                 converged: ss.converged,
                 step_newton: ss.newton,

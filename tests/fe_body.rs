@@ -64,7 +64,10 @@ fn worst_difference(a: &FrcResult, b: &FrcResult) -> (f64, f64) {
     }
     let mut worst_mu = 0.0f64;
     for ((_, x), (_, y)) in ra.iter().zip(&rb) {
-        if let (Some(fx), Some(fy)) = (&x.floquet, &y.floquet) {
+        if let (Some(fx), Some(fy)) = (
+            x.floquet.as_ref().and_then(|s| s.computed()),
+            y.floquet.as_ref().and_then(|s| s.computed()),
+        ) {
             worst_mu = worst_mu.max((fx.max_abs - fy.max_abs).abs());
         }
     }

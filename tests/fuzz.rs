@@ -450,7 +450,7 @@ fn run_case(text: &str, file: &str, stability: bool, max_unknowns: usize) -> Res
                 ));
             }
         }
-        if let Some(f) = &row.floquet {
+        if let Some(f) = row.floquet.as_ref().and_then(|s| s.computed()) {
             if !f.max_abs.is_finite() {
                 return Err(format!(
                     "branch {b}: multiplier not finite at Ω = {}",

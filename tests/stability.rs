@@ -52,7 +52,7 @@ fn duffing_middle_branch_is_unstable() {
         .collect();
     assert_eq!(folds.len(), 2);
     for (i, row) in b.rows.iter().enumerate() {
-        let f = row.floquet.as_ref().unwrap();
+        let f = row.floquet.as_ref().and_then(|s| s.computed()).unwrap();
         if row.kind == PointKind::Fold {
             continue;
         }
@@ -107,7 +107,9 @@ fn linear_multipliers_are_the_modal_exponentials() {
     let fp = FloquetProblem::new(&modes, &model.attachments(), &model.elements, 3, true);
     let omega = 7.3;
     let t = 2.0 * std::f64::consts::PI / omega;
-    let f = fp.floquet(&[0.0; 7], omega, &StabilitySettings::default());
+    let f = fp
+        .floquet(&[0.0; 7], omega, &StabilitySettings::default())
+        .expect("multipliers");
     assert!(f.is_stable());
     let mut expect: Vec<Complex64> = Vec::new();
     for j in 0..3 {
@@ -330,8 +332,12 @@ fn symmetry_split_multipliers_equal_the_whole_monodromy() {
     let mut unstable = 0;
     for i in picks {
         let q = &sym.points[i];
-        let a = whole.floquet(&q.unknowns, q.omega, &s);
-        let b = split.floquet(&q.unknowns, q.omega, &s);
+        let a = whole
+            .floquet(&q.unknowns, q.omega, &s)
+            .expect("multipliers");
+        let b = split
+            .floquet(&q.unknowns, q.omega, &s)
+            .expect("multipliers");
         assert!(b.by_symmetry && !a.by_symmetry, "point {i} not split");
         assert_eq!(a.multipliers.len(), b.multipliers.len());
         worst = worst.max(farthest_multiplier(&b, &a));
@@ -349,8 +355,12 @@ fn symmetry_split_multipliers_equal_the_whole_monodromy() {
     assert!(unstable > 0, "the picks include the unstable stretch");
     let asym = &switched[0].1;
     for q in asym.points.iter().step_by(100) {
-        let a = whole.floquet(&q.unknowns, q.omega, &s);
-        let b = split.floquet(&q.unknowns, q.omega, &s);
+        let a = whole
+            .floquet(&q.unknowns, q.omega, &s)
+            .expect("multipliers");
+        let b = split
+            .floquet(&q.unknowns, q.omega, &s)
+            .expect("multipliers");
         assert!(!b.by_symmetry);
         assert_eq!(a, b);
     }
@@ -377,8 +387,12 @@ fn symmetry_split_on_the_default_vehicle() {
     let s = StabilitySettings::default();
     let mut worst: f64 = 0.0;
     for q in b.points.iter().step_by(b.points.len() / 6) {
-        let a = whole.floquet(&q.unknowns, q.omega, &s);
-        let c = split.floquet(&q.unknowns, q.omega, &s);
+        let a = whole
+            .floquet(&q.unknowns, q.omega, &s)
+            .expect("multipliers");
+        let c = split
+            .floquet(&q.unknowns, q.omega, &s)
+            .expect("multipliers");
         assert!(c.by_symmetry);
         worst = worst.max(farthest_multiplier(&c, &a));
         assert_eq!(a.is_stable(), c.is_stable());

@@ -12,7 +12,9 @@ use num_complex::Complex64;
 use railvib::config::load_system_job;
 use railvib::continuation::{PointKind, Silent};
 use railvib::frc::{self, FrcOptions};
-use railvib::stability::{FloquetProblem, Integrator, StabilitySettings};
+use railvib::stability::{
+    FloquetFailure, FloquetProblem, Integrator, Stability, StabilityLabel, StabilitySettings,
+};
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -101,7 +103,11 @@ fn nlvib_example_02_middle_branch_is_a_saddle() {
         .collect();
     assert_eq!(folds.len(), 2, "two folds expected");
     for i in folds[0] + 1..folds[1] {
-        let f = b.rows[i].floquet.as_ref().unwrap();
+        let f = b.rows[i]
+            .floquet
+            .as_ref()
+            .and_then(|s| s.computed())
+            .unwrap();
         assert!(
             f.real_above_one == 1 && f.is_confident(),
             "Ω = {}: the middle branch must be a saddle, got {f:?}",
@@ -140,8 +146,16 @@ fn crossings_are_consistent(b: &railvib::frc::BranchResult, folds: &[usize]) {
     }
     for x in &b.bifurcations {
         let (a, c) = (
-            b.rows[x.after].floquet.as_ref().unwrap(),
-            b.rows[x.after + 1].floquet.as_ref().unwrap(),
+            b.rows[x.after]
+                .floquet
+                .as_ref()
+                .and_then(|s| s.computed())
+                .unwrap(),
+            b.rows[x.after + 1]
+                .floquet
+                .as_ref()
+                .and_then(|s| s.computed())
+                .unwrap(),
         );
         let change = outside(a).abs_diff(outside(c));
         let expect = if x.label == "neimark_sacker" { 2 } else { 1 };
@@ -163,7 +177,11 @@ fn duffing_crossings_are_consistent() {
         .collect();
     assert_eq!(folds.len(), 2, "two folds expected");
     for i in folds[0] + 1..folds[1] {
-        let f = b.rows[i].floquet.as_ref().unwrap();
+        let f = b.rows[i]
+            .floquet
+            .as_ref()
+            .and_then(|s| s.computed())
+            .unwrap();
         assert!(
             f.real_above_one == 1,
             "Ω = {}: between the folds one real multiplier lies above +1, got {f:?}",
@@ -217,7 +235,15 @@ fn two_dof_multipliers_agree_with_the_physical_variational_equations() {
                 4000,
             );
             let reference = moduli(railvib::linalg::eigenvalues(&z).unwrap());
-            let fast = moduli(b.rows[i].floquet.as_ref().unwrap().multipliers.clone());
+            let fast = moduli(
+                b.rows[i]
+                    .floquet
+                    .as_ref()
+                    .and_then(|s| s.computed())
+                    .unwrap()
+                    .multipliers
+                    .clone(),
+            );
             for (a, e) in fast.iter().zip(&reference) {
                 worst = worst.max((a - e).abs());
             }
@@ -237,7 +263,7 @@ fn a_model_without_elements_gets_its_linear_multipliers() {
     let b = &r.branches[0];
     assert!(!b.rows.is_empty());
     for row in &b.rows {
-        let f = row.floquet.as_ref().unwrap();
+        let f = row.floquet.as_ref().and_then(|s| s.computed()).unwrap();
         assert!(f.is_stable() && f.is_confident() && f.multipliers.len() == 4);
         assert!(f.max_abs < 1.0);
     }
@@ -249,7 +275,8 @@ fn a_model_without_elements_gets_its_linear_multipliers() {
 /// last over the period, so at Ω = 1e-6 (a period of 6.3e6 s, over which the damped mode decays
 /// to e^{−ξωT} = 0 in double precision) it needs no more than the harmonics' steps and returns
 /// the exact multipliers of the linear orbit, 0; at Ω = 1e-300 and 0 it stays within the cap
-/// and is not confident unless its multipliers are finite.
+/// and its multipliers are finite at Ω = 1e-300; at Ω = 0, where the period is infinite, both
+/// integrators report the point as not computed (issue 13), never as stable.
 #[test]
 fn steps_per_period_are_capped_and_labelled() {
     let job = example("examples/duffing.toml");
@@ -267,30 +294,40 @@ fn steps_per_period_are_capped_and_labelled() {
     };
     let x = vec![0.0; 15];
     let split = fp.clone().with_integrator(Integrator::Splitting);
-    for omega in [1e-6, 1e-300, 0.0] {
-        let f = split.floquet(&x, omega, &s);
+    for omega in [1e-6, 1e-300] {
+        let f = split.floquet(&x, omega, &s).expect("multipliers");
         assert!(
             f.capped && !f.is_confident() && f.steps <= 4096,
             "Ω = {omega}: {f:?}"
         );
     }
+    // At Ω = 0 the period is infinite and the monodromy is not a number: not computed, never
+    // stable.
+    let f = split.floquet(&x, 0.0, &s);
+    assert!(
+        matches!(f, Err(FloquetFailure::NonFinite { omega }) if omega == 0.0),
+        "{f:?}"
+    );
+    assert_eq!(Stability::from(f).label(), StabilityLabel::NotComputed);
     let exponential = fp.clone().with_integrator(Integrator::Exponential);
-    let f = exponential.floquet(&x, 1e-6, &s);
+    let f = exponential.floquet(&x, 1e-6, &s).expect("multipliers");
     assert!(
         !f.capped && f.steps <= 4096 && f.max_abs == 0.0 && f.is_stable() && f.is_confident(),
         "{f:?}"
     );
-    for omega in [1e-300, 0.0] {
-        let f = exponential.floquet(&x, omega, &s);
-        let finite = f
-            .multipliers
-            .iter()
-            .all(|m| m.re.is_finite() && m.im.is_finite());
-        assert!(
-            f.steps <= 4096 && (finite || !f.is_confident()),
-            "Ω = {omega}: {f:?}"
-        );
-    }
+    let f = exponential.floquet(&x, 1e-300, &s).expect("multipliers");
+    assert!(
+        f.steps <= 4096
+            && f.multipliers
+                .iter()
+                .all(|m| m.re.is_finite() && m.im.is_finite()),
+        "{f:?}"
+    );
+    let f = Stability::from(exponential.floquet(&x, 0.0, &s));
+    assert!(
+        f.label() == StabilityLabel::NotComputed && !f.is_confident(),
+        "{f:?}"
+    );
     let stiff = railvib::system::LinearSystem::new(
         Mat::from_fn(1, 1, |_, _| 1.0),
         Mat::from_fn(1, 1, |_, _| 1e100),
@@ -308,6 +345,72 @@ fn steps_per_period_are_capped_and_labelled() {
     );
     let f = fp
         .with_integrator(Integrator::Splitting)
-        .floquet(&x, 1.0, &s);
+        .floquet(&x, 1.0, &s)
+        .expect("multipliers");
     assert!(f.capped && !f.is_confident(), "{f:?}");
+}
+
+/// A point whose multipliers cannot be computed is written as `not computed`, never as stable
+/// (issue 13): on the Duffing example's curve, the orbit of one point is replaced by one with a
+/// NaN coefficient. Its `frc.csv` row says `not computed` and
+/// is not confident, `frc.json` counts it with its reason, and the bifurcations are still
+/// found between the computed rows on either side.
+#[test]
+fn a_point_whose_multipliers_fail_is_labelled_not_computed() {
+    let job = example("examples/duffing.toml");
+    let mut r = frc::run(&job, &FrcOptions::default(), &mut Silent).unwrap();
+    let before = r.branches[0].bifurcations.clone();
+    let modes = railvib::modal::ModalBasis::new(&job.model.system, job.hb.modes).unwrap();
+    let fp = FloquetProblem::new(
+        &modes,
+        &job.model.attachments(),
+        &job.model.elements,
+        job.hb.harmonics,
+        job.hb.residual_correction,
+    );
+    let b = &mut r.branches[0];
+    // A point away from the folds and the bifurcations, so that the crossings stay put.
+    let i = (0..b.rows.len())
+        .find(|&i| {
+            i > 2
+                && b.rows[i].kind != PointKind::Fold
+                && before.iter().all(|x| x.after.abs_diff(i) > 2)
+        })
+        .expect("a point away from the bifurcations");
+    let stable_before = b.rows[i].floquet.as_ref().unwrap().stable();
+    assert!(stable_before.is_some());
+    let mut x = b.branch.points[i].unknowns.clone();
+    x[1] = f64::NAN;
+    let f = fp.floquet(&x, b.rows[i].omega, &StabilitySettings::default());
+    assert!(
+        matches!(f, Err(FloquetFailure::NonFiniteOrbit { .. })),
+        "{f:?}"
+    );
+    b.rows[i].floquet = Some(f.into());
+    b.bifurcations = frc::bifurcations_of(&b.rows);
+    assert_eq!(
+        b.bifurcations.iter().map(|x| x.label).collect::<Vec<_>>(),
+        before.iter().map(|x| x.label).collect::<Vec<_>>()
+    );
+    let csv = String::from_utf8(railvib::output::frc::frc_csv(&r, &[])).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows[i][col("stable")], "not computed");
+    assert_eq!(rows[i][col("max_multiplier")], "");
+    assert_eq!(rows[i][col("confident")], "0");
+    let labelled = rows.iter().filter(|r| r[col("stable")] == "not computed");
+    assert_eq!(labelled.count(), 1);
+    let json: serde_json::Value = serde_json::from_slice(&railvib::output::frc::frc_json(
+        &r,
+        &toml::Table::new(),
+        "test",
+        serde_json::Value::Null,
+    ))
+    .unwrap();
+    let st = &json["stability"];
+    assert_eq!(st["not_computed_points"], 1);
+    assert_eq!(st["not_computed"][0]["label"], "not computed");
+    assert_eq!(st["not_computed"][0]["reason"], "non_finite_orbit");
 }

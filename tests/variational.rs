@@ -149,7 +149,9 @@ fn fast_against_reference(
     let mut worst: f64 = 0.0;
     for q in b.points.iter().step_by(stride) {
         let t0 = std::time::Instant::now();
-        let fast = fp.floquet(&q.unknowns, q.omega, &StabilitySettings::default());
+        let fast = fp
+            .floquet(&q.unknowns, q.omega, &StabilitySettings::default())
+            .expect("multipliers");
         let tf = t0.elapsed().as_secs_f64();
         let r = reference_floquet(model, hb.harmonics, &q.unknowns, q.omega, settings).unwrap();
         let cmp = compare_multipliers(&fast.multipliers, &r.multipliers, 1e-3);
@@ -253,7 +255,9 @@ fn fast_multipliers_default_vehicle() {
     };
     let mut worst: f64 = 0.0;
     for q in [&b.points[0], &b.points[b.points.len() - 1]] {
-        let fast = fp.floquet(&q.unknowns, q.omega, &StabilitySettings::default());
+        let fast = fp
+            .floquet(&q.unknowns, q.omega, &StabilitySettings::default())
+            .expect("multipliers");
         let r = reference_floquet(&v.model, 5, &q.unknowns, q.omega, &settings).unwrap();
         let cmp = compare_multipliers(&fast.multipliers, &r.multipliers, 1.0);
         eprintln!(
@@ -307,7 +311,7 @@ fn fe_beam_against_reference(
     let mut worst: f64 = 0.0;
     for i in pick(&b.points) {
         let q = &b.points[i];
-        let fast = fp.floquet(&q.unknowns, q.omega, &s);
+        let fast = fp.floquet(&q.unknowns, q.omega, &s).expect("multipliers");
         let r = reference_floquet(
             &job.model,
             job.hb.harmonics,

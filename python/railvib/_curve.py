@@ -37,9 +37,13 @@ class Curve:
         Fourier coefficients of each output, shape (points, 2H+1), ordered
         ``[x₀, x_c1, x_s1, …, x_cH, x_sH]`` (no ½ on the mean).
     stable : ndarray of bool or None
-        Floquet stability of each point (None without stability).
+        Floquet stability of each point (None without stability); False where the
+        multipliers could not be computed.
+    computed : ndarray of bool
+        (With stability) False where the multipliers could not be computed (``frc.csv``
+        writes ``not computed`` there, and ``frc.json`` gives the reason).
     max_multiplier, multiplier_error : ndarray or None
-        Largest |μ| and its estimated error.
+        Largest |μ| and its estimated error (NaN where not computed).
     confident : ndarray of bool or None
         False where the label lies within three error estimates of the unit circle.
     columns : dict of ndarray
@@ -346,6 +350,8 @@ class SpeedMap:
     solutions, stable_solutions : ndarray, shape (rows, speeds)
         How many solutions each cell has, and of those how many are stable (counted where
         there are two or more).
+    not_computed_solutions : ndarray, shape (rows, speeds)
+        Of those, how many could not be labelled: their multipliers could not be computed.
     bistable : ndarray of bool, shape (rows, speeds)
         More than one stable solution.
     failures : list of (str or None)

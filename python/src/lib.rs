@@ -437,9 +437,15 @@ fn curve_dict<'py>(
     d.set_item("harmonics", harmonics)?;
     d.set_item("harmonic_count", h)?;
     if frc_out::has_stability(result) {
+        // A point whose multipliers could not be computed is not stable and has no numbers.
         let fl = |f: &dyn Fn(&railvib::stability::Floquet) -> f64| -> Vec<f64> {
             rows.iter()
-                .map(|(_, r)| r.floquet.as_ref().map(f).unwrap_or(f64::NAN))
+                .map(|(_, r)| {
+                    r.floquet
+                        .as_ref()
+                        .and_then(|s| s.computed())
+                        .map_or(f64::NAN, f)
+                })
                 .collect()
         };
         d.set_item(
@@ -447,7 +453,16 @@ fn curve_dict<'py>(
             PyArray1::from_vec(
                 py,
                 rows.iter()
-                    .map(|(_, r)| r.floquet.as_ref().is_some_and(|f| f.is_stable()))
+                    .map(|(_, r)| r.floquet.as_ref().is_some_and(|f| f.stable() == Some(true)))
+                    .collect(),
+            ),
+        )?;
+        d.set_item(
+            "computed",
+            PyArray1::from_vec(
+                py,
+                rows.iter()
+                    .map(|(_, r)| r.floquet.as_ref().is_some_and(|f| f.computed().is_some()))
                     .collect(),
             ),
         )?;
@@ -801,6 +816,10 @@ impl NativeProblem {
         d.set_item("min_value", grid(&|c| c.min_value)?)?;
         d.set_item("solutions", grid(&|c| c.solutions as f64)?)?;
         d.set_item("stable_solutions", grid(&|c| c.stable as f64)?)?;
+        d.set_item(
+            "not_computed_solutions",
+            grid(&|c| c.not_computed as f64)?,
+        )?;
         let bistable: Vec<bool> = r
             .rows
             .iter()
@@ -930,7 +949,7 @@ impl NativeProblem {
                     result
                         .rows
                         .iter()
-                        .map(|r| r.floquet.as_ref().is_some_and(|f| f.is_stable()))
+                        .map(|r| r.floquet.as_ref().is_some_and(|f| f.stable() == Some(true)))
                         .collect(),
                 ),
             )?;

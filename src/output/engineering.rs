@@ -238,7 +238,7 @@ pub fn peak_of(
             .collect();
         if let Some(p) = refine_peak(&pts, power) {
             if best.as_ref().is_none_or(|(_, q, _)| p.y > q.y) {
-                let stable = br.rows[p.sample].floquet.as_ref().map(|f| f.is_stable());
+                let stable = br.rows[p.sample].floquet.as_ref().and_then(|f| f.stable());
                 best = Some((b, p, stable));
             }
         }
@@ -362,7 +362,7 @@ pub fn figures(
             let stable: Vec<Option<bool>> = br
                 .rows
                 .iter()
-                .map(|r| r.floquet.as_ref().map(|f| f.is_stable()))
+                .map(|r| r.floquet.as_ref().and_then(|f| f.stable()))
                 .collect();
             folds.extend(
                 br.rows

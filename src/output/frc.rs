@@ -79,7 +79,7 @@ pub fn branch_series(
     let pts: Vec<(f64, f64)> = rows.iter().map(&map).collect();
     let stable: Vec<Option<bool>> = rows
         .iter()
-        .map(|r| r.floquet.as_ref().map(|f| f.is_stable()))
+        .map(|r| r.floquet.as_ref().and_then(|f| f.stable()))
         .collect();
     let folds = rows
         .iter()
@@ -139,10 +139,12 @@ pub fn bifurcation_markers(
 
 /// `frc.csv`: `omega`, the extra columns, `<name>_a1` and `<name>_max` per output, then `fold`,
 /// `newton_iterations`, `residual` and `branch` (0-based; see `frc.json` for how each branch
-/// was found); with stability also `stable` (0/1), `max_multiplier` (largest |μ|),
+/// was found); with stability also `stable` (0/1, or `not computed` where the multipliers could
+/// not be computed: `frc.json` gives the reason), `max_multiplier` (largest |μ|),
 /// `multiplier_error` (its estimated time-discretisation error), `truncation_error` (the
 /// estimated error from the modes treated quasi-statically) and `confident` (0 when the label
-/// is within three error estimates of the unit circle, or the steps were capped).
+/// is within three error estimates of the unit circle, the steps were capped, or the
+/// multipliers were not computed).
 pub fn frc_csv(result: &FrcResult, extra: &[Column]) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let stab = has_stability(result);
@@ -183,13 +185,20 @@ pub fn frc_csv(result: &FrcResult, extra: &[Column]) -> Vec<u8> {
         rec.push(num(row.residual));
         rec.push(b.to_string());
         if stab {
-            match &row.floquet {
-                Some(f) => {
+            match row.floquet.as_ref().map(|f| (f.computed(), f)) {
+                Some((Some(f), _)) => {
                     rec.push(u8::from(f.is_stable()).to_string());
                     rec.push(num(f.max_abs));
                     rec.push(num(f.error));
                     rec.push(num(f.truncation));
                     rec.push(u8::from(f.is_confident()).to_string());
+                }
+                // The multipliers could not be computed: the label says so, and nothing is
+                // confident about it.
+                Some((None, f)) => {
+                    rec.push(f.label().as_str().to_string());
+                    rec.extend(["", "", ""].map(String::from));
+                    rec.push("0".to_string());
                 }
                 None => rec.extend(["", "", "", "", ""].map(String::from)),
             }
@@ -297,16 +306,29 @@ pub fn frc_json(
         None => outcome_json(&result.branches[0].branch.outcome),
     };
     let points: usize = result.branches.iter().map(|b| b.rows.len()).sum();
-    let floquets: Vec<&crate::stability::Floquet> = result
+    let analysed: Vec<(usize, &crate::frc::FrcRow, &crate::stability::Stability)> = result
         .rows()
-        .filter_map(|(_, r)| r.floquet.as_ref())
+        .filter_map(|(b, r)| Some((b, r, r.floquet.as_ref()?)))
         .collect();
-    let stability = if floquets.is_empty() {
+    let floquets: Vec<&crate::stability::Floquet> = analysed
+        .iter()
+        .filter_map(|(_, _, s)| s.computed())
+        .collect();
+    let not_computed: Vec<serde_json::Value> = analysed
+        .iter()
+        .filter_map(|&(b, r, s)| {
+            let e = s.failure()?;
+            Some(json!({"branch": b, "omega": r.omega, "label": s.label(), "reason": e.kind(), "message": e.to_string()}))
+        })
+        .collect();
+    let stability = if analysed.is_empty() {
         serde_json::Value::Null
     } else {
         json!({
             "method": "monodromy of the dynamic elastic modes with the full modal damping (exact propagation of the linear modal part with the element forces by the Strang splitting or the exponential trapezoidal rule, modes far above H·Ω in the residual flexibility), Romberg-extrapolated over N/4, N/2, N, … steps (order 4 to 8), error from the same extrapolation one level coarser; on symmetric orbits of a symmetric model, split into the invariant subsystems of the symmetry",
             "unstable_points": floquets.iter().filter(|f| !f.is_stable()).count(),
+            "not_computed_points": not_computed.len(),
+            "not_computed": not_computed,
             "unconfident_points": floquets.iter().filter(|f| !f.is_confident()).count(),
             "largest_error": floquets.iter().map(|f| f.error).fold(0.0, f64::max),
             "largest_truncation_error": floquets.iter().map(|f| f.truncation).fold(0.0, f64::max),

@@ -72,8 +72,8 @@ fn si_unit(header: &str) -> &'static str {
 }
 
 /// `map.csv`: one line per cell, the row's value (wavelength or order), the speed, the
-/// largest and smallest amplitude among the solutions there, their count, the stable ones and
-/// whether the cell is bistable.
+/// largest and smallest amplitude among the solutions there, their count, the stable ones,
+/// the ones whose stability could not be computed, and whether the cell is bistable.
 pub fn map_csv(result: &MapResult) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([
@@ -84,6 +84,7 @@ pub fn map_csv(result: &MapResult) -> Vec<u8> {
         "solutions",
         "stable_solutions",
         "bistable",
+        "not_computed_solutions",
     ])
     .expect("writing to memory");
     for r in &result.rows {
@@ -96,6 +97,7 @@ pub fn map_csv(result: &MapResult) -> Vec<u8> {
                 c.solutions.to_string(),
                 c.stable.to_string(),
                 u8::from(c.bistable).to_string(),
+                c.not_computed.to_string(),
             ])
             .expect("writing to memory");
         }
@@ -126,7 +128,7 @@ pub fn files(
             MapQuantity::Engineering(name) => si_unit(name),
         }, "wavelength_m": "m"},
         "value": "the largest amplitude among the solutions at the cell's speed; min_value the smallest",
-        "stability": format!("cells with two or more solutions: each labelled by the Floquet multipliers of the nearer continuation point; bistable = more than one stable. Along each branch, between its folds, labels are evaluated at both ends of a run and wherever neighbouring labels differ or lie more than {} points apart, and inferred between evaluated neighbours with the same label (floquet_points evaluated, labels_inferred inferred per row)", result.label_stride),
+        "stability": format!("cells with two or more solutions: each labelled by the Floquet multipliers of the nearer continuation point; bistable = more than one stable; not_computed_solutions = solutions whose multipliers could not be computed (neither stable nor unstable). Along each branch, between its folds, labels are evaluated at both ends of a run and wherever neighbouring labels differ or lie more than {} points apart, and inferred between evaluated neighbours with the same label (floquet_points evaluated, labels_inferred inferred per row)", result.label_stride),
         "rows": result.rows.iter().map(|r| json!({
             result.row_header: r.value,
             "branches": r.branches,
@@ -135,6 +137,7 @@ pub fn files(
             "floquet_points": r.floquet_points,
             "labels_inferred": r.labels_inferred,
             "bistable_cells": r.cells.iter().filter(|c| c.bistable).count(),
+            "not_computed_solutions": r.cells.iter().map(|c| c.not_computed).sum::<usize>(),
             "failure": r.failure,
         })).collect::<Vec<_>>(),
         "wall_time_s": result.wall_time,

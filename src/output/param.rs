@@ -19,7 +19,8 @@ fn kind_name(k: PointKind) -> &'static str {
     }
 }
 
-/// `continue.csv`: `<key>, kind, iterations, residual`, with stability `stable`,
+/// `continue.csv`: `<key>, kind, iterations, residual`, with stability `stable` (1, 0, or
+/// `not computed` with an empty `max_multiplier` where the multipliers could not be computed),
 /// `max_multiplier`, then per output `<name>_max` (peak of |x(t)|) and `<name>_a1…a<H>`.
 pub fn continue_csv(result: &ContinueResult) -> Vec<u8> {
     let stability = result.rows.iter().any(|r| r.floquet.is_some());
@@ -51,11 +52,12 @@ pub fn continue_csv(result: &ContinueResult) -> Vec<u8> {
             num(r.residual),
         ];
         if stability {
-            match &r.floquet {
-                Some(f) => {
+            match r.floquet.as_ref().map(|f| (f.computed(), f)) {
+                Some((Some(f), _)) => {
                     rec.push(u8::from(f.is_stable()).to_string());
                     rec.push(num(f.max_abs));
                 }
+                Some((None, f)) => rec.extend([f.label().as_str().to_string(), String::new()]),
                 None => rec.extend([String::new(), String::new()]),
             }
         }
@@ -117,7 +119,7 @@ pub fn continue_figure(result: &ContinueResult, title: &str) -> Figure {
     let stable: Vec<Option<bool>> = result
         .rows
         .iter()
-        .map(|r| r.floquet.as_ref().map(|f| f.is_stable()))
+        .map(|r| r.floquet.as_ref().and_then(|f| f.stable()))
         .collect();
     let folds = result
         .rows

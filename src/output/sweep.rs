@@ -131,7 +131,7 @@ pub fn curve(loaded: &Loaded, result: &FrcResult) -> Curve {
                         stable: b
                             .rows
                             .iter()
-                            .map(|r| r.floquet.as_ref().map(|f| f.is_stable()))
+                            .map(|r| r.floquet.as_ref().and_then(|f| f.stable()))
                             .collect(),
                         folds: b
                             .rows

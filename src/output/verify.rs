@@ -54,7 +54,7 @@ pub fn at(
             match v.stable {
                 Some(true) => "stable",
                 Some(false) => "unstable",
-                None => "stability unknown",
+                None => "stability not computed",
             },
             v.periods,
             v.change,
@@ -98,8 +98,7 @@ pub fn at(
                 si.to_string(),
                 v.branch.to_string(),
                 v.stable
-                    .map(|s| u8::from(s).to_string())
-                    .unwrap_or_default(),
+                    .map_or_else(|| "not computed".to_string(), |s| u8::from(s).to_string()),
                 h.output.clone(),
                 h.harmonic.to_string(),
                 num(h.hb_amplitude),

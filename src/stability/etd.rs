@@ -23,6 +23,7 @@
 //! error is a series in `Δt²` and the Richardson extrapolation of [`super::Floquet`] applies.
 
 use super::{gemm, OrbitLaws};
+use crate::linalg::LuError;
 use faer::{Accum, Mat};
 use num_complex::Complex64;
 
@@ -158,7 +159,15 @@ impl Step {
 
 /// The monodromy `Z(T)` over the `laws` at the step nodes `t_n = nΔt` (n = 0..N−1, the last
 /// step ending at `t_N = T`, where the laws repeat those of `t_0`).
-pub(super) fn monodromy(step: &Step, wx: &Mat<f64>, wv: &Mat<f64>, laws: &OrbitLaws) -> Mat<f64> {
+///
+/// # Errors
+/// [`LuError`] when the implicit step's `I + k̃ P_x + c P_v` is singular at a node.
+pub(super) fn monodromy(
+    step: &Step,
+    wx: &Mat<f64>,
+    wv: &Mat<f64>,
+    laws: &OrbitLaws,
+) -> Result<Mat<f64>, LuError> {
     let h = step.prop.len();
     if 2 * h <= BY_COLUMNS {
         return monodromy_by_columns(step, wx, wv, laws);
@@ -176,7 +185,7 @@ pub(super) fn monodromy(step: &Step, wx: &Mat<f64>, wv: &Mat<f64>, laws: &OrbitL
     // u_0 = −(k̃ W_x + c W_v) s_0.
     element_force(
         laws, 0, wx, wv, &z, &mut ax, &mut av, &mut rhs, None, &mut m, &mut inv, &mut u,
-    );
+    )?;
     for n in 0..n_steps {
         // ŝ = e^{ΔtA} s_n + w1 u_n.
         for col in 0..cols {
@@ -203,10 +212,10 @@ pub(super) fn monodromy(step: &Step, wx: &Mat<f64>, wv: &Mat<f64>, laws: &OrbitL
             &mut m,
             &mut inv,
             &mut u,
-        );
+        )?;
         gemm(z.as_mut(), Accum::Add, step.w2.as_ref(), u.as_ref(), 1.0);
     }
-    z
+    Ok(z)
 }
 
 /// Largest state (2h) whose monodromy [`monodromy`] integrates column by column.
@@ -216,7 +225,15 @@ const BY_COLUMNS: usize = 48;
 /// `u_n = G_n ŝ`) are formed once per node, and each column of `Z` is carried through the
 /// whole period on its own, so the operators and the column stay in cache and no matrix
 /// product of the tiny sizes is dispatched per step. The same arithmetic as the general path.
-fn monodromy_by_columns(step: &Step, wx: &Mat<f64>, wv: &Mat<f64>, laws: &OrbitLaws) -> Mat<f64> {
+///
+/// # Errors
+/// As [`monodromy`].
+fn monodromy_by_columns(
+    step: &Step,
+    wx: &Mat<f64>,
+    wv: &Mat<f64>,
+    laws: &OrbitLaws,
+) -> Result<Mat<f64>, LuError> {
     let h = step.prop.len();
     let d = laws.dim;
     let n_steps = laws.steps();
@@ -261,9 +278,7 @@ fn monodromy_by_columns(step: &Step, wx: &Mat<f64>, wv: &Mat<f64>, laws: &OrbitL
                 m[j * d + i] = v;
             }
         }
-        if !crate::linalg::invert_in_place(&mut m, d, &mut inv) {
-            inv.fill(f64::NAN);
-        }
+        crate::linalg::invert_in_place(&mut m, d, &mut inv)?;
         for i in 0..d {
             let row = &mut out[i * cols..(i + 1) * cols];
             row.fill(0.0);
@@ -310,7 +325,7 @@ fn monodromy_by_columns(step: &Step, wx: &Mat<f64>, wv: &Mat<f64>, laws: &OrbitL
             }
         }
     }
-    z
+    Ok(z)
 }
 
 /// `Σ a_i b_i` with four partial sums (a single running sum does not vectorise).
@@ -333,6 +348,9 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// `u = −(I + k̃ P_x + c P_v)⁻¹ (k̃ W_x + c W_v) s` at node `n` (without `step`, the explicit
 /// `u = −(k̃ W_x + c W_v) s`).
+///
+/// # Errors
+/// [`LuError`] when `I + k̃ P_x + c P_v` is singular.
 #[allow(clippy::too_many_arguments)]
 fn element_force(
     laws: &OrbitLaws,
@@ -347,7 +365,7 @@ fn element_force(
     m: &mut [f64],
     inv: &mut [f64],
     u: &mut Mat<f64>,
-) {
+) -> Result<(), LuError> {
     let d = laws.dim;
     let k = laws.stiffness_at(n);
     gemm(ax.as_mut(), Accum::Replace, wx.as_ref(), s.as_ref(), 1.0);
@@ -363,7 +381,7 @@ fn element_force(
     }
     let Some(step) = step else {
         u.copy_from(&*rhs);
-        return;
+        return Ok(());
     };
     // M = I + k̃ P_x + c P_v (column-major).
     for j in 0..d {
@@ -378,11 +396,10 @@ fn element_force(
             m[j * d + i] = v;
         }
     }
-    if !crate::linalg::invert_in_place(m, d, inv) {
-        inv.fill(f64::NAN);
-    }
+    crate::linalg::invert_in_place(m, d, inv)?;
     let minv = faer::MatRef::from_column_major_slice(inv, d, d);
     gemm(u.as_mut(), Accum::Replace, minv, rhs.as_ref(), 1.0);
+    Ok(())
 }
 
 #[cfg(test)]

@@ -3,7 +3,8 @@
 //! exponential rule of module [`super::etd`].
 
 use super::problem::apply_propagators;
-use super::{etd, state, FloquetProblem, Integrator, OrbitLaws, StabilitySettings};
+use super::{etd, state, FloquetFailure, FloquetProblem, Integrator, OrbitLaws, StabilitySettings};
+use crate::linalg::LuError;
 use faer::linalg::matmul::matmul;
 use faer::reborrow::ReborrowMut;
 use faer::{Accum, Mat, Par};
@@ -13,22 +14,34 @@ impl FloquetProblem {
     /// The monodromy matrix `Z(T)` for the orbit whose element coefficients are `unknowns`
     /// (element-major, crate ordering) at `omega`, with `steps` steps.
     /// The integrator is the one [`Self::steps`] chooses with the default settings.
-    pub fn monodromy(&self, unknowns: &[f64], omega: f64, steps: usize) -> Mat<f64> {
+    ///
+    /// # Errors
+    /// [`FloquetFailure::SingularLaw`] when an element law is singular along the orbit.
+    pub fn monodromy(
+        &self,
+        unknowns: &[f64],
+        omega: f64,
+        steps: usize,
+    ) -> Result<Mat<f64>, FloquetFailure> {
         let scheme = self.scheme(omega, &StabilitySettings::default());
-        self.monodromy_along(
-            &self.kick_laws(&self.element_rates(unknowns, omega, steps, scheme)),
+        Ok(self.monodromy_along(
+            &self.kick_laws(&self.element_rates(unknowns, omega, steps, scheme))?,
             omega,
             scheme,
-        )
+        )?)
     }
 
     /// The monodromy matrix along precomputed element laws (one entry per step).
+    ///
+    /// # Errors
+    /// [`LuError`] when the damper kick's `I + Δt/2 G c` or the exponential rule's implicit
+    /// step is singular.
     pub(super) fn monodromy_along(
         &self,
         laws: &OrbitLaws,
         omega: f64,
         scheme: Integrator,
-    ) -> Mat<f64> {
+    ) -> Result<Mat<f64>, LuError> {
         if scheme == Integrator::Exponential {
             return self.monodromy_exponential(laws, omega);
         }
@@ -80,7 +93,7 @@ impl FloquetProblem {
                         1.0,
                     ),
                 }
-                damper_kick(&self.gram, cc, dt, &pv, &mut p);
+                damper_kick(&self.gram, cc, dt, &pv, &mut p)?;
             }
             // η̇ += Bφᵀ p, or w += E p in the coupled coordinates.
             match coupled {
@@ -95,12 +108,12 @@ impl FloquetProblem {
             }
         }
         apply_propagators(&mut z, &half, h);
-        z
+        Ok(z)
     }
 
     /// The monodromy by the exponential trapezoidal rule (module `etd`) along laws at the
     /// step nodes.
-    fn monodromy_exponential(&self, laws: &OrbitLaws, omega: f64) -> Mat<f64> {
+    fn monodromy_exponential(&self, laws: &OrbitLaws, omega: f64) -> Result<Mat<f64>, LuError> {
         let h = self.modes();
         let d = self.bphi.nrows();
         let dt = 2.0 * PI / omega / laws.steps() as f64;
@@ -229,7 +242,17 @@ pub(super) fn gemm(
 /// kick `u`, with `η̇⁺ = η̇ + Bφᵀ u`. With `G = Bφ Bφᵀ` and `c` the element damping rates,
 /// `y = Bφ η̇⁺` solves `(I + Δt/2 G c) y = pv − Δt/2 G c pv + G p`, and
 /// `u = p − Δt/2 c (pv + y)`.
-fn damper_kick(g: &Mat<f64>, cc: &[f64], dt: f64, pv: &Mat<f64>, p: &mut Mat<f64>) {
+///
+/// # Errors
+/// [`LuError`] when `y` is not finite: `I + Δt/2 G c` is singular, or the state already was
+/// not finite.
+fn damper_kick(
+    g: &Mat<f64>,
+    cc: &[f64],
+    dt: f64,
+    pv: &Mat<f64>,
+    p: &mut Mat<f64>,
+) -> Result<(), LuError> {
     let ne = g.nrows();
     let cols = p.ncols();
     let mut rhs = pv.clone();
@@ -248,12 +271,11 @@ fn damper_kick(g: &Mat<f64>, cc: &[f64], dt: f64, pv: &Mat<f64>, p: &mut Mat<f64
         |l, m| if l == m { 1.0 } else { 0.0 } + 0.5 * dt * g[(l, m)] * cc[m],
     );
     let mut y = rhs;
-    // A singular `I + Δt/2 G c` leaves `y` non-finite, and with it the monodromy matrix,
-    // which the multipliers' own check then reports; the solve's error adds nothing there.
-    let _ = crate::linalg::lu_solve_in_place(&a, &mut y);
+    crate::linalg::lu_solve_in_place(&a, &mut y)?;
     for col in 0..cols {
         for l in 0..ne {
             p[(l, col)] -= 0.5 * dt * cc[l] * (pv[(l, col)] + y[(l, col)]);
         }
     }
+    Ok(())
 }

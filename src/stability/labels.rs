@@ -1,8 +1,10 @@
 //! The labels of a point from its multipliers, and the location of the bifurcations
 //! between neighbouring points.
 
+use crate::linalg::{EigenError, LuError};
 use num_complex::Complex64;
 use serde::Serialize;
+use thiserror::Error;
 
 /// The Floquet multipliers of one periodic solution.
 #[derive(Debug, Clone, PartialEq)]
@@ -24,7 +26,8 @@ pub struct Floquet {
     /// Steps per period of the finest integration (0 for a model without elements, whose
     /// multipliers are the closed-form `exp(λ_j T)`).
     pub steps: usize,
-    /// True when the steps the point needs exceed [`StabilitySettings::max_steps`]: the
+    /// True when the steps the point needs exceed
+    /// [`StabilitySettings::max_steps`](super::StabilitySettings::max_steps): the
     /// multipliers were computed with fewer, and the label is not to be trusted.
     pub capped: bool,
     /// Real multipliers above 1 + margin.
@@ -34,7 +37,8 @@ pub struct Floquet {
     /// Complex multipliers with |μ| > 1 + margin (counted singly, so pairs count 2).
     pub complex_outside: usize,
     /// True when the orbit is symmetric and the monodromy was split into the invariant
-    /// subsystems of the model's symmetry ([`FloquetProblem::with_symmetry`]).
+    /// subsystems of the model's symmetry
+    /// ([`FloquetProblem::with_symmetry`](super::FloquetProblem::with_symmetry)).
     pub by_symmetry: bool,
 }
 
@@ -48,6 +52,146 @@ impl Floquet {
     /// its error estimate.
     pub fn is_confident(&self) -> bool {
         !self.capped && (self.max_abs - 1.0).abs() > 3.0 * (self.error + self.truncation)
+    }
+}
+
+/// Why the multipliers of a point could not be computed.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum FloquetFailure {
+    /// The QR iteration for the eigenvalues of the monodromy matrix did not converge.
+    #[error("the eigenvalues of the monodromy matrix: {0}")]
+    Eigenvalues(EigenError),
+    /// A matrix of the linearised element laws along the orbit is singular: `I + G_res k(t)`
+    /// (the element stiffness seen through the residual flexibility), the implicit step of the
+    /// exponential rule, or the damper kick's `I + Δt/2 G c`.
+    #[error("a singular matrix in the linearised element laws along the orbit: {0}")]
+    SingularLaw(LuError),
+    /// A coefficient of the orbit is not finite, at the frequency Ω (rad/s).
+    #[error("the orbit's coefficients are not finite at Ω = {omega} rad/s")]
+    NonFiniteOrbit {
+        /// The orbit's frequency Ω (rad/s).
+        omega: f64,
+    },
+    /// The monodromy matrix or a multiplier is not finite (a vanishing Ω, an overflowing
+    /// state), at the frequency Ω (rad/s).
+    #[error("the monodromy matrix is not finite at Ω = {omega} rad/s")]
+    NonFinite {
+        /// The orbit's frequency Ω (rad/s).
+        omega: f64,
+    },
+}
+
+impl FloquetFailure {
+    /// A short machine-readable name of the failure (`eigenvalues_not_converged`,
+    /// `singular_element_law`, `non_finite_orbit`, `non_finite_monodromy`), for the JSON
+    /// outputs.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Eigenvalues(_) => "eigenvalues_not_converged",
+            Self::SingularLaw(_) => "singular_element_law",
+            Self::NonFiniteOrbit { .. } => "non_finite_orbit",
+            Self::NonFinite { .. } => "non_finite_monodromy",
+        }
+    }
+}
+
+impl From<LuError> for FloquetFailure {
+    fn from(e: LuError) -> Self {
+        Self::SingularLaw(e)
+    }
+}
+
+/// The stability label of a point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+pub enum StabilityLabel {
+    /// No multiplier outside the unit circle by more than the margin.
+    #[serde(rename = "stable")]
+    Stable,
+    /// A multiplier outside the unit circle by more than the margin.
+    #[serde(rename = "unstable")]
+    Unstable,
+    /// The multipliers could not be computed ([`FloquetFailure`]): neither stable nor unstable.
+    #[serde(rename = "not computed")]
+    NotComputed,
+}
+
+impl StabilityLabel {
+    /// The label as written in the CSV and JSON outputs: `stable`, `unstable`,
+    /// `not computed`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Stable => "stable",
+            Self::Unstable => "unstable",
+            Self::NotComputed => "not computed",
+        }
+    }
+
+    /// `Some(true)` when stable, `Some(false)` when unstable, `None` when not computed (a
+    /// plot draws such a point as one without stability).
+    pub fn stable(self) -> Option<bool> {
+        match self {
+            Self::Stable => Some(true),
+            Self::Unstable => Some(false),
+            Self::NotComputed => None,
+        }
+    }
+}
+
+/// The outcome of the Floquet analysis of one point: its multipliers, or why they could not be
+/// computed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Stability {
+    /// The multipliers and the label they give.
+    Computed(Floquet),
+    /// The multipliers could not be computed; the point is labelled
+    /// [`StabilityLabel::NotComputed`], never stable.
+    NotComputed(FloquetFailure),
+}
+
+impl From<Result<Floquet, FloquetFailure>> for Stability {
+    fn from(r: Result<Floquet, FloquetFailure>) -> Self {
+        match r {
+            Ok(f) => Self::Computed(f),
+            Err(e) => Self::NotComputed(e),
+        }
+    }
+}
+
+impl Stability {
+    /// The multipliers, when they were computed.
+    pub fn computed(&self) -> Option<&Floquet> {
+        match self {
+            Self::Computed(f) => Some(f),
+            Self::NotComputed(_) => None,
+        }
+    }
+
+    /// Why the multipliers could not be computed, if they could not.
+    pub fn failure(&self) -> Option<&FloquetFailure> {
+        match self {
+            Self::Computed(_) => None,
+            Self::NotComputed(e) => Some(e),
+        }
+    }
+
+    /// The label: stable, unstable, or not computed.
+    pub fn label(&self) -> StabilityLabel {
+        match self {
+            Self::Computed(f) if f.is_stable() => StabilityLabel::Stable,
+            Self::Computed(_) => StabilityLabel::Unstable,
+            Self::NotComputed(_) => StabilityLabel::NotComputed,
+        }
+    }
+
+    /// [`StabilityLabel::stable`] of the label: `None` when not computed.
+    pub fn stable(&self) -> Option<bool> {
+        self.label().stable()
+    }
+
+    /// True when the multipliers were computed and their label is trustworthy
+    /// ([`Floquet::is_confident`]).
+    pub fn is_confident(&self) -> bool {
+        self.computed().is_some_and(Floquet::is_confident)
     }
 }
 

@@ -39,7 +39,10 @@ use state::StateBasis;
 use symmetry::SymmetryReduction;
 
 use integrate::gemm;
-pub use labels::{bifurcation_between, crossing_fraction, BifurcationKind, Floquet};
+pub use labels::{
+    bifurcation_between, crossing_fraction, BifurcationKind, Floquet, FloquetFailure, Stability,
+    StabilityLabel,
+};
 use symmetry::CLUSTER_GAP;
 
 fn default_min_steps() -> usize {

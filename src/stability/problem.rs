@@ -4,6 +4,7 @@
 use super::StateBasis;
 use super::{state, ElementRates, FloquetProblem, Integrator, OrbitLaws, StabilitySettings};
 use crate::aft::{coefficient_count, derivative_coefficients};
+use crate::linalg::LuError;
 use crate::load::Attachments;
 use crate::modal::ModalBasis;
 use crate::nonlinear::NonlinearElement;
@@ -244,7 +245,10 @@ impl FloquetProblem {
 
     /// The kicks `k̃_n = k_n (I + G_res k_n)⁻¹` (the element stiffness seen through the
     /// residual flexibility of the truncated modes) along the rates, for the whole problem.
-    pub(super) fn kick_laws(&self, rates: &ElementRates) -> OrbitLaws {
+    ///
+    /// # Errors
+    /// [`LuError`] when `I + G_res k_n` is singular at a step.
+    pub(super) fn kick_laws(&self, rates: &ElementRates) -> Result<OrbitLaws, LuError> {
         let ne = self.elements.len();
         let steps = rates.stiffness.len() / ne.max(1);
         let mut work = vec![0.0; ne * ne];
@@ -262,9 +266,7 @@ impl FloquetProblem {
                         work[m * ne + l] = f64::from(l == m) + g[(l, m)] * k[m];
                     }
                 }
-                if !crate::linalg::invert_in_place(&mut work, ne, &mut kt) {
-                    kt.fill(f64::NAN);
-                }
+                crate::linalg::invert_in_place(&mut work, ne, &mut kt)?;
             } else {
                 for (i, v) in kt.iter_mut().enumerate() {
                     *v = f64::from(i % ne == i / ne);
@@ -277,7 +279,7 @@ impl FloquetProblem {
             }
             laws.stiffness.extend_from_slice(&kt);
         }
-        laws
+        Ok(laws)
     }
 
     /// The same problem with another integrator (the symmetry parts follow).

@@ -2,7 +2,7 @@
 //! extrapolation and error estimate, and the eigenvalues that give the multipliers.
 
 use super::problem::free_multipliers;
-use super::{Floquet, FloquetProblem, Integrator, StabilitySettings};
+use super::{Floquet, FloquetFailure, FloquetProblem, Integrator, StabilitySettings};
 use faer::Mat;
 use num_complex::Complex64;
 use std::f64::consts::PI;
@@ -11,32 +11,37 @@ impl FloquetProblem {
     /// The monodromy of the orbit at `steps` steps: the whole matrix, or, when the orbit is
     /// symmetric and the model has been split by [`Self::with_symmetry`], one matrix per
     /// invariant subsystem (then `true`).
+    ///
+    /// # Errors
+    /// [`FloquetFailure`] when an element law is singular along the orbit or the monodromy is
+    /// not finite.
     fn monodromy_at(
         &self,
         unknowns: &[f64],
         omega: f64,
         steps: usize,
         scheme: Integrator,
-    ) -> (Monodromy, bool) {
+    ) -> Result<(Monodromy, bool), FloquetFailure> {
         let rates = self.element_rates(unknowns, omega, steps, scheme);
-        match self
-            .reduction
-            .as_ref()
-            .and_then(|r| Some((r, r.split(&rates, self)?)))
-        {
+        let split = match &self.reduction {
+            Some(r) => r.split(&rates, self)?.map(|laws| (r, laws)),
+            None => None,
+        };
+        let out = match split {
             Some((r, part_laws)) => (
                 r.parts
                     .iter()
                     .zip(&part_laws)
                     .map(|(part, laws)| part.problem.monodromy_along(laws, omega, scheme))
-                    .collect(),
+                    .collect::<Result<_, _>>()?,
                 true,
             ),
             None => (
-                vec![self.monodromy_along(&self.kick_laws(&rates), omega, scheme)],
+                vec![self.monodromy_along(&self.kick_laws(&rates)?, omega, scheme)?],
                 false,
             ),
-        }
+        };
+        finite(out.0, omega).map(|z| (z, out.1))
     }
 
     /// The whole monodromy at `steps` steps, never split.
@@ -46,19 +51,24 @@ impl FloquetProblem {
         omega: f64,
         steps: usize,
         scheme: Integrator,
-    ) -> Monodromy {
-        let laws = self.kick_laws(&self.element_rates(unknowns, omega, steps, scheme));
-        vec![self.monodromy_along(&laws, omega, scheme)]
+    ) -> Result<Monodromy, FloquetFailure> {
+        let laws = self.kick_laws(&self.element_rates(unknowns, omega, steps, scheme))?;
+        finite(vec![self.monodromy_along(&laws, omega, scheme)?], omega)
     }
 
     /// The multipliers of a monodromy from [`Self::monodromy_at`]: with the split, those of each
     /// subsystem and the uncoupled modes' `exp(λT)` in closed form.
-    fn eigen_of(&self, z: &Monodromy, split: bool, omega: f64) -> Vec<Complex64> {
-        match (split, self.reduction.as_ref()) {
+    fn eigen_of(
+        &self,
+        z: &Monodromy,
+        split: bool,
+        omega: f64,
+    ) -> Result<Vec<Complex64>, FloquetFailure> {
+        let out = match (split, self.reduction.as_ref()) {
             (true, Some(r)) => {
                 let mut out = Vec::with_capacity(2 * self.modes());
                 for (part, m) in r.parts.iter().zip(z) {
-                    out.extend(part.problem.multipliers(m));
+                    out.extend(part.problem.multipliers(m)?);
                 }
                 let period = 2.0 * PI / omega;
                 for &(w, c) in &r.uncoupled {
@@ -66,28 +76,48 @@ impl FloquetProblem {
                 }
                 out
             }
-            _ => self.multipliers(&z[0]),
+            _ => self.multipliers(&z[0])?,
+        };
+        // A finite matrix may still overflow to an infinite eigenvalue.
+        if out.iter().all(|m| m.re.is_finite() && m.im.is_finite()) {
+            Ok(out)
+        } else {
+            Err(FloquetFailure::NonFinite { omega })
         }
     }
 
     /// The Floquet multipliers at an orbit (see [`Floquet`] for the extrapolation and the
     /// error estimates). Needs `N`, `N/2` and `N/4` steps, `N` from [`Self::steps`] capped at
     /// [`StabilitySettings::max_steps`].
-    pub fn floquet(&self, unknowns: &[f64], omega: f64, s: &StabilitySettings) -> Floquet {
+    ///
+    /// # Errors
+    /// [`FloquetFailure`] when the multipliers cannot be computed: an orbit that is not
+    /// finite, a singular element law along the orbit, a monodromy or a multiplier that is not finite (a vanishing Ω, an
+    /// overflowing state), or a QR iteration that does not converge. Such a point is
+    /// labelled [`super::StabilityLabel::NotComputed`], never stable.
+    pub fn floquet(
+        &self,
+        unknowns: &[f64],
+        omega: f64,
+        s: &StabilitySettings,
+    ) -> Result<Floquet, FloquetFailure> {
+        if !unknowns.iter().all(|v| v.is_finite()) {
+            return Err(FloquetFailure::NonFiniteOrbit { omega });
+        }
         let lim = 1.0 + s.margin;
         let truncation = (self.harmonics as f64 * omega).powi(2) * self.cut_weight;
         let (multipliers, error, steps, capped, split) = if self.elements.is_empty() {
             // No element: the monodromy is exp(A T), in closed form.
-            let z = self.linear_monodromy(2.0 * PI / omega);
-            (self.multipliers(&z), 0.0, 0, false, false)
+            let z = finite(vec![self.linear_monodromy(2.0 * PI / omega)], omega)?;
+            (self.eigen_of(&z, false, omega)?, 0.0, 0, false, false)
         } else {
             let scheme = self.scheme(omega, s);
             let need = self.steps_with(omega, s, scheme);
             let cap = s.max_steps.max(4) / 4 * 4;
             let mut n = need.min(cap);
-            let (z4, s4) = self.monodromy_at(unknowns, omega, n / 4, scheme);
-            let (z2, s2) = self.monodromy_at(unknowns, omega, n / 2, scheme);
-            let (z1, s1) = self.monodromy_at(unknowns, omega, n, scheme);
+            let (z4, s4) = self.monodromy_at(unknowns, omega, n / 4, scheme)?;
+            let (z2, s2) = self.monodromy_at(unknowns, omega, n / 2, scheme)?;
+            let (z1, s1) = self.monodromy_at(unknowns, omega, n, scheme)?;
             let consistent = s4 == s1 && s2 == s1;
             let mut split = consistent && s1;
             let whole = |m: usize| self.monodromy_whole(unknowns, omega, m, scheme);
@@ -96,23 +126,23 @@ impl FloquetProblem {
             let mut table = if consistent {
                 Romberg::new(vec![z4, z2, z1])
             } else {
-                Romberg::new(vec![whole(n / 4), whole(n / 2), whole(n)])
+                Romberg::new(vec![whole(n / 4)?, whole(n / 2)?, whole(n)?])
             };
-            let mut best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega));
+            let mut best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega))?;
             while !settled(&best, truncation, s) && 2 * n <= cap {
                 n *= 2;
-                let (z, sp) = self.monodromy_at(unknowns, omega, n, scheme);
+                let (z, sp) = self.monodromy_at(unknowns, omega, n, scheme)?;
                 if sp != split {
                     split = false;
                     let levels = (0..=table.levels().min(2))
                         .rev()
                         .map(|i| whole(n >> i))
-                        .collect();
+                        .collect::<Result<_, _>>()?;
                     table = Romberg::new(levels);
                 } else {
                     table.push(z);
                 }
-                best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega));
+                best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega))?;
             }
             let Estimate {
                 multipliers: fine,
@@ -122,15 +152,10 @@ impl FloquetProblem {
             let capped = need > cap;
             (fine, error, n, capped, split)
         };
+        // Every multiplier is finite (`eigen_of`), so each counts as inside or outside.
         let max_abs = max_modulus(&multipliers);
-        // A multiplier that is not finite (a vanishing Ω, an overflowing state) leaves the
-        // label untrustworthy, whatever the extrapolations agreed on.
-        let finite = multipliers
-            .iter()
-            .all(|m| m.re.is_finite() && m.im.is_finite());
-        let error = if finite { error } else { f64::INFINITY };
         let real = |m: &Complex64| m.im == 0.0;
-        Floquet {
+        Ok(Floquet {
             real_above_one: multipliers.iter().filter(|m| real(m) && m.re > lim).count(),
             real_below_minus_one: multipliers
                 .iter()
@@ -147,7 +172,21 @@ impl FloquetProblem {
             steps,
             capped,
             by_symmetry: split,
-        }
+        })
+    }
+}
+
+/// The monodromy `z` when every entry of every matrix is finite.
+///
+/// # Errors
+/// [`FloquetFailure::NonFinite`] otherwise (a vanishing Ω, an overflowing state).
+fn finite(z: Monodromy, omega: f64) -> Result<Monodromy, FloquetFailure> {
+    if z.iter()
+        .all(|m| m.col_iter().all(|c| c.iter().all(|v| v.is_finite())))
+    {
+        Ok(z)
+    } else {
+        Err(FloquetFailure::NonFinite { omega })
     }
 }
 
@@ -189,7 +228,8 @@ struct Romberg {
 /// The multipliers of one extrapolation in a [`Romberg`] table with their error estimate.
 struct Estimate {
     multipliers: Vec<Complex64>,
-    /// Estimated error of the largest |μ| (NaN when no estimate exists).
+    /// Estimated error of the largest |μ| (infinite when no estimate exists: a table of one
+    /// level).
     error: f64,
 }
 
@@ -231,17 +271,24 @@ impl Romberg {
     /// decrease, stopping at the first whose estimate is within `target`. The estimate of a
     /// deeper extrapolation is trusted only while it is smaller than the shallower one's (an
     /// extrapolation beyond the asymptotic range of the error series makes it larger).
-    fn best(&mut self, target: f64, mut eig: impl FnMut(&Monodromy) -> Vec<Complex64>) -> Estimate {
-        let deepest = self.row.len().min(self.prev.len()) - 1;
+    ///
+    /// # Errors
+    /// The first error of `eig`.
+    fn best(
+        &mut self,
+        target: f64,
+        mut eig: impl FnMut(&Monodromy) -> Result<Vec<Complex64>, FloquetFailure>,
+    ) -> Result<Estimate, FloquetFailure> {
+        let deepest = self.row.len().min(self.prev.len()).saturating_sub(1);
         let mut best: Option<Estimate> = None;
         for k in 1..=deepest {
-            let fine = eig(&self.row[k]);
+            let fine = eig(&self.row[k])?;
             let fine_max = max_modulus(&fine);
             self.row_max[k] = Some(fine_max);
             let coarse_max = match self.prev_max[k] {
                 Some(m) => m,
                 None => {
-                    let m = max_modulus(&eig(&self.prev[k]));
+                    let m = max_modulus(&eig(&self.prev[k])?);
                     self.prev_max[k] = Some(m);
                     m
                 }
@@ -261,10 +308,13 @@ impl Romberg {
                 break;
             }
         }
-        best.unwrap_or_else(|| Estimate {
-            multipliers: eig(&self.row[0]),
-            error: f64::NAN,
-        })
+        match best {
+            Some(b) => Ok(b),
+            None => Ok(Estimate {
+                multipliers: eig(&self.row[0])?,
+                error: f64::INFINITY,
+            }),
+        }
     }
 }
 
@@ -296,9 +346,11 @@ type Monodromy = Vec<Mat<f64>>;
 
 impl FloquetProblem {
     /// Eigenvalues of a monodromy matrix, after the similarity `(η, η̇) → (η, η̇/ω_j)` that
-    /// brings both halves of the state to one scale. A QR iteration that does not converge
-    /// yields NaN multipliers, which count as neither stable nor unstable.
-    fn multipliers(&self, z: &Mat<f64>) -> Vec<Complex64> {
+    /// brings both halves of the state to one scale.
+    ///
+    /// # Errors
+    /// [`FloquetFailure::Eigenvalues`] when the QR iteration does not converge.
+    fn multipliers(&self, z: &Mat<f64>) -> Result<Vec<Complex64>, FloquetFailure> {
         let h = self.modes();
         let mut m = z.clone();
         // The coupled coordinates are already balanced (unit eigenvector columns).
@@ -311,7 +363,69 @@ impl FloquetProblem {
                 m[(r, h + j)] *= w;
             }
         }
-        crate::linalg::eigenvalues(&m)
-            .unwrap_or_else(|_| vec![Complex64::new(f64::NAN, 0.0); 2 * h])
+        crate::linalg::eigenvalues(&m).map_err(FloquetFailure::Eigenvalues)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::EigenError;
+    use crate::stability::{Stability, StabilityLabel};
+
+    /// Two free modes (ω = 2 and 3 rad/s, c = 0.1 1/s) and no element.
+    fn two_modes() -> FloquetProblem {
+        FloquetProblem {
+            omega: vec![2.0, 3.0],
+            damping: vec![0.1, 0.1],
+            bphi: Mat::zeros(0, 2),
+            bphi_t: Mat::zeros(2, 0),
+            gram: Mat::zeros(0, 0),
+            residual: None,
+            elements: Vec::new(),
+            harmonics: 1,
+            reduction: None,
+            damping_matrix: None,
+            coupled: None,
+            cut_weight: 0.0,
+            integrator: Integrator::Auto,
+        }
+    }
+
+    /// A QR iteration that does not converge is a typed failure, not NaN multipliers (issue
+    /// 13): a matrix with a NaN below the diagonal never deflates, so its eigenvalues reach the iteration
+    /// limit (30 per eigenvalue); a monodromy that is not finite is reported before any
+    /// eigenvalue is sought, and the multipliers of the free modes are their `exp(λT)`.
+    #[test]
+    fn failures_are_typed_and_never_stable() {
+        let fp = two_modes();
+        let mut z = Mat::<f64>::identity(4, 4);
+        z[(2, 1)] = f64::NAN;
+        assert_eq!(
+            fp.multipliers(&z),
+            Err(FloquetFailure::Eigenvalues(EigenError { iterations: 120 }))
+        );
+        assert_eq!(
+            finite(vec![z], 2.5).err(),
+            Some(FloquetFailure::NonFinite { omega: 2.5 })
+        );
+        let f = fp
+            .floquet(&[], 2.5, &StabilitySettings::default())
+            .expect("free modes");
+        let period = 2.0 * PI / 2.5;
+        for (w, c) in [(2.0, 0.1), (3.0, 0.1)] {
+            for m in free_multipliers(w, c, period) {
+                let nearest = f
+                    .multipliers
+                    .iter()
+                    .map(|x| (x - m).norm())
+                    .fold(f64::INFINITY, f64::min);
+                assert!(nearest < 1e-12, "{m} not among {:?}", f.multipliers);
+            }
+        }
+        let bad = Stability::from(fp.floquet(&[f64::NAN], 2.5, &StabilitySettings::default()));
+        assert_eq!(bad.label(), StabilityLabel::NotComputed);
+        assert_eq!(bad.stable(), None);
+        assert!(!bad.is_confident());
     }
 }

@@ -2,6 +2,7 @@
 //! symmetric orbits, and the symmetry adaptation of clusters of nearly degenerate modes.
 
 use super::{ElementRates, FloquetProblem, OrbitLaws};
+use crate::linalg::LuError;
 use crate::model::SymmetryBlock;
 use faer::Mat;
 
@@ -224,11 +225,14 @@ impl SymmetryReduction {
     /// projected part, `k̃_g = K_g (I + G_g K_g)⁻¹` with `K_g`, `G_g` the group's blocks of `W`
     /// and of the residual flexibility (both block-diagonal, so this is the group's block of
     /// the whole `k̃`); otherwise every part takes the whole `k̃` of `whole`.
+    ///
+    /// # Errors
+    /// [`LuError`] when `I + G_g K_g` (or the whole `I + G_res k`) is singular at a step.
     pub(super) fn split(
         &self,
         rates: &ElementRates,
         whole: &FloquetProblem,
-    ) -> Option<Vec<OrbitLaws>> {
+    ) -> Result<Option<Vec<OrbitLaws>>, LuError> {
         let ne = self.basis.nrows();
         let steps = rates.stiffness.len() / ne;
         let q: Vec<f64> = (0..ne * ne).map(|i| self.basis[(i % ne, i / ne)]).collect();
@@ -251,18 +255,18 @@ impl SymmetryReduction {
         };
         let mut w = vec![0.0; ne * ne];
         if rates.has_damper && !rates.damping.chunks(ne).all(|c| transformed(c, &mut w)) {
-            return None;
+            return Ok(None);
         }
         let mut out: Vec<OrbitLaws> = Vec::with_capacity(self.parts.len());
         if !self.projected {
             for k in rates.stiffness.chunks(ne) {
                 if !transformed(k, &mut w) {
-                    return None;
+                    return Ok(None);
                 }
             }
-            let laws = whole.kick_laws(rates);
+            let laws = whole.kick_laws(rates)?;
             out.extend(self.parts.iter().map(|_| laws.clone()));
-            return Some(out);
+            return Ok(Some(out));
         }
         for part in &self.parts {
             let d = part.columns.len();
@@ -277,7 +281,7 @@ impl SymmetryReduction {
         let mut inv = vec![0.0; ne * ne];
         for k in rates.stiffness.chunks(ne) {
             if !transformed(k, &mut w) {
-                return None;
+                return Ok(None);
             }
             for (part, o) in self.parts.iter().zip(out.iter_mut()) {
                 let c = &part.columns;
@@ -293,9 +297,7 @@ impl SymmetryReduction {
                                     + (0..d).map(|m| g[m * d + i] * kg(m, j)).sum::<f64>();
                             }
                         }
-                        if !crate::linalg::invert_in_place(&mut a[..d * d], d, &mut inv[..d * d]) {
-                            inv[..d * d].fill(f64::NAN);
-                        }
+                        crate::linalg::invert_in_place(&mut a[..d * d], d, &mut inv[..d * d])?;
                         for j in 0..d {
                             for i in 0..d {
                                 o.stiffness
@@ -314,7 +316,7 @@ impl SymmetryReduction {
                 debug_assert_eq!(o.stiffness.len(), start + d * d);
             }
         }
-        Some(out)
+        Ok(Some(out))
     }
 }
 

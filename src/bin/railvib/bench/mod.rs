@@ -213,13 +213,18 @@ pub(crate) fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
     let fp = railvib::stability::FloquetProblem::new(&modes, &att, &v.model.elements, 5, true);
     let (t_floq, _) = timed(if quick { 3 } else { 9 }, || {
         fp.floquet(&x_lin, w, &railvib::stability::StabilitySettings::default())
+            .expect("multipliers of the linear orbit")
             .max_abs
     });
     let fp_split = fp.clone().with_symmetry(&v.symmetry_blocks());
     let (t_floq_split, split_check) = timed(if quick { 3 } else { 9 }, || {
-        fp_split.floquet(&x_lin, w, &railvib::stability::StabilitySettings::default())
+        fp_split
+            .floquet(&x_lin, w, &railvib::stability::StabilitySettings::default())
+            .expect("multipliers of the linear orbit")
     });
-    let whole_check = fp.floquet(&x_lin, w, &railvib::stability::StabilitySettings::default());
+    let whole_check = fp
+        .floquet(&x_lin, w, &railvib::stability::StabilitySettings::default())
+        .expect("multipliers of the linear orbit");
     let split_sizes = fp_split
         .subsystems()
         .map(|(s, _)| {

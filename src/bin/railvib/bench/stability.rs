@@ -84,7 +84,12 @@ pub(crate) fn vehicle_stability(
     let split_points = stab.branches[0]
         .rows
         .iter()
-        .filter(|r| r.floquet.as_ref().is_some_and(|f| f.by_symmetry))
+        .filter(|r| {
+            r.floquet
+                .as_ref()
+                .and_then(|f| f.computed())
+                .is_some_and(|f| f.by_symmetry)
+        })
         .count();
     let _ = writeln!(
         md,
@@ -170,7 +175,7 @@ pub(crate) fn beside_the_curve(
         let r = last.expect("at least one repetition");
         let floquets: Vec<&railvib::stability::Floquet> = r
             .rows()
-            .filter_map(|(_, row)| row.floquet.as_ref())
+            .filter_map(|(_, row)| row.floquet.as_ref()?.computed())
             .collect();
         let steps = floquets.iter().map(|f| f.steps).max().unwrap_or(0);
         let modes = railvib::modal::ModalBasis::new(&job.model.system, job.hb.modes)
