@@ -438,24 +438,45 @@ pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
                     let zz = r / s;
                     q /= p;
                     r /= p;
-                    for j in k..=u {
-                        let mut pp = a[k * n + j] + q * a[(k + 1) * n + j];
-                        if k + 1 != u {
-                            pp += r * a[(k + 2) * n + j];
-                            a[(k + 2) * n + j] -= pp * zz;
+                    // Rows k, k+1 (and k+2) on the columns k..=u of the active block, as
+                    // zipped row slices (contiguous, no index checks in the loop).
+                    let (head, tail) = a.split_at_mut((k + 1) * n);
+                    let r0 = &mut head[k * n + k..=k * n + u];
+                    if k + 1 != u {
+                        let (r1, r2) = tail.split_at_mut(n);
+                        for ((x0, x1), x2) in
+                            r0.iter_mut().zip(&mut r1[k..=u]).zip(&mut r2[k..=u])
+                        {
+                            let pp = *x0 + q * *x1 + r * *x2;
+                            *x2 -= pp * zz;
+                            *x1 -= pp * yy;
+                            *x0 -= pp * xx;
                         }
-                        a[(k + 1) * n + j] -= pp * yy;
-                        a[k * n + j] -= pp * xx;
+                    } else {
+                        for (x0, x1) in r0.iter_mut().zip(&mut tail[k..=u]) {
+                            let pp = *x0 + q * *x1;
+                            *x1 -= pp * yy;
+                            *x0 -= pp * xx;
+                        }
                     }
+                    // Columns k, k+1 (and k+2) on the rows l..=min(u, k+3).
                     let mmin = if u < k + 3 { u } else { k + 3 };
-                    for i in l..=mmin {
-                        let mut pp = xx * a[i * n + k] + yy * a[i * n + k + 1];
-                        if k + 1 != u {
-                            pp += zz * a[i * n + k + 2];
-                            a[i * n + k + 2] -= pp * r;
+                    let rows = a[l * n..(mmin + 1) * n].chunks_exact_mut(n);
+                    if k + 1 != u {
+                        for row in rows {
+                            let c = &mut row[k..k + 3];
+                            let pp = xx * c[0] + yy * c[1] + zz * c[2];
+                            c[2] -= pp * r;
+                            c[1] -= pp * q;
+                            c[0] -= pp;
                         }
-                        a[i * n + k + 1] -= pp * q;
-                        a[i * n + k] -= pp;
+                    } else {
+                        for row in rows {
+                            let c = &mut row[k..k + 2];
+                            let pp = xx * c[0] + yy * c[1];
+                            c[1] -= pp * q;
+                            c[0] -= pp;
+                        }
                     }
                 }
                 k += 1;
@@ -750,6 +771,47 @@ mod tests {
         ]);
         for (g, e) in got.iter().zip(&exp) {
             assert!((g - e).norm() < 1e-10, "{g} vs {e}");
+        }
+    }
+
+    /// Against faer's own nonsymmetric eigenvalues on random matrices (uniform entries in
+    /// [−0.5, 0.5), orders 5 to 106, the largest the vehicle's whole monodromy), where faer's
+    /// routine terminates: every eigenvalue within 1e-10 of the spectral radius of faer's
+    /// nearest unmatched one, and conjugate pairs exactly conjugate.
+    #[test]
+    fn agrees_with_faer_on_random_matrices() {
+        let mut seed = 11u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in [5, 20, 61, 106] {
+            let a = Mat::from_fn(n, n, |_, _| rnd());
+            let ours = eigenvalues(&a).unwrap();
+            let theirs: Vec<Complex64> = a
+                .eigenvalues()
+                .unwrap()
+                .iter()
+                .map(|z| Complex64::new(z.re, z.im))
+                .collect();
+            let radius = theirs.iter().map(|z| z.norm()).fold(0.0, f64::max);
+            let mut used = vec![false; n];
+            for z in &ours {
+                let (j, d) = theirs
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| !used[*j])
+                    .map(|(j, w)| (j, (w - z).norm()))
+                    .min_by(|x, y| x.1.total_cmp(&y.1))
+                    .unwrap();
+                used[j] = true;
+                assert!(d <= 1e-10 * radius, "n = {n}: {z} is {d:e} from faer's {}", theirs[j]);
+                if z.im != 0.0 {
+                    assert!(ours.contains(&z.conj()), "n = {n}: {z} without its conjugate");
+                }
+            }
         }
     }
 
