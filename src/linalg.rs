@@ -438,24 +438,44 @@ pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
                     let zz = r / s;
                     q /= p;
                     r /= p;
-                    for j in k..=u {
-                        let mut pp = a[k * n + j] + q * a[(k + 1) * n + j];
-                        if k + 1 != u {
-                            pp += r * a[(k + 2) * n + j];
-                            a[(k + 2) * n + j] -= pp * zz;
+                    // Rows k, k+1 (and k+2) on the columns k..=u of the active block, as
+                    // zipped row slices (contiguous, no index checks in the loop).
+                    let (head, tail) = a.split_at_mut((k + 1) * n);
+                    let r0 = &mut head[k * n + k..=k * n + u];
+                    if k + 1 != u {
+                        let (r1, r2) = tail.split_at_mut(n);
+                        for ((x0, x1), x2) in r0.iter_mut().zip(&mut r1[k..=u]).zip(&mut r2[k..=u])
+                        {
+                            let pp = *x0 + q * *x1 + r * *x2;
+                            *x2 -= pp * zz;
+                            *x1 -= pp * yy;
+                            *x0 -= pp * xx;
                         }
-                        a[(k + 1) * n + j] -= pp * yy;
-                        a[k * n + j] -= pp * xx;
+                    } else {
+                        for (x0, x1) in r0.iter_mut().zip(&mut tail[k..=u]) {
+                            let pp = *x0 + q * *x1;
+                            *x1 -= pp * yy;
+                            *x0 -= pp * xx;
+                        }
                     }
+                    // Columns k, k+1 (and k+2) on the rows l..=min(u, k+3).
                     let mmin = if u < k + 3 { u } else { k + 3 };
-                    for i in l..=mmin {
-                        let mut pp = xx * a[i * n + k] + yy * a[i * n + k + 1];
-                        if k + 1 != u {
-                            pp += zz * a[i * n + k + 2];
-                            a[i * n + k + 2] -= pp * r;
+                    let rows = a[l * n..(mmin + 1) * n].chunks_exact_mut(n);
+                    if k + 1 != u {
+                        for row in rows {
+                            let c = &mut row[k..k + 3];
+                            let pp = xx * c[0] + yy * c[1] + zz * c[2];
+                            c[2] -= pp * r;
+                            c[1] -= pp * q;
+                            c[0] -= pp;
                         }
-                        a[i * n + k + 1] -= pp * q;
-                        a[i * n + k] -= pp;
+                    } else {
+                        for row in rows {
+                            let c = &mut row[k..k + 2];
+                            let pp = xx * c[0] + yy * c[1];
+                            c[1] -= pp * q;
+                            c[0] -= pp;
+                        }
                     }
                 }
                 k += 1;
@@ -467,20 +487,34 @@ pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
 
 /// Inverts the n × n matrix `a` (column-major, `a[j·n + i]`, destroyed) into `inv` (also
 /// column-major) by Gauss–Jordan elimination with partial pivoting, without allocating.
-/// Returns false when `a` is singular; `inv` is then unspecified.
-pub fn invert_in_place(a: &mut [f64], n: usize, inv: &mut [f64]) -> bool {
+///
+/// # Errors
+/// [`LuError`] naming the elimination step `k` whose largest candidate pivot is zero or not
+/// finite (a singular matrix, or a NaN/∞ in `a`), with the largest pivot before it for scale;
+/// `inv` is then unspecified.
+///
+/// # Panics
+/// When `a` or `inv` does not hold n × n entries.
+pub fn invert_in_place(a: &mut [f64], n: usize, inv: &mut [f64]) -> Result<(), LuError> {
     assert!(a.len() == n * n && inv.len() == n * n);
     for (i, v) in inv.iter_mut().enumerate() {
         *v = f64::from(i % n == i / n);
     }
+    let mut largest: f64 = 0.0;
     for k in 0..n {
         let p = (k..n)
             .max_by(|&i, &j| a[k * n + i].abs().total_cmp(&a[k * n + j].abs()))
             .expect("non-empty range");
         let pivot = a[k * n + p];
         if pivot == 0.0 || !pivot.is_finite() {
-            return false;
+            return Err(LuError {
+                n,
+                pivot: k,
+                size: pivot.abs(),
+                largest,
+            });
         }
+        largest = largest.max(pivot.abs());
         if p != k {
             for j in 0..n {
                 a.swap(j * n + k, j * n + p);
@@ -510,7 +544,7 @@ pub fn invert_in_place(a: &mut [f64], n: usize, inv: &mut [f64]) -> bool {
             a[k * n + i] = f64::from(i == k);
         }
     }
-    true
+    Ok(())
 }
 
 /// The determinant of a square matrix by LU with partial pivoting (own elimination, so that the
@@ -643,7 +677,7 @@ mod tests {
         });
         let mut a: Vec<f64> = (0..n * n).map(|idx| m[(idx % n, idx / n)]).collect();
         let mut flat = vec![0.0; n * n];
-        assert!(invert_in_place(&mut a, n, &mut flat));
+        invert_in_place(&mut a, n, &mut flat).unwrap();
         let inv = Mat::<f64>::from_fn(n, n, |i, j| flat[j * n + i]);
         let p = &m * &inv;
         for i in 0..n {
@@ -651,8 +685,17 @@ mod tests {
                 assert!((p[(i, j)] - f64::from(i == j)).abs() < 1e-13, "{i} {j}");
             }
         }
+        // Rank 1: the second column is twice the first, and the elimination (one step with the
+        // pivot 2) leaves an exactly zero second pivot.
         let mut singular = vec![1.0, 2.0, 2.0, 4.0];
-        assert!(!invert_in_place(&mut singular, 2, &mut [0.0; 4]));
+        let e = invert_in_place(&mut singular, 2, &mut [0.0; 4]).unwrap_err();
+        assert!(
+            e.n == 2 && e.pivot == 1 && e.size == 0.0 && (e.largest - 2.0).abs() < 1e-15,
+            "{e:?}"
+        );
+        let mut nan = vec![1.0, 0.0, 0.0, f64::NAN];
+        let e = invert_in_place(&mut nan, 2, &mut [0.0; 4]).unwrap_err();
+        assert!(e.pivot == 1 && e.size.is_nan(), "{e:?}");
     }
     use faer::linalg::solvers::Solve;
 
@@ -727,6 +770,54 @@ mod tests {
         ]);
         for (g, e) in got.iter().zip(&exp) {
             assert!((g - e).norm() < 1e-10, "{g} vs {e}");
+        }
+    }
+
+    /// Against faer's own nonsymmetric eigenvalues on random matrices (uniform entries in
+    /// [−0.5, 0.5), orders 5 to 106, the largest the vehicle's whole monodromy), where faer's
+    /// routine terminates: every eigenvalue within 1e-10 of the spectral radius of faer's
+    /// nearest unmatched one, and conjugate pairs exactly conjugate.
+    #[test]
+    fn agrees_with_faer_on_random_matrices() {
+        let mut seed = 11u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in [5, 20, 61, 106] {
+            let a = Mat::from_fn(n, n, |_, _| rnd());
+            let ours = eigenvalues(&a).unwrap();
+            let theirs: Vec<Complex64> = a
+                .eigenvalues()
+                .unwrap()
+                .iter()
+                .map(|z| Complex64::new(z.re, z.im))
+                .collect();
+            let radius = theirs.iter().map(|z| z.norm()).fold(0.0, f64::max);
+            let mut used = vec![false; n];
+            for z in &ours {
+                let (j, d) = theirs
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| !used[*j])
+                    .map(|(j, w)| (j, (w - z).norm()))
+                    .min_by(|x, y| x.1.total_cmp(&y.1))
+                    .unwrap();
+                used[j] = true;
+                assert!(
+                    d <= 1e-10 * radius,
+                    "n = {n}: {z} is {d:e} from faer's {}",
+                    theirs[j]
+                );
+                if z.im != 0.0 {
+                    assert!(
+                        ours.contains(&z.conj()),
+                        "n = {n}: {z} without its conjugate"
+                    );
+                }
+            }
         }
     }
 

@@ -30,8 +30,8 @@ use railvib::continuation::{
 };
 use railvib::harmonic::hb::{build_condensed, build_full_order, HbProblem, HbSettings};
 use railvib::harmonic::newton::NewtonSettings;
-use railvib::modes::modal::ModeSelection;
 use railvib::model::Model;
+use railvib::modes::modal::ModeSelection;
 use railvib::test_models::{chain_model, duffing, nlvib_ex02, nlvib_ex02_damping, rayleigh};
 
 /// Relative agreement required of the three solvers (module docs).
@@ -247,12 +247,18 @@ fn vehicle_presets_truncated_basis_direct_and_full_order_agree() {
                 let (xm, _) = solve_at(p, w, &pt.unknowns, branch.scaling, &tight()).unwrap();
                 *e = worst_relative(&p.outputs(&xm, w).unwrap(), &od);
             }
-            let guess: Vec<f64> =
-                railvib::harmonic::hb::full_response(&mut direct, &job.model, &all_modes, false, &xd, w)
-                    .unwrap()
-                    .into_iter()
-                    .flatten()
-                    .collect();
+            let guess: Vec<f64> = railvib::harmonic::hb::full_response(
+                &mut direct,
+                &job.model,
+                &all_modes,
+                false,
+                &xd,
+                w,
+            )
+            .unwrap()
+            .into_iter()
+            .flatten()
+            .collect();
             assert_eq!(guess.len(), full.unknowns());
             let scale = guess.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let full_scaling = Scaling {

@@ -7,8 +7,8 @@ use super::{
 };
 use crate::harmonic::hb::HbSettings;
 use crate::model::load::HarmonicLoad;
-use crate::model::{Model, Output};
 use crate::model::nonlinear::{NonlinearElement, NonlinearKind, StopSide};
+use crate::model::{Model, Output};
 use crate::structure::system::{LinearSystem, SparseVector};
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};

@@ -230,9 +230,9 @@ impl FrcJob {
     /// that names the file and the key to change (the set-up errors are all consequences of
     /// the configuration).
     pub fn setup_error(&self, e: &crate::harmonic::hb::BuildError) -> ConfigError {
+        use crate::condense::receptance::ReceptanceError as R;
         use crate::harmonic::hb::BuildError as B;
         use crate::modes::modal::ModalError as M;
-        use crate::condense::receptance::ReceptanceError as R;
         let vehicle = self.kind == JobKind::Vehicle;
         let key = match e {
             B::Modal(M::TooManyModes { .. }) | B::Modal(M::NoModes) => "modal.modes",

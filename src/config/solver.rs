@@ -1,9 +1,9 @@
 //! The solver settings: `[modal]`, `[harmonic_balance]` and `[continuation]`.
 
 use super::{ConfigError, ConfigProblem};
+use crate::condense::receptance::ReceptanceMethod;
 use crate::continuation::ContinuationSettings;
 use crate::modes::modal::ModeSelection;
-use crate::condense::receptance::ReceptanceMethod;
 use crate::structure::system::EigenSolver;
 use serde::{Deserialize, Serialize};
 

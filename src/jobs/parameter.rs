@@ -22,7 +22,7 @@
 //!   error is `O(h²)` ≈ 1e-10 of the span's curvature, below the corrector's tolerance; each
 //!   Jacobian costs three model builds, so it is slow for large models.
 
-use crate::analysis::stability::{Floquet, FloquetProblem, StabilitySettings};
+use crate::analysis::stability::{FloquetProblem, Stability, StabilitySettings};
 use crate::config::{ConfigError, FrcJob};
 use crate::continuation::{
     self, Branch, ContinuationError, ContinuationObserver, ContinuationProblem,
@@ -240,8 +240,9 @@ pub struct ContinueRow {
     pub residual: f64,
     /// One response per output, in the order of the model's outputs (at Ω).
     pub outputs: Vec<PeriodicResponse>,
-    /// Floquet multipliers and stability at the point, when asked for.
-    pub floquet: Option<Floquet>,
+    /// The Floquet analysis of the point, when asked for: its multipliers and label, or why
+    /// they could not be computed.
+    pub floquet: Option<Stability>,
 }
 
 /// The result of a `continue` job.
@@ -702,6 +703,7 @@ pub fn run(
                 )
                 .with_symmetry(&symmetry)
                 .floquet(&pt.unknowns, job.omega, s)
+                .into()
             });
             Ok(ContinueRow {
                 value: pt.omega,

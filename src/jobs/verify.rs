@@ -7,7 +7,7 @@
 //! outputs repeat from one period to the next. The last period's harmonics are compared with
 //! the harmonic-balance solution as traced.
 
-use crate::analysis::stability::{FloquetProblem, StabilitySettings};
+use crate::analysis::stability::{FloquetProblem, Stability, StabilitySettings};
 use crate::continuation::{solutions_at, solve_at, Branch};
 use crate::harmonic::hb::{
     build_condensed, full_response, CondensedHb, HbError, HbProblem, HbSettings,
@@ -29,9 +29,11 @@ pub struct Verification {
     pub omega: f64,
     /// The branch the solution lies on.
     pub branch: usize,
-    /// Floquet label of the harmonic-balance solution.
+    /// Floquet label of the harmonic-balance solution: `None` when its multipliers could not
+    /// be computed ([`crate::analysis::stability::FloquetFailure`]).
     pub stable: Option<bool>,
-    /// Largest Floquet multiplier modulus `|μ|` of the harmonic-balance solution (dimensionless).
+    /// Largest Floquet multiplier modulus `|μ|` of the harmonic-balance solution
+    /// (dimensionless), when the multipliers were computed.
     pub max_multiplier: Option<f64>,
     /// Excitation periods integrated to reach the steady state.
     pub periods: usize,
@@ -230,8 +232,8 @@ pub fn verify_at(
                     omega,
                 })
                 .collect();
-            let fl = fp.floquet(&x, omega, &StabilitySettings::default());
-            if stable_only && !fl.is_stable() {
+            let fl = Stability::from(fp.floquet(&x, omega, &StabilitySettings::default()));
+            if stable_only && fl.stable() != Some(true) {
                 continue;
             }
             let (start, origin) = if from_rest {
@@ -253,8 +255,8 @@ pub fn verify_at(
             out.push(Verification {
                 omega,
                 branch: bi,
-                stable: Some(fl.is_stable()),
-                max_multiplier: Some(fl.max_abs),
+                stable: fl.stable(),
+                max_multiplier: fl.computed().map(|f| f.max_abs),
                 periods: ss.periods,
                 converged: ss.converged,
                 step_newton: ss.newton,

@@ -101,6 +101,10 @@ pub enum ShootingError {
     /// The model has rigid-body modes (their count), so its periodic orbits are not isolated.
     #[error("the model has {0} rigid-body modes: its periodic orbits are not isolated, so shooting needs a phase condition that railvib does not have")]
     RigidBodyModes(usize),
+    /// The Floquet multipliers of the harmonic-balance solution, or the monodromy of the
+    /// modal model, could not be computed.
+    #[error("the Floquet analysis: {0}")]
+    Floquet(#[from] crate::analysis::stability::FloquetFailure),
     /// Ω is not positive and finite (the value given, rad/s).
     #[error("Ω = {0} rad/s: the frequency must be positive and finite")]
     BadFrequency(f64),
@@ -336,7 +340,7 @@ pub fn chord_jacobian(
         omega,
         &crate::analysis::stability::StabilitySettings::default(),
     );
-    let zm = fp.monodromy(unknowns, omega, steps);
+    let zm = fp.monodromy(unknowns, omega, steps)?;
     let n = modes.dofs();
     let phi = &modes.shapes;
     let phit_m = phi.transpose() * model.system.mass();
@@ -587,7 +591,8 @@ pub fn shoot_at(
                 worst_difference(&compare(&names, &ao, &orbit.outputs).0)
             });
             let multipliers = match &orbit.monodromy {
-                Some(z) => crate::linalg::eigenvalues(z).map_err(|_| ShootingError::Singular)?,
+                Some(z) => crate::linalg::eigenvalues(z)
+                    .map_err(crate::analysis::stability::FloquetFailure::Eigenvalues)?,
                 None => {
                     let modes_all = ModalBasis::new(&model.system, ModeSelection::All)?;
                     crate::analysis::stability::FloquetProblem::new(
@@ -597,7 +602,7 @@ pub fn shoot_at(
                         hb.harmonics,
                         false,
                     )
-                    .floquet(&orbit.element_coefficients, omega, &stab)
+                    .floquet(&orbit.element_coefficients, omega, &stab)?
                     .multipliers
                 }
             };
@@ -612,7 +617,7 @@ pub fn shoot_at(
                 stable: max_multiplier <= 1.0 + stab.margin,
                 max_multiplier,
                 multipliers,
-                hb_max_multiplier: fast.floquet(&x, omega, &stab).max_abs,
+                hb_max_multiplier: fast.floquet(&x, omega, &stab)?.max_abs,
                 orbit,
             });
             progress(out.len());

@@ -220,21 +220,26 @@ pub(crate) fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
             w,
             &railvib::analysis::stability::StabilitySettings::default(),
         )
+        .expect("multipliers of the linear orbit")
         .max_abs
     });
     let fp_split = fp.clone().with_symmetry(&v.symmetry_blocks());
     let (t_floq_split, split_check) = timed(if quick { 3 } else { 9 }, || {
-        fp_split.floquet(
+        fp_split
+            .floquet(
+                &x_lin,
+                w,
+                &railvib::analysis::stability::StabilitySettings::default(),
+            )
+            .expect("multipliers of the linear orbit")
+    });
+    let whole_check = fp
+        .floquet(
             &x_lin,
             w,
             &railvib::analysis::stability::StabilitySettings::default(),
         )
-    });
-    let whole_check = fp.floquet(
-        &x_lin,
-        w,
-        &railvib::analysis::stability::StabilitySettings::default(),
-    );
+        .expect("multipliers of the linear orbit");
     let split_sizes = fp_split
         .subsystems()
         .map(|(s, _)| {

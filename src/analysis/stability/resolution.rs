@@ -1,0 +1,431 @@
+//! The resolution of the monodromy: the step counts of a point, their Richardson–Romberg
+//! extrapolation and error estimate, and the eigenvalues that give the multipliers.
+
+use super::problem::free_multipliers;
+use super::{Floquet, FloquetFailure, FloquetProblem, Integrator, StabilitySettings};
+use faer::Mat;
+use num_complex::Complex64;
+use std::f64::consts::PI;
+
+impl FloquetProblem {
+    /// The monodromy of the orbit at `steps` steps: the whole matrix, or, when the orbit is
+    /// symmetric and the model has been split by [`Self::with_symmetry`], one matrix per
+    /// invariant subsystem (then `true`).
+    ///
+    /// # Errors
+    /// [`FloquetFailure`] when an element law is singular along the orbit or the monodromy is
+    /// not finite.
+    fn monodromy_at(
+        &self,
+        unknowns: &[f64],
+        omega: f64,
+        steps: usize,
+        scheme: Integrator,
+    ) -> Result<(Monodromy, bool), FloquetFailure> {
+        let rates = self.element_rates(unknowns, omega, steps, scheme);
+        let split = match &self.reduction {
+            Some(r) => r.split(&rates, self)?.map(|laws| (r, laws)),
+            None => None,
+        };
+        let out = match split {
+            Some((r, part_laws)) => (
+                r.parts
+                    .iter()
+                    .zip(&part_laws)
+                    .map(|(part, laws)| part.problem.monodromy_along(laws, omega, scheme))
+                    .collect::<Result<_, _>>()?,
+                true,
+            ),
+            None => (
+                vec![self.monodromy_along(&self.kick_laws(&rates)?, omega, scheme)?],
+                false,
+            ),
+        };
+        finite(out.0, omega).map(|z| (z, out.1))
+    }
+
+    /// The whole monodromy at `steps` steps, never split.
+    fn monodromy_whole(
+        &self,
+        unknowns: &[f64],
+        omega: f64,
+        steps: usize,
+        scheme: Integrator,
+    ) -> Result<Monodromy, FloquetFailure> {
+        let laws = self.kick_laws(&self.element_rates(unknowns, omega, steps, scheme))?;
+        finite(vec![self.monodromy_along(&laws, omega, scheme)?], omega)
+    }
+
+    /// The multipliers of a monodromy from [`Self::monodromy_at`]: with the split, those of each
+    /// subsystem and the uncoupled modes' `exp(λT)` in closed form.
+    fn eigen_of(
+        &self,
+        z: &Monodromy,
+        split: bool,
+        omega: f64,
+    ) -> Result<Vec<Complex64>, FloquetFailure> {
+        let out = match (split, self.reduction.as_ref()) {
+            (true, Some(r)) => {
+                let mut out = Vec::with_capacity(2 * self.modes());
+                for (part, m) in r.parts.iter().zip(z) {
+                    out.extend(part.problem.multipliers(m)?);
+                }
+                let period = 2.0 * PI / omega;
+                for &(w, c) in &r.uncoupled {
+                    out.extend(free_multipliers(w, c, period));
+                }
+                out
+            }
+            _ => self.multipliers(&z[0])?,
+        };
+        // A finite matrix may still overflow to an infinite eigenvalue.
+        if out.iter().all(|m| m.re.is_finite() && m.im.is_finite()) {
+            Ok(out)
+        } else {
+            Err(FloquetFailure::NonFinite { omega })
+        }
+    }
+
+    /// The Floquet multipliers at an orbit (see [`Floquet`] for the extrapolation and the
+    /// error estimates). Needs `N`, `N/2` and `N/4` steps, `N` from [`Self::steps`] capped at
+    /// [`StabilitySettings::max_steps`].
+    ///
+    /// # Errors
+    /// [`FloquetFailure`] when the multipliers cannot be computed: an orbit that is not
+    /// finite, a singular element law along the orbit, a monodromy or a multiplier that is not finite (a vanishing Ω, an
+    /// overflowing state), or a QR iteration that does not converge. Such a point is
+    /// labelled [`super::StabilityLabel::NotComputed`], never stable.
+    pub fn floquet(
+        &self,
+        unknowns: &[f64],
+        omega: f64,
+        s: &StabilitySettings,
+    ) -> Result<Floquet, FloquetFailure> {
+        if !unknowns.iter().all(|v| v.is_finite()) {
+            return Err(FloquetFailure::NonFiniteOrbit { omega });
+        }
+        let lim = 1.0 + s.margin;
+        let truncation = (self.harmonics as f64 * omega).powi(2) * self.cut_weight;
+        let (multipliers, error, steps, capped, split) = if self.elements.is_empty() {
+            // No element: the monodromy is exp(A T), in closed form.
+            let z = finite(vec![self.linear_monodromy(2.0 * PI / omega)], omega)?;
+            (self.eigen_of(&z, false, omega)?, 0.0, 0, false, false)
+        } else {
+            let scheme = self.scheme(omega, s);
+            let need = self.steps_with(omega, s, scheme);
+            let cap = s.max_steps.max(4) / 4 * 4;
+            let mut n = need.min(cap);
+            let (z4, s4) = self.monodromy_at(unknowns, omega, n / 4, scheme)?;
+            let (z2, s2) = self.monodromy_at(unknowns, omega, n / 2, scheme)?;
+            let (z1, s1) = self.monodromy_at(unknowns, omega, n, scheme)?;
+            let consistent = s4 == s1 && s2 == s1;
+            let mut split = consistent && s1;
+            let whole = |m: usize| self.monodromy_whole(unknowns, omega, m, scheme);
+            // When the symmetry test differs between the resolutions (an orbit at the edge of
+            // its tolerance), every resolution takes the whole monodromy.
+            let mut table = if consistent {
+                Romberg::new(vec![z4, z2, z1])
+            } else {
+                Romberg::new(vec![whole(n / 4)?, whole(n / 2)?, whole(n)?])
+            };
+            let mut best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega))?;
+            while !settled(&best, truncation, s) && 2 * n <= cap {
+                n *= 2;
+                let (z, sp) = self.monodromy_at(unknowns, omega, n, scheme)?;
+                if sp != split {
+                    split = false;
+                    let levels = (0..=table.levels().min(2))
+                        .rev()
+                        .map(|i| whole(n >> i))
+                        .collect::<Result<_, _>>()?;
+                    table = Romberg::new(levels);
+                } else {
+                    table.push(z);
+                }
+                best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega))?;
+            }
+            let Estimate {
+                multipliers: fine,
+                error,
+                ..
+            } = best;
+            let capped = need > cap;
+            (fine, error, n, capped, split)
+        };
+        // Every multiplier is finite (`eigen_of`), so each counts as inside or outside.
+        let max_abs = max_modulus(&multipliers);
+        let real = |m: &Complex64| m.im == 0.0;
+        Ok(Floquet {
+            real_above_one: multipliers.iter().filter(|m| real(m) && m.re > lim).count(),
+            real_below_minus_one: multipliers
+                .iter()
+                .filter(|m| real(m) && m.re < -lim)
+                .count(),
+            complex_outside: multipliers
+                .iter()
+                .filter(|m| !real(m) && m.norm() > lim)
+                .count(),
+            multipliers,
+            max_abs,
+            error: if capped { f64::INFINITY } else { error },
+            truncation,
+            steps,
+            capped,
+            by_symmetry: split,
+        })
+    }
+}
+
+/// The monodromy `z` when every entry of every matrix is finite.
+///
+/// # Errors
+/// [`FloquetFailure::NonFinite`] otherwise (a vanishing Ω, an overflowing state).
+fn finite(z: Monodromy, omega: f64) -> Result<Monodromy, FloquetFailure> {
+    if z.iter()
+        .all(|m| m.col_iter().all(|c| c.iter().all(|v| v.is_finite())))
+    {
+        Ok(z)
+    } else {
+        Err(FloquetFailure::NonFinite { omega })
+    }
+}
+
+/// True when an estimate needs no more steps: its error is within
+/// [`StabilitySettings::tolerance`], or within [`StabilitySettings::decided_tolerance`] while
+/// the largest |μ| lies farther from `1 + margin` than three times the error estimates
+/// (`truncation` the quasi-static cut's), so that no error within the estimates changes the label.
+fn settled(e: &Estimate, truncation: f64, s: &StabilitySettings) -> bool {
+    if e.error <= s.tolerance {
+        return true;
+    }
+    let distance = (max_modulus(&e.multipliers) - (1.0 + s.margin)).abs();
+    e.error <= s.decided_tolerance && distance > 3.0 * (e.error + truncation)
+}
+
+/// Deepest extrapolation of [`Romberg`]: eighth order from a second-order scheme.
+const MAX_EXTRAPOLATIONS: usize = 3;
+
+/// The Richardson–Romberg table of the monodromy over step counts that double from one level
+/// to the next. Both integrators are symmetric, so their error is a series in even powers of
+/// Δt, `Z_N = Z + c₁Δt² + c₂Δt⁴ + …`, and the k-fold extrapolation
+///
+/// `T_{i,k} = T_{i,k−1} + (T_{i,k−1} − T_{i−1,k−1}) / (4^k − 1)`, `T_{i,0} = Z_{N_i}`,
+///
+/// is of order 2k + 2. Its error is estimated from the same extrapolation one level coarser,
+/// which has 4^{k+1} times its error: `|max|μ|(T_{i,k}) − max|μ|(T_{i−1,k})| / (4^{k+1} − 1)`.
+struct Romberg {
+    /// `T_{i,k}`, k = 0..=min(i, [`MAX_EXTRAPOLATIONS`]), at the finest level i.
+    row: Vec<Monodromy>,
+    /// The same one level coarser.
+    prev: Vec<Monodromy>,
+    /// Largest |μ| of `row[k]`, once computed.
+    row_max: Vec<Option<f64>>,
+    /// Largest |μ| of `prev[k]`, once computed.
+    prev_max: Vec<Option<f64>>,
+    levels: usize,
+}
+
+/// The multipliers of one extrapolation in a [`Romberg`] table with their error estimate.
+struct Estimate {
+    multipliers: Vec<Complex64>,
+    /// Estimated error of the largest |μ| (infinite when no estimate exists: a table of one
+    /// level).
+    error: f64,
+}
+
+impl Romberg {
+    /// The table of the monodromies at successive doublings of the steps, coarsest first.
+    fn new(levels: Vec<Monodromy>) -> Self {
+        let mut t = Self {
+            row: Vec::new(),
+            prev: Vec::new(),
+            row_max: Vec::new(),
+            prev_max: Vec::new(),
+            levels: 0,
+        };
+        for z in levels {
+            t.push(z);
+        }
+        t
+    }
+
+    fn levels(&self) -> usize {
+        self.levels
+    }
+
+    /// Adds the monodromy at twice the steps of the finest level so far.
+    fn push(&mut self, z: Monodromy) {
+        let depth = self.levels.min(MAX_EXTRAPOLATIONS);
+        let mut row = Vec::with_capacity(depth + 1);
+        row.push(z);
+        for k in 1..=depth {
+            let next = extrapolate(&row[k - 1], &self.row[k - 1], 4f64.powi(k as i32));
+            row.push(next);
+        }
+        self.prev = std::mem::replace(&mut self.row, row);
+        self.prev_max = std::mem::replace(&mut self.row_max, vec![None; depth + 1]);
+        self.levels += 1;
+    }
+
+    /// The extrapolation to report: the deepest k (from 1) along which the error estimates
+    /// decrease, stopping at the first whose estimate is within `target`. The estimate of a
+    /// deeper extrapolation is trusted only while it is smaller than the shallower one's (an
+    /// extrapolation beyond the asymptotic range of the error series makes it larger).
+    ///
+    /// # Errors
+    /// The first error of `eig`.
+    fn best(
+        &mut self,
+        target: f64,
+        mut eig: impl FnMut(&Monodromy) -> Result<Vec<Complex64>, FloquetFailure>,
+    ) -> Result<Estimate, FloquetFailure> {
+        let deepest = self.row.len().min(self.prev.len()).saturating_sub(1);
+        let mut best: Option<Estimate> = None;
+        for k in 1..=deepest {
+            let fine = eig(&self.row[k])?;
+            let fine_max = max_modulus(&fine);
+            self.row_max[k] = Some(fine_max);
+            let coarse_max = match self.prev_max[k] {
+                Some(m) => m,
+                None => {
+                    let m = max_modulus(&eig(&self.prev[k])?);
+                    self.prev_max[k] = Some(m);
+                    m
+                }
+            };
+            let error = (fine_max - coarse_max).abs() / (4f64.powi(k as i32 + 1) - 1.0);
+            if let Some(b) = &best {
+                // A larger estimate, or one that is not a number, stops the climb.
+                if error.is_nan() || error > b.error {
+                    break;
+                }
+            }
+            best = Some(Estimate {
+                multipliers: fine,
+                error,
+            });
+            if error <= target {
+                break;
+            }
+        }
+        match best {
+            Some(b) => Ok(b),
+            None => Ok(Estimate {
+                multipliers: eig(&self.row[0])?,
+                error: f64::INFINITY,
+            }),
+        }
+    }
+}
+
+/// `(r Z_fine − Z_coarse) / (r − 1)` for each matrix of the pair (one Richardson step that
+/// removes the error term growing as `r` per doubling); the parts of a split monodromy are
+/// extrapolated part by part.
+fn extrapolate(fine: &Monodromy, coarse: &Monodromy, r: f64) -> Monodromy {
+    fine.iter()
+        .zip(coarse)
+        .map(|(f, c)| {
+            let mut out = f.clone();
+            for j in 0..out.ncols() {
+                for i in 0..out.nrows() {
+                    out[(i, j)] = (r * f[(i, j)] - c[(i, j)]) / (r - 1.0);
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// The largest |μ|.
+fn max_modulus(v: &[Complex64]) -> f64 {
+    v.iter().map(|m| m.norm()).fold(0.0, f64::max)
+}
+
+/// A monodromy: the whole matrix, or one matrix per invariant subsystem.
+type Monodromy = Vec<Mat<f64>>;
+
+impl FloquetProblem {
+    /// Eigenvalues of a monodromy matrix, after the similarity `(η, η̇) → (η, η̇/ω_j)` that
+    /// brings both halves of the state to one scale.
+    ///
+    /// # Errors
+    /// [`FloquetFailure::Eigenvalues`] when the QR iteration does not converge.
+    fn multipliers(&self, z: &Mat<f64>) -> Result<Vec<Complex64>, FloquetFailure> {
+        let h = self.modes();
+        let mut m = z.clone();
+        // The coupled coordinates are already balanced (unit eigenvector columns).
+        for j in (0..h).filter(|_| self.coupled.is_none()) {
+            let w = self.omega[j];
+            for c in 0..2 * h {
+                m[(h + j, c)] /= w;
+            }
+            for r in 0..2 * h {
+                m[(r, h + j)] *= w;
+            }
+        }
+        crate::linalg::eigenvalues(&m).map_err(FloquetFailure::Eigenvalues)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::stability::{Stability, StabilityLabel};
+    use crate::linalg::EigenError;
+
+    /// Two free modes (ω = 2 and 3 rad/s, c = 0.1 1/s) and no element.
+    fn two_modes() -> FloquetProblem {
+        FloquetProblem {
+            omega: vec![2.0, 3.0],
+            damping: vec![0.1, 0.1],
+            bphi: Mat::zeros(0, 2),
+            bphi_t: Mat::zeros(2, 0),
+            gram: Mat::zeros(0, 0),
+            residual: None,
+            elements: Vec::new(),
+            harmonics: 1,
+            reduction: None,
+            damping_matrix: None,
+            coupled: None,
+            cut_weight: 0.0,
+            integrator: Integrator::Auto,
+        }
+    }
+
+    /// A QR iteration that does not converge is a typed failure, not NaN multipliers (issue
+    /// 13): a matrix with a NaN below the diagonal never deflates, so its eigenvalues reach the iteration
+    /// limit (30 per eigenvalue); a monodromy that is not finite is reported before any
+    /// eigenvalue is sought, and the multipliers of the free modes are their `exp(λT)`.
+    #[test]
+    fn failures_are_typed_and_never_stable() {
+        let fp = two_modes();
+        let mut z = Mat::<f64>::identity(4, 4);
+        z[(2, 1)] = f64::NAN;
+        assert_eq!(
+            fp.multipliers(&z),
+            Err(FloquetFailure::Eigenvalues(EigenError { iterations: 120 }))
+        );
+        assert_eq!(
+            finite(vec![z], 2.5).err(),
+            Some(FloquetFailure::NonFinite { omega: 2.5 })
+        );
+        let f = fp
+            .floquet(&[], 2.5, &StabilitySettings::default())
+            .expect("free modes");
+        let period = 2.0 * PI / 2.5;
+        for (w, c) in [(2.0, 0.1), (3.0, 0.1)] {
+            for m in free_multipliers(w, c, period) {
+                let nearest = f
+                    .multipliers
+                    .iter()
+                    .map(|x| (x - m).norm())
+                    .fold(f64::INFINITY, f64::min);
+                assert!(nearest < 1e-12, "{m} not among {:?}", f.multipliers);
+            }
+        }
+        let bad = Stability::from(fp.floquet(&[f64::NAN], 2.5, &StabilitySettings::default()));
+        assert_eq!(bad.label(), StabilityLabel::NotComputed);
+        assert_eq!(bad.stable(), None);
+        assert!(!bad.is_confident());
+    }
+}
