@@ -165,7 +165,7 @@ fn verify_reason(option: &str) -> String {
             ": beyond {MAX_STEPS_PER_PERIOD} the period error of the integration (1/steps²) \
              is far below the steady-state tolerance"
         ),
-        "--points" => " (one per pixel of the plot)".into(),
+        "--points" => ": at most one per pixel of the plot".into(),
         _ => String::new(),
     }
 }
@@ -302,7 +302,7 @@ mod tests {
         let e = check_verify(256, 300, 100_000).unwrap_err();
         assert_eq!(
             e.to_string(),
-            "--points must lie in 2..=1100 (one per pixel of the plot), got 100000"
+            "--points must lie in 2..=1100, got 100000: at most one per pixel of the plot"
         );
         assert_eq!(
             check_jobs(0),

@@ -339,9 +339,13 @@ fn a_failed_start_names_its_step_and_value() {
             parameter::ContinueError::Start {
                 step: parameter::StartStep::FirstPoint,
                 value,
-                cause: railvib::continuation::ContinuationError::StartNotConverged { .. },
+                cause,
                 ..
             } if value.to_bits() == 0.1_f64.to_bits()
+                && matches!(
+                    **cause,
+                    railvib::continuation::ContinuationError::StartNotConverged { .. }
+                )
         ),
         "{e:?}"
     );

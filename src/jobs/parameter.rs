@@ -216,8 +216,9 @@ pub enum ContinueError {
         value: f64,
         /// The step of the start that failed.
         step: StartStep,
-        /// The continuation's error (part of this error's text, not a separate cause).
-        cause: ContinuationError,
+        /// The continuation's error (part of this error's text, not a separate cause; boxed,
+        /// to keep the error small).
+        cause: Box<ContinuationError>,
     },
     /// The continuation failed.
     #[error(transparent)]
@@ -671,7 +672,7 @@ pub fn run(
         key: key.clone(),
         value: p0,
         step,
-        cause,
+        cause: Box::new(cause),
     })?;
     let trace_time = t_trace.elapsed().as_secs_f64();
     let reference = (at_ref, modes, p_ref);
