@@ -143,7 +143,7 @@ fn the_undamped_modal_vehicle_and_huge_chains_are_refused() {
     p.primary.blocks = 2000;
     let e = Vehicle::build(&p).unwrap_err();
     assert_eq!(e.key, "primary.blocks");
-    assert!(e.message.contains("1..=500"), "{e}");
+    assert!(e.problem.to_string().contains("1..=500"), "{e}");
 }
 
 #[test]

@@ -392,6 +392,7 @@ fn bad_vehicle_input() {
         f(&mut p);
         let e = Vehicle::build(&p).unwrap_err();
         assert_eq!(e.key, key);
-        assert!(e.message.contains(needle), "{key}: {}", e.message);
+        let message = e.problem.to_string();
+        assert!(message.contains(needle), "{key}: {message}");
     }
 }

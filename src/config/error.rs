@@ -307,7 +307,7 @@ pub enum ConfigProblem {
     #[error(transparent)]
     Continuation(crate::continuation::SettingsProblem),
     /// A vehicle parameter out of its range (its key is the error's key).
-    #[error("{}", .0.message)]
+    #[error("{}", .0.problem)]
     Vehicle(VehicleError),
     /// The model of a valid file cannot be turned into a harmonic-balance problem.
     #[error(transparent)]

@@ -28,7 +28,7 @@
 //! tabulated there and in Shigley Table 10-5 lie between 77 and 82 GPa); ρ = 7 850 kg/m³, the
 //! density of carbon and low-alloy steel (EN 10089 spring steels).
 
-use super::vehicle::{DofMap, VehicleError, VehicleParams};
+use super::vehicle::{DofMap, VehicleError, VehicleParams, VehicleProblem};
 use super::Output;
 use crate::structure::system::SparseVector;
 use serde::{Deserialize, Serialize};
@@ -40,6 +40,10 @@ pub const STEEL_SHEAR_MODULUS: f64 = 206.0e9 / 2.6;
 pub const STEEL_DENSITY: f64 = 7850.0;
 /// Largest relative difference allowed between a given K_pz and the coils' (1 %).
 pub const STIFFNESS_TOLERANCE: f64 = 0.01;
+/// Most coils of one kind per wheelset.
+pub const MAX_COUNT: usize = 64;
+/// Most kinds of coil in `[[vehicle.primary.coil.coils]]`.
+pub const MAX_KINDS: usize = 8;
 
 fn default_count() -> usize {
     1
@@ -155,14 +159,18 @@ pub struct CoilSet {
     pub stress_limit: Option<f64>,
 }
 
-fn check(key: &str, v: f64, unit: &str) -> Result<(), VehicleError> {
+fn check(key: &str, v: f64, unit: &'static str) -> Result<(), VehicleError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(VehicleError {
-            key: format!("primary.coil.{key}"),
-            message: format!("must be a finite value > 0 {unit}, got {v}"),
-        })
+        Err(VehicleError::new(
+            format!("primary.coil.{key}"),
+            VehicleProblem::NotPositive {
+                value: v,
+                quantity: "value",
+                unit,
+            },
+        ))
     }
 }
 
@@ -181,20 +189,26 @@ pub fn derive(
     check(&format!("{prefix}active_coils"), na, "")?;
     check(&format!("{prefix}shear_modulus"), g, "Pa")?;
     check(&format!("{prefix}density"), rho, "kg/m³")?;
-    if count == 0 || count > 64 {
-        return Err(VehicleError {
-            key: format!("primary.coil.{prefix}count"),
-            message: format!("must lie in 1..=64 coils per wheelset, got {count}"),
-        });
+    if count == 0 || count > MAX_COUNT {
+        return Err(VehicleError::new(
+            format!("primary.coil.{prefix}count"),
+            VehicleProblem::CountOutOfRange {
+                value: count,
+                min: 1,
+                max: MAX_COUNT,
+                unit: "coils per wheelset",
+            },
+        ));
     }
     let c = dm / d;
     if c <= 1.0 {
-        return Err(VehicleError {
-            key: format!("primary.coil.{prefix}mean_diameter"),
-            message: format!(
-                "must exceed the wire diameter (spring index C = D/d > 1 for the Wahl factor), got D = {dm} m, d = {d} m"
-            ),
-        });
+        return Err(VehicleError::new(
+            format!("primary.coil.{prefix}mean_diameter"),
+            VehicleProblem::SpringIndex {
+                mean_diameter: dm,
+                wire_diameter: d,
+            },
+        ));
     }
     let stiffness = g * d.powi(4) / (8.0 * dm.powi(3) * na);
     let mass = rho * PI * PI * d * d * dm * na / 4.0;
@@ -227,10 +241,10 @@ impl CoilParams {
         let given = single.iter().filter(|v| v.is_some()).count();
         let kinds = if self.coils.is_empty() {
             if given != 3 {
-                return Err(VehicleError {
-                    key: "primary.coil".into(),
-                    message: "give wire_diameter, mean_diameter and active_coils (m, m, –), or a list [[vehicle.primary.coil.coils]]".into(),
-                });
+                return Err(VehicleError::new(
+                    "primary.coil",
+                    VehicleProblem::IncompleteCoil { given },
+                ));
             }
             vec![derive(
                 "",
@@ -243,16 +257,25 @@ impl CoilParams {
             )?]
         } else {
             if given > 0 || self.count.is_some() {
-                return Err(VehicleError {
-                    key: "primary.coil".into(),
-                    message: "give either the single geometry (wire_diameter, mean_diameter, active_coils, count) or the list coils, not both".into(),
-                });
+                return Err(VehicleError::new(
+                    "primary.coil",
+                    VehicleProblem::Exclusive {
+                        one: "the single geometry (wire_diameter, mean_diameter, active_coils, \
+                              count)",
+                        other: "the list coils",
+                    },
+                ));
             }
-            if self.coils.len() > 8 {
-                return Err(VehicleError {
-                    key: "primary.coil.coils".into(),
-                    message: format!("must list 1 to 8 kinds of coil, got {}", self.coils.len()),
-                });
+            if self.coils.len() > MAX_KINDS {
+                return Err(VehicleError::new(
+                    "primary.coil.coils",
+                    VehicleProblem::ListLength {
+                        len: self.coils.len(),
+                        min: 1,
+                        max: MAX_KINDS,
+                        items: "kinds of coil",
+                    },
+                ));
             }
             self.coils
                 .iter()
@@ -305,14 +328,14 @@ impl CoilSet {
     pub fn check_stiffness(&self, given: f64) -> Result<(), VehicleError> {
         let rel = (given - self.stiffness).abs() / self.stiffness;
         if rel > STIFFNESS_TOLERANCE {
-            return Err(VehicleError {
-                key: "primary.stiffness".into(),
-                message: format!(
-                    "is {given} N/m, but the coils of [vehicle.primary.coil] give K_pz = Σ count·G d⁴/(8 D³ n_a) = {:.6e} N/m ({:.2} % apart; at most 1 % allowed): give one of them, or make them agree",
-                    self.stiffness,
-                    100.0 * rel
-                ),
-            });
+            return Err(VehicleError::new(
+                "primary.stiffness",
+                VehicleProblem::CoilStiffness {
+                    given,
+                    coils: self.stiffness,
+                    tolerance: STIFFNESS_TOLERANCE,
+                },
+            ));
         }
         Ok(())
     }
@@ -465,10 +488,17 @@ mod tests {
         assert!(s.check_stiffness(s.stiffness * 1.005).is_ok());
         let e = s.check_stiffness(s.stiffness * 1.015).unwrap_err();
         assert_eq!(e.key, "primary.stiffness");
+        assert_eq!(
+            e.problem,
+            VehicleProblem::CoilStiffness {
+                given: s.stiffness * 1.015,
+                coils: s.stiffness,
+                tolerance: STIFFNESS_TOLERANCE,
+            }
+        );
         assert!(
-            e.message.contains(&format!("{:.6e}", s.stiffness)),
-            "{}",
-            e.message
+            e.to_string().contains(&format!("{:.6e}", s.stiffness)),
+            "{e}"
         );
     }
 
@@ -476,7 +506,28 @@ mod tests {
     fn bad_geometry_names_the_key() {
         let e = derive("", 0.04, 0.03, 5.0, 1, 80e9, 8000.0).unwrap_err();
         assert_eq!(e.key, "primary.coil.mean_diameter");
+        assert_eq!(
+            e.problem,
+            VehicleProblem::SpringIndex {
+                mean_diameter: 0.03,
+                wire_diameter: 0.04,
+            }
+        );
         let e = derive("coils[1].", -1.0, 0.2, 5.0, 1, 80e9, 8000.0).unwrap_err();
         assert_eq!(e.key, "primary.coil.coils[1].wire_diameter");
+        let e = derive("", 0.04, 0.2, 5.0, MAX_COUNT + 1, 80e9, 8000.0).unwrap_err();
+        assert_eq!(
+            e.problem,
+            VehicleProblem::CountOutOfRange {
+                value: MAX_COUNT + 1,
+                min: 1,
+                max: MAX_COUNT,
+                unit: "coils per wheelset",
+            }
+        );
+        assert_eq!(
+            e.to_string(),
+            "primary.coil.count: must lie in 1..=64 coils per wheelset, got 65"
+        );
     }
 }

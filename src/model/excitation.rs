@@ -39,7 +39,7 @@ use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-use super::vehicle::VehicleError;
+use super::vehicle::{VehicleError, VehicleProblem};
 use crate::model::load::HarmonicLoad;
 
 /// Which excitation drives the wheelsets.
@@ -127,11 +127,11 @@ impl Default for ExcitationParams {
 /// The most harmonics a profile may list (orders above 200 exceed any H the solver takes).
 pub const MAX_ORDER: i64 = 200;
 
-fn err(key: &str, message: String) -> VehicleError {
-    VehicleError {
-        key: format!("excitation.{key}"),
-        message,
-    }
+/// Wheelsets of the vehicle, numbered 1 to this.
+pub const WHEELSETS: i64 = 4;
+
+fn err(key: &str, problem: VehicleProblem) -> VehicleError {
+    VehicleError::new(format!("excitation.{key}"), problem)
 }
 
 fn gcd(a: usize, b: usize) -> usize {
@@ -159,14 +159,21 @@ impl ExcitationParams {
         if !(self.alpha.is_finite() && self.alpha >= 0.0) {
             return Err(err(
                 "alpha",
-                format!("must be a finite value ≥ 0, got {}", self.alpha),
+                VehicleProblem::Negative {
+                    value: self.alpha,
+                    quantity: "value",
+                    unit: "",
+                },
             ));
         }
         for (i, &ph) in self.phases.iter().enumerate() {
             if !ph.is_finite() {
                 return Err(err(
                     &format!("phases[{i}]"),
-                    format!("must be finite (rad), got {ph}"),
+                    VehicleProblem::NotFinite {
+                        value: ph,
+                        unit: "rad",
+                    },
                 ));
             }
         }
@@ -174,67 +181,76 @@ impl ExcitationParams {
         if !(l.is_finite() && l > 0.0) {
             return Err(err(
                 "wavelength",
-                format!("must be a finite wavelength > 0 m, got {l}"),
+                VehicleProblem::NotPositive {
+                    value: l,
+                    quantity: "wavelength",
+                    unit: "m",
+                },
             ));
         }
         let r = self.wheel_radius;
         if !(r.is_finite() && r > 0.0) {
             return Err(err(
                 "wheel_radius",
-                format!("must be a finite radius > 0 m, got {r}"),
+                VehicleProblem::NotPositive {
+                    value: r,
+                    quantity: "radius",
+                    unit: "m",
+                },
             ));
         }
         if self.kind == ExcitationKind::Force {
             return Ok(());
         }
-        let name = if self.kind == ExcitationKind::Track {
-            "track"
-        } else {
-            "wheel"
-        };
         if contact_none {
             return Err(err(
                 "kind",
-                format!(
-                    "kind = \"{name}\" needs wheelset.contact = \"hertz\": with contact = \"none\" \
-                     no contact spring passes the {} into the model; use kind = \"force\" or set \
-                     wheelset.contact = \"hertz\"",
-                    if name == "track" { "rail profile" } else { "wheel's out-of-roundness" }
-                ),
+                VehicleProblem::NeedsContact { kind: self.kind },
             ));
         }
         if self.harmonics.is_empty() {
             return Err(err(
                 "harmonics",
-                format!(
-                    "kind = \"{name}\" needs at least one harmonic, such as \
-                     harmonics = [{{ order = 1, amplitude = 0.1, phase = 0.0 }}] (amplitude in mm)"
-                ),
+                VehicleProblem::NoHarmonics { kind: self.kind },
             ));
         }
         for (i, h) in self.harmonics.iter().enumerate() {
             if !(1..=MAX_ORDER).contains(&h.order) {
                 return Err(err(
                     &format!("harmonics[{i}].order"),
-                    format!("must lie in 1..={MAX_ORDER}, got {}", h.order),
+                    VehicleProblem::OutOfRange {
+                        value: h.order,
+                        min: 1,
+                        max: MAX_ORDER,
+                    },
                 ));
             }
             if !(h.amplitude.is_finite() && h.amplitude >= 0.0) {
                 return Err(err(
                     &format!("harmonics[{i}].amplitude"),
-                    format!("must be a finite amplitude ≥ 0 mm, got {}", h.amplitude),
+                    VehicleProblem::Negative {
+                        value: h.amplitude,
+                        quantity: "amplitude",
+                        unit: "mm",
+                    },
                 ));
             }
             if !h.phase.is_finite() {
                 return Err(err(
                     &format!("harmonics[{i}].phase"),
-                    format!("must be finite (rad), got {}", h.phase),
+                    VehicleProblem::NotFinite {
+                        value: h.phase,
+                        unit: "rad",
+                    },
                 ));
             }
             if self.harmonics[..i].iter().any(|o| o.order == h.order) {
                 return Err(err(
                     &format!("harmonics[{i}].order"),
-                    format!("order {} is listed twice", h.order),
+                    VehicleProblem::ListedTwice {
+                        item: "order",
+                        value: h.order,
+                    },
                 ));
             }
         }
@@ -242,20 +258,29 @@ impl ExcitationParams {
             if self.wheelsets.is_empty() {
                 return Err(err(
                     "wheelsets",
-                    "must list at least one wheelset (1–4)".into(),
+                    VehicleProblem::EmptyList {
+                        item: "wheelset (1–4)",
+                    },
                 ));
             }
             for (i, &w) in self.wheelsets.iter().enumerate() {
-                if !(1..=4).contains(&w) {
+                if !(1..=WHEELSETS).contains(&w) {
                     return Err(err(
                         &format!("wheelsets[{i}]"),
-                        format!("must lie in 1..=4, got {w}"),
+                        VehicleProblem::OutOfRange {
+                            value: w,
+                            min: 1,
+                            max: WHEELSETS,
+                        },
                     ));
                 }
                 if self.wheelsets[..i].contains(&w) {
                     return Err(err(
                         &format!("wheelsets[{i}]"),
-                        format!("wheelset {w} is listed twice"),
+                        VehicleProblem::ListedTwice {
+                            item: "wheelset",
+                            value: w,
+                        },
                     ));
                 }
             }
@@ -263,13 +288,19 @@ impl ExcitationParams {
                 if self.seed.is_some() {
                     return Err(err(
                         "seed",
-                        "give either wheel_angles or seed, not both".into(),
+                        VehicleProblem::Exclusive {
+                            one: "wheel_angles",
+                            other: "seed",
+                        },
                     ));
                 }
                 if let Some(i) = a.iter().position(|v| !v.is_finite()) {
                     return Err(err(
                         &format!("wheel_angles[{i}]"),
-                        format!("must be finite (rad), got {}", a[i]),
+                        VehicleProblem::NotFinite {
+                            value: a[i],
+                            unit: "rad",
+                        },
                     ));
                 }
             }
@@ -602,7 +633,15 @@ mod tests {
         p = track(0, 6.5);
         let e = p.validate(false).unwrap_err();
         assert_eq!(e.key, "excitation.harmonics[0].order");
-        assert!(e.message.contains("1..=200"), "{}", e.message);
+        assert_eq!(
+            e.problem,
+            VehicleProblem::OutOfRange {
+                value: 0,
+                min: 1,
+                max: MAX_ORDER,
+            }
+        );
+        assert!(e.to_string().contains("1..=200"), "{e}");
         p = track(1, 6.5);
         assert_eq!(p.validate(true).unwrap_err().key, "excitation.kind");
         assert!(p.validate(false).is_ok());

@@ -35,7 +35,7 @@
 //! their rows. Modes that do not move any of them vertically (lateral, torsion or roll modes of
 //! a 3-D FE body) are decoupled from this vertical-plane vehicle and are left out, and said so.
 
-use super::vehicle::{VehicleError, VehicleParams};
+use super::vehicle::{VehicleError, VehicleParams, VehicleProblem};
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -127,11 +127,8 @@ pub struct FeBody {
     pub dropped: Vec<String>,
 }
 
-fn err(key: &str, message: String) -> VehicleError {
-    VehicleError {
-        key: format!("body.modal_data.{key}"),
-        message,
-    }
+fn err(key: &str, problem: VehicleProblem) -> VehicleError {
+    VehicleError::new(format!("body.modal_data.{key}"), problem)
 }
 
 /// Parses a number, with the file, line and column in the error.
@@ -140,10 +137,12 @@ fn number(key: &str, path: &Path, line: u64, column: &str, s: &str) -> Result<f6
         Ok(v) if v.is_finite() => Ok(v),
         _ => Err(err(
             key,
-            format!(
-                "{} line {line}, column {column}: {s:?} is not a finite number",
-                path.display()
-            ),
+            VehicleProblem::NotANumber {
+                path: path.to_path_buf(),
+                line,
+                column: column.to_string(),
+                text: s.to_string(),
+            },
         )),
     }
 }
@@ -152,10 +151,23 @@ fn number(key: &str, path: &Path, line: u64, column: &str, s: &str) -> Result<f6
 type CsvRow = (u64, Vec<String>);
 
 fn read_csv(key: &str, path: &Path) -> Result<(Vec<String>, Vec<CsvRow>), VehicleError> {
-    let io = |e: &dyn std::fmt::Display| err(key, format!("{}: {e}", path.display()));
+    let io = |e: &dyn std::fmt::Display| {
+        err(
+            key,
+            VehicleProblem::CsvRead {
+                path: path.to_path_buf(),
+                error: e.to_string(),
+            },
+        )
+    };
     let meta = std::fs::metadata(path).map_err(|e| io(&e))?;
     if !meta.is_file() {
-        return Err(io(&"not a regular file"));
+        return Err(err(
+            key,
+            VehicleProblem::NotAFile {
+                path: path.to_path_buf(),
+            },
+        ));
     }
     let mut r = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
@@ -175,7 +187,12 @@ fn read_csv(key: &str, path: &Path) -> Result<(Vec<String>, Vec<CsvRow>), Vehicl
         rows.push((line, rec.iter().map(str::to_string).collect()));
     }
     if rows.is_empty() {
-        return Err(io(&"has a header but no rows"));
+        return Err(err(
+            key,
+            VehicleProblem::NoRows {
+                path: path.to_path_buf(),
+            },
+        ));
     }
     Ok((header, rows))
 }
@@ -195,12 +212,10 @@ impl FeBody {
         let (Some(cm), Some(cf)) = (col(&mh, "mode"), col(&mh, "frequency_hz")) else {
             return Err(err(
                 "modes",
-                format!(
-                    "{}: the header must have the columns mode and frequency_hz (and optionally \
-                     modal_mass_kg), got {}",
-                    modes_path.display(),
-                    mh.join(",")
-                ),
+                VehicleProblem::ModesHeader {
+                    path: modes_path,
+                    header: mh,
+                },
             ));
         };
         let cmass = col(&mh, "modal_mass_kg");
@@ -212,10 +227,11 @@ impl FeBody {
             if labels.contains(&label) {
                 return Err(err(
                     "modes",
-                    format!(
-                        "{} line {line}: mode {label} is listed twice",
-                        modes_path.display()
-                    ),
+                    VehicleProblem::DuplicateMode {
+                        path: modes_path,
+                        line: *line,
+                        label,
+                    },
                 ));
             }
             let f = number("modes", &modes_path, *line, "frequency_hz", &row[cf])?;
@@ -225,10 +241,12 @@ impl FeBody {
                     if m <= 0.0 {
                         return Err(err(
                             "modes",
-                            format!(
-                                "{} line {line}: modal_mass_kg of mode {label} must be > 0 kg, got {m}",
-                                modes_path.display()
-                            ),
+                            VehicleProblem::ModalMassNotPositive {
+                                path: modes_path,
+                                line: *line,
+                                label,
+                                value: m,
+                            },
                         ));
                     }
                     m
@@ -238,11 +256,13 @@ impl FeBody {
             if f <= -RIGID_HZ {
                 return Err(err(
                     "modes",
-                    format!(
-                        "{} line {line}: frequency_hz of mode {label} is {f}: a negative \
-                         frequency is allowed only for a rigid mode (|f| < {RIGID_HZ} Hz)",
-                        modes_path.display()
-                    ),
+                    VehicleProblem::NegativeFrequency {
+                        path: modes_path,
+                        line: *line,
+                        label,
+                        value: f,
+                        rigid_hz: RIGID_HZ,
+                    },
                 ));
             }
             labels.push(label);
@@ -253,7 +273,7 @@ impl FeBody {
         let Some(cn) = col(&sh, "node") else {
             return Err(err(
                 "shapes",
-                format!("{}: the header has no node column", shapes_path.display()),
+                VehicleProblem::NoNodeColumn { path: shapes_path },
             ));
         };
         let cx = col(&sh, "x_m");
@@ -267,14 +287,12 @@ impl FeBody {
         if got != expected {
             return Err(err(
                 "shapes",
-                format!(
-                    "{}: the mode columns do not match the modes of {}: expected {} (one per \
-                     mode, in its order), got {}",
-                    shapes_path.display(),
-                    modes_path.display(),
-                    expected.join(","),
-                    got.join(",")
-                ),
+                VehicleProblem::ModeColumns {
+                    shapes: shapes_path,
+                    modes: modes_path,
+                    expected,
+                    got,
+                },
             ));
         }
         let wanted = [&spec.front_pivot, &spec.rear_pivot, &spec.centre];
@@ -289,24 +307,26 @@ impl FeBody {
             let Some((line, row)) = srows.iter().find(|(_, r)| r[cn] == node) else {
                 return Err(err(
                     keys[p],
-                    format!(
-                        "names node {node:?}, which is not in the node column of {}",
-                        shapes_path.display()
-                    ),
+                    VehicleProblem::UnknownNode {
+                        node,
+                        path: shapes_path,
+                    },
                 ));
             };
             if let Some(cx) = cx {
                 let x = number("shapes", &shapes_path, *line, "x_m", &row[cx])?;
-                if (x - stations[p]).abs() > STATION_TOLERANCE * params.body.length {
+                let tolerance = STATION_TOLERANCE * params.body.length;
+                if (x - stations[p]).abs() > tolerance {
                     return Err(err(
                         keys[p],
-                        format!(
-                            "node {node:?} is at x_m = {x} m in {}, but body.length and \
-                             body.pivot_half_distance put the {} at {} m from the front end",
-                            shapes_path.display(),
-                            keys[p].replace('_', " "),
-                            stations[p]
-                        ),
+                        VehicleProblem::StationMismatch {
+                            node,
+                            x,
+                            path: shapes_path,
+                            point: keys[p],
+                            station: stations[p],
+                            tolerance,
+                        },
                     ));
                 }
             }
@@ -348,12 +368,11 @@ impl FeBody {
         if rigid.len() != 2 {
             return Err(err(
                 "modes",
-                format!(
-                    "{} has {} rigid mode(s) that move the pivots vertically; the vertical car \
-                     body needs exactly two, bounce and pitch (|frequency_hz| < {RIGID_HZ})",
-                    modes_path.display(),
-                    rigid.len()
-                ),
+                VehicleProblem::RigidModeCount {
+                    path: modes_path.to_path_buf(),
+                    found: rigid.len(),
+                    rigid_hz: RIGID_HZ,
+                },
             ));
         }
         elastic.sort_by(|&i, &j| hz[i].total_cmp(&hz[j]));
@@ -397,16 +416,15 @@ impl FeBody {
         let mass = 1.0 / (bounce * bounce);
         let given = params.body.mass;
         if ((mass - given) / given).abs() > MASS_TOLERANCE {
-            return Err(VehicleError {
-                key: "body.mass".into(),
-                message: format!(
-                    "is {given} kg, but the rigid bounce mode of {} implies a car-body mass of \
-                     {mass:.6e} kg (1/ψ², ψ its mass-normalised displacement); they must agree \
-                     within {} %: set body.mass = {mass:.6e}",
-                    modes_path.display(),
-                    MASS_TOLERANCE * 100.0
-                ),
-            });
+            return Err(VehicleError::new(
+                "body.mass",
+                VehicleProblem::BodyMass {
+                    given,
+                    implied: mass,
+                    path: modes_path.to_path_buf(),
+                    tolerance: MASS_TOLERANCE,
+                },
+            ));
         }
         let mut out_labels = vec![labels[r0].clone(), labels[r1].clone()];
         let mut omega = vec![0.0, 0.0];

@@ -4,6 +4,7 @@
 
 use super::{
     BodyModel, BodyPoint, Contact, DampingModel, DofMap, PrimaryModel, VehicleError, VehicleParams,
+    VehicleProblem,
 };
 use crate::model::beam::Beam;
 use crate::modes::modal::{ModalBasis, ModeSelection};
@@ -252,31 +253,29 @@ impl Assembly {
             DampingModel::Modal => Damping::Modal(ModalDamping::Uniform(p.damping.xi0)),
             DampingModel::Physical => Damping::Matrix(self.damping.clone()),
         };
-        LinearSystem::new(self.mass.clone(), self.stiffness.clone(), damping).map_err(|e| {
-            VehicleError {
-                key: key.into(),
-                message: format!(
-                    "gives a vehicle whose assembled matrices are unusable ({e}); \
-                     bring it closer to the preset's value"
-                ),
-            }
-        })
+        LinearSystem::new(self.mass.clone(), self.stiffness.clone(), damping)
+            .map_err(|source| VehicleError::new(key, VehicleProblem::UnusableMatrices { source }))
     }
 }
 
 /// Checks that a quantity derived from the parameters is finite and positive (or ≥ 0 when
 /// `zero_ok`), naming the parameter `key` that drives it.
-pub(super) fn derived(key: &str, what: &str, v: f64, zero_ok: bool) -> Result<f64, VehicleError> {
+pub(super) fn derived(
+    key: &str,
+    what: &'static str,
+    v: f64,
+    zero_ok: bool,
+) -> Result<f64, VehicleError> {
     if v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0)) {
         Ok(v)
     } else {
-        Err(VehicleError {
-            key: key.into(),
-            message: format!(
-                "gives a derived {what} of {v:e}, which is not a finite {} number; \
-                 bring it closer to the preset's value",
-                if zero_ok { "non-negative" } else { "positive" }
-            ),
-        })
+        Err(VehicleError::new(
+            key,
+            VehicleProblem::Derived {
+                quantity: what,
+                value: v,
+                zero_allowed: zero_ok,
+            },
+        ))
     }
 }

@@ -3,7 +3,7 @@
 //! third bending frequency of the static-spring vehicle that normalises the frequencies.
 
 use super::assembly::assemble;
-use super::{Derived, PrimaryModel, Vehicle, VehicleError, VehicleParams};
+use super::{Derived, PrimaryModel, Vehicle, VehicleError, VehicleParams, VehicleProblem};
 use crate::model::Model;
 use crate::modes::modal::{ModalBasis, ModeSelection};
 use serde::Serialize;
@@ -99,10 +99,8 @@ impl Vehicle {
 pub(super) fn static_omega_c3(params: &VehicleParams) -> Result<f64, VehicleError> {
     let asm = assemble(params, PrimaryModel::Static, 0.0);
     let sys = asm.linear_system(params, "primary.stiffness")?;
-    let modes = ModalBasis::new(&sys, ModeSelection::All).map_err(|e| VehicleError {
-        key: "body".into(),
-        message: format!("the vehicle's eigenproblem failed: {e}"),
-    })?;
+    let modes = ModalBasis::new(&sys, ModeSelection::All)
+        .map_err(|source| VehicleError::new("body", VehicleProblem::Eigenproblem { source }))?;
     let v = Vehicle {
         params: params.clone(),
         model: Model {
@@ -134,11 +132,10 @@ pub(super) fn static_omega_c3(params: &VehicleParams) -> Result<f64, VehicleErro
         } else {
             "body.bending_frequencies"
         };
-        return Err(VehicleError {
-            key: key.into(),
-            message: "needs at least three bending modes: frequencies are normalised by the third"
-                .into(),
-        });
+        return Err(VehicleError::new(
+            key,
+            VehicleProblem::TooFewBendingModes { modes: nbend },
+        ));
     }
     let (j, _) = v.bending_mode(&modes, 3).expect("the vehicle has modes");
     Ok(modes.omega[j])

@@ -196,14 +196,13 @@ impl Vehicle {
                 // Each block must carry a normal (not subnormal) mass, or the mass matrix
                 // loses its positive definiteness in round-off.
                 if !(ms / p.blocks as f64).is_normal() {
-                    return Err(VehicleError {
-                        key: "primary.omega_s".into(),
-                        message: format!(
-                            "gives a block mass m_s/N = {:e} kg that is below the range of \
-                             floating point",
-                            ms / p.blocks as f64
-                        ),
-                    });
+                    return Err(VehicleError::new(
+                        "primary.omega_s",
+                        VehicleProblem::BlockMassSubnormal {
+                            block_mass: ms / p.blocks as f64,
+                            blocks: p.blocks,
+                        },
+                    ));
                 }
                 (wb, ms)
             }
