@@ -3,6 +3,7 @@
 //! `railvib fe` (issue 12's targets: eigenvalues 1e-10 relative, receptances 1e-10, curves
 //! 1e-9, on models up to 2000 DOFs); and the errors of bad `.mtx` input.
 
+use railvib::analysis::stability::{FloquetFailure, FloquetProblem, StabilitySettings};
 use railvib::condense::receptance::{CondensedBlocks, OutputBlocks, Receptance, ReceptanceMethod};
 use railvib::config;
 use railvib::continuation::Silent;
@@ -165,6 +166,77 @@ fn curves_match_dense() {
     let js = job(&dir, &[]);
     let jd = job(&dir, &["modal.eigensolver=\"dense\""]);
     assert_same_curves(&jd, &js, &opts);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Floquet stability on the sparse basis against the dense one, on the same car body. The
+/// sparse basis holds only the 30 retained modes, so the residual flexibility of the truncated
+/// ones, which the stability model needs to linearise the system the harmonic balance solved,
+/// is the receptance's own `Bᵀ G_res B` from sparse static solves
+/// (`FloquetProblem::for_condensed`). Every point has the same label and its largest
+/// multiplier modulus within 1e-8 (measured 1.0e-10; with the residual flexibility left out,
+/// the sparse path's multipliers differed from the dense ones by up to 0.54 and three labels
+/// changed). Without the receptance, a Floquet problem asked for the residual correction on
+/// the sparse basis refuses rather than analyse another system.
+#[test]
+fn stability_on_a_sparse_basis_matches_dense() {
+    let body = FrameBody::with_dofs(1100);
+    let dir = tmp("stability");
+    write_example(&dir, &body, 30, 0.02, 1e4).unwrap();
+    let opts = FrcOptions {
+        search: BranchSearch::Single,
+        stability: Some(StabilitySettings::default()),
+    };
+    let js = job(&dir, &[]);
+    let jd = job(&dir, &["modal.eigensolver=\"dense\""]);
+    let rs = frc::run(&js, &opts, &mut Silent).unwrap();
+    let rd = frc::run(&jd, &opts, &mut Silent).unwrap();
+    assert!(rs.failure().is_none() && rd.failure().is_none());
+    let floquets = |r: &frc::FrcResult| {
+        r.rows()
+            .map(|(_, p)| {
+                let f = p.floquet.as_ref().and_then(|s| s.computed()).cloned();
+                (p.omega, f.expect("multipliers at every point"))
+            })
+            .collect::<Vec<_>>()
+    };
+    let (s, d) = (floquets(&rs), floquets(&rd));
+    assert!(
+        d.len() > 20 && s.len() == d.len(),
+        "{} vs {}",
+        s.len(),
+        d.len()
+    );
+    let stable = d.iter().filter(|(_, f)| f.is_stable()).count();
+    assert!(
+        stable > 0 && stable < d.len(),
+        "{stable} of {} stable",
+        d.len()
+    );
+    for ((w, fs), (_, fd)) in s.iter().zip(&d) {
+        assert_eq!(fs.is_stable(), fd.is_stable(), "Ω = {w}: {fs:?} vs {fd:?}");
+        assert!(
+            (fs.max_abs - fd.max_abs).abs() <= 1e-8,
+            "Ω = {w}: |μ| {} (sparse) vs {} (dense)",
+            fs.max_abs,
+            fd.max_abs
+        );
+    }
+    let sparse = ModalBasis::new_sparse(&js.model.system, js.hb.modes).unwrap();
+    assert!(!sparse.complete);
+    let unknowns = vec![0.0; js.model.elements.len() * (2 * js.hb.harmonics + 1)];
+    let refused = FloquetProblem::new(
+        &sparse,
+        &js.model.attachments(),
+        &js.model.elements,
+        js.hb.harmonics,
+        true,
+    )
+    .floquet(&unknowns, s[0].0, &StabilitySettings::default());
+    assert!(
+        matches!(refused, Err(FloquetFailure::ResidualMissing)),
+        "{refused:?}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

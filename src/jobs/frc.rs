@@ -306,12 +306,12 @@ fn run_from(
     let floquet = options.stability.as_ref().map(|s| {
         let att = job.model.attachments();
         (
-            FloquetProblem::new(
+            FloquetProblem::for_condensed(
                 modes,
+                problem.receptance(),
                 &att,
                 &job.model.elements,
                 job.hb.harmonics,
-                info.residual_correction,
             )
             .with_quasi_static_above(
                 job.continuation

@@ -608,12 +608,12 @@ pub fn run_row(
         branches.push(b);
     }
     let att = job.model.attachments();
-    let fp = FloquetProblem::new(
+    let fp = FloquetProblem::for_condensed(
         &modes,
+        problem.receptance(),
         &att,
         &job.model.elements,
         job.hb.harmonics,
-        job.hb.residual_correction && problem.receptance().is_modal(),
     )
     .with_symmetry(&job.symmetry);
     let sols_at: Vec<Vec<(usize, usize, f64)>> = spec

@@ -694,13 +694,12 @@ pub fn run(
                 })
                 .collect();
             let floquet = job.stability.as_ref().map(|s| {
-                let residual = hb.residual_correction && cond.receptance().is_modal();
-                FloquetProblem::new(
+                FloquetProblem::for_condensed(
                     modes,
+                    cond.receptance(),
                     &model.attachments(),
                     &model.elements,
                     hb.harmonics,
-                    residual,
                 )
                 .with_symmetry(&symmetry)
                 .floquet(&pt.unknowns, job.omega, s)

@@ -199,12 +199,12 @@ pub fn verify_at(
     stable_only: bool,
 ) -> Result<Vec<Verification>, HbError> {
     let names: Vec<String> = model.outputs.iter().map(|o| o.name.clone()).collect();
-    let fp = FloquetProblem::new(
+    let fp = FloquetProblem::for_condensed(
         modes,
+        problem.receptance(),
         &model.attachments(),
         &model.elements,
         hb.harmonics,
-        hb.residual_correction && problem.receptance().is_modal(),
     )
     .with_quasi_static_above(omega, StabilitySettings::default().cut_tolerance);
     let newton = NewtonSettings {

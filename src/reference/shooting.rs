@@ -518,12 +518,12 @@ pub fn shoot_at(
         crate::reference::variational::physical_damping(model)?,
     );
     let exact = model.system.dofs() <= settings.exact_jacobian_max_dofs;
-    let fast = crate::analysis::stability::FloquetProblem::new(
+    let fast = crate::analysis::stability::FloquetProblem::for_condensed(
         modes,
+        problem.receptance(),
         &model.attachments(),
         &model.elements,
         hb.harmonics,
-        hb.residual_correction && problem.receptance().is_modal(),
     );
     let mut all_modes = hb.clone();
     all_modes.modes = ModeSelection::All;

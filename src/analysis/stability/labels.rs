@@ -79,11 +79,21 @@ pub enum FloquetFailure {
         /// The orbit's frequency Ω (rad/s).
         omega: f64,
     },
+    /// Residual correction was asked for on an incomplete modal basis (the sparse
+    /// eigensolver's), whose truncated modes are not at hand: build the problem with
+    /// [`FloquetProblem::for_condensed`](super::FloquetProblem::for_condensed), which takes the
+    /// residual flexibility from the receptance.
+    #[error(
+        "the residual flexibility of the truncated modes is not at hand on an incomplete modal \
+         basis: build the Floquet problem from the receptance (FloquetProblem::for_condensed)"
+    )]
+    ResidualMissing,
 }
 
 impl FloquetFailure {
     /// A short machine-readable name of the failure (`eigenvalues_not_converged`,
-    /// `singular_element_law`, `non_finite_orbit`, `non_finite_monodromy`), for the JSON
+    /// `singular_element_law`, `non_finite_orbit`, `non_finite_monodromy`,
+    /// `residual_flexibility_missing`), for the JSON
     /// outputs.
     pub fn kind(&self) -> &'static str {
         match self {
@@ -91,6 +101,7 @@ impl FloquetFailure {
             Self::SingularLaw(_) => "singular_element_law",
             Self::NonFiniteOrbit { .. } => "non_finite_orbit",
             Self::NonFinite { .. } => "non_finite_monodromy",
+            Self::ResidualMissing => "residual_flexibility_missing",
         }
     }
 }

@@ -146,6 +146,9 @@ pub struct FloquetProblem {
     /// Static residual flexibility of the truncated modes at the elements, `Bᵀ G_res B`
     /// (N_e × N_e), or `None` without residual correction.
     residual: Option<Mat<f64>>,
+    /// Residual correction was asked for on an incomplete basis, without the receptance that
+    /// holds it ([`Self::new`]): [`Self::floquet`] refuses.
+    residual_missing: bool,
     elements: Vec<NonlinearElement>,
     harmonics: usize,
     /// The split into invariant subsystems on symmetric orbits, if the model has one.

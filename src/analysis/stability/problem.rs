@@ -3,6 +3,7 @@
 
 use super::StateBasis;
 use super::{state, ElementRates, FloquetProblem, Integrator, OrbitLaws, StabilitySettings};
+use crate::condense::receptance::Receptance;
 use crate::harmonic::aft::{coefficient_count, derivative_coefficients};
 use crate::linalg::LuError;
 use crate::model::load::Attachments;
@@ -23,6 +24,13 @@ impl FloquetProblem {
     /// `δq = (I + G_res k(t))⁻¹ Bφ δη`, so that the stability model and the harmonic-balance
     /// model are the same system (and a fold of the branch is a multiplier at +1). Dampers see
     /// the modal part of δq̇ only.
+    ///
+    /// The residual flexibility is summed over the truncated modes, so it needs a complete
+    /// basis ([`ModalBasis::complete`]). On an incomplete one (the sparse path, which keeps
+    /// only the retained modes) use [`Self::for_condensed`], which takes it from the
+    /// receptance's static solves; asked for here, it is missing, and [`Self::floquet`]
+    /// refuses with [`FloquetFailure::ResidualMissing`](super::FloquetFailure::ResidualMissing)
+    /// rather than analyse another system.
     pub fn new(
         modes: &ModalBasis,
         attachments: &Attachments,
@@ -36,30 +44,33 @@ impl FloquetProblem {
         let bphi = Mat::from_fn(ne, h, |l, j| {
             attachments.elements[l].dot_col(&modes.shapes, idx[j])
         });
-        let residual = (residual_correction && modes.retained < modes.dofs()).then(|| {
-            let mut g = Mat::<f64>::zeros(ne, ne);
-            for j in modes.retained..modes.dofs() {
-                if modes.omega[j] == 0.0 {
-                    continue;
-                }
-                let w2 = modes.omega[j] * modes.omega[j];
-                let b: Vec<f64> = (0..ne)
-                    .map(|l| attachments.elements[l].dot_col(&modes.shapes, j))
-                    .collect();
-                for l in 0..ne {
-                    for m in 0..ne {
-                        g[(l, m)] += b[l] * b[m] / w2;
+        let residual_missing = residual_correction && !modes.complete;
+        let residual = (residual_correction && modes.complete && modes.retained < modes.dofs())
+            .then(|| {
+                let mut g = Mat::<f64>::zeros(ne, ne);
+                for j in modes.retained..modes.dofs() {
+                    if modes.omega[j] == 0.0 {
+                        continue;
+                    }
+                    let w2 = modes.omega[j] * modes.omega[j];
+                    let b: Vec<f64> = (0..ne)
+                        .map(|l| attachments.elements[l].dot_col(&modes.shapes, j))
+                        .collect();
+                    for l in 0..ne {
+                        for m in 0..ne {
+                            g[(l, m)] += b[l] * b[m] / w2;
+                        }
                     }
                 }
-            }
-            g
-        });
+                g
+            });
         let damping_matrix = modes
             .damping_full
             .as_ref()
             .map(|c| Mat::from_fn(h, h, |i, j| c[(idx[i], idx[j])]));
         let mut fp = Self {
             residual,
+            residual_missing,
             omega: idx.iter().map(|&j| modes.omega[j]).collect(),
             damping: idx.iter().map(|&j| modes.modal_damping[j]).collect(),
             bphi_t: bphi.transpose().to_owned(),
@@ -74,6 +85,24 @@ impl FloquetProblem {
             integrator: Integrator::Auto,
         };
         fp.build_coupled();
+        fp
+    }
+
+    /// The Floquet problem of the condensed harmonic balance that `receptance` evaluates: the
+    /// retained elastic modes of `modes` with the residual flexibility `Bᵀ G_res B` that the
+    /// receptance adds ([`Receptance::residual_flexibility`]: from every truncated mode on a
+    /// complete basis, from sparse static solves on an incomplete one, none for the direct
+    /// solution). The stability model is then the system the harmonic balance solved, whatever
+    /// the eigensolver.
+    pub fn for_condensed(
+        modes: &ModalBasis,
+        receptance: &Receptance,
+        attachments: &Attachments,
+        elements: &[NonlinearElement],
+        harmonics: usize,
+    ) -> Self {
+        let mut fp = Self::new(modes, attachments, elements, harmonics, false);
+        fp.residual = receptance.residual_flexibility();
         fp
     }
 

@@ -101,6 +101,9 @@ impl FloquetProblem {
         omega: f64,
         s: &StabilitySettings,
     ) -> Result<Floquet, FloquetFailure> {
+        if self.residual_missing {
+            return Err(FloquetFailure::ResidualMissing);
+        }
         if !unknowns.iter().all(|v| v.is_finite()) {
             return Err(FloquetFailure::NonFiniteOrbit { omega });
         }
@@ -382,6 +385,7 @@ mod tests {
             bphi_t: Mat::zeros(2, 0),
             gram: Mat::zeros(0, 0),
             residual: None,
+            residual_missing: false,
             elements: Vec::new(),
             harmonics: 1,
             reduction: None,

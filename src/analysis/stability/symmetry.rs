@@ -187,6 +187,7 @@ impl SymmetryReduction {
                     gram: &sub * sub.transpose(),
                     bphi: sub,
                     residual: fp.residual.clone(),
+                    residual_missing: fp.residual_missing,
                     elements: fp.elements.clone(),
                     harmonics: fp.harmonics,
                     reduction: None,

@@ -378,6 +378,7 @@ impl Receptance {
                 res_ob,
                 res_bp,
                 res_op,
+                residual_correction,
             })
         } else {
             // Static blocks from the elastic static flexibility.
@@ -420,6 +421,22 @@ impl Receptance {
             no,
             load_index,
         })
+    }
+
+    /// The static residual flexibility of the truncated modes at the elements, `Bᵀ G_res B`
+    /// (N_e × N_e, m/N, symmetric), that the modal sum adds: from all the modes on a complete
+    /// basis, from sparse static solves on an incomplete one. `None` for the direct solution
+    /// (exact, with no truncation) and without residual correction. The stability model takes
+    /// it from here, so that it linearises the system the harmonic balance solves.
+    pub fn residual_flexibility(&self) -> Option<Mat<f64>> {
+        match &self.inner {
+            Inner::Modal(m) if m.residual_correction => {
+                Some(Mat::from_fn(self.ne, self.ne, |l, k| {
+                    m.res_bb[l * self.ne + k]
+                }))
+            }
+            _ => None,
+        }
     }
 
     /// True when the modal sum is used, false for the direct solution.

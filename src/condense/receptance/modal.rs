@@ -25,6 +25,8 @@ pub(super) struct ModalReceptance {
     pub(super) res_ob: Vec<f64>,
     pub(super) res_bp: Vec<Vec<Complex64>>,
     pub(super) res_op: Vec<Vec<Complex64>>,
+    /// Whether the residual flexibility was asked for (the blocks are zero otherwise).
+    pub(super) residual_correction: bool,
 }
 
 impl Receptance {
