@@ -408,6 +408,79 @@ fn bad_input_names_the_key_and_the_range() {
     assert!(e.starts_with("--wavelength"), "{e}");
 }
 
+/// The typed errors of the speed range and the map's options carry the numbers that were
+/// given and the bounds that apply.
+#[test]
+fn bad_input_carries_the_values_and_the_bounds() {
+    use railvib::jobs::map::{MapError, MapInputProblem, MAX_RANGE_VALUES};
+    use railvib::jobs::speed::{SpeedError, SpeedRangeProblem};
+    use railvib::model::excitation::MAX_ORDER;
+    // The value given to --from.
+    assert!(matches!(
+        speed::check_range(0.0, 450.0),
+        Err(SpeedError::Range { key, problem: SpeedRangeProblem::NotPositive { value } })
+            if key == "--from" && value == 0.0
+    ));
+    // Both ends given as 100 km/h.
+    assert!(matches!(
+        speed::check_range(100.0, 100.0),
+        Err(SpeedError::Range { key, problem: SpeedRangeProblem::Empty { from_kmh } })
+            if key == "--to" && from_kmh == 100.0
+    ));
+    // FROM, TO and N as written in "7.0:1.0:5"; N ≥ 2 is the documented least count.
+    assert_eq!(
+        match railvib::jobs::map::parse_range("7.0:1.0:5", "--wavelength") {
+            Err(MapError::Input { key, problem }) if key == "--wavelength" => problem,
+            other => panic!("{other:?}"),
+        },
+        MapInputProblem::RangeBounds {
+            text: "7.0:1.0:5".into(),
+            from: 7.0,
+            to: 1.0,
+            count: 5,
+            min_count: 2,
+            max_count: MAX_RANGE_VALUES,
+        }
+    );
+    // Orders start at 1 (once per revolution) and end at the excitation's MAX_ORDER.
+    assert!(matches!(
+        railvib::jobs::map::parse_orders("0:30"),
+        Err(MapError::Input { problem: MapInputProblem::OrderRange { min: 1, max, .. }, .. })
+            if max == MAX_ORDER
+    ));
+    // One speed given; a map needs the two ends of its range.
+    let v = job(&[]);
+    let spec = railvib::jobs::map::MapSpec {
+        speeds_kmh: vec![100.0],
+        rows: railvib::jobs::map::MapRows::Order(vec![1]),
+        quantity: railvib::jobs::map::MapQuantity::Output {
+            index: 0,
+            measure: railvib::jobs::map::Measure::Max,
+        },
+    };
+    assert!(matches!(
+        railvib::jobs::map::check(&v, &spec),
+        Err(MapError::Input {
+            problem: MapInputProblem::TooFewSpeeds { given: 1, min: 2 },
+            ..
+        })
+    ));
+    // The output index given, and the model's own output count.
+    let spec = railvib::jobs::map::MapSpec {
+        speeds_kmh: vec![100.0, 120.0],
+        quantity: railvib::jobs::map::MapQuantity::Output {
+            index: v.job.model.outputs.len(),
+            measure: railvib::jobs::map::Measure::Max,
+        },
+        ..spec
+    };
+    assert!(matches!(
+        railvib::jobs::map::check(&v, &spec),
+        Err(MapError::Input { problem: MapInputProblem::NoSuchOutput { index, count }, .. })
+            if index == v.job.model.outputs.len() && count == v.job.model.outputs.len()
+    ));
+}
+
 /// H must leave room above the highest excited harmonic: the cubic feeds j + 2.
 #[test]
 fn too_few_harmonics_warn() {

@@ -177,12 +177,12 @@ pub struct MapResult {
 #[derive(Debug, Error)]
 pub enum MapError {
     /// A bad option or row; `key` names it.
-    #[error("{key}: {message}")]
+    #[error("{key}: {problem}")]
     Input {
         /// The option at fault (`--speed`, `--wavelength`, `--order`, `--output`).
         key: String,
-        /// What is wrong and what is allowed.
-        message: String,
+        /// What is wrong and what is allowed, with the values.
+        problem: MapInputProblem,
     },
     /// A row could not be set up or traced.
     #[error("row {row}: {message}")]
@@ -194,10 +194,134 @@ pub enum MapError {
     },
 }
 
-fn input(key: &str, message: String) -> MapError {
+/// What is wrong with an option of a map, with the values involved and what is allowed.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum MapInputProblem {
+    /// Fewer speeds than a map needs.
+    #[error("needs at least {min} speeds, got {given}")]
+    TooFewSpeeds {
+        /// Speeds given.
+        given: usize,
+        /// Fewest allowed (the two ends of the speed range).
+        min: usize,
+    },
+    /// A speed or a wavelength that must be finite and > 0 was not.
+    #[error("every {quantity} must be a finite value > 0 {unit}, got {value}")]
+    NotPositive {
+        /// The first offending value, in `unit`.
+        value: f64,
+        /// What it is (`speed`, `wavelength`).
+        quantity: &'static str,
+        /// Its unit (`km/h`, `m`).
+        unit: &'static str,
+    },
+    /// The speeds do not strictly ascend.
+    #[error("the speeds must ascend")]
+    NotAscending,
+    /// No wavelength and no order.
+    #[error("needs at least one row")]
+    NoRows,
+    /// A plain output index past the model's outputs.
+    #[error("output {index} does not exist: the model has {count}")]
+    NoSuchOutput {
+        /// The index given (0-based).
+        index: usize,
+        /// Outputs of the model.
+        count: usize,
+    },
+    /// A name that is not one of the vehicle's engineering quantities.
+    #[error("`{name}` is not an engineering quantity of this vehicle; allowed: {}", allowed.join(", "))]
+    NotEngineering {
+        /// The name given.
+        name: String,
+        /// The engineering quantities of the vehicle ([`engineering_quantities`]).
+        allowed: Vec<String>,
+    },
+    /// `--wavelength` rows for a wheel excitation, whose rows are orders.
+    #[error(
+        "goes with excitation.kind = \"track\" or \"force\"; for kind = \"wheel\" use --order"
+    )]
+    WavelengthForWheel,
+    /// `--order` rows for an excitation that is not the wheel's.
+    #[error("goes with excitation.kind = \"wheel\"; for a profile or the force use --wavelength")]
+    OrderWithoutWheel {
+        /// The vehicle's excitation kind (`track` or `force`).
+        kind: ExcitationKind,
+    },
+    /// A wheel order outside `min..=max`.
+    #[error("every order must lie in {min}..={max}, got {value}")]
+    OrderOutOfRange {
+        /// The first offending order.
+        value: i64,
+        /// Smallest order (1: once per revolution).
+        min: i64,
+        /// Largest order ([`crate::model::excitation::MAX_ORDER`]).
+        max: i64,
+    },
+    /// A measure other than `max` and `a1`.
+    #[error("must be `max` or `a1`, got `{given}`")]
+    UnknownMeasure {
+        /// The measure as given.
+        given: String,
+    },
+    /// A name that is neither a plain output nor an engineering quantity.
+    #[error(
+        "`{name}` is neither an output nor an engineering quantity; allowed: {}, {}",
+        outputs.join(", "),
+        engineering.join(", ")
+    )]
+    UnknownOutput {
+        /// The name given.
+        name: String,
+        /// The model's plain outputs (the internal ones left out).
+        outputs: Vec<String>,
+        /// The vehicle's engineering quantities ([`engineering_quantities`]).
+        engineering: Vec<String>,
+    },
+    /// A range that is not `FROM:TO:N` with numbers and an integer.
+    #[error("must have the form FROM:TO:N (N ≥ {min_count} values), got `{text}`")]
+    RangeForm {
+        /// The range as given.
+        text: String,
+        /// Fewest values allowed.
+        min_count: usize,
+    },
+    /// A `FROM:TO:N` range whose ends do not ascend, are not finite, or whose count is out of
+    /// `min_count..=max_count`.
+    #[error("needs FROM < TO and {min_count} ≤ N ≤ {max_count}, got `{text}`")]
+    RangeBounds {
+        /// The range as given.
+        text: String,
+        /// FROM, in the option's unit (m for `--wavelength`).
+        from: f64,
+        /// TO, in the option's unit.
+        to: f64,
+        /// N, the number of values.
+        count: usize,
+        /// Fewest values allowed.
+        min_count: usize,
+        /// Most values allowed ([`MAX_RANGE_VALUES`]).
+        max_count: usize,
+    },
+    /// An order range that is not `FROM:TO` with integers `min ≤ FROM ≤ TO ≤ max`.
+    #[error("must have the form FROM:TO with integers {min} ≤ FROM ≤ TO ≤ {max}, got `{text}`")]
+    OrderRange {
+        /// The range as given.
+        text: String,
+        /// Smallest order (1).
+        min: i64,
+        /// Largest order ([`crate::model::excitation::MAX_ORDER`]).
+        max: i64,
+    },
+}
+
+/// Most values of a `FROM:TO:N` range ([`parse_range`]).
+pub const MAX_RANGE_VALUES: usize = 100_000;
+
+fn input(key: &str, problem: MapInputProblem) -> MapError {
     MapError::Input {
         key: key.into(),
-        message,
+        problem,
     }
 }
 
@@ -206,7 +330,10 @@ pub fn check(vjob: &VehicleJob, spec: &MapSpec) -> Result<(), MapError> {
     if spec.speeds_kmh.len() < 2 {
         return Err(input(
             "--speed",
-            format!("needs at least 2 speeds, got {}", spec.speeds_kmh.len()),
+            MapInputProblem::TooFewSpeeds {
+                given: spec.speeds_kmh.len(),
+                min: 2,
+            },
         ));
     }
     if let Some(v) = spec
@@ -216,27 +343,28 @@ pub fn check(vjob: &VehicleJob, spec: &MapSpec) -> Result<(), MapError> {
     {
         return Err(input(
             "--speed",
-            format!("every speed must be a finite value > 0 km/h, got {v}"),
+            MapInputProblem::NotPositive {
+                value: *v,
+                quantity: "speed",
+                unit: "km/h",
+            },
         ));
     }
     if spec.speeds_kmh.windows(2).any(|w| w[1] <= w[0]) {
-        return Err(input("--speed", "the speeds must ascend".into()));
+        return Err(input("--speed", MapInputProblem::NotAscending));
     }
     if spec.rows.is_empty() {
-        return Err(input(
-            "--wavelength/--order",
-            "needs at least one row".into(),
-        ));
+        return Err(input("--wavelength/--order", MapInputProblem::NoRows));
     }
     match &spec.quantity {
         MapQuantity::Output { index, .. } => {
             if *index >= vjob.job.model.outputs.len() {
                 return Err(input(
                     "--output",
-                    format!(
-                        "output {index} does not exist: the model has {}",
-                        vjob.job.model.outputs.len()
-                    ),
+                    MapInputProblem::NoSuchOutput {
+                        index: *index,
+                        count: vjob.job.model.outputs.len(),
+                    },
                 ));
             }
         }
@@ -245,10 +373,10 @@ pub fn check(vjob: &VehicleJob, spec: &MapSpec) -> Result<(), MapError> {
             if !allowed.contains(name) {
                 return Err(input(
                     "--output",
-                    format!(
-                        "`{name}` is not an engineering quantity of this vehicle; allowed: {}",
-                        allowed.join(", ")
-                    ),
+                    MapInputProblem::NotEngineering {
+                        name: name.clone(),
+                        allowed,
+                    },
                 ));
             }
         }
@@ -257,15 +385,16 @@ pub fn check(vjob: &VehicleJob, spec: &MapSpec) -> Result<(), MapError> {
     match &spec.rows {
         MapRows::Wavelength(l) => {
             if kind == ExcitationKind::Wheel {
-                return Err(input(
-                    "--wavelength",
-                    "goes with excitation.kind = \"track\" or \"force\"; for kind = \"wheel\" use --order".into(),
-                ));
+                return Err(input("--wavelength", MapInputProblem::WavelengthForWheel));
             }
             if let Some(v) = l.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
                 return Err(input(
                     "--wavelength",
-                    format!("every wavelength must be a finite value > 0 m, got {v}"),
+                    MapInputProblem::NotPositive {
+                        value: *v,
+                        quantity: "wavelength",
+                        unit: "m",
+                    },
                 ));
             }
         }
@@ -273,7 +402,7 @@ pub fn check(vjob: &VehicleJob, spec: &MapSpec) -> Result<(), MapError> {
             if kind != ExcitationKind::Wheel {
                 return Err(input(
                     "--order",
-                    "goes with excitation.kind = \"wheel\"; for a profile or the force use --wavelength".into(),
+                    MapInputProblem::OrderWithoutWheel { kind },
                 ));
             }
             if let Some(n) = o
@@ -282,10 +411,11 @@ pub fn check(vjob: &VehicleJob, spec: &MapSpec) -> Result<(), MapError> {
             {
                 return Err(input(
                     "--order",
-                    format!(
-                        "every order must lie in 1..={}, got {n}",
-                        crate::model::excitation::MAX_ORDER
-                    ),
+                    MapInputProblem::OrderOutOfRange {
+                        value: *n,
+                        min: 1,
+                        max: crate::model::excitation::MAX_ORDER,
+                    },
                 ));
             }
         }
@@ -331,7 +461,9 @@ pub fn quantity(
         other => {
             return Err(input(
                 measure_key,
-                format!("must be `max` or `a1`, got `{other}`"),
+                MapInputProblem::UnknownMeasure {
+                    given: other.into(),
+                },
             ))
         }
     };
@@ -343,16 +475,15 @@ pub fn quantity(
         _ if engineering.iter().any(|e| e == wanted) => Ok(MapQuantity::Engineering(wanted.into())),
         _ => Err(input(
             key,
-            format!(
-                "`{wanted}` is neither an output nor an engineering quantity; allowed: {}, {}",
-                names
+            MapInputProblem::UnknownOutput {
+                name: wanted.into(),
+                outputs: names
                     .iter()
                     .filter(|n| !crate::model::Output::is_internal(n))
-                    .cloned()
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                engineering.join(", ")
-            ),
+                    .map(|n| n.to_string())
+                    .collect(),
+                engineering,
+            },
         )),
     }
 }
@@ -733,7 +864,10 @@ pub fn parse_range(text: &str, key: &str) -> Result<Vec<f64>, MapError> {
     let bad = || {
         input(
             key,
-            format!("must have the form FROM:TO:N (N ≥ 2 values), got `{text}`"),
+            MapInputProblem::RangeForm {
+                text: text.into(),
+                min_count: 2,
+            },
         )
     };
     if parts.len() != 3 {
@@ -742,10 +876,17 @@ pub fn parse_range(text: &str, key: &str) -> Result<Vec<f64>, MapError> {
     let a: f64 = parts[0].trim().parse().map_err(|_| bad())?;
     let b: f64 = parts[1].trim().parse().map_err(|_| bad())?;
     let n: usize = parts[2].trim().parse().map_err(|_| bad())?;
-    if !(2..=100_000).contains(&n) || !a.is_finite() || !b.is_finite() || b <= a {
+    if !(2..=MAX_RANGE_VALUES).contains(&n) || !a.is_finite() || !b.is_finite() || b <= a {
         return Err(input(
             key,
-            format!("needs FROM < TO and 2 ≤ N ≤ 100000, got `{text}`"),
+            MapInputProblem::RangeBounds {
+                text: text.into(),
+                from: a,
+                to: b,
+                count: n,
+                min_count: 2,
+                max_count: MAX_RANGE_VALUES,
+            },
         ));
     }
     Ok((0..n)
@@ -758,7 +899,11 @@ pub fn parse_orders(text: &str) -> Result<Vec<i64>, MapError> {
     let bad = || {
         input(
             "--order",
-            format!("must have the form FROM:TO with integers 1 ≤ FROM ≤ TO ≤ 200, got `{text}`"),
+            MapInputProblem::OrderRange {
+                text: text.into(),
+                min: 1,
+                max: crate::model::excitation::MAX_ORDER,
+            },
         )
     };
     let (a, b) = text.split_once(':').ok_or_else(bad)?;

@@ -25,12 +25,12 @@ pub const KMH: f64 = 3.6;
 #[derive(Debug, Error)]
 pub enum SpeedError {
     /// A speed range out of its allowed range; `key` names the option.
-    #[error("{key}: {message}")]
+    #[error("{key}: {problem}")]
     Range {
         /// The option at fault (`--from` or `--to`).
         key: String,
-        /// What is wrong and what is allowed.
-        message: String,
+        /// What is wrong and what is allowed, with the values.
+        problem: SpeedRangeProblem,
     },
     /// The frequency-response run failed.
     #[error(transparent)]
@@ -38,6 +38,23 @@ pub enum SpeedError {
     /// The vehicle's eigenproblem failed.
     #[error("the vehicle's eigenproblem failed: {0}")]
     Modes(crate::modes::modal::ModalError),
+}
+
+/// What is wrong with an end of a speed range, with the values (km/h).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SpeedRangeProblem {
+    /// A speed that must be finite and > 0 was not.
+    #[error("must be a finite speed > 0 km/h, got {value}")]
+    NotPositive {
+        /// The speed given (km/h).
+        value: f64,
+    },
+    /// `--to` equals `--from`: the range is empty.
+    #[error("must differ from --from ({from_kmh} km/h)")]
+    Empty {
+        /// The speed both ends were given (km/h).
+        from_kmh: f64,
+    },
 }
 
 /// Checks a speed range (km/h): both finite and > 0, and `from` ≠ `to`.
@@ -50,14 +67,14 @@ pub fn check_range(from_kmh: f64, to_kmh: f64) -> Result<(), SpeedError> {
         if !(v.is_finite() && v > 0.0) {
             return Err(SpeedError::Range {
                 key: key.into(),
-                message: format!("must be a finite speed > 0 km/h, got {v}"),
+                problem: SpeedRangeProblem::NotPositive { value: v },
             });
         }
     }
     if from_kmh == to_kmh {
         return Err(SpeedError::Range {
             key: "--to".into(),
-            message: format!("must differ from --from ({from_kmh} km/h)"),
+            problem: SpeedRangeProblem::Empty { from_kmh },
         });
     }
     Ok(())
