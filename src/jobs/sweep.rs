@@ -28,35 +28,134 @@ pub enum GridError {
     #[error("--param {0}: give at least one value")]
     Empty(String),
     /// A bad `a:b:n` range.
-    #[error("--param {key}={spec}: {message}")]
+    #[error("--param {key}={spec}: {problem}")]
     Range {
         /// The key.
         key: String,
         /// The range as given (`a:b:n`).
         spec: String,
-        /// What is wrong and what is allowed.
-        message: String,
+        /// What is wrong and what is allowed, with the values.
+        problem: RangeProblem,
     },
     /// The same key twice.
     #[error("the key `{0}` is given twice")]
     Duplicate(String),
     /// Zipped axes of different lengths.
-    #[error("--zip needs axes of one length: {0}")]
-    ZipLengths(String),
+    #[error("--zip needs axes of one length: {}", zip_lengths(lengths))]
+    ZipLengths {
+        /// Each axis's key and number of values, in the order given.
+        lengths: Vec<(String, usize)>,
+    },
     /// Neither axes nor a point file.
     #[error("give at least one --param KEY=… or --points FILE.csv")]
     Nothing,
     /// A bad points file.
-    #[error("{file}: {message}")]
+    #[error("{file}: {problem}")]
     Csv {
         /// The points file.
         file: String,
-        /// What is wrong.
-        message: String,
+        /// What is wrong, with the row.
+        problem: CsvProblem,
     },
-    /// A bad `--shard`.
-    #[error("--shard must be i/n with 0 ≤ i < n (got `{0}`)")]
-    Shard(String),
+    /// A `--shard` that is not `i/n` with two integers.
+    #[error("--shard must be i/n with 0 ≤ i < n (got `{text}`)")]
+    ShardForm {
+        /// The shard as given.
+        text: String,
+    },
+    /// A `--shard i/n` with n = 0 or i ≥ n.
+    #[error("--shard must be i/n with 0 ≤ i < n (got `{text}`)")]
+    ShardRange {
+        /// The shard as given.
+        text: String,
+        /// `i`, 0-based.
+        index: usize,
+        /// `n`, the number of shards.
+        count: usize,
+    },
+}
+
+/// What is wrong with an `a:b:n` range, with the values.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RangeProblem {
+    /// An end that is not a finite number.
+    #[error("{end} must be a finite number, got `{text}`")]
+    NotFinite {
+        /// Which end (`the start a`, `the end b`).
+        end: &'static str,
+        /// The end as given.
+        text: String,
+    },
+    /// A count that is not an integer of at least `min`.
+    #[error("the count n must be an integer ≥ {min}, got `{text}`")]
+    BadCount {
+        /// The count as given.
+        text: String,
+        /// Least count (1).
+        min: usize,
+    },
+    /// n = 1 with a ≠ b: one value has no step to take.
+    #[error("a single value (n = 1) needs a = b")]
+    SingleUnequal {
+        /// The start a.
+        a: f64,
+        /// The end b.
+        b: f64,
+    },
+}
+
+/// What is wrong with a points file.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CsvProblem {
+    /// The file could not be read.
+    #[error("cannot read the file: {reason}")]
+    Read {
+        /// The operating system's error text.
+        reason: String,
+    },
+    /// The header could not be parsed.
+    #[error("cannot read the header: {reason}")]
+    Header {
+        /// The CSV parser's error text.
+        reason: String,
+    },
+    /// A header that is empty or has an empty key.
+    #[error("the first line must name the keys, e.g. `primary.beta,damping.xi0`")]
+    NoKeys,
+    /// A key named twice in the header (after the shorthand is resolved).
+    #[error("the key `{key}` is given twice")]
+    DuplicateKey {
+        /// The configuration key.
+        key: String,
+    },
+    /// A row the CSV parser refused.
+    #[error("row {row}: {reason}")]
+    Row {
+        /// The record, 1-based with the header as row 1 (comment lines not counted).
+        row: usize,
+        /// The CSV parser's error text.
+        reason: String,
+    },
+    /// A row with an empty value.
+    #[error("row {row}: the value of `{key}` is empty")]
+    EmptyValue {
+        /// The record, 1-based with the header as row 1 (comment lines not counted).
+        row: usize,
+        /// The key of the empty column.
+        key: String,
+    },
+    /// A header and no point.
+    #[error("no points: give one point per row after the header")]
+    NoPoints,
+}
+
+/// `key has n, …`.
+fn zip_lengths(lengths: &[(String, usize)]) -> String {
+    lengths
+        .iter()
+        .map(|(k, n)| format!("{k} has {n}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// One parameter and its values, as text (each is applied as the override `key=value`).
@@ -125,33 +224,33 @@ pub fn parse_axis(spec: &str, resolve: impl Fn(&str) -> String) -> Result<Axis, 
     reason = "a one-value grid must be given as a = b, the same number"
 )]
 fn range(key: &str, spec: &str, a: &str, b: &str, n: &str) -> Result<Vec<String>, GridError> {
-    let err = |message: String| GridError::Range {
+    let err = |problem: RangeProblem| GridError::Range {
         key: key.to_string(),
         spec: spec.to_string(),
-        message,
+        problem,
     };
-    let num = |s: &str, what: &str| -> Result<f64, GridError> {
+    let num = |s: &str, end: &'static str| -> Result<f64, GridError> {
         s.trim()
             .parse::<f64>()
             .ok()
             .filter(|v| v.is_finite())
             .ok_or_else(|| {
-                err(format!(
-                    "{what} must be a finite number, got `{}`",
-                    s.trim()
-                ))
+                err(RangeProblem::NotFinite {
+                    end,
+                    text: s.trim().into(),
+                })
             })
     };
     let (a, b) = (num(a, "the start a")?, num(b, "the end b")?);
     let n: usize = n.trim().parse().ok().filter(|&n| n >= 1).ok_or_else(|| {
-        err(format!(
-            "the count n must be an integer ≥ 1, got `{}`",
-            n.trim()
-        ))
+        err(RangeProblem::BadCount {
+            text: n.trim().into(),
+            min: 1,
+        })
     })?;
     if n == 1 {
         if a != b {
-            return Err(err("a single value (n = 1) needs a = b".into()));
+            return Err(err(RangeProblem::SingleUnequal { a, b }));
         }
         return Ok(vec![a.to_string()]);
     }
@@ -183,11 +282,12 @@ impl Grid {
             Combine::Zip => {
                 let n = axes[0].values.len();
                 if axes.iter().any(|a| a.values.len() != n) {
-                    let lens: Vec<String> = axes
-                        .iter()
-                        .map(|a| format!("{} has {}", a.key, a.values.len()))
-                        .collect();
-                    return Err(GridError::ZipLengths(lens.join(", ")));
+                    return Err(GridError::ZipLengths {
+                        lengths: axes
+                            .iter()
+                            .map(|a| (a.key.clone(), a.values.len()))
+                            .collect(),
+                    });
                 }
                 (0..n)
                     .map(|i| axes.iter().map(|a| a.values[i].clone()).collect())
@@ -220,9 +320,9 @@ impl Grid {
         file: &str,
         resolve: impl Fn(&str) -> String,
     ) -> Result<Self, GridError> {
-        let err = |message: String| GridError::Csv {
+        let err = |problem: CsvProblem| GridError::Csv {
             file: file.to_string(),
-            message,
+            problem,
         };
         let mut r = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
@@ -230,31 +330,39 @@ impl Grid {
             .from_reader(text.as_bytes());
         let header = r
             .headers()
-            .map_err(|e| err(format!("cannot read the header: {e}")))?
+            .map_err(|e| {
+                err(CsvProblem::Header {
+                    reason: e.to_string(),
+                })
+            })?
             .clone();
         if header.is_empty() || header.iter().any(|k| k.is_empty()) {
-            return Err(err(
-                "the first line must name the keys, e.g. `primary.beta,damping.xi0`".into(),
-            ));
+            return Err(err(CsvProblem::NoKeys));
         }
         let keys: Vec<String> = header.iter().map(&resolve).collect();
-        check_unique(keys.iter().map(String::as_str)).map_err(|e| err(e.to_string()))?;
+        if let Some(key) = first_repeat(keys.iter().map(String::as_str)) {
+            return Err(err(CsvProblem::DuplicateKey { key: key.into() }));
+        }
         let mut points = Vec::new();
         for (i, rec) in r.records().enumerate() {
-            let rec = rec.map_err(|e| err(format!("row {}: {e}", i + 2)))?;
+            // Rows count from 1 at the header.
+            let row = i + 2;
+            let rec = rec.map_err(|e| {
+                err(CsvProblem::Row {
+                    row,
+                    reason: e.to_string(),
+                })
+            })?;
             if let Some(c) = rec.iter().position(str::is_empty) {
-                return Err(err(format!(
-                    "row {}: the value of `{}` is empty",
-                    i + 2,
-                    keys[c]
-                )));
+                return Err(err(CsvProblem::EmptyValue {
+                    row,
+                    key: keys[c].clone(),
+                }));
             }
             points.push(rec.iter().map(String::from).collect());
         }
         if points.is_empty() {
-            return Err(err(
-                "no points: give one point per row after the header".into()
-            ));
+            return Err(err(CsvProblem::NoPoints));
         }
         Ok(Self { keys, points })
     }
@@ -264,7 +372,9 @@ impl Grid {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| GridError::Csv {
             file: file.clone(),
-            message: format!("cannot read the file: {e}"),
+            problem: CsvProblem::Read {
+                reason: e.to_string(),
+            },
         })?;
         Self::from_csv_text(&text, &file, resolve)
     }
@@ -322,13 +432,16 @@ pub fn label(keys: &[String], values: &[String]) -> String {
 }
 
 fn check_unique<'a>(keys: impl Iterator<Item = &'a str>) -> Result<(), GridError> {
-    let mut seen = std::collections::BTreeSet::new();
-    for k in keys {
-        if !seen.insert(k) {
-            return Err(GridError::Duplicate(k.to_string()));
-        }
+    match first_repeat(keys) {
+        Some(k) => Err(GridError::Duplicate(k.to_string())),
+        None => Ok(()),
     }
-    Ok(())
+}
+
+/// The first key that repeats an earlier one.
+fn first_repeat<'a>(keys: impl Iterator<Item = &'a str>) -> Option<&'a str> {
+    let mut seen = std::collections::BTreeSet::new();
+    keys.into_iter().find(|&k| !seen.insert(k))
 }
 
 /// The i-th of n shards (0-based).
@@ -346,12 +459,18 @@ impl Shard {
 
     /// Parses `i/n` with 0 ≤ i < n.
     pub fn parse(s: &str) -> Result<Self, GridError> {
-        let bad = || GridError::Shard(s.to_string());
+        let bad = || GridError::ShardForm {
+            text: s.to_string(),
+        };
         let (i, n) = s.split_once('/').ok_or_else(bad)?;
         let index: usize = i.trim().parse().map_err(|_| bad())?;
         let count: usize = n.trim().parse().map_err(|_| bad())?;
         if count == 0 || index >= count {
-            return Err(bad());
+            return Err(GridError::ShardRange {
+                text: s.to_string(),
+                index,
+                count,
+            });
         }
         Ok(Self { index, count })
     }
@@ -514,6 +633,58 @@ mod tests {
                 "{text:?}: {e}"
             );
         }
+    }
+
+    /// The typed errors carry the numbers: counts and ends as written, the axes' lengths, the
+    /// CSV row (the header is row 1) and the shard's i and n.
+    #[test]
+    fn errors_carry_the_numbers() {
+        // a = 0 and b = 1 as written in "0:1:1".
+        assert_eq!(
+            parse_axis("b=0:1:1", id),
+            Err(GridError::Range {
+                key: "b".into(),
+                spec: "0:1:1".into(),
+                problem: RangeProblem::SingleUnequal { a: 0.0, b: 1.0 },
+            })
+        );
+        // n = 0 as written; the least count is 1 (the documented n ≥ 1).
+        assert!(matches!(
+            parse_axis("b=0:1:0", id),
+            Err(GridError::Range { problem: RangeProblem::BadCount { text, min: 1 }, .. })
+                if text == "0"
+        ));
+        // The lengths of the two axes given.
+        assert_eq!(
+            Grid::from_axes(&[axis("a", &["1", "2"]), axis("b", &["x"])], Combine::Zip),
+            Err(GridError::ZipLengths {
+                lengths: vec![("a".into(), 2), ("b".into(), 1)]
+            })
+        );
+        // The empty value is on the third row counting the header (the comment not counted).
+        assert_eq!(
+            Grid::from_csv_text("a,b\n1,2\n# c\n3,\n", "pts.csv", id),
+            Err(GridError::Csv {
+                file: "pts.csv".into(),
+                problem: CsvProblem::EmptyValue {
+                    row: 3,
+                    key: "b".into()
+                },
+            })
+        );
+        // i = 2 and n = 2 as written in "2/2".
+        assert_eq!(
+            Shard::parse("2/2"),
+            Err(GridError::ShardRange {
+                text: "2/2".into(),
+                index: 2,
+                count: 2
+            })
+        );
+        assert!(matches!(
+            Shard::parse("1/b"),
+            Err(GridError::ShardForm { text }) if text == "1/b"
+        ));
     }
 
     #[test]
