@@ -4,7 +4,7 @@
 use railvib::config::{load, load_str, ConfigError, ConfigProblem, MatrixFileError, OverrideError};
 use railvib::continuation::SettingsProblem;
 use railvib::limits::ReadError;
-use railvib::structure::mtx::MtxError;
+use railvib::structure::mtx::{MtxError, MtxProblem};
 use std::path::{Path, PathBuf};
 
 /// The one-DOF Duffing structure of `examples/duffing.toml`, with `section` text in place of
@@ -663,7 +663,13 @@ fn matrix_market_errors_name_the_file() {
     .unwrap();
     let e = err_in(&sparse("bad.mtx", "m2.mtx"), &d);
     assert!(
-        matches!(&*e.problem, ConfigProblem::Mtx(MtxError::Format { path, .. }) if path.ends_with("bad.mtx")),
+        matches!(
+            &*e.problem,
+            ConfigProblem::Mtx(MtxError::Format {
+                path,
+                problem: MtxProblem::Unsupported { part: "format", given, .. },
+            }) if path.ends_with("bad.mtx") && given == "array"
+        ),
         "{e:?}"
     );
     std::fs::write(

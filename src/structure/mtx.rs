@@ -40,12 +40,190 @@ pub enum MtxError {
         source: crate::limits::ReadError,
     },
     /// The text is not a Matrix Market coordinate file of the accepted kinds.
-    #[error("{path}: {message}")]
+    #[error("{path}: {problem}")]
     Format {
         /// The file.
         path: String,
-        /// What is wrong, with the line (1-based), as [`parse_mtx`] states it.
-        message: String,
+        /// What is wrong, with the line (1-based), as [`parse_mtx`] finds it.
+        problem: MtxProblem,
+    },
+}
+
+/// Which index of an entry `row column value`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MtxIndex {
+    /// The first, the row.
+    Row,
+    /// The second, the column.
+    Column,
+}
+
+impl std::fmt::Display for MtxIndex {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            MtxIndex::Row => "row",
+            MtxIndex::Column => "column",
+        })
+    }
+}
+
+/// What is wrong with the text of a `.mtx` file; `line` fields are 1-based line numbers.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MtxProblem {
+    /// No text at all.
+    #[error("the file is empty (a Matrix Market header is expected)")]
+    Empty,
+    /// A first line that is not `%%MatrixMarket` and four words.
+    #[error(
+        "line 1: `{header}` is not a Matrix Market header; expected `%%MatrixMarket matrix \
+         coordinate real general` (or `symmetric`)"
+    )]
+    NotHeader {
+        /// The first line as read.
+        header: String,
+    },
+    /// A header word outside the accepted kinds.
+    #[error("line 1: {part} `{given}` is not supported; only {allowed}")]
+    Unsupported {
+        /// Which word of the header (`object`, `format`, `field`, `symmetry`).
+        part: &'static str,
+        /// The word as read (lower-cased).
+        given: String,
+        /// What is accepted there (``` `coordinate` (sparse) storage ```).
+        allowed: &'static str,
+    },
+    /// Nothing but comments and blank lines after the header.
+    #[error("no size line `rows cols entries` after the header")]
+    NoSizeLine,
+    /// A size line with a word that is not a non-negative integer.
+    #[error("line {line}: `{text}` is not a size line `rows cols entries`")]
+    BadSizeLine {
+        /// The line.
+        line: usize,
+        /// The line's text.
+        text: String,
+    },
+    /// A size line of integers, but not three of them.
+    #[error("line {line}: `{text}` is not a size line `rows cols entries` (three integers)")]
+    SizeLineCount {
+        /// The line.
+        line: usize,
+        /// The line's text.
+        text: String,
+        /// Integers on it (3 expected).
+        count: usize,
+    },
+    /// Rows ≠ columns.
+    #[error("line {line}: the matrix is {rows}×{cols}, but it must be square")]
+    NotSquare {
+        /// The size line.
+        line: usize,
+        /// Rows declared.
+        rows: usize,
+        /// Columns declared.
+        cols: usize,
+    },
+    /// A 0×0 matrix.
+    #[error("line {line}: the matrix has no rows")]
+    NoRows {
+        /// The size line.
+        line: usize,
+    },
+    /// More rows than [`MAX_MTX_DIM`].
+    #[error("line {line}: {rows} rows is above the limit of {max}")]
+    TooLarge {
+        /// The size line.
+        line: usize,
+        /// Rows declared.
+        rows: usize,
+        /// The limit ([`MAX_MTX_DIM`]).
+        max: usize,
+    },
+    /// An entry past the count of the size line.
+    #[error("line {line}: more entries than the {declared} that the size line declares")]
+    TooManyEntries {
+        /// The first entry past the count.
+        line: usize,
+        /// Entries the size line declares.
+        declared: usize,
+    },
+    /// A line that is not three words.
+    #[error("line {line}: `{text}` is not an entry `row column value`")]
+    NotEntry {
+        /// The line.
+        line: usize,
+        /// The line's text, trimmed.
+        text: String,
+    },
+    /// An index that is not a non-negative integer.
+    #[error("line {line}: {index} `{text}` is not a positive integer")]
+    BadIndex {
+        /// The line.
+        line: usize,
+        /// Which index.
+        index: MtxIndex,
+        /// The index as written.
+        text: String,
+    },
+    /// An index outside `1..=size`.
+    #[error("line {line}: {index} index {value} is out of range 1..={size} (indices are 1-based)")]
+    IndexOutOfRange {
+        /// The line.
+        line: usize,
+        /// Which index.
+        index: MtxIndex,
+        /// The index given (1-based).
+        value: usize,
+        /// The matrix dimension, the largest index allowed.
+        size: usize,
+    },
+    /// A value that does not parse as a number.
+    #[error("line {line}: value `{text}` is not a number")]
+    NotANumber {
+        /// The line.
+        line: usize,
+        /// The value as written.
+        text: String,
+    },
+    /// A value that parses to ±∞ or NaN.
+    #[error("line {line}: value {value} is not finite")]
+    NotFinite {
+        /// The line.
+        line: usize,
+        /// The value read.
+        value: f64,
+    },
+    /// In a file declared symmetric, an entry that differs from its mirror beyond
+    /// [`crate::structure::system::SYMMETRY_TOLERANCE`] (relative).
+    #[error(
+        "line {line}: the matrix is declared symmetric, but entry ({row}, {col}) = {value:e} \
+         differs from ({col}, {row}) = {mirror:e}"
+    )]
+    Asymmetric {
+        /// The line of the entry.
+        line: usize,
+        /// Its row (1-based).
+        row: usize,
+        /// Its column (1-based).
+        col: usize,
+        /// Its value.
+        value: f64,
+        /// The value given at the mirrored position (summed, if repeated).
+        mirror: f64,
+    },
+    /// Fewer entries than the size line declares.
+    #[error("the size line declares {declared} entries but the file has {found}")]
+    EntryCount {
+        /// Entries the size line declares.
+        declared: usize,
+        /// Entries in the file.
+        found: usize,
+    },
+    /// The sparse matrix could not be built from the entries.
+    #[error("cannot build the sparse matrix: {reason}")]
+    Build {
+        /// The sparse library's error, as its debug text.
+        reason: String,
     },
 }
 
@@ -58,90 +236,89 @@ pub fn read_mtx(path: &Path) -> Result<MtxMatrix, MtxError> {
                 source,
             }
         })?;
-    parse_mtx(&text).map_err(|message| MtxError::Format {
+    parse_mtx(&text).map_err(|problem| MtxError::Format {
         path: path.display().to_string(),
-        message,
+        problem,
     })
 }
 
 /// Parses the text of a `.mtx` file; errors name the line (1-based).
-pub fn parse_mtx(text: &str) -> Result<MtxMatrix, String> {
+pub fn parse_mtx(text: &str) -> Result<MtxMatrix, MtxProblem> {
     let mut lines = text.lines().enumerate();
-    let (_, header) = lines
-        .next()
-        .ok_or_else(|| "the file is empty (a Matrix Market header is expected)".to_string())?;
+    let (_, header) = lines.next().ok_or(MtxProblem::Empty)?;
     let words: Vec<String> = header
         .split_whitespace()
         .map(|w| w.to_ascii_lowercase())
         .collect();
     if words.first().map(String::as_str) != Some("%%matrixmarket") || words.len() != 5 {
-        return Err(format!(
-            "line 1: `{header}` is not a Matrix Market header; expected `%%MatrixMarket matrix \
-             coordinate real general` (or `symmetric`)"
-        ));
+        return Err(MtxProblem::NotHeader {
+            header: header.into(),
+        });
     }
+    let unsupported = |part, given: &str, allowed| MtxProblem::Unsupported {
+        part,
+        given: given.into(),
+        allowed,
+    };
     if words[1] != "matrix" {
-        return Err(format!(
-            "line 1: object `{}` is not supported; only `matrix`",
-            words[1]
-        ));
+        return Err(unsupported("object", &words[1], "`matrix`"));
     }
     if words[2] != "coordinate" {
-        return Err(format!(
-            "line 1: format `{}` is not supported; only `coordinate` (sparse) storage",
-            words[2]
+        return Err(unsupported(
+            "format",
+            &words[2],
+            "`coordinate` (sparse) storage",
         ));
     }
     if words[3] != "real" && words[3] != "integer" {
-        return Err(format!(
-            "line 1: field `{}` is not supported; only `real` (or `integer`) values",
-            words[3]
+        return Err(unsupported(
+            "field",
+            &words[3],
+            "`real` (or `integer`) values",
         ));
     }
     let symmetric = match words[4].as_str() {
         "general" => false,
         "symmetric" => true,
-        other => {
-            return Err(format!(
-                "line 1: symmetry `{other}` is not supported; only `general` or `symmetric`"
-            ))
-        }
+        other => return Err(unsupported("symmetry", other, "`general` or `symmetric`")),
     };
     // Size line: the first line that is neither a comment nor blank.
     let (size_ln, size_line) = lines
         .by_ref()
         .find(|(_, l)| !(l.trim().is_empty() || l.trim_start().starts_with('%')))
-        .ok_or_else(|| "no size line `rows cols entries` after the header".to_string())?;
+        .ok_or(MtxProblem::NoSizeLine)?;
+    let size_ln = size_ln + 1;
     let dims: Vec<usize> = size_line
         .split_whitespace()
         .map(|t| t.parse::<usize>())
         .collect::<Result<_, _>>()
-        .map_err(|_| {
-            format!(
-                "line {}: `{size_line}` is not a size line `rows cols entries`",
-                size_ln + 1
-            )
+        .map_err(|_| MtxProblem::BadSizeLine {
+            line: size_ln,
+            text: size_line.into(),
         })?;
     let [rows, cols, nnz] = dims[..] else {
-        return Err(format!(
-            "line {}: `{size_line}` is not a size line `rows cols entries` (three integers)",
-            size_ln + 1
-        ));
+        return Err(MtxProblem::SizeLineCount {
+            line: size_ln,
+            text: size_line.into(),
+            count: dims.len(),
+        });
     };
     if rows != cols {
-        return Err(format!(
-            "line {}: the matrix is {rows}×{cols}, but it must be square",
-            size_ln + 1
-        ));
+        return Err(MtxProblem::NotSquare {
+            line: size_ln,
+            rows,
+            cols,
+        });
     }
     if rows == 0 {
-        return Err(format!("line {}: the matrix has no rows", size_ln + 1));
+        return Err(MtxProblem::NoRows { line: size_ln });
     }
     if rows > MAX_MTX_DIM {
-        return Err(format!(
-            "line {}: {rows} rows is above the limit of {MAX_MTX_DIM}",
-            size_ln + 1
-        ));
+        return Err(MtxProblem::TooLarge {
+            line: size_ln,
+            rows,
+            max: MAX_MTX_DIM,
+        });
     }
     let n = rows;
     // Entries: sum repeats at one position; in a symmetric file, a pair given in both
@@ -150,43 +327,49 @@ pub fn parse_mtx(text: &str) -> Result<MtxMatrix, String> {
         HashMap::with_capacity(nnz.min(1 << 24));
     let mut count = 0usize;
     for (ln, line) in lines {
+        let ln = ln + 1;
         let t = line.trim();
         if t.is_empty() || t.starts_with('%') {
             continue;
         }
         count += 1;
         if count > nnz {
-            return Err(format!(
-                "line {}: more entries than the {nnz} that the size line declares",
-                ln + 1
-            ));
+            return Err(MtxProblem::TooManyEntries {
+                line: ln,
+                declared: nnz,
+            });
         }
         let toks: Vec<&str> = t.split_whitespace().collect();
         if toks.len() != 3 {
-            return Err(format!(
-                "line {}: `{t}` is not an entry `row column value`",
-                ln + 1
-            ));
+            return Err(MtxProblem::NotEntry {
+                line: ln,
+                text: t.into(),
+            });
         }
-        let idx = |s: &str, what: &str| -> Result<usize, String> {
-            let v: usize = s
-                .parse()
-                .map_err(|_| format!("line {}: {what} `{s}` is not a positive integer", ln + 1))?;
+        let idx = |s: &str, index: MtxIndex| -> Result<usize, MtxProblem> {
+            let v: usize = s.parse().map_err(|_| MtxProblem::BadIndex {
+                line: ln,
+                index,
+                text: s.into(),
+            })?;
             if v == 0 || v > n {
-                return Err(format!(
-                    "line {}: {what} index {v} is out of range 1..={n} (indices are 1-based)",
-                    ln + 1
-                ));
+                return Err(MtxProblem::IndexOutOfRange {
+                    line: ln,
+                    index,
+                    value: v,
+                    size: n,
+                });
             }
             Ok(v - 1)
         };
-        let i = idx(toks[0], "row")?;
-        let j = idx(toks[1], "column")?;
-        let v: f64 = toks[2]
-            .parse()
-            .map_err(|_| format!("line {}: value `{}` is not a number", ln + 1, toks[2]))?;
+        let i = idx(toks[0], MtxIndex::Row)?;
+        let j = idx(toks[1], MtxIndex::Column)?;
+        let v: f64 = toks[2].parse().map_err(|_| MtxProblem::NotANumber {
+            line: ln,
+            text: toks[2].into(),
+        })?;
         if !v.is_finite() {
-            return Err(format!("line {}: value {v} is not finite", ln + 1));
+            return Err(MtxProblem::NotFinite { line: ln, value: v });
         }
         if symmetric && i != j {
             let key = (i.max(j), i.min(j));
@@ -196,15 +379,13 @@ pub fn parse_mtx(text: &str) -> Result<MtxMatrix, String> {
                 Some((w, _)) => {
                     let scale = w.abs().max(v.abs());
                     if (*w - v).abs() > crate::structure::system::SYMMETRY_TOLERANCE * scale {
-                        return Err(format!(
-                            "line {}: the matrix is declared symmetric, but entry ({}, {}) = \
-                             {v:e} differs from ({}, {}) = {w:e}",
-                            ln + 1,
-                            i + 1,
-                            j + 1,
-                            j + 1,
-                            i + 1
-                        ));
+                        return Err(MtxProblem::Asymmetric {
+                            line: ln,
+                            row: i + 1,
+                            col: j + 1,
+                            value: v,
+                            mirror: *w,
+                        });
                     }
                 }
                 None => {
@@ -216,9 +397,10 @@ pub fn parse_mtx(text: &str) -> Result<MtxMatrix, String> {
         }
     }
     if count != nnz {
-        return Err(format!(
-            "the size line declares {nnz} entries but the file has {count}"
-        ));
+        return Err(MtxProblem::EntryCount {
+            declared: nnz,
+            found: count,
+        });
     }
     let mut triplets = Vec::with_capacity(if symmetric { 2 } else { 1 } * entries.len());
     for (&(i, j), &(v, _)) in &entries {
@@ -227,8 +409,10 @@ pub fn parse_mtx(text: &str) -> Result<MtxMatrix, String> {
             triplets.push(Triplet::new(j, i, v));
         }
     }
-    let matrix = SparseColMat::try_new_from_triplets(n, n, &triplets)
-        .map_err(|e| format!("cannot build the sparse matrix: {e:?}"))?;
+    let matrix =
+        SparseColMat::try_new_from_triplets(n, n, &triplets).map_err(|e| MtxProblem::Build {
+            reason: format!("{e:?}"),
+        })?;
     Ok(MtxMatrix {
         matrix,
         declared_symmetric: symmetric,
@@ -333,9 +517,53 @@ mod tests {
             ("1 1 1\n1 1 1\n", "not a Matrix Market header"),
         ];
         for (text, want) in cases {
-            let e = parse_mtx(text).unwrap_err();
+            let e = parse_mtx(text).unwrap_err().to_string();
             assert!(e.contains(want), "{e} does not contain {want}");
         }
+    }
+
+    /// The typed problems carry the line and the numbers of the file.
+    #[test]
+    fn problems_carry_the_line_and_the_numbers() {
+        // Row 3 on line 3 of a 2×2 matrix.
+        assert_eq!(
+            parse_mtx("%%MatrixMarket matrix coordinate real general\n2 2 1\n3 1 1\n").unwrap_err(),
+            MtxProblem::IndexOutOfRange {
+                line: 3,
+                index: MtxIndex::Row,
+                value: 3,
+                size: 2
+            }
+        );
+        // Entry (1, 2) = 2 on line 4 against (2, 1) = 1 on line 3.
+        assert_eq!(
+            parse_mtx("%%MatrixMarket matrix coordinate real symmetric\n2 2 2\n2 1 1\n1 2 2\n")
+                .unwrap_err(),
+            MtxProblem::Asymmetric {
+                line: 4,
+                row: 1,
+                col: 2,
+                value: 2.0,
+                mirror: 1.0
+            }
+        );
+        // The size line declares 2 entries; the file has 1.
+        assert_eq!(
+            parse_mtx("%%MatrixMarket matrix coordinate real general\n2 2 2\n1 1 1\n").unwrap_err(),
+            MtxProblem::EntryCount {
+                declared: 2,
+                found: 1
+            }
+        );
+        // 2 rows and 3 columns on the size line, line 2.
+        assert_eq!(
+            parse_mtx("%%MatrixMarket matrix coordinate real general\n2 3 0\n").unwrap_err(),
+            MtxProblem::NotSquare {
+                line: 2,
+                rows: 2,
+                cols: 3
+            }
+        );
     }
 
     /// Writing and reading back gives the same matrix, bit for bit.
