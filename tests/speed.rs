@@ -411,6 +411,10 @@ fn bad_input_names_the_key_and_the_range() {
 /// The typed errors of the speed range and the map's options carry the numbers that were
 /// given and the bounds that apply.
 #[test]
+#[expect(
+    clippy::float_cmp,
+    reason = "the errors carry the very numbers that were given"
+)]
 fn bad_input_carries_the_values_and_the_bounds() {
     use railvib::jobs::map::{MapError, MapInputProblem, MAX_RANGE_VALUES};
     use railvib::jobs::speed::{SpeedError, SpeedRangeProblem};
