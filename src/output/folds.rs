@@ -207,6 +207,77 @@ fn bounds_region(result: &FoldsResult, ci: usize) -> bool {
                 .contains(&CurveStop::Finished(StopReason::ClosedLoop)))
 }
 
+/// The polygon of the bistable region that fold curve `ci` bounds, in plot units (`p`, Ω/`s`).
+///
+/// A closed curve is its own polygon. A curve that turns back at a cusp or turning point (its
+/// apex) and ends on the edges of the window (the range of `p`, the band of Ω) is closed along
+/// those edges, the way round that does not pass behind the apex (the edge point at the apex's
+/// Ω on the side of `p` the region does not open to): the wedge between its two folds, cut by
+/// the window where a fold leaves it. The apex is the curve's cusp, else its turning point. A curve
+/// that ends inside the window (it stopped early) is closed by the chord between its ends.
+fn region_polygon(result: &FoldsResult, ci: usize, s: f64) -> Vec<(f64, f64)> {
+    let c = &result.curves[ci];
+    let mut poly: Vec<(f64, f64)> = c.points.iter().map(|q| (q.value, q.omega / s)).collect();
+    // The apex: the curve's cusp, where its two folds are born, else a turning point.
+    let on_curve = || result.cusps.iter().filter(|k| k.curve == ci);
+    let apex = on_curve()
+        .find(|k| k.kind == TurnKind::Cusp)
+        .or_else(|| on_curve().next());
+    let (Some(&a), Some(&b), Some(apex)) = (poly.first(), poly.last(), apex) else {
+        return poly;
+    };
+    let (plo, phi) = crate::continuation::bordered::ordered(result.range.0, result.range.1);
+    let (wlo, whi) = (result.band.0 / s, result.band.1 / s);
+    let (dp, dw) = (phi - plo, whi - wlo);
+    if !(dp > 0.0 && dw > 0.0) {
+        return poly;
+    }
+    // Position along the window's edge, counter-clockwise from (plo, wlo): bottom [0, 1),
+    // right [1, 2), top [2, 3), left [3, 4); None inside. An end that left the band did so
+    // by one step, which may take it a little beyond the edge.
+    let tol = 1e-3;
+    let edge = |(x, y): (f64, f64)| -> Option<f64> {
+        let (u, v) = ((x - plo) / dp, (y - wlo) / dw);
+        if v >= 1.0 - tol {
+            Some(3.0 - u.clamp(0.0, 1.0))
+        } else if v <= tol {
+            Some(u.clamp(0.0, 1.0))
+        } else if u >= 1.0 - tol {
+            Some(1.0 + v.clamp(0.0, 1.0))
+        } else if u <= tol {
+            Some(4.0 - v.clamp(0.0, 1.0))
+        } else {
+            None
+        }
+    };
+    let (Some(ta), Some(tb)) = (edge(a), edge(b)) else {
+        return poly;
+    };
+    // The edge point behind the apex: on the side of p away from the curve's ends.
+    let opens_up = 0.5 * (a.0 + b.0) >= apex.value;
+    let v = ((apex.omega / s - wlo) / dw).clamp(0.0, 1.0);
+    let behind = if opens_up { 4.0 - v } else { 1.0 + v };
+    // Counter-clockwise from b to a passes the positions in (tb, tb + span).
+    let span = (ta - tb).rem_euclid(4.0);
+    let passes = |t: f64| (t - tb).rem_euclid(4.0) < span;
+    let ccw = !passes(behind);
+    let corners = [(phi, wlo), (phi, whi), (plo, whi), (plo, wlo)];
+    let corner_t = [1.0, 2.0, 3.0, 4.0];
+    // The corners on the chosen way round, in the order of the walk from b to a.
+    let walked = |i: usize| {
+        let d = (corner_t[i] - tb).rem_euclid(4.0);
+        if ccw {
+            d
+        } else {
+            4.0 - d
+        }
+    };
+    let mut path: Vec<usize> = (0..4).filter(|&i| passes(corner_t[i]) == ccw).collect();
+    path.sort_by(|&i, &j| walked(i).total_cmp(&walked(j)));
+    poly.extend(path.into_iter().map(|i| corners[i]));
+    poly
+}
+
 /// `v` with 4 significant digits, without an exponent.
 fn sig4(v: f64) -> String {
     let digits = if v == 0.0 || !v.is_finite() {
@@ -219,7 +290,7 @@ fn sig4(v: f64) -> String {
 
 /// The axis label of a key: its symbol and meaning for the dimensionless keys of a vehicle
 /// (with or without the leading `vehicle.`) and of a general system, the key alone otherwise
-/// (in the configuration's SI units).
+/// (in the configuration's SI units; the harmonics of a rail profile or wheel defect in mm).
 pub fn key_label(key: &str) -> String {
     let k = key.strip_prefix("vehicle.").unwrap_or(key);
     let known = match k {
@@ -230,8 +301,15 @@ pub fn key_label(key: &str) -> String {
         "system.modal_damping" => Some("modal damping ratio"),
         _ => None,
     };
+    let harmonic_amplitude = k
+        .strip_prefix("excitation.harmonics.")
+        .and_then(|r| r.strip_suffix(".amplitude"))
+        .is_some_and(|n| n.parse::<usize>().is_ok());
     match known {
         Some(m) => format!("{m}  ({key}, dimensionless)"),
+        None if harmonic_amplitude => {
+            format!("{key}  (mm, the rail profile's or wheel defect's harmonic)")
+        }
         None => format!("{key}  (SI units of the configuration)"),
     }
 }
@@ -240,11 +318,11 @@ pub fn key_label(key: &str) -> String {
 pub fn folds_figure(result: &FoldsResult, title: &str, omega_norm: Option<f64>) -> Figure {
     let s = omega_norm.unwrap_or(1.0);
     let mut series = Vec::new();
-    for (ci, c) in result.curves.iter().enumerate() {
+    for ci in 0..result.curves.len() {
         if bounds_region(result, ci) {
             series.push(Series {
                 label: "bistable: coexisting responses, jump on sweeping".into(),
-                points: c.points.iter().map(|q| (q.value, q.omega / s)).collect(),
+                points: region_polygon(result, ci, s),
                 color: 6,
                 style: LineStyle::Filled,
             });
@@ -343,4 +421,120 @@ pub fn folds_files(
         )?;
     }
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::continuation::ContinuationStats;
+    use crate::jobs::folds::family::FamilyKind;
+    use crate::jobs::folds::{Cusp, FoldCurve, FoldPoint};
+
+    /// One fold curve through `points` (p, Ω in rad/s) with its apex, over p ∈ [0.5, 3] and the
+    /// band Ω ∈ [5, 20] rad/s.
+    fn result(points: &[(f64, f64)], apex: usize, kind: TurnKind) -> FoldsResult {
+        let point = |&(value, omega): &(f64, f64)| FoldPoint {
+            value,
+            omega,
+            unknowns: Vec::new(),
+            state: Vec::new(),
+            omega_rate: 0.0,
+            kind: PointKind::Regular,
+            iterations: 0,
+            residual: 0.0,
+            outputs: Vec::new(),
+        };
+        FoldsResult {
+            key: "p".into(),
+            range: (0.5, 3.0),
+            family: FamilyKind::Loads,
+            band: (5.0, 20.0),
+            seeds: Vec::new(),
+            curves: vec![FoldCurve {
+                kind: CurveKind::Fold,
+                seed: points[apex],
+                block: None,
+                subspaces: None,
+                points: points.iter().map(point).collect(),
+                stops: Vec::new(),
+                stats: ContinuationStats::default(),
+            }],
+            cusps: vec![Cusp {
+                kind,
+                curve: 0,
+                point: apex,
+                value: points[apex].0,
+                omega: points[apex].1,
+                omega_rate: 0.0,
+            }],
+            output_names: Vec::new(),
+            interrupted: false,
+            trace_time: 0.0,
+            wall_time: 0.0,
+        }
+    }
+
+    /// The corners `region_polygon` appended after the curve's own points, as bits.
+    fn corners(points: &[(f64, f64)], apex: usize, kind: TurnKind) -> Vec<(u64, u64)> {
+        let r = result(points, apex, kind);
+        let poly = region_polygon(&r, 0, 1.0);
+        assert!(poly.len() >= points.len());
+        for (q, p) in poly.iter().zip(points) {
+            assert_eq!(
+                (q.0.to_bits(), q.1.to_bits()),
+                (p.0.to_bits(), p.1.to_bits())
+            );
+        }
+        poly[points.len()..]
+            .iter()
+            .map(|q| (q.0.to_bits(), q.1.to_bits()))
+            .collect()
+    }
+
+    fn bits(p: f64, omega: f64) -> (u64, u64) {
+        (p.to_bits(), omega.to_bits())
+    }
+
+    /// A wedge born at a cusp (p = 1, Ω = 10) whose upper fold leaves the band's top (one step
+    /// beyond it) and whose lower fold reaches the end of the range: closed through the
+    /// top-right corner (3, 20), whichever end the curve starts from, never round behind the
+    /// cusp. Both folds at the end of the range: closed along that edge, with no corner. A
+    /// wedge opening towards smaller p: through the top-left corner. A curve that stopped
+    /// inside the window: the chord. A turning point is the apex when there is no cusp.
+    #[test]
+    fn a_wedge_is_closed_along_the_window_edges_away_from_its_apex() {
+        let leaves_top = [
+            (2.0, 20.002),
+            (1.5, 15.0),
+            (1.0, 10.0),
+            (2.0, 11.0),
+            (3.0, 12.0),
+        ];
+        assert_eq!(
+            corners(&leaves_top, 2, TurnKind::Cusp),
+            vec![bits(3.0, 20.0)]
+        );
+        let reversed: Vec<_> = leaves_top.iter().rev().copied().collect();
+        assert_eq!(corners(&reversed, 2, TurnKind::Cusp), vec![bits(3.0, 20.0)]);
+        let both_at_end = [(3.0, 16.0), (1.0, 10.0), (3.0, 12.0)];
+        assert!(corners(&both_at_end, 1, TurnKind::Cusp).is_empty());
+        let opens_left = [
+            (1.0, 20.0),
+            (2.0, 14.0),
+            (2.5, 10.0),
+            (1.5, 11.0),
+            (0.5, 12.0),
+        ];
+        assert_eq!(
+            corners(&opens_left, 2, TurnKind::Cusp),
+            vec![bits(0.5, 20.0)]
+        );
+        let stopped = [(2.0, 15.0), (1.0, 10.0), (3.0, 12.0)];
+        assert!(corners(&stopped, 1, TurnKind::Cusp).is_empty());
+        let turning = [(2.0, 5.0), (2.8, 10.0), (0.5, 12.0)];
+        assert_eq!(
+            corners(&turning, 1, TurnKind::Turning),
+            vec![bits(0.5, 5.0)]
+        );
+    }
 }
