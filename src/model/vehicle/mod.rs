@@ -32,10 +32,12 @@ use serde::Serialize;
 use std::f64::consts::PI;
 
 mod assembly;
+mod error;
 mod labels;
 mod params;
 
 pub use assembly::{chain_surge_frequency, spring_mass_for};
+pub use error::*;
 pub use labels::EnergyShares;
 pub use params::*;
 
