@@ -348,6 +348,31 @@ pub fn solutions_at<P: HbProblem>(
     out
 }
 
+/// Every distinct solution at frequency `omega` on any of `branches` ([`solutions_at`] on each),
+/// with the index of the branch it was found on: a solution within 1e-7 of the branch's
+/// unknowns scale of one already found (where two branches meet) is kept once, on the first.
+pub fn distinct_solutions_at<P: HbProblem>(
+    problem: &mut P,
+    branches: &[Branch],
+    omega: f64,
+    newton_settings: &NewtonSettings,
+) -> Vec<(usize, Vec<f64>)> {
+    let mut out: Vec<(usize, Vec<f64>)> = Vec::new();
+    for (bi, b) in branches.iter().enumerate() {
+        for x in solutions_at(problem, b, omega, newton_settings) {
+            let seen = out.iter().any(|(_, y)| {
+                y.iter()
+                    .zip(&x)
+                    .all(|(p, q)| (p - q).abs() <= 1e-7 * b.scaling.unknowns)
+            });
+            if !seen {
+                out.push((bi, x));
+            }
+        }
+    }
+    out
+}
+
 /// The point of `branch` between its points `i` and `i + 1`, at fraction `frac` of the chord:
 /// Newton on the hyperplane normal to the chord through `y_i + frac (y_{i+1} − y_i)`. Used to
 /// locate events (branch points) between neighbouring points.

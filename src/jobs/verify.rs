@@ -8,7 +8,7 @@
 //! the harmonic-balance solution as traced.
 
 use crate::analysis::stability::{FloquetProblem, Stability, StabilitySettings};
-use crate::continuation::{solutions_at, solve_at, Branch};
+use crate::continuation::{distinct_solutions_at, solve_at, Branch};
 use crate::harmonic::hb::{
     build_condensed, full_response, CondensedHb, HbError, HbProblem, HbSettings,
 };
@@ -212,61 +212,50 @@ pub fn verify_at(
         tolerance: 1e-11,
     };
     let mut out = Vec::new();
-    let mut seen: Vec<Vec<f64>> = Vec::new();
-    for (bi, b) in branches.iter().enumerate() {
-        for x in solutions_at(problem, b, omega, &newton) {
-            let dup = seen.iter().any(|y| {
-                y.iter()
-                    .zip(&x)
-                    .all(|(p, q)| (p - q).abs() <= 1e-7 * b.scaling.unknowns)
-            });
-            if dup {
-                continue;
-            }
-            seen.push(x.clone());
-            let hbo: Vec<PeriodicResponse> = problem
-                .outputs(&x, omega)?
-                .into_iter()
-                .map(|c| PeriodicResponse {
-                    coefficients: c,
-                    omega,
-                })
-                .collect();
-            let fl = Stability::from(fp.floquet(&x, omega, &StabilitySettings::default()));
-            if stable_only && fl.stable() != Some(true) {
-                continue;
-            }
-            let (start, origin) = if from_rest {
-                (
-                    State {
-                        x: vec![0.0; model.system.dofs()],
-                        v: vec![0.0; model.system.dofs()],
-                    },
-                    StartOrigin::Rest,
-                )
-            } else {
-                start_state(model, hb, problem, modes, &x, omega, b.scaling)?
-            };
-            let t0 = std::time::Instant::now();
-            let ss: SteadyState =
-                full_model_steady_state(model, modes, omega, &start, hb.harmonics, settings);
-            let time_s = t0.elapsed().as_secs_f64();
-            let (comparisons, first_harmonic_error) = compare(&names, &hbo, &ss.outputs);
-            out.push(Verification {
+    for (bi, x) in distinct_solutions_at(problem, branches, omega, &newton) {
+        let b = &branches[bi];
+        let hbo: Vec<PeriodicResponse> = problem
+            .outputs(&x, omega)?
+            .into_iter()
+            .map(|c| PeriodicResponse {
+                coefficients: c,
                 omega,
-                branch: bi,
-                stable: fl.stable(),
-                max_multiplier: fl.computed().map(|f| f.max_abs),
-                periods: ss.periods,
-                converged: ss.converged,
-                step_newton: ss.newton,
-                start: origin,
-                change: ss.change,
-                first_harmonic_error,
-                comparisons,
-                time_s,
-            });
+            })
+            .collect();
+        let fl = Stability::from(fp.floquet(&x, omega, &StabilitySettings::default()));
+        if stable_only && fl.stable() != Some(true) {
+            continue;
         }
+        let (start, origin) = if from_rest {
+            (
+                State {
+                    x: vec![0.0; model.system.dofs()],
+                    v: vec![0.0; model.system.dofs()],
+                },
+                StartOrigin::Rest,
+            )
+        } else {
+            start_state(model, hb, problem, modes, &x, omega, b.scaling)?
+        };
+        let t0 = std::time::Instant::now();
+        let ss: SteadyState =
+            full_model_steady_state(model, modes, omega, &start, hb.harmonics, settings);
+        let time_s = t0.elapsed().as_secs_f64();
+        let (comparisons, first_harmonic_error) = compare(&names, &hbo, &ss.outputs);
+        out.push(Verification {
+            omega,
+            branch: bi,
+            stable: fl.stable(),
+            max_multiplier: fl.computed().map(|f| f.max_abs),
+            periods: ss.periods,
+            converged: ss.converged,
+            step_newton: ss.newton,
+            start: origin,
+            change: ss.change,
+            first_harmonic_error,
+            comparisons,
+            time_s,
+        });
     }
     Ok(out)
 }

@@ -530,98 +530,86 @@ pub fn shoot_at(
     let mut refined = build_condensed(model, &all_modes).ok();
     let stab = crate::analysis::stability::StabilitySettings::default();
     let mut out = Vec::new();
-    let mut seen: Vec<Vec<f64>> = Vec::new();
-    for (bi, b) in branches.iter().enumerate() {
-        for x in crate::continuation::solutions_at(problem, b, omega, &newton) {
-            let dup = seen.iter().any(|y| {
-                y.iter()
-                    .zip(&x)
-                    .all(|(p, q)| (p - q).abs() <= 1e-7 * b.scaling.unknowns)
-            });
-            if dup {
-                continue;
-            }
-            seen.push(x.clone());
-            let hbo: Vec<PeriodicResponse> = problem
-                .outputs(&x, omega)?
+    for (bi, x) in crate::continuation::distinct_solutions_at(problem, branches, omega, &newton) {
+        let b = &branches[bi];
+        let hbo: Vec<PeriodicResponse> = problem
+            .outputs(&x, omega)?
+            .into_iter()
+            .map(|c| PeriodicResponse {
+                coefficients: c,
+                omega,
+            })
+            .collect();
+        let full = crate::harmonic::hb::full_response(
+            problem,
+            model,
+            modes,
+            hb.residual_correction,
+            &x,
+            omega,
+        )?;
+        let start = state_from_coefficients(&full, omega);
+        // The same solution with every mode, for the harmonic truncation error alone.
+        let all = refined.as_mut().and_then(|(pa, _)| {
+            let (xa, _) = crate::continuation::solve_at(pa, omega, &x, b.scaling, &newton).ok()?;
+            pa.outputs(&xa, omega).ok()
+        });
+        let chord = if exact {
+            None
+        } else {
+            Some(chord_jacobian(model, hb.harmonics, &x, omega)?)
+        };
+        let orbit = shoot(
+            model,
+            &structure,
+            &start,
+            omega,
+            hb.harmonics,
+            chord.as_ref(),
+            settings,
+        )?;
+        let (comparisons, first_harmonic_error) = compare(&names, &hbo, &orbit.outputs);
+        let hb_all_modes_error = all.map(|a| {
+            let ao: Vec<PeriodicResponse> = a
                 .into_iter()
                 .map(|c| PeriodicResponse {
                     coefficients: c,
                     omega,
                 })
                 .collect();
-            let full = crate::harmonic::hb::full_response(
-                problem,
-                model,
-                modes,
-                hb.residual_correction,
-                &x,
-                omega,
-            )?;
-            let start = state_from_coefficients(&full, omega);
-            // The same solution with every mode, for the harmonic truncation error alone.
-            let all = refined.as_mut().and_then(|(pa, _)| {
-                let (xa, _) =
-                    crate::continuation::solve_at(pa, omega, &x, b.scaling, &newton).ok()?;
-                pa.outputs(&xa, omega).ok()
-            });
-            let chord = if exact {
-                None
-            } else {
-                Some(chord_jacobian(model, hb.harmonics, &x, omega)?)
-            };
-            let orbit = shoot(
-                model,
-                &structure,
-                &start,
-                omega,
-                hb.harmonics,
-                chord.as_ref(),
-                settings,
-            )?;
-            let (comparisons, first_harmonic_error) = compare(&names, &hbo, &orbit.outputs);
-            let hb_all_modes_error = all.map(|a| {
-                let ao: Vec<PeriodicResponse> = a
-                    .into_iter()
-                    .map(|c| PeriodicResponse {
-                        coefficients: c,
-                        omega,
-                    })
-                    .collect();
-                worst_difference(&compare(&names, &ao, &orbit.outputs).0)
-            });
-            let multipliers = match &orbit.monodromy {
-                Some(z) => crate::linalg::eigenvalues(z)
-                    .map_err(crate::analysis::stability::FloquetFailure::Eigenvalues)?,
-                None => {
-                    let modes_all = ModalBasis::new(&model.system, ModeSelection::All)?;
-                    crate::analysis::stability::FloquetProblem::new(
-                        &modes_all,
-                        &model.attachments(),
-                        &model.elements,
-                        hb.harmonics,
-                        false,
-                    )
-                    .floquet(&orbit.element_coefficients, omega, &stab)?
-                    .multipliers
-                }
-            };
-            let max_multiplier = multipliers.iter().map(|m| m.norm()).fold(0.0, f64::max);
-            out.push(ShootingCheck {
-                omega,
-                branch: bi,
-                hb_error: worst_difference(&comparisons),
-                comparisons,
-                hb_all_modes_error,
-                first_harmonic_error,
-                stable: max_multiplier <= 1.0 + stab.margin,
-                max_multiplier,
-                multipliers,
-                hb_max_multiplier: fast.floquet(&x, omega, &stab)?.max_abs,
-                orbit,
-            });
-            progress(out.len());
-        }
+            worst_difference(&compare(&names, &ao, &orbit.outputs).0)
+        });
+        let multipliers = match &orbit.monodromy {
+            Some(z) => crate::linalg::eigenvalues(z)
+                .map_err(crate::analysis::stability::FloquetFailure::Eigenvalues)?,
+            None => {
+                let modes_all = ModalBasis::new(&model.system, ModeSelection::All)?;
+                crate::analysis::stability::FloquetProblem::new(
+                    &modes_all,
+                    &model.attachments(),
+                    &model.elements,
+                    hb.harmonics,
+                    false,
+                )
+                .floquet(&orbit.element_coefficients, omega, &stab)?
+                .multipliers
+            }
+        };
+        let max_multiplier = multipliers.iter().map(|m| m.norm()).fold(0.0, f64::max);
+        out.push(ShootingCheck {
+            omega,
+            branch: bi,
+            hb_error: worst_difference(&comparisons),
+            comparisons,
+            hb_all_modes_error,
+            first_harmonic_error,
+            stable: max_multiplier <= 1.0 + stab.margin,
+            max_multiplier,
+            multipliers,
+            hb_max_multiplier: fast.floquet(&x, omega, &stab)?.max_abs,
+            orbit,
+        });
+        progress(out.len());
     }
     Ok(out)
 }
