@@ -101,7 +101,7 @@ pub enum VehicleProblem {
         value: usize,
         /// Fewest allowed.
         min: usize,
-        /// Most allowed ([`MAX_BLOCKS`]).
+        /// Most allowed ([`MAX_BLOCKS`](super::MAX_BLOCKS)).
         max: usize,
     },
     /// A list with a number of entries outside `min..=max`.
