@@ -8,19 +8,24 @@
 use std::io::Read;
 use std::path::Path;
 
-/// Memory available to this process (bytes): `MemAvailable` of `/proc/meminfo`, or 4 GiB where
-/// that cannot be read.
+/// Memory available to this process (bytes): `MemAvailable` of `/proc/meminfo` when first
+/// asked, or 4 GiB where that cannot be read. It is read once per process, so that every bound
+/// of one run ([`max_input_bytes`], [`max_dense_dofs`]) and the figure an error quotes come
+/// from the same value, however the machine's load moves meanwhile.
 pub fn available_memory() -> u64 {
-    std::fs::read_to_string("/proc/meminfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("MemAvailable:"))
-                .and_then(|l| l.split_whitespace().nth(1))
-                .and_then(|kb| kb.parse::<u64>().ok())
-        })
-        .map(|kb| kb * 1024)
-        .unwrap_or(4 << 30)
+    static AVAILABLE: std::sync::OnceLock<u64> = std::sync::OnceLock::new();
+    *AVAILABLE.get_or_init(|| {
+        std::fs::read_to_string("/proc/meminfo")
+            .ok()
+            .and_then(|t| {
+                t.lines()
+                    .find(|l| l.starts_with("MemAvailable:"))
+                    .and_then(|l| l.split_whitespace().nth(1))
+                    .and_then(|kb| kb.parse::<u64>().ok())
+            })
+            .map(|kb| kb * 1024)
+            .unwrap_or(4 << 30)
+    })
 }
 
 /// Largest input file (configuration or matrix text) read: an eighth of the available memory
