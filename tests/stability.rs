@@ -295,7 +295,10 @@ fn farthest_multiplier(
 /// The symmetry split of the monodromy (`FloquetProblem::with_symmetry`) is the same
 /// computation as the whole monodromy, only block-diagonalised: on the paper vehicle's
 /// symmetric branch (through its folds) every multiplier agrees with the whole 106-state
-/// monodromy's, and on the symmetry-breaking branch the split is not used at all.
+/// monodromy's. A symmetry-breaking branch keeps part of the symmetry (it leaves the
+/// fore–aft mirror but keeps each bogie's flip, or the reverse): its monodromy is split over
+/// the coarser partition of the subsystems that its element laws respect, and agrees with
+/// the whole monodromy as closely.
 #[test]
 fn symmetry_split_multipliers_equal_the_whole_monodromy() {
     let v = Vehicle::build(&VehicleParams::paper()).unwrap();
@@ -356,17 +359,39 @@ fn symmetry_split_multipliers_equal_the_whole_monodromy() {
     eprintln!("worst multiplier difference {worst:e}, {unstable} unstable points");
     assert!(worst <= 1e-7, "worst multiplier difference {worst:e}");
     assert!(unstable > 0, "the picks include the unstable stretch");
-    let asym = &switched[0].1;
-    for q in asym.points.iter().step_by(100) {
-        let a = whole
-            .floquet(&q.unknowns, q.omega, &s)
-            .expect("multipliers");
-        let b = split
-            .floquet(&q.unknowns, q.omega, &s)
-            .expect("multipliers");
-        assert!(!b.by_symmetry);
-        assert_eq!(a, b);
+    let mut worst: f64 = 0.0;
+    let (mut checked, mut partial) = (0, 0);
+    for (_, asym) in &switched {
+        for q in asym.points.iter().step_by(60) {
+            let a = whole
+                .floquet(&q.unknowns, q.omega, &s)
+                .expect("multipliers");
+            let b = split
+                .floquet(&q.unknowns, q.omega, &s)
+                .expect("multipliers");
+            checked += 1;
+            partial += usize::from(b.by_symmetry);
+            assert_eq!(a.multipliers.len(), b.multipliers.len());
+            worst = worst.max(farthest_multiplier(&b, &a));
+            assert!(
+                (a.max_abs - b.max_abs).abs() <= 1e-8,
+                "Ω = {}: {} against {}",
+                q.omega,
+                b.max_abs,
+                a.max_abs
+            );
+            assert_eq!(a.is_stable(), b.is_stable(), "Ω = {}", q.omega);
+        }
     }
+    eprintln!(
+        "symmetry-breaking branches: {partial} of {checked} points split, worst multiplier \
+         difference {worst:e}"
+    );
+    assert!(worst <= 1e-7, "worst multiplier difference {worst:e}");
+    assert!(
+        partial > 0,
+        "no symmetry-breaking point kept part of the symmetry"
+    );
 }
 
 /// The same on the default CRH3-like vehicle around its resonance, where some modes barely

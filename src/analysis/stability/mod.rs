@@ -17,7 +17,8 @@
 //! On a symmetric orbit of a symmetric model (the vehicle with in-phase excitation), `Z(T)` is
 //! block-diagonal over the invariant subsystems of the symmetry; [`FloquetProblem::with_symmetry`]
 //! integrates and solves each block on its own, which is the same result at a fraction of the
-//! cost.
+//! cost. A symmetry-breaking orbit that keeps part of the symmetry is split over the
+//! subsystems it still keeps apart.
 //!
 //! The multipliers are the eigenvalues of `Z(T)`. A point is stable when every multiplier has
 //! `|μ| ≤ 1`; a real multiplier leaving through +1 marks a fold or a branch point, one through

@@ -2,15 +2,16 @@
 //! extrapolation and error estimate, and the eigenvalues that give the multipliers.
 
 use super::problem::free_multipliers;
+use super::symmetry::SymmetryReduction;
 use super::{Floquet, FloquetFailure, FloquetProblem, Integrator, StabilitySettings};
 use faer::Mat;
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
 impl FloquetProblem {
-    /// The monodromy of the orbit at `steps` steps: the whole matrix, or, when the orbit is
-    /// symmetric and the model has been split by [`Self::with_symmetry`], one matrix per
-    /// invariant subsystem (then `true`).
+    /// The monodromy of the orbit at `steps` steps: the whole matrix, or, when the orbit keeps
+    /// some of the symmetry of a model split by [`Self::with_symmetry`], one matrix per
+    /// invariant subsystem of the reduction it allows (then that reduction).
     ///
     /// # Errors
     /// [`FloquetFailure`] when an element law is singular along the orbit or the monodromy is
@@ -21,10 +22,10 @@ impl FloquetProblem {
         omega: f64,
         steps: usize,
         scheme: Integrator,
-    ) -> Result<(Monodromy, bool), FloquetFailure> {
+    ) -> Result<(Monodromy, Layout<'_>), FloquetFailure> {
         let rates = self.element_rates(unknowns, omega, steps, scheme);
         let split = match &self.reduction {
-            Some(r) => r.split(&rates, self)?.map(|laws| (r, laws)),
+            Some(r) => r.split(&rates, self)?,
             None => None,
         };
         let out = match split {
@@ -34,11 +35,11 @@ impl FloquetProblem {
                     .zip(&part_laws)
                     .map(|(part, laws)| part.problem.monodromy_along(laws, omega, scheme))
                     .collect::<Result<_, _>>()?,
-                true,
+                Layout(Some(r)),
             ),
             None => (
                 vec![self.monodromy_along(&self.kick_laws(&rates)?, omega, scheme)?],
-                false,
+                Layout(None),
             ),
         };
         finite(out.0, omega).map(|z| (z, out.1))
@@ -56,16 +57,16 @@ impl FloquetProblem {
         finite(vec![self.monodromy_along(&laws, omega, scheme)?], omega)
     }
 
-    /// The multipliers of a monodromy from [`Self::monodromy_at`]: with the split, those of each
+    /// The multipliers of a monodromy from [`Self::monodromy_at`]: with a split, those of each
     /// subsystem and the uncoupled modes' `exp(λT)` in closed form.
     fn eigen_of(
         &self,
         z: &Monodromy,
-        split: bool,
+        layout: Layout<'_>,
         omega: f64,
     ) -> Result<Vec<Complex64>, FloquetFailure> {
-        let out = match (split, self.reduction.as_ref()) {
-            (true, Some(r)) => {
+        let out = match layout.0 {
+            Some(r) => {
                 let mut out = Vec::with_capacity(2 * self.modes());
                 for (part, m) in r.parts.iter().zip(z) {
                     out.extend(part.problem.multipliers(m)?);
@@ -76,7 +77,7 @@ impl FloquetProblem {
                 }
                 out
             }
-            _ => self.multipliers(&z[0])?,
+            None => self.multipliers(&z[0])?,
         };
         // A finite matrix may still overflow to an infinite eigenvalue.
         if out.iter().all(|m| m.re.is_finite() && m.im.is_finite()) {
@@ -112,7 +113,13 @@ impl FloquetProblem {
         let (multipliers, error, steps, capped, split) = if self.elements.is_empty() {
             // No element: the monodromy is exp(A T), in closed form.
             let z = finite(vec![self.linear_monodromy(2.0 * PI / omega)], omega)?;
-            (self.eigen_of(&z, false, omega)?, 0.0, 0, false, false)
+            (
+                self.eigen_of(&z, Layout(None), omega)?,
+                0.0,
+                0,
+                false,
+                false,
+            )
         } else {
             let scheme = self.scheme(omega, s);
             let need = self.steps_with(omega, s, scheme);
@@ -122,7 +129,7 @@ impl FloquetProblem {
             let (z2, s2) = self.monodromy_at(unknowns, omega, n / 2, scheme)?;
             let (z1, s1) = self.monodromy_at(unknowns, omega, n, scheme)?;
             let consistent = s4 == s1 && s2 == s1;
-            let mut split = consistent && s1;
+            let mut split = if consistent { s1 } else { Layout(None) };
             let whole = |m: usize| self.monodromy_whole(unknowns, omega, m, scheme);
             // When the symmetry test differs between the resolutions (an orbit at the edge of
             // its tolerance), every resolution takes the whole monodromy.
@@ -136,7 +143,7 @@ impl FloquetProblem {
                 n *= 2;
                 let (z, sp) = self.monodromy_at(unknowns, omega, n, scheme)?;
                 if sp != split {
-                    split = false;
+                    split = Layout(None);
                     let levels = (0..=table.levels().min(2))
                         .rev()
                         .map(|i| whole(n >> i))
@@ -153,7 +160,7 @@ impl FloquetProblem {
                 ..
             } = best;
             let capped = need > cap;
-            (fine, error, n, capped, split)
+            (fine, error, n, capped, split.0.is_some())
         };
         // Every multiplier is finite (`eigen_of`), so each counts as inside or outside.
         let max_abs = max_modulus(&multipliers);
@@ -346,6 +353,21 @@ fn max_modulus(v: &[Complex64]) -> f64 {
 
 /// A monodromy: the whole matrix, or one matrix per invariant subsystem.
 type Monodromy = Vec<Mat<f64>>;
+
+/// How a [`Monodromy`] was integrated: whole (`None`), or over the parts of a symmetry
+/// reduction. Two layouts are equal when they are the same reduction.
+#[derive(Clone, Copy)]
+struct Layout<'a>(Option<&'a SymmetryReduction>);
+
+impl PartialEq for Layout<'_> {
+    fn eq(&self, other: &Self) -> bool {
+        match (self.0, other.0) {
+            (None, None) => true,
+            (Some(a), Some(b)) => std::ptr::eq(a, b),
+            _ => false,
+        }
+    }
+}
 
 impl FloquetProblem {
     /// Eigenvalues of a monodromy matrix, after the similarity `(η, η̇) → (η, η̇/ω_j)` that

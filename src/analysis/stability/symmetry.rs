@@ -29,8 +29,11 @@ const ORBIT_TOLERANCE: f64 = 1e-5;
 /// (union–find) makes the monodromy block-diagonal over the groups, each group integrated on
 /// its own modes; modes with `Bφ e_j = 0` keep their linear multipliers `exp(λ_j T)`. The
 /// split is used only where it holds: at each step the coupling `Qᵀ k̃ Q` between different
-/// groups (Q the block bases) must vanish to a relative [`ORBIT_TOLERANCE`], so a
-/// symmetry-breaking orbit gets the whole monodromy.
+/// groups (Q the block bases) must vanish to a relative [`ORBIT_TOLERANCE`]. A
+/// symmetry-breaking orbit that keeps part of the symmetry couples some groups and not others;
+/// it is split over the coarser partition that merges the coupled groups
+/// ([`SymmetryReduction::split`]), and an orbit that couples every group gets the whole
+/// monodromy.
 #[derive(Debug, Clone)]
 pub(super) struct SymmetryReduction {
     /// Each group that has modes.
@@ -43,7 +46,23 @@ pub(super) struct SymmetryReduction {
     basis: Mat<f64>,
     /// The group of each column of `basis`.
     column_group: Vec<usize>,
+    /// Groups (with or without modes), `0..groups`.
+    groups: usize,
+    /// For a coarser split (see [`Self::coarser`]), the group of this reduction that holds
+    /// each group of the finest one; the finest holds `0..groups`.
+    partition: Vec<usize>,
+    /// The reductions that merge some of the finest groups, one per partition of the groups
+    /// into two or more sets (only in the finest reduction, and only up to
+    /// [`MAX_COARSENED_GROUPS`] groups). An orbit that breaks part of the symmetry (a branch
+    /// that leaves the fore–aft mirror but keeps each bogie's flip) couples some groups and
+    /// leaves others apart; its monodromy is split over the finest partition that its
+    /// element laws respect.
+    coarser: Vec<SymmetryReduction>,
 }
+
+/// Most groups for which [`SymmetryReduction`] prepares every coarser split: their count is
+/// the Bell number of the groups less one (14 for the vehicle's four).
+const MAX_COARSENED_GROUPS: usize = 6;
 
 /// One invariant subsystem.
 #[derive(Debug, Clone)]
@@ -110,13 +129,6 @@ impl SymmetryReduction {
             .collect();
         let largest = norms.iter().fold(0.0f64, |a, &b| a.max(b));
         let mut parent: Vec<usize> = (0..nb).collect();
-        fn root(p: &mut [usize], mut i: usize) -> usize {
-            while p[i] != i {
-                p[i] = p[p[i]];
-                i = p[i];
-            }
-            i
-        }
         let mut touched_of_mode: Vec<Option<usize>> = Vec::with_capacity(fp.modes());
         for (j, &total) in norms.iter().enumerate() {
             if total <= BLOCK_TOLERANCE * largest {
@@ -211,21 +223,107 @@ impl SymmetryReduction {
                 uncoupled.push((omega[j], damping[j]));
             }
         }
+        let groups = groups.len();
         Some(Self {
             parts,
             projected,
             uncoupled,
             column_group: block_of_column.iter().map(|&b| group_index(b)).collect(),
             basis,
+            groups,
+            partition: (0..groups).collect(),
+            coarser: Vec::new(),
         })
     }
 
-    /// The laws of each part along the orbit, or `None` when the orbit couples different
-    /// groups (it is not symmetric): at every step, `W = Qᵀ diag(k) Q` (and `Qᵀ diag(c) Q`
-    /// for dampers) must vanish between groups to a relative [`ORBIT_TOLERANCE`]. In a
-    /// projected part, `k̃_g = K_g (I + G_g K_g)⁻¹` with `K_g`, `G_g` the group's blocks of `W`
-    /// and of the residual flexibility (both block-diagonal, so this is the group's block of
-    /// the whole `k̃`); otherwise every part takes the whole `k̃` of `whole`.
+    /// The finest reduction of `fp` over `blocks`, with every coarser split of its groups
+    /// ([`Self::coarser`]).
+    fn with_coarser(fp: &FloquetProblem, blocks: &[SymmetryBlock]) -> Option<Self> {
+        let mut finest = Self::new(fp, blocks)?;
+        if finest.groups > MAX_COARSENED_GROUPS {
+            return Some(finest);
+        }
+        let ne = finest.basis.nrows();
+        for partition in set_partitions(finest.groups) {
+            let sets = partition.iter().max().map_or(0, |m| m + 1);
+            if sets < 2 || sets == finest.groups {
+                continue;
+            }
+            // One block per set: the finest groups' basis columns side by side.
+            let merged: Vec<SymmetryBlock> = (0..sets)
+                .map(|set| {
+                    let cols: Vec<usize> = (0..ne)
+                        .filter(|&c| partition[finest.column_group[c]] == set)
+                        .collect();
+                    SymmetryBlock {
+                        name: format!("set {set}"),
+                        basis: Mat::from_fn(ne, cols.len(), |r, j| finest.basis[(r, cols[j])]),
+                    }
+                })
+                .collect();
+            if let Some(mut c) = Self::new(fp, &merged) {
+                // The merged blocks' groups are the sets, numbered as the blocks are.
+                if c.groups == sets {
+                    c.partition = partition;
+                    finest.coarser.push(c);
+                }
+            }
+        }
+        Some(finest)
+    }
+
+    /// `w = Qᵀ diag(d) Q` (column-major, ne × ne) for the element rates `d` of one step.
+    fn block_rates(&self, q: &[f64], d: &[f64], w: &mut [f64]) {
+        let ne = self.basis.nrows();
+        for c in 0..ne {
+            let qc = &q[c * ne..(c + 1) * ne];
+            for r in 0..ne {
+                let qr = &q[r * ne..(r + 1) * ne];
+                w[c * ne + r] = (0..ne).map(|l| qr[l] * d[l] * qc[l]).sum();
+            }
+        }
+    }
+
+    /// The finest partition of the groups that the orbit keeps apart: groups a and b share a
+    /// set when at some step `W = Qᵀ diag(k) Q` (or `Qᵀ diag(c) Q` for dampers) couples them
+    /// above [`ORBIT_TOLERANCE`] of its largest entry. Sets are numbered by their first group.
+    fn orbit_partition(&self, rates: &ElementRates) -> Vec<usize> {
+        let ne = self.basis.nrows();
+        let q: Vec<f64> = (0..ne * ne).map(|i| self.basis[(i % ne, i / ne)]).collect();
+        let mut parent: Vec<usize> = (0..self.groups).collect();
+        let mut w = vec![0.0; ne * ne];
+        let mut link = |d: &[f64], parent: &mut Vec<usize>| {
+            self.block_rates(&q, d, &mut w);
+            let scale = w.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            for c in 0..ne {
+                for r in 0..ne {
+                    let (a, b) = (self.column_group[r], self.column_group[c]);
+                    if a != b && w[c * ne + r].abs() > ORBIT_TOLERANCE * scale {
+                        let (a, b) = (root(parent, a), root(parent, b));
+                        parent[a.max(b)] = a.min(b);
+                    }
+                }
+            }
+        };
+        if rates.has_damper {
+            for c in rates.damping.chunks(ne) {
+                link(c, &mut parent);
+            }
+        }
+        for k in rates.stiffness.chunks(ne) {
+            link(k, &mut parent);
+        }
+        canonical((0..self.groups).map(|g| root(&mut parent, g)).collect())
+    }
+
+    /// The reduction that the orbit allows, with the laws of each of its parts along the
+    /// orbit, or `None` when the orbit couples every group (it keeps none of the symmetry):
+    /// the finest reduction when `W = Qᵀ diag(k) Q` (and `Qᵀ diag(c) Q` for dampers) vanishes
+    /// between its groups at every step to a relative [`ORBIT_TOLERANCE`], otherwise the
+    /// coarser one over [`Self::orbit_partition`]. In a projected part,
+    /// `k̃_g = K_g (I + G_g K_g)⁻¹` with `K_g`, `G_g` the group's blocks of `W` and of the
+    /// residual flexibility (both block-diagonal, so this is the group's block of the whole
+    /// `k̃`); otherwise every part takes the whole `k̃` of `whole`.
     ///
     /// # Errors
     /// [`LuError`] when `I + G_g K_g` (or the whole `I + G_res k`) is singular at a step.
@@ -233,41 +331,37 @@ impl SymmetryReduction {
         &self,
         rates: &ElementRates,
         whole: &FloquetProblem,
-    ) -> Result<Option<Vec<OrbitLaws>>, LuError> {
+    ) -> Result<Option<(&SymmetryReduction, Vec<OrbitLaws>)>, LuError> {
+        let partition = self.orbit_partition(rates);
+        let reduction = if partition == self.partition {
+            self
+        } else {
+            match self.coarser.iter().find(|c| c.partition == partition) {
+                Some(c) => c,
+                None => return Ok(None),
+            }
+        };
+        Ok(Some((reduction, reduction.part_laws(rates, whole)?)))
+    }
+
+    /// The laws of each part along an orbit whose element laws keep the groups apart.
+    ///
+    /// # Errors
+    /// As [`Self::split`].
+    fn part_laws(
+        &self,
+        rates: &ElementRates,
+        whole: &FloquetProblem,
+    ) -> Result<Vec<OrbitLaws>, LuError> {
         let ne = self.basis.nrows();
         let steps = rates.stiffness.len() / ne;
         let q: Vec<f64> = (0..ne * ne).map(|i| self.basis[(i % ne, i / ne)]).collect();
-        // w = Qᵀ diag(d) Q (column-major), and whether it keeps the groups apart.
-        let transformed = |d: &[f64], w: &mut [f64]| -> bool {
-            for c in 0..ne {
-                let qc = &q[c * ne..(c + 1) * ne];
-                for r in 0..ne {
-                    let qr = &q[r * ne..(r + 1) * ne];
-                    w[c * ne + r] = (0..ne).map(|l| qr[l] * d[l] * qc[l]).sum();
-                }
-            }
-            let scale = w.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            (0..ne).all(|c| {
-                (0..ne).all(|r| {
-                    self.column_group[r] == self.column_group[c]
-                        || w[c * ne + r].abs() <= ORBIT_TOLERANCE * scale
-                })
-            })
-        };
         let mut w = vec![0.0; ne * ne];
-        if rates.has_damper && !rates.damping.chunks(ne).all(|c| transformed(c, &mut w)) {
-            return Ok(None);
-        }
         let mut out: Vec<OrbitLaws> = Vec::with_capacity(self.parts.len());
         if !self.projected {
-            for k in rates.stiffness.chunks(ne) {
-                if !transformed(k, &mut w) {
-                    return Ok(None);
-                }
-            }
             let laws = whole.kick_laws(rates)?;
             out.extend(self.parts.iter().map(|_| laws.clone()));
-            return Ok(Some(out));
+            return Ok(out);
         }
         for part in &self.parts {
             let d = part.columns.len();
@@ -281,9 +375,7 @@ impl SymmetryReduction {
         let mut a = vec![0.0; ne * ne];
         let mut inv = vec![0.0; ne * ne];
         for k in rates.stiffness.chunks(ne) {
-            if !transformed(k, &mut w) {
-                return Ok(None);
-            }
+            self.block_rates(&q, k, &mut w);
             for (part, o) in self.parts.iter().zip(out.iter_mut()) {
                 let c = &part.columns;
                 let d = c.len();
@@ -317,8 +409,52 @@ impl SymmetryReduction {
                 debug_assert_eq!(o.stiffness.len(), start + d * d);
             }
         }
-        Ok(Some(out))
+        Ok(out)
     }
+}
+
+/// The root of `i` in a union–find forest, halving the path.
+fn root(p: &mut [usize], mut i: usize) -> usize {
+    while p[i] != i {
+        p[i] = p[p[i]];
+        i = p[i];
+    }
+    i
+}
+
+/// A partition given by a label per element, relabelled so that the sets are numbered in
+/// the order of their first element (the restricted-growth form, one per partition).
+fn canonical(labels: Vec<usize>) -> Vec<usize> {
+    let mut seen: Vec<usize> = Vec::new();
+    labels
+        .iter()
+        .map(|l| match seen.iter().position(|s| s == l) {
+            Some(i) => i,
+            None => {
+                seen.push(*l);
+                seen.len() - 1
+            }
+        })
+        .collect()
+}
+
+/// Every partition of `0..n` in restricted-growth form: `p[0] = 0`, `p[i] ≤ 1 + max p[..i]`.
+fn set_partitions(n: usize) -> Vec<Vec<usize>> {
+    let mut out = vec![Vec::new()];
+    for _ in 0..n {
+        out = out
+            .into_iter()
+            .flat_map(|p: Vec<usize>| {
+                let next = p.iter().max().map_or(0, |m| m + 1);
+                (0..=next).map(move |v| {
+                    let mut q = p.clone();
+                    q.push(v);
+                    q
+                })
+            })
+            .collect();
+    }
+    out
 }
 
 impl FloquetProblem {
@@ -328,7 +464,7 @@ impl FloquetProblem {
     pub fn with_symmetry(mut self, blocks: &[SymmetryBlock]) -> Self {
         // Coupled modal damping need not respect the blocks; such a model is not split.
         if self.damping_matrix.is_none() {
-            self.reduction = SymmetryReduction::new(&self, blocks);
+            self.reduction = SymmetryReduction::with_coarser(&self, blocks);
         }
         self
     }
@@ -443,4 +579,34 @@ fn blocks_touched(
     (0..blocks)
         .filter(|&b| in_block[b].sqrt() > BLOCK_TOLERANCE * scale)
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The partitions of n elements number the Bell numbers 1, 1, 2, 5, 15, 52 (OEIS A000110),
+    /// each once and in restricted-growth form.
+    #[test]
+    fn set_partitions_are_the_bell_numbers_of_distinct_partitions() {
+        for (n, bell) in [(0, 1), (1, 1), (2, 2), (3, 5), (4, 15), (5, 52)] {
+            let all = set_partitions(n);
+            assert_eq!(all.len(), bell, "n = {n}");
+            for p in &all {
+                assert_eq!(&canonical(p.clone()), p, "{p:?} is not in canonical form");
+            }
+            let mut sorted = all.clone();
+            sorted.sort();
+            sorted.dedup();
+            assert_eq!(sorted.len(), bell, "n = {n}: a partition repeats");
+        }
+    }
+
+    /// Relabelling numbers the sets by their first element, whatever the labels were.
+    #[test]
+    fn canonical_numbers_sets_by_first_element() {
+        assert_eq!(canonical(vec![3, 3, 1, 3]), vec![0, 0, 1, 0]);
+        assert_eq!(canonical(vec![2, 0, 2, 0]), vec![0, 1, 0, 1]);
+        assert_eq!(canonical(vec![5, 6, 7, 8]), vec![0, 1, 2, 3]);
+    }
 }
