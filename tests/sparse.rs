@@ -10,7 +10,7 @@ use railvib::continuation::Silent;
 use railvib::jobs::frc::{self, BranchSearch, FrcOptions};
 use railvib::modes::modal::{EigenSolver, ModalBasis, ModeSelection};
 use railvib::structure::fe::{write_example, FrameBody};
-use railvib::structure::system::LinearSystem;
+use railvib::structure::system::{LinearSystem, SparseVector};
 use std::path::{Path, PathBuf};
 
 fn tmp(name: &str) -> PathBuf {
@@ -80,32 +80,49 @@ fn max_abs(b: &CondensedBlocks) -> f64 {
         .fold(0.0f64, |m, z| m.max(z.norm()))
 }
 
-/// The condensed receptance with the residual flexibility of the truncated modes: the dense
-/// path sums the truncated eigenvectors, the sparse one solves K (or, free–free, the
-/// inertia-relief iteration) — two independent routes to the same G_res. Agreement to 1e-10 of
-/// the largest block entry, at Ω below, between and above the retained modes, for all
-/// harmonics, with and without rigid-body modes.
-///
-/// Not met yet: at Ω between the near-degenerate modes 11 and 12 (73.51 and 73.64 rad/s) of
-/// the supported body, an element × load entry differs by 1.3e-10 of the largest entry. The
-/// sparse value is unchanged by a second Rayleigh–Ritz step and by deflating the load before
-/// the static solve (cancellation-free), so the suspect is the dense oracle's residual sum,
-/// whose modes above h + 8 are not refined (absolute error ε·max ω²); to be settled against a
-/// dense static solve of the same residual.
+/// The condensed receptance with the residual flexibility of the truncated modes, sparse
+/// against dense: the sparse path solves K + sM (the inertia-relief iteration for rigid-body
+/// modes) by a sparse Cholesky factor with iterative refinement; the dense one solves
+/// K + MΦ₀Φ₀ᵀM (the rigid-body modes given the eigenvalue 1) by a dense Cholesky factor, and
+/// its modes come from the dense eigensolver, not Lanczos. Agreement to 1e-10 of the largest
+/// block entry, at Ω below, between and above the retained modes (one Ω between modes 11 and
+/// 12, at 1000 DOFs the near-degenerate 73.51 and 73.64 rad/s, where the resonant terms amplify
+/// any error in the modes), for all harmonics, with and without rigid-body modes, at 1000 and
+/// 2000 DOFs. The dense path
+/// used to sum the truncated eigenvectors instead, whose mid-spectrum vectors carry errors of
+/// ε‖K‖ over their gaps: that sum was 2.3e-9 of the largest entry away at 2ω₂₀.
 #[test]
-#[ignore = "1.3e-10 against the 1e-10 target at one Ω; see the comment"]
 fn receptances_match_dense() {
-    for free in [false, true] {
+    for (free, dofs) in [(false, 1000), (true, 1000), (false, 2000)] {
         let body = FrameBody {
             free,
-            ..FrameBody::with_dofs(1000)
+            ..FrameBody::with_dofs(dofs)
         };
-        let dir = tmp(&format!("rec-{free}"));
+        let dir = tmp(&format!("rec-{free}-{dofs}"));
         write_example(&dir, &body, 20, 0.02, 1e4).unwrap();
         let j = job(&dir, &[]);
         let sys = &j.model.system;
         let (d, s) = both(sys, ModeSelection::Count(20));
-        let att = j.model.attachments();
+        let mut att = j.model.attachments();
+        if free {
+            // The supports act against the ground, which a free body cannot carry statically:
+            // each element is made self-equilibrated, b ← b − MΦ₀Φ₀ᵀb over the dense basis'
+            // rigid-body modes (the same subspace as the sparse basis' to its accuracy).
+            assert_eq!(d.rigid, 6);
+            let n = sys.dofs();
+            let mphi0 = sys.mass() * d.shapes.subcols(0, d.rigid);
+            for b in &mut att.elements {
+                let c: Vec<f64> = (0..d.rigid).map(|r| b.dot_col(&d.shapes, r)).collect();
+                let mut v = vec![0.0; n];
+                for &(i, w) in b.entries() {
+                    v[i] += w;
+                }
+                for (i, vi) in v.iter_mut().enumerate() {
+                    *vi -= (0..d.rigid).map(|r| mphi0[(i, r)] * c[r]).sum::<f64>();
+                }
+                *b = SparseVector::new(n, v.into_iter().enumerate());
+            }
+        }
         let h = 3;
         let rd = Receptance::new(sys, &d, &att, h, ReceptanceMethod::Modal, true).unwrap();
         let rs = Receptance::new(sys, &s, &att, h, ReceptanceMethod::Modal, true).unwrap();
@@ -121,6 +138,16 @@ fn receptances_match_dense() {
             rd.condensed(omega, &mut a).unwrap();
             rs.condensed(omega, &mut b).unwrap();
             let scale = max_abs(&a);
+            let worst =
+                a.bb.iter()
+                    .flatten()
+                    .zip(b.bb.iter().flatten())
+                    .chain(a.bp.iter().flatten().zip(b.bp.iter().flatten()))
+                    .map(|(x, y)| (x - y).norm() / scale)
+                    .fold(0.0, f64::max);
+            eprintln!(
+                "{dofs} DOFs, free={free}, Ω={omega:.3}: condensed blocks within {worst:.1e}"
+            );
             for (x, y) in a.bb.iter().flatten().zip(b.bb.iter().flatten()) {
                 assert!(
                     (x - y).norm() <= 1e-10 * scale,

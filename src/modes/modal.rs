@@ -558,10 +558,12 @@ impl ModalBasis {
     }
 
     /// `Σ_{j ≥ retained, ω_j > 0} φ_j φ_jᵀ R / ω_j²`, the static flexibility of the truncated
-    /// elastic modes applied to the columns of `rhs`. On the dense path this is the sum over
-    /// the truncated eigenvectors; on the sparse path it comes from sparse static solves of
-    /// the load deflated of the retained modes (inertia relief for a free–free structure,
-    /// [`crate::modes::lanczos::truncated_flexibility`]).
+    /// elastic modes applied to the columns of `rhs`, from static solves of the load deflated
+    /// of the retained modes: on the sparse path by sparse solves (inertia relief for a
+    /// free–free structure, [`crate::modes::lanczos::truncated_flexibility`]), on the dense
+    /// path by [`Self::dense_truncated_flexibility`]. Only where the dense factorisation
+    /// fails is it the sum over the truncated eigenvectors, whose mid-spectrum vectors carry
+    /// errors of ε‖K‖ over their gaps (a few 1e-9 of `G_res` on the 1000-DOF frame body).
     pub fn truncated_flexibility(
         &self,
         system: &LinearSystem,
@@ -580,6 +582,9 @@ impl ModalBasis {
                 rhs,
             );
         }
+        if let Some(x) = self.dense_truncated_flexibility(system, rhs) {
+            return Ok(x);
+        }
         let mut x = Mat::<f64>::zeros(n, rhs.ncols());
         for j in self.retained.max(self.rigid)..self.dofs() {
             let phi = self.shapes.col(j);
@@ -593,6 +598,53 @@ impl ModalBasis {
             }
         }
         Ok(x)
+    }
+
+    /// The truncated flexibility by a dense static solve: with `Φ_r` the retained modes
+    /// (rigid-body modes first) and `K̃ = K + M Φ₀ Φ₀ᵀ M` (the rigid-body modes `Φ₀` given the
+    /// eigenvalue 1, so that `K̃⁻¹ = Σ_j φ_j φ_jᵀ / λ̃_j` exists),
+    ///
+    /// `G_res R = (I − Φ_r Φ_rᵀ M) K̃⁻¹ (I − M Φ_r Φ_rᵀ) R`,
+    ///
+    /// exactly `Σ_{j ≥ retained} φ_j φ_jᵀ R / ω_j²`, since the projectors remove the retained
+    /// modes and keep the others. The load is deflated before the solve and the solution after
+    /// it, so no cancellation against the retained modes' part loses digits, and two steps of
+    /// iterative refinement take the solve to its round-off floor. `None` when `K̃` has no
+    /// Cholesky factor.
+    pub fn dense_truncated_flexibility(
+        &self,
+        system: &LinearSystem,
+        rhs: &Mat<f64>,
+    ) -> Option<Mat<f64>> {
+        let (m, k) = (system.mass(), system.stiffness());
+        let retained = self.shapes.subcols(0, self.retained.max(self.rigid));
+        let mphi = m * retained;
+        let mut kt = k.clone();
+        if self.rigid > 0 {
+            let mphi0 = mphi.subcols(0, self.rigid);
+            kt += mphi0 * mphi0.transpose();
+        }
+        let llt = kt.llt(Side::Lower).ok()?;
+        let deflate_load = |r: &mut Mat<f64>| {
+            let c = retained.transpose() * &*r;
+            *r -= &mphi * &c;
+        };
+        let deflate_disp = |x: &mut Mat<f64>| {
+            let c = mphi.transpose() * &*x;
+            *x -= retained * &c;
+        };
+        let mut load = rhs.clone();
+        deflate_load(&mut load);
+        let mut x = Mat::<f64>::zeros(rhs.nrows(), rhs.ncols());
+        for _ in 0..3 {
+            let mut d = &load - &kt * &x;
+            deflate_load(&mut d);
+            llt.solve_in_place(d.as_mut());
+            deflate_disp(&mut d);
+            x += &d;
+        }
+        let finite = x.col_iter().all(|c| c.iter().all(|v| v.is_finite()));
+        finite.then_some(x)
     }
 
     /// Number of DOFs (and of modes).

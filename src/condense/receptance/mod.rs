@@ -304,8 +304,9 @@ impl Receptance {
             let mut res_ob = vec![0.0; no * ne];
             let mut res_bp = vec![vec![Complex64::new(0.0, 0.0); ne]; nl];
             let mut res_op = vec![vec![Complex64::new(0.0, 0.0); no]; nl];
-            if residual_correction && !modes.complete {
-                // Sparse path: G_res [B | Re P | Im P] from static solves.
+            if residual_correction {
+                // G_res [B | Re P | Im P] from static solves of the deflated load (sparse or
+                // dense, [`ModalBasis::truncated_flexibility`]).
                 let mut rhs = Mat::<f64>::zeros(n, ne + 2 * nl);
                 for l in 0..ne {
                     rhs.col_mut(l).copy_from(b.col(l));
@@ -335,35 +336,6 @@ impl Receptance {
                     for c in 0..nl {
                         res_op[c][oi] =
                             Complex64::new(otx[(oi, ne + 2 * c)], otx[(oi, ne + 2 * c + 1)]);
-                    }
-                }
-            } else if residual_correction {
-                for j in h..n {
-                    let w2 = modes.omega[j] * modes.omega[j];
-                    let bj: Vec<f64> = (0..ne)
-                        .map(|l| attachments.elements[l].dot_col(&modes.shapes, j))
-                        .collect();
-                    let oj: Vec<f64> = (0..no)
-                        .map(|l| attachments.outputs[l].dot_col(&modes.shapes, j))
-                        .collect();
-                    let pj: Vec<Complex64> = (0..nl)
-                        .map(|c| (0..n).map(|i| p[(i, c)] * modes.shapes[(i, j)]).sum())
-                        .collect();
-                    for l in 0..ne {
-                        for m in 0..ne {
-                            res_bb[l * ne + m] += bj[l] * bj[m] / w2;
-                        }
-                        for c in 0..nl {
-                            res_bp[c][l] += pj[c] * (bj[l] / w2);
-                        }
-                    }
-                    for oi in 0..no {
-                        for m in 0..ne {
-                            res_ob[oi * ne + m] += oj[oi] * bj[m] / w2;
-                        }
-                        for c in 0..nl {
-                            res_op[c][oi] += pj[c] * (oj[oi] / w2);
-                        }
                     }
                 }
             }

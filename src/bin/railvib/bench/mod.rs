@@ -471,7 +471,7 @@ pub(crate) fn run(quick: bool, progress: &dyn Fn(&str)) -> BenchReport {
         one_verify.1,
         fmt_s(one_verify.0)
     );
-    let _ = writeln!(md, "Each point costs one monodromy integration over the period at N/2 and at N steps and the eigenvalues of both; points run in parallel. A lightly damped structure has all its multipliers close to the unit circle, so no partial method (power or Arnoldi iterations) separates them, and every multiplier is computed. What brings the cost near the curve's is the vehicle's symmetry: on a symmetric orbit the monodromy is block-diagonal over the invariant subsystems ({split_sizes} states instead of {}), which divides the integration by about 4 and the eigenvalue solves by about 20 (see the kernel rows). Symmetry-breaking branches get the whole monodromy.\n", 2 * hm);
+    let _ = writeln!(md, "Each point costs one monodromy integration over the period at N/2 and at N steps and the eigenvalues of both; points run in parallel. A lightly damped structure has all its multipliers close to the unit circle, so no partial method (power or Arnoldi iterations) separates them, and every multiplier is computed. What brings the cost near the curve's is the vehicle's symmetry: on a symmetric orbit the monodromy is block-diagonal over the invariant subsystems ({split_sizes} states instead of {}), which divides the integration by about 4 and the eigenvalue solves by about 20 (see the kernel rows). A symmetry-breaking branch keeps part of the symmetry (the paper preset's leave the fore–aft mirror and keep each bogie's flip), and its monodromy is split over the subsystems it still keeps apart; an orbit that keeps none gets the whole monodromy.\n", 2 * hm);
 
     beside_the_curve(quick, reps, &vs, progress, &mut md);
 
