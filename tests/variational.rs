@@ -211,8 +211,7 @@ fn fast_multipliers_proportional_2dof() {
 
 /// The 38-DOF cantilever with a tip cubic spring, H = 5, around its first resonance, at three
 /// points (one past the fold, |μ| = 1.044). About 25 s: the reference takes 2 300–2 600 steps
-/// per point to resolve modes 2–5 over the period. Measured: worst 6.0e-8 (at Ω = 330.2);
-/// 1.1e-6 there, a lesser multiplier, when only the largest |μ| had an error estimate.
+/// per point to resolve modes 2–5 over the period. Measured: worst 6.0e-8 (at Ω = 330.2).
 #[test]
 fn fast_multipliers_cantilever() {
     let model = cantilever(1e9, 10.0);
@@ -356,8 +355,8 @@ fn fast_multipliers_fe_beam_example_at_the_end_of_its_curve() {
 /// |μ| = 0.99) and the end; about 15 s. Every multiplier is checked, not only the largest:
 /// with an error estimate of the largest |μ| alone and the laws' own step floor
 /// (`FloquetProblem::law_samples`), a lesser multiplier at 148.1 was 2.7e-6 off at 48 steps
-/// while the largest agreed to 7e-8. With every |μ| estimated the point takes 96 steps.
-/// Measured: worst 1.8e-7 (at 148.1).
+/// while the largest agreed to 7e-8. The estimate covers every |μ| and the point takes 96
+/// steps. Measured: worst 1.9e-8 (at 148.1).
 #[test]
 fn fast_multipliers_fe_beam_example_along_its_curve() {
     let worst = fe_beam_against_reference(|p| {

@@ -18,9 +18,8 @@ pub struct Floquet {
     /// N/4, N/2, N, … steps (both integrators are symmetric, so their error is a series in
     /// Δt²): the k-fold extrapolation is of order 2k + 2, k = 1..=3, and its error is
     /// estimated as `max_j |Δ|μ|_j| / (4^{k+1} − 1)` (moduli sorted in descending order)
-    /// against the same extrapolation one level coarser. The deepest k whose estimate of the
-    /// largest |μ| (which decides the label) still decreases is reported (see
-    /// `Romberg::best`).
+    /// against the same extrapolation one level coarser. The
+    /// deepest k whose estimate still decreases is reported (see `Romberg::best`).
     pub error: f64,
     /// Estimated error of the largest |μ| from the modes treated quasi-statically: the sum over
     /// those modes of `(HΩ/ω_j)²` times their share of the flexibility at the elements.

@@ -200,28 +200,16 @@ fn finite(z: Monodromy, omega: f64) -> Result<Monodromy, FloquetFailure> {
     }
 }
 
-/// The bound of the error estimate of every |μ|, in units of
-/// [`StabilitySettings::decided_tolerance`]: 3e-7 by default, a third of the 1e-6 in |μ| that
-/// the multipliers are checked to against the full-model reference (tests/variational.rs).
-/// With the largest |μ| alone estimated, a lesser multiplier of the 38-DOF cantilever was
-/// 1.1e-6 off at Ω = 330.2 while the largest agreed to 5e-8.
-const EVERY_MODULUS_FACTOR: f64 = 3.0;
-
-/// True when an estimate needs no more steps: every |μ| is within
-/// [`EVERY_MODULUS_FACTOR`] × [`StabilitySettings::decided_tolerance`], and the largest |μ|,
-/// which decides the label, is
-/// within [`StabilitySettings::tolerance`], or within the decided tolerance while it lies
-/// farther from `1 + margin` than three times the error estimates (`truncation` the
-/// quasi-static cut's), so that no error within the estimates changes the label.
+/// True when an estimate needs no more steps: its error is within
+/// [`StabilitySettings::tolerance`], or within [`StabilitySettings::decided_tolerance`] while
+/// the largest |μ| lies farther from `1 + margin` than three times the error estimates
+/// (`truncation` the quasi-static cut's), so that no error within the estimates changes the label.
 fn settled(e: &Estimate, truncation: f64, s: &StabilitySettings) -> bool {
-    if e.error > EVERY_MODULUS_FACTOR * s.decided_tolerance {
-        return false;
-    }
-    if e.largest_error <= s.tolerance {
+    if e.error <= s.tolerance {
         return true;
     }
     let distance = (max_modulus(&e.multipliers) - (1.0 + s.margin)).abs();
-    e.largest_error <= s.decided_tolerance && distance > 3.0 * (e.largest_error + truncation)
+    e.error <= s.decided_tolerance && distance > 3.0 * (e.error + truncation)
 }
 
 /// Deepest extrapolation of [`Romberg`]: eighth order from a second-order scheme.
@@ -256,8 +244,6 @@ struct Estimate {
     /// Estimated error of every |μ| (infinite when no estimate exists: a table of one
     /// level).
     error: f64,
-    /// The same of the largest |μ|, which decides the label.
-    largest_error: f64,
 }
 
 impl Romberg {
@@ -315,25 +301,20 @@ impl Romberg {
                 self.prev_moduli[k] = Some(sorted_moduli(&eig(&self.prev[k])?));
             }
             let coarse_moduli = self.prev_moduli[k].as_deref().unwrap_or_default();
-            let scale = 4f64.powi(k as i32 + 1) - 1.0;
-            let error = moduli_distance(&fine_moduli, coarse_moduli) / scale;
-            let largest_error = match (fine_moduli.first(), coarse_moduli.first()) {
-                (Some(f), Some(c)) => (f - c).abs() / scale,
-                _ => f64::INFINITY,
-            };
+            let error =
+                moduli_distance(&fine_moduli, coarse_moduli) / (4f64.powi(k as i32 + 1) - 1.0);
             self.row_moduli[k] = Some(fine_moduli);
             if let Some(b) = &best {
                 // A larger estimate, or one that is not a number, stops the climb.
-                if largest_error.is_nan() || largest_error > b.largest_error {
+                if error.is_nan() || error > b.error {
                     break;
                 }
             }
             best = Some(Estimate {
                 multipliers: fine,
                 error,
-                largest_error,
             });
-            if largest_error <= target {
+            if error <= target {
                 break;
             }
         }
@@ -342,7 +323,6 @@ impl Romberg {
             None => Ok(Estimate {
                 multipliers: eig(&self.row[0])?,
                 error: f64::INFINITY,
-                largest_error: f64::INFINITY,
             }),
         }
     }
