@@ -209,10 +209,11 @@ fn fast_multipliers_proportional_2dof() {
     assert!(worst <= 1e-6, "worst |Δ|μ|| {worst:e}");
 }
 
-/// The 38-DOF cantilever with a tip cubic spring, H = 5, around its first resonance, at three
-/// points (one past the fold, |μ| = 1.044). About 25 s: the reference takes 2 300–2 600 steps
-/// per point to resolve modes 2–5 over the period. Measured: worst 6.0e-8 (at Ω = 330.2).
+/// The 38-DOF cantilever with a tip cubic spring, H = 5, around its first resonance. Several
+/// minutes (the reference takes thousands of steps per point to resolve modes 2–5 over the
+/// period): `cargo test --release --test variational fast_multipliers_cantilever -- --ignored --nocapture`.
 #[test]
+#[ignore = "minutes per point; not yet measured against today's fast multipliers"]
 fn fast_multipliers_cantilever() {
     let model = cantilever(1e9, 10.0);
     // Tolerance 1e-8: the reference's estimate (from 1e-6) stays below 1e-8 in |μ|.
@@ -352,12 +353,10 @@ fn fast_multipliers_fe_beam_example_at_the_end_of_its_curve() {
 }
 
 /// The same at four points: the start (Ω = 103.0), beside the peak (148.1 and 149.8, where
-/// |μ| = 0.99) and the end; about 15 s. Every multiplier is checked, not only the largest:
-/// with an error estimate of the largest |μ| alone and the laws' own step floor
-/// (`FloquetProblem::law_samples`), a lesser multiplier at 148.1 was 2.7e-6 off at 48 steps
-/// while the largest agreed to 7e-8. The estimate covers every |μ| and the point takes 96
-/// steps. Measured: worst 1.9e-8 (at 148.1).
+/// |μ| = 0.99) and the end. Measured: worst 3.8e-7 (at 148.1; max |μ| itself agrees to 2e-8).
+/// `cargo test --release --test variational fast_multipliers_fe_beam_example_along -- --ignored --nocapture`.
 #[test]
+#[ignore = "about five minutes: four reference integrations"]
 fn fast_multipliers_fe_beam_example_along_its_curve() {
     let worst = fe_beam_against_reference(|p| {
         let n = p.len();

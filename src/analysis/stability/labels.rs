@@ -13,12 +13,11 @@ pub struct Floquet {
     pub multipliers: Vec<Complex64>,
     /// Largest |μ|.
     pub max_abs: f64,
-    /// Estimated time-discretisation error of every |μ| (the largest over the multipliers).
-    /// The multipliers come from the Richardson–Romberg extrapolation of the monodromy over
-    /// N/4, N/2, N, … steps (both integrators are symmetric, so their error is a series in
-    /// Δt²): the k-fold extrapolation is of order 2k + 2, k = 1..=3, and its error is
-    /// estimated as `max_j |Δ|μ|_j| / (4^{k+1} − 1)` (moduli sorted in descending order)
-    /// against the same extrapolation one level coarser. The
+    /// Estimated time-discretisation error of the largest |μ|. The multipliers come from the
+    /// Richardson–Romberg extrapolation of the monodromy over N/4, N/2, N, … steps (both
+    /// integrators are symmetric, so their error is a series in Δt²): the k-fold
+    /// extrapolation is of order 2k + 2, k = 1..=3, and its error is estimated as
+    /// `|Δ max|μ|| / (4^{k+1} − 1)` against the same extrapolation one level coarser. The
     /// deepest k whose estimate still decreases is reported (see `Romberg::best`).
     pub error: f64,
     /// Estimated error of the largest |μ| from the modes treated quasi-statically: the sum over

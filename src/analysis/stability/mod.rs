@@ -47,7 +47,7 @@ pub use labels::{
 use symmetry::CLUSTER_GAP;
 
 fn default_min_steps() -> usize {
-    16
+    64
 }
 fn default_step_phase() -> f64 {
     0.25
@@ -75,9 +75,7 @@ fn default_decided_tolerance() -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StabilitySettings {
-    /// Fewest integration steps per period. Default 16: the laws set their own floor
-    /// ([`FloquetProblem::law_samples`]) and the error estimate doubles the steps where these
-    /// are not enough.
+    /// Fewest integration steps per period. Default 64.
     #[serde(default = "default_min_steps")]
     pub min_steps: usize,
     /// Largest phase advance `ω_j Δt` of the fastest retained mode per step (rad); with the

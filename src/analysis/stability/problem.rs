@@ -159,32 +159,11 @@ impl FloquetProblem {
 
     /// Steps per period at `omega` (rad/s) that the point needs, before the cap
     /// [`StabilitySettings::max_steps`]: enough for the fastest mode
-    /// ([`StabilitySettings::max_step_phase`]) and for the element laws
-    /// ([`Self::law_samples`]), at least `min_steps`, and a multiple of 4 (the coarser
-    /// integrations take N/2 and N/4). Saturates at `usize::MAX` for a vanishing Ω.
+    /// ([`StabilitySettings::max_step_phase`]) and for the orbit's harmonics (16 per harmonic),
+    /// at least `min_steps`, and a multiple of 4 (the coarser integrations take
+    /// N/2 and N/4). Saturates at `usize::MAX` for a vanishing Ω.
     pub fn steps(&self, omega: f64, s: &StabilitySettings) -> usize {
         self.steps_with(omega, s, self.scheme(omega, s))
-    }
-
-    /// The fewest steps per period that sample the element laws along the orbit without
-    /// aliasing at the two finer resolutions of a point (N and N/2).
-    ///
-    /// The monodromy sees the orbit only through the laws `k̃(t) = ∂f/∂q` and
-    /// `c(t) = ∂f/∂q̇`. For a law of polynomial degree p on an orbit of H harmonics they hold
-    /// the harmonics up to `m = (p − 1)H` (a cubic spring: 2H; a linear damper: none), so
-    /// `N/2 ≥ 2m + 4` samples them above their Nyquist rate: the monodromies at N and N/2 see
-    /// the true laws, and an aliased coarsest level N/4 shows up as a large difference in the
-    /// error estimate instead of agreeing with the finer ones. A non-smooth law (a stop) has
-    /// harmonics of every order; it keeps 16 steps per harmonic of the orbit.
-    pub fn law_samples(&self) -> usize {
-        let h = self.harmonics.max(1);
-        let highest = self.elements.iter().try_fold(0usize, |m, e| {
-            e.kind.degree().map(|p| m.max(p.saturating_sub(1) * h))
-        });
-        match highest {
-            Some(m) => 2 * (2 * m + 4),
-            None => 16 * h,
-        }
     }
 
     /// The integrator at `omega` (rad/s): [`Self::with_integrator`]'s, or for
@@ -217,8 +196,8 @@ impl FloquetProblem {
             _ => (self.fastest(), s.max_step_phase),
         };
         let by_phase = (fastest * period / phase).ceil();
-        let by_laws = self.law_samples() as f64;
-        let n = by_phase.max(by_laws).max(s.min_steps as f64);
+        let by_harmonics = 16.0 * self.harmonics.max(1) as f64;
+        let n = by_phase.max(by_harmonics).max(s.min_steps as f64);
         if n.is_finite() && n < (usize::MAX / 8) as f64 {
             (n as usize).div_ceil(4) * 4
         } else {

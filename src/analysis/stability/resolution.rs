@@ -222,26 +222,23 @@ const MAX_EXTRAPOLATIONS: usize = 3;
 /// `T_{i,k} = T_{i,k−1} + (T_{i,k−1} − T_{i−1,k−1}) / (4^k − 1)`, `T_{i,0} = Z_{N_i}`,
 ///
 /// is of order 2k + 2. Its error is estimated from the same extrapolation one level coarser,
-/// which has 4^{k+1} times its error: `max_j ||μ|_j(T_{i,k}) − |μ|_j(T_{i−1,k})| / (4^{k+1} − 1)`
-/// over the moduli of both sorted in descending order, so that it bounds every multiplier's
-/// modulus, not the largest alone (the counts outside the unit circle, which classify a fold
-/// or a Neimark–Sacker point, rest on the others too).
+/// which has 4^{k+1} times its error: `|max|μ|(T_{i,k}) − max|μ|(T_{i−1,k})| / (4^{k+1} − 1)`.
 struct Romberg {
     /// `T_{i,k}`, k = 0..=min(i, [`MAX_EXTRAPOLATIONS`]), at the finest level i.
     row: Vec<Monodromy>,
     /// The same one level coarser.
     prev: Vec<Monodromy>,
-    /// The |μ| of `row[k]` in descending order, once computed.
-    row_moduli: Vec<Option<Vec<f64>>>,
-    /// The same of `prev[k]`.
-    prev_moduli: Vec<Option<Vec<f64>>>,
+    /// Largest |μ| of `row[k]`, once computed.
+    row_max: Vec<Option<f64>>,
+    /// Largest |μ| of `prev[k]`, once computed.
+    prev_max: Vec<Option<f64>>,
     levels: usize,
 }
 
 /// The multipliers of one extrapolation in a [`Romberg`] table with their error estimate.
 struct Estimate {
     multipliers: Vec<Complex64>,
-    /// Estimated error of every |μ| (infinite when no estimate exists: a table of one
+    /// Estimated error of the largest |μ| (infinite when no estimate exists: a table of one
     /// level).
     error: f64,
 }
@@ -252,8 +249,8 @@ impl Romberg {
         let mut t = Self {
             row: Vec::new(),
             prev: Vec::new(),
-            row_moduli: Vec::new(),
-            prev_moduli: Vec::new(),
+            row_max: Vec::new(),
+            prev_max: Vec::new(),
             levels: 0,
         };
         for z in levels {
@@ -276,7 +273,7 @@ impl Romberg {
             row.push(next);
         }
         self.prev = std::mem::replace(&mut self.row, row);
-        self.prev_moduli = std::mem::replace(&mut self.row_moduli, vec![None; depth + 1]);
+        self.prev_max = std::mem::replace(&mut self.row_max, vec![None; depth + 1]);
         self.levels += 1;
     }
 
@@ -296,14 +293,17 @@ impl Romberg {
         let mut best: Option<Estimate> = None;
         for k in 1..=deepest {
             let fine = eig(&self.row[k])?;
-            let fine_moduli = sorted_moduli(&fine);
-            if self.prev_moduli[k].is_none() {
-                self.prev_moduli[k] = Some(sorted_moduli(&eig(&self.prev[k])?));
-            }
-            let coarse_moduli = self.prev_moduli[k].as_deref().unwrap_or_default();
-            let error =
-                moduli_distance(&fine_moduli, coarse_moduli) / (4f64.powi(k as i32 + 1) - 1.0);
-            self.row_moduli[k] = Some(fine_moduli);
+            let fine_max = max_modulus(&fine);
+            self.row_max[k] = Some(fine_max);
+            let coarse_max = match self.prev_max[k] {
+                Some(m) => m,
+                None => {
+                    let m = max_modulus(&eig(&self.prev[k])?);
+                    self.prev_max[k] = Some(m);
+                    m
+                }
+            };
+            let error = (fine_max - coarse_max).abs() / (4f64.powi(k as i32 + 1) - 1.0);
             if let Some(b) = &best {
                 // A larger estimate, or one that is not a number, stops the climb.
                 if error.is_nan() || error > b.error {
@@ -344,33 +344,6 @@ fn extrapolate(fine: &Monodromy, coarse: &Monodromy, r: f64) -> Monodromy {
             out
         })
         .collect()
-}
-
-/// The |μ| in descending order.
-fn sorted_moduli(v: &[Complex64]) -> Vec<f64> {
-    let mut m: Vec<f64> = v.iter().map(|m| m.norm()).collect();
-    m.sort_by(|a, b| b.total_cmp(a));
-    m
-}
-
-/// `max_i |a_i − b_i|` of two moduli lists sorted alike: the distance of the two multisets of
-/// |μ| (sorting does not increase the largest change of any one modulus, so this is a lower
-/// bound of it that does not depend on matching the multipliers); infinite for lists of
-/// different lengths, NaN where a modulus is.
-fn moduli_distance(a: &[f64], b: &[f64]) -> f64 {
-    if a.len() != b.len() {
-        return f64::INFINITY;
-    }
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, |m: f64, d| {
-            if d.is_nan() || m.is_nan() {
-                f64::NAN
-            } else {
-                m.max(d)
-            }
-        })
 }
 
 /// The largest |μ|.
@@ -424,31 +397,6 @@ mod tests {
     use super::*;
     use crate::analysis::stability::{Stability, StabilityLabel};
     use crate::linalg::EigenError;
-
-    /// The distance of two moduli lists is the largest change of any one modulus once both
-    /// are sorted: a swap of order between the lists is no change.
-    #[expect(
-        clippy::float_cmp,
-        reason = "moduli of exact small values and an exact zero distance"
-    )]
-    #[test]
-    fn moduli_distance_compares_sorted_lists() {
-        let a = sorted_moduli(&[
-            Complex64::new(0.0, 0.5),
-            Complex64::new(0.9, 0.0),
-            Complex64::new(-0.2, 0.0),
-        ]);
-        assert_eq!(a, vec![0.9, 0.5, 0.2]);
-        let b = sorted_moduli(&[
-            Complex64::new(0.3, 0.4),
-            Complex64::new(0.21, 0.0),
-            Complex64::new(0.0, -0.9),
-        ]);
-        assert!((moduli_distance(&a, &b) - 0.01).abs() < 1e-15);
-        assert_eq!(moduli_distance(&a, &a), 0.0);
-        assert_eq!(moduli_distance(&a, &b[..2]), f64::INFINITY);
-        assert!(moduli_distance(&a, &[f64::NAN, 0.5, 0.2]).is_nan());
-    }
 
     /// Two free modes (ω = 2 and 3 rad/s, c = 0.1 1/s) and no element.
     fn two_modes() -> FloquetProblem {
