@@ -209,11 +209,16 @@ fn fast_multipliers_proportional_2dof() {
     assert!(worst <= 1e-6, "worst |Δ|μ|| {worst:e}");
 }
 
-/// The 38-DOF cantilever with a tip cubic spring, H = 5, around its first resonance. Several
-/// minutes (the reference takes thousands of steps per point to resolve modes 2–5 over the
-/// period): `cargo test --release --test variational fast_multipliers_cantilever -- --ignored --nocapture`.
+/// The 38-DOF cantilever with a tip cubic spring, H = 5, around its first resonance, at three
+/// points (one past the fold); about 25 s (the reference takes 2 300–2 600 steps per point to
+/// resolve modes 2–5 over the period):
+/// `cargo test --release --test variational fast_multipliers_cantilever -- --ignored --nocapture`.
+/// It fails: a lesser multiplier is 1.09e-6 off at Ω = 330.2 while the largest |μ| agrees to
+/// 4.5e-8, because the time-discretisation error estimate covers the largest |μ| only. An
+/// estimate of every |μ| fixes it (worst 6.0e-8) but made the track-excited speed curve, whose
+/// monodromy is not split, nine times slower; see docs/verification.md.
 #[test]
-#[ignore = "minutes per point; not yet measured against today's fast multipliers"]
+#[ignore = "known defect: a lesser multiplier 1.09e-6 off (the error estimate covers the largest |μ| only)"]
 fn fast_multipliers_cantilever() {
     let model = cantilever(1e9, 10.0);
     // Tolerance 1e-8: the reference's estimate (from 1e-6) stays below 1e-8 in |μ|.
@@ -353,10 +358,9 @@ fn fast_multipliers_fe_beam_example_at_the_end_of_its_curve() {
 }
 
 /// The same at four points: the start (Ω = 103.0), beside the peak (148.1 and 149.8, where
-/// |μ| = 0.99) and the end. Measured: worst 3.8e-7 (at 148.1; max |μ| itself agrees to 2e-8).
-/// `cargo test --release --test variational fast_multipliers_fe_beam_example_along -- --ignored --nocapture`.
+/// |μ| = 0.99) and the end; about 15 s. Measured: worst 3.8e-7 (at 148.1, a lesser multiplier;
+/// the largest |μ| agrees to 2.7e-8).
 #[test]
-#[ignore = "about five minutes: four reference integrations"]
 fn fast_multipliers_fe_beam_example_along_its_curve() {
     let worst = fe_beam_against_reference(|p| {
         let n = p.len();
