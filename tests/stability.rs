@@ -277,6 +277,34 @@ fn vehicle_branches_against_time_integration() {
 }
 
 /// The largest distance from a multiplier of `a` to the nearest multiplier of `b`.
+/// The multipliers of the orbit `unknowns` at `omega` from the whole problem and from the one
+/// split by symmetry, after checking that they agree: the same count, the largest |μ| within
+/// 1e-8 and the same label. Returns both and the farthest multiplier difference.
+fn whole_against_split(
+    whole: &FloquetProblem,
+    split: &FloquetProblem,
+    unknowns: &[f64],
+    omega: f64,
+    s: &StabilitySettings,
+) -> (
+    railvib::analysis::stability::Floquet,
+    railvib::analysis::stability::Floquet,
+    f64,
+) {
+    let a = whole.floquet(unknowns, omega, s).expect("multipliers");
+    let b = split.floquet(unknowns, omega, s).expect("multipliers");
+    assert_eq!(a.multipliers.len(), b.multipliers.len(), "Ω = {omega}");
+    assert!(
+        (a.max_abs - b.max_abs).abs() <= 1e-8,
+        "Ω = {omega}: {} against {}",
+        b.max_abs,
+        a.max_abs
+    );
+    assert_eq!(a.is_stable(), b.is_stable(), "Ω = {omega}");
+    let d = farthest_multiplier(&b, &a);
+    (a, b, d)
+}
+
 fn farthest_multiplier(
     a: &railvib::analysis::stability::Floquet,
     b: &railvib::analysis::stability::Floquet,
@@ -338,22 +366,9 @@ fn symmetry_split_multipliers_equal_the_whole_monodromy() {
     let mut unstable = 0;
     for i in picks {
         let q = &sym.points[i];
-        let a = whole
-            .floquet(&q.unknowns, q.omega, &s)
-            .expect("multipliers");
-        let b = split
-            .floquet(&q.unknowns, q.omega, &s)
-            .expect("multipliers");
+        let (a, b, d) = whole_against_split(&whole, &split, &q.unknowns, q.omega, &s);
         assert!(b.by_symmetry && !a.by_symmetry, "point {i} not split");
-        assert_eq!(a.multipliers.len(), b.multipliers.len());
-        worst = worst.max(farthest_multiplier(&b, &a));
-        assert!(
-            (a.max_abs - b.max_abs).abs() <= 1e-8,
-            "point {i}: {} against {}",
-            b.max_abs,
-            a.max_abs
-        );
-        assert_eq!(a.is_stable(), b.is_stable(), "point {i}");
+        worst = worst.max(d);
         unstable += usize::from(!a.is_stable());
     }
     eprintln!("worst multiplier difference {worst:e}, {unstable} unstable points");
@@ -363,24 +378,10 @@ fn symmetry_split_multipliers_equal_the_whole_monodromy() {
     let (mut checked, mut partial) = (0, 0);
     for (_, asym) in &switched {
         for q in asym.points.iter().step_by(60) {
-            let a = whole
-                .floquet(&q.unknowns, q.omega, &s)
-                .expect("multipliers");
-            let b = split
-                .floquet(&q.unknowns, q.omega, &s)
-                .expect("multipliers");
+            let (_, b, d) = whole_against_split(&whole, &split, &q.unknowns, q.omega, &s);
             checked += 1;
             partial += usize::from(b.by_symmetry);
-            assert_eq!(a.multipliers.len(), b.multipliers.len());
-            worst = worst.max(farthest_multiplier(&b, &a));
-            assert!(
-                (a.max_abs - b.max_abs).abs() <= 1e-8,
-                "Ω = {}: {} against {}",
-                q.omega,
-                b.max_abs,
-                a.max_abs
-            );
-            assert_eq!(a.is_stable(), b.is_stable(), "Ω = {}", q.omega);
+            worst = worst.max(d);
         }
     }
     eprintln!(
