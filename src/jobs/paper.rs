@@ -223,6 +223,11 @@ pub fn curve_job(
 
 /// Traces every curve of every figure, in parallel, with Floquet stability when asked;
 /// `progress` is called once per finished curve with (done, total).
+///
+/// Figures that draw the same curve (Figs 3 and 4, 7 and 8, 9 and 10 plot two outputs of one
+/// set of curves; Fig. 5's β = 5 is Fig. 9's ξ0 = 0.001) share one trace: a curve is traced
+/// once per distinct configuration, the paper preset with the figure's range and the curve's
+/// and the user's overrides resolved, and each figure gets its copy.
 pub fn regenerate(
     user: &[String],
     stability: Option<StabilitySettings>,
@@ -233,29 +238,39 @@ pub fn regenerate(
         stability,
     };
     let specs = figure_specs();
-    let mut work = Vec::new();
+    // The distinct traces, and for each figure's curve the index of its trace.
+    let mut work: Vec<(String, VehicleJob)> = Vec::new();
+    let mut keys: Vec<String> = Vec::new();
+    let mut uses: Vec<(usize, CurveSpec, usize)> = Vec::new();
     for (fi, f) in specs.iter().enumerate() {
         for c in &f.curves {
-            work.push((fi, c.clone(), curve_job(f, c, user)?));
+            let job = curve_job(f, c, user)?;
+            let key = trace_key(&job);
+            let ti = match keys.iter().position(|k| *k == key) {
+                Some(i) => i,
+                None => {
+                    keys.push(key);
+                    work.push((format!("Fig. {} {}", f.number, c.label), job));
+                    work.len() - 1
+                }
+            };
+            uses.push((fi, c.clone(), ti));
         }
     }
     let total = work.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let traced: Vec<Result<(usize, Curve), PaperError>> = work
+    let traced: Vec<(VehicleJob, FrcResult)> = work
         .into_par_iter()
-        .map(|(fi, spec, job)| {
+        .map(|(label, job)| {
             let mut silent = Silent;
             let observer: &mut dyn ContinuationObserver = &mut silent;
-            let result =
-                frc::run(&job.job, &options, observer).map_err(|source| PaperError::Curve {
-                    label: format!("Fig. {} {}", specs[fi].number, spec.label),
-                    source,
-                })?;
+            let result = frc::run(&job.job, &options, observer)
+                .map_err(|source| PaperError::Curve { label, source })?;
             let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             progress(n, total);
-            Ok((fi, Curve { spec, job, result }))
+            Ok((job, result))
         })
-        .collect();
+        .collect::<Result<_, PaperError>>()?;
     let mut figs: Vec<PaperFigure> = specs
         .into_iter()
         .map(|spec| PaperFigure {
@@ -263,11 +278,21 @@ pub fn regenerate(
             curves: Vec::new(),
         })
         .collect();
-    for t in traced {
-        let (fi, c) = t?;
-        figs[fi].curves.push(c);
+    for (fi, spec, ti) in uses {
+        let (job, result) = traced[ti].clone();
+        figs[fi].curves.push(Curve { spec, job, result });
     }
     Ok(figs)
+}
+
+/// What makes two curve jobs the same trace: the vehicle's validated parameters (the model is
+/// built from them alone), the harmonic-balance settings and the continuation's range and step
+/// control. Two jobs with the same key give the same curve, so it is traced once.
+fn trace_key(job: &VehicleJob) -> String {
+    format!(
+        "{:?}|{:?}|{:?}",
+        job.vehicle.params, job.job.hb, job.job.continuation
+    )
 }
 
 /// γ of an output over every row of a result, with ω/ω_c3 and the fold flag.
@@ -549,5 +574,56 @@ pub fn summary(figs: &[PaperFigure]) -> PaperSummary {
         fig5_folds: fold_list,
         fig7_peak_omega_by_beta: by_beta,
         fig9_peak_gamma_by_xi: by_xi,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn key_of(number: u32, label: &str) -> String {
+        let specs = figure_specs();
+        let f = specs.iter().find(|f| f.number == number).expect("figure");
+        let c = f.curves.iter().find(|c| c.label == label).expect("curve");
+        trace_key(&curve_job(f, c, &[]).expect("paper job"))
+    }
+
+    /// Figures that draw the same curve share its trace, and curves that differ in anything
+    /// the trace depends on (range, β, ξ0, the spring model) do not; a user's override
+    /// reaches every key.
+    #[test]
+    fn identical_curves_are_traced_once() {
+        assert_eq!(key_of(3, "ω_s = 0.98"), key_of(4, "ω_s = 0.98"));
+        assert_eq!(key_of(7, "β = 10"), key_of(8, "β = 10"));
+        assert_eq!(key_of(9, "ξ0 = 0.003"), key_of(10, "ξ0 = 0.003"));
+        // Fig. 5's β = 5 is Fig. 9's ξ0 = 0.001 (the preset's ξ0), over the same range.
+        assert_eq!(key_of(5, "β = 5"), key_of(9, "ξ0 = 0.001"));
+        // Same β, another range (Fig. 7 runs to 1.2, Fig. 6 is a zoom).
+        assert_ne!(key_of(5, "β = 5"), key_of(7, "β = 5"));
+        assert_ne!(key_of(5, "β = 5"), key_of(6, "β = 5"));
+        assert_ne!(key_of(9, "ξ0 = 0.001"), key_of(9, "ξ0 = 0.002"));
+        assert_ne!(key_of(3, "ω_s = 0.98"), key_of(3, "ω_s = 1"));
+        assert_ne!(
+            key_of(3, "ω_s = ∞ (static spring)"),
+            key_of(3, "ω_s = 0.98")
+        );
+        let specs = figure_specs();
+        let distinct: std::collections::BTreeSet<String> = specs
+            .iter()
+            .flat_map(|f| {
+                f.curves
+                    .iter()
+                    .map(move |c| trace_key(&curve_job(f, c, &[]).unwrap()))
+            })
+            .collect();
+        let drawn: usize = specs.iter().map(|f| f.curves.len()).sum();
+        assert_eq!((drawn, distinct.len()), (28, 15));
+        let specs = figure_specs();
+        let user = vec!["harmonic_balance.harmonics=3".to_string()];
+        let f = &specs[0];
+        assert_ne!(
+            trace_key(&curve_job(f, &f.curves[1], &user).unwrap()),
+            key_of(3, "ω_s = 0.98")
+        );
     }
 }
