@@ -125,9 +125,11 @@ fn linear_reference_on_the_stiff_cantilever() {
     assert!(est < 1e-8, "estimate {est:e}");
 }
 
-/// Fast multipliers against the reference at every `stride`-th point of the branch traced over
-/// `[lo, hi]`: the worst `||μ| − |μ_ref||` (each fast multiplier matched to the nearest
-/// reference one, and each reference multiplier above 1e-3 to the nearest fast one).
+/// Fast multipliers (with the stability settings `stability`) against the reference at every
+/// `stride`-th point of the branch traced over `[lo, hi]`: the worst `||μ| − |μ_ref||` (each
+/// fast multiplier matched to the nearest reference one, and each reference multiplier above
+/// 1e-3 to the nearest fast one). Every point's counts outside the unit circle must be decided
+/// by its estimates, and with `stability.every_tolerance` every |μ|'s estimate within it.
 fn fast_against_reference(
     model: &Model,
     hb: &HbSettings,
@@ -135,6 +137,7 @@ fn fast_against_reference(
     hi: f64,
     picks: usize,
     settings: &ReferenceSettings,
+    stability: &StabilitySettings,
 ) -> f64 {
     let (mut p, modes) = build_condensed(model, hb).unwrap();
     let b = trace(&mut p, &ContinuationSettings::new(lo, hi), &mut Silent).unwrap();
@@ -150,18 +153,25 @@ fn fast_against_reference(
     for q in b.points.iter().step_by(stride) {
         let t0 = std::time::Instant::now();
         let fast = fp
-            .floquet(&q.unknowns, q.omega, &StabilitySettings::default())
+            .floquet(&q.unknowns, q.omega, stability)
             .expect("multipliers");
         let tf = t0.elapsed().as_secs_f64();
+        assert!(fast.counts_decided, "Ω = {}: counts not decided", q.omega);
+        if let Some(t) = stability.every_tolerance {
+            assert!(fast.moduli_error <= t, "estimate {:e}", fast.moduli_error);
+        }
         let r = reference_floquet(model, hb.harmonics, &q.unknowns, q.omega, settings).unwrap();
         let cmp = compare_multipliers(&fast.multipliers, &r.multipliers, 1e-3);
         eprintln!(
-            "Ω = {:.6}: max|μ| fast {:.9} ref {:.9}; worst |Δ|μ|| {:.2e} (ref→fast {:.2e}); ref error {:.1e}; {} steps; {:.3} s fast, {:.3} s ref",
+            "Ω = {:.6}: max|μ| fast {:.9} ref {:.9}; worst |Δ|μ|| {:.2e} (ref→fast {:.2e}); fast estimates {:.1e} (largest), {:.1e} (every), {} steps; ref error {:.1e}, {} steps; {:.3} s fast, {:.3} s ref",
             q.omega,
             fast.max_abs,
             r.max_abs,
             cmp.worst_modulus,
             cmp.worst_reference_modulus,
+            fast.error,
+            fast.moduli_error,
+            fast.steps,
             r.error.unwrap(),
             r.stats.steps,
             tf,
@@ -189,6 +199,7 @@ fn fast_multipliers_nonproportional_2dof() {
         1.4,
         12,
         &ReferenceSettings::default(),
+        &StabilitySettings::default(),
     );
     assert!(worst <= 1e-6, "worst |Δ|μ|| {worst:e}");
 }
@@ -205,20 +216,19 @@ fn fast_multipliers_proportional_2dof() {
         1.4,
         12,
         &ReferenceSettings::default(),
+        &StabilitySettings::default(),
     );
     assert!(worst <= 1e-6, "worst |Δ|μ|| {worst:e}");
 }
 
 /// The 38-DOF cantilever with a tip cubic spring, H = 5, around its first resonance, at three
-/// points (one past the fold); about 25 s (the reference takes 2 300–2 600 steps per point to
-/// resolve modes 2–5 over the period):
-/// `cargo test --release --test variational fast_multipliers_cantilever -- --ignored --nocapture`.
-/// It fails: a lesser multiplier is 1.09e-6 off at Ω = 330.2 while the largest |μ| agrees to
-/// 4.5e-8, because the time-discretisation error estimate covers the largest |μ| only. An
-/// estimate of every |μ| fixes it (worst 6.0e-8) but made the track-excited speed curve, whose
-/// monodromy is not split, nine times slower; see docs/verification.md.
+/// points (one past the fold), with every |μ|'s error estimate held to 3e-7
+/// (`StabilitySettings::every_tolerance`): every multiplier within 1e-6 of the reference.
+/// With the default settings the largest |μ| agrees to 4.5e-8 and a lesser multiplier is
+/// 1.09e-6 off at Ω = 330.2: the default holds the lesser multipliers to their side of the unit
+/// circle only (docs/verification.md). About 25 s, most of it the reference (2 300–2 600 steps
+/// per point to resolve modes 2–5 over the period).
 #[test]
-#[ignore = "known defect: a lesser multiplier 1.09e-6 off (the error estimate covers the largest |μ| only)"]
 fn fast_multipliers_cantilever() {
     let model = cantilever(1e9, 10.0);
     // Tolerance 1e-8: the reference's estimate (from 1e-6) stays below 1e-8 in |μ|.
@@ -226,7 +236,19 @@ fn fast_multipliers_cantilever() {
         tolerance: 1e-8,
         ..Default::default()
     };
-    let worst = fast_against_reference(&model, &HbSettings::new(5), 250.0, 450.0, 3, &settings);
+    let every = StabilitySettings {
+        every_tolerance: Some(3e-7),
+        ..Default::default()
+    };
+    let worst = fast_against_reference(
+        &model,
+        &HbSettings::new(5),
+        250.0,
+        450.0,
+        3,
+        &settings,
+        &every,
+    );
     assert!(worst <= 1e-6, "worst |Δ|μ|| {worst:e}");
 }
 

@@ -329,12 +329,14 @@ pub fn frc_json(
         serde_json::Value::Null
     } else {
         json!({
-            "method": "monodromy of the dynamic elastic modes with the full modal damping (exact propagation of the linear modal part with the element forces by the Strang splitting or the exponential trapezoidal rule, modes far above H·Ω in the residual flexibility), Romberg-extrapolated over N/4, N/2, N, … steps (order 4 to 8), error from the same extrapolation one level coarser; on symmetric orbits of a symmetric model, split into the invariant subsystems of the symmetry",
+            "method": "monodromy of the dynamic elastic modes with the full modal damping (exact propagation of the linear modal part with the element forces by the Strang splitting or the exponential trapezoidal rule, modes far above H·Ω in the residual flexibility), Romberg-extrapolated over N/4, N/2, N, … steps (order 4 to 8), error from the same extrapolation one level coarser for the largest |μ| and rank by rank for every |μ| (the largest to the tolerance, every other to its side of the unit circle); on symmetric orbits of a symmetric model, split into the invariant subsystems of the symmetry",
             "unstable_points": floquets.iter().filter(|f| !f.is_stable()).count(),
             "not_computed_points": not_computed.len(),
             "not_computed": not_computed,
             "unconfident_points": floquets.iter().filter(|f| !f.is_confident()).count(),
             "largest_error": floquets.iter().map(|f| f.error).fold(0.0, f64::max),
+            "largest_error_of_any_multiplier": floquets.iter().map(|f| f.moduli_error).fold(0.0, f64::max),
+            "undecided_count_points": floquets.iter().filter(|f| !f.counts_decided).count(),
             "largest_truncation_error": floquets.iter().map(|f| f.truncation).fold(0.0, f64::max),
             "capped_points": floquets.iter().filter(|f| f.capped).count(),
             "steps_per_period": floquets.iter().map(|f| f.steps).max(),

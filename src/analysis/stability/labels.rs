@@ -20,6 +20,16 @@ pub struct Floquet {
     /// `|Δ max|μ|| / (4^{k+1} − 1)` against the same extrapolation one level coarser. The
     /// deepest k whose estimate still decreases is reported (see `Romberg::best`).
     pub error: f64,
+    /// Estimated time-discretisation error of every |μ|: the largest over the ranks of the
+    /// moduli (sorted in descending order) of the change of the r-th largest |μ| from the
+    /// extrapolation one level coarser, scaled as [`Self::error`] (infinite when capped, 0
+    /// without elements).
+    pub moduli_error: f64,
+    /// True when the side of the unit circle of every multiplier is decided: each |μ| lies
+    /// farther from `1 + margin` than three times its rank's error estimate and the truncation
+    /// estimate, so that the counts outside the circle (which classify a bifurcation) are
+    /// trustworthy. False when capped.
+    pub counts_decided: bool,
     /// Estimated error of the largest |μ| from the modes treated quasi-statically: the sum over
     /// those modes of `(HΩ/ω_j)²` times their share of the flexibility at the elements.
     pub truncation: f64,

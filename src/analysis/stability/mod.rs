@@ -117,6 +117,16 @@ pub struct StabilitySettings {
     /// located, keep [`Self::tolerance`].
     #[serde(default = "default_decided_tolerance")]
     pub decided_tolerance: f64,
+    /// When given, the target of every |μ|'s error estimate, not the largest alone: a point
+    /// doubles its steps until the change of each ranked modulus (see
+    /// [`Floquet::moduli_error`]) is within it. Off by default: the largest |μ| is held to
+    /// [`Self::tolerance`] and every other to the side of the unit circle it lies on, which is
+    /// all the labels and the bifurcation counts need; the lesser multipliers of lasting fast
+    /// modes can need several times the steps to be accurate in themselves. Set 3e-7 to have
+    /// every multiplier within the 1e-6 of the full-model reference checks
+    /// (tests/variational.rs).
+    #[serde(default)]
+    pub every_tolerance: Option<f64>,
 }
 
 impl Default for StabilitySettings {
@@ -130,6 +140,7 @@ impl Default for StabilitySettings {
             max_steps: default_max_steps(),
             tolerance: default_tolerance(),
             decided_tolerance: default_decided_tolerance(),
+            every_tolerance: None,
         }
     }
 }

@@ -110,12 +110,13 @@ impl FloquetProblem {
         }
         let lim = 1.0 + s.margin;
         let truncation = (self.harmonics as f64 * omega).powi(2) * self.cut_weight;
-        let (multipliers, error, steps, capped, split) = if self.elements.is_empty() {
+        let (multipliers, error, moduli_error, steps, capped, split) = if self.elements.is_empty() {
             // No element: the monodromy is exp(A T), in closed form.
             let z = finite(vec![self.linear_monodromy(2.0 * PI / omega)], omega)?;
             (
                 self.eigen_of(&z, Layout(None), omega)?,
                 0.0,
+                Vec::new(),
                 0,
                 false,
                 false,
@@ -154,16 +155,22 @@ impl FloquetProblem {
                 }
                 best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega))?;
             }
+            let capped = need > cap;
             let Estimate {
                 multipliers: fine,
                 error,
-                ..
+                moduli_errors,
             } = best;
-            let capped = need > cap;
-            (fine, error, n, capped, split.0.is_some())
+            (fine, error, moduli_errors, n, capped, split.0.is_some())
         };
         // Every multiplier is finite (`eigen_of`), so each counts as inside or outside.
         let max_abs = max_modulus(&multipliers);
+        let moduli = sorted_moduli(&multipliers);
+        let counts_decided = !capped
+            && moduli.iter().enumerate().all(|(i, &m)| {
+                let e = moduli_error.get(i).copied().unwrap_or(0.0);
+                (m - lim).abs() > 3.0 * (e + truncation)
+            });
         let real = |m: &Complex64| m.im == 0.0;
         Ok(Floquet {
             real_above_one: multipliers.iter().filter(|m| real(m) && m.re > lim).count(),
@@ -178,6 +185,12 @@ impl FloquetProblem {
             multipliers,
             max_abs,
             error: if capped { f64::INFINITY } else { error },
+            moduli_error: if capped {
+                f64::INFINITY
+            } else {
+                moduli_error.iter().copied().fold(0.0, f64::max)
+            },
+            counts_decided,
             truncation,
             steps,
             capped,
@@ -200,16 +213,35 @@ fn finite(z: Monodromy, omega: f64) -> Result<Monodromy, FloquetFailure> {
     }
 }
 
-/// True when an estimate needs no more steps: its error is within
-/// [`StabilitySettings::tolerance`], or within [`StabilitySettings::decided_tolerance`] while
-/// the largest |μ| lies farther from `1 + margin` than three times the error estimates
-/// (`truncation` the quasi-static cut's), so that no error within the estimates changes the label.
+/// True when an estimate needs no more steps:
+/// - the largest |μ|: its error is within [`StabilitySettings::tolerance`], or within
+///   [`StabilitySettings::decided_tolerance`] while it lies farther from `1 + margin` than
+///   three times the error estimates (`truncation` the quasi-static cut's), so that no error
+///   within the estimates changes the label;
+/// - every other |μ| (ranked by modulus, with the error of its rank): within
+///   [`StabilitySettings::tolerance`], or farther from `1 + margin` than three times its
+///   estimates, so that the counts outside the unit circle, which classify a fold or a
+///   Neimark–Sacker point, are decided too;
+/// - with [`StabilitySettings::every_tolerance`], every |μ| within it.
 fn settled(e: &Estimate, truncation: f64, s: &StabilitySettings) -> bool {
-    if e.error <= s.tolerance {
-        return true;
+    let lim = 1.0 + s.margin;
+    let largest = e.error <= s.tolerance || {
+        let distance = (max_modulus(&e.multipliers) - lim).abs();
+        e.error <= s.decided_tolerance && distance > 3.0 * (e.error + truncation)
+    };
+    if !largest {
+        return false;
     }
-    let distance = (max_modulus(&e.multipliers) - (1.0 + s.margin)).abs();
-    e.error <= s.decided_tolerance && distance > 3.0 * (e.error + truncation)
+    let moduli = sorted_moduli(&e.multipliers);
+    let sides = moduli
+        .iter()
+        .zip(&e.moduli_errors)
+        .skip(1)
+        .all(|(&m, &d)| d <= s.tolerance || (m - lim).abs() > 3.0 * (d + truncation));
+    let every = s
+        .every_tolerance
+        .is_none_or(|t| e.moduli_errors.iter().all(|&d| d <= t));
+    sides && every
 }
 
 /// Deepest extrapolation of [`Romberg`]: eighth order from a second-order scheme.
@@ -222,16 +254,19 @@ const MAX_EXTRAPOLATIONS: usize = 3;
 /// `T_{i,k} = T_{i,k−1} + (T_{i,k−1} − T_{i−1,k−1}) / (4^k − 1)`, `T_{i,0} = Z_{N_i}`,
 ///
 /// is of order 2k + 2. Its error is estimated from the same extrapolation one level coarser,
-/// which has 4^{k+1} times its error: `|max|μ|(T_{i,k}) − max|μ|(T_{i−1,k})| / (4^{k+1} − 1)`.
+/// which has 4^{k+1} times its error: `|max|μ|(T_{i,k}) − max|μ|(T_{i−1,k})| / (4^{k+1} − 1)`
+/// for the largest |μ|, and rank by rank, `||μ|_r(T_{i,k}) − |μ|_r(T_{i−1,k})| / (4^{k+1} − 1)`
+/// over the moduli of both sorted in descending order, for every |μ| (ranking needs no
+/// matching of the multipliers, and the count of moduli above a bound is a matter of rank).
 struct Romberg {
     /// `T_{i,k}`, k = 0..=min(i, [`MAX_EXTRAPOLATIONS`]), at the finest level i.
     row: Vec<Monodromy>,
     /// The same one level coarser.
     prev: Vec<Monodromy>,
-    /// Largest |μ| of `row[k]`, once computed.
-    row_max: Vec<Option<f64>>,
-    /// Largest |μ| of `prev[k]`, once computed.
-    prev_max: Vec<Option<f64>>,
+    /// The |μ| of `row[k]` in descending order, once computed.
+    row_moduli: Vec<Option<Vec<f64>>>,
+    /// The same of `prev[k]`.
+    prev_moduli: Vec<Option<Vec<f64>>>,
     levels: usize,
 }
 
@@ -241,6 +276,8 @@ struct Estimate {
     /// Estimated error of the largest |μ| (infinite when no estimate exists: a table of one
     /// level).
     error: f64,
+    /// Estimated error of the r-th largest |μ|, r = 0, 1, … (empty when no estimate exists).
+    moduli_errors: Vec<f64>,
 }
 
 impl Romberg {
@@ -249,8 +286,8 @@ impl Romberg {
         let mut t = Self {
             row: Vec::new(),
             prev: Vec::new(),
-            row_max: Vec::new(),
-            prev_max: Vec::new(),
+            row_moduli: Vec::new(),
+            prev_moduli: Vec::new(),
             levels: 0,
         };
         for z in levels {
@@ -273,7 +310,7 @@ impl Romberg {
             row.push(next);
         }
         self.prev = std::mem::replace(&mut self.row, row);
-        self.prev_max = std::mem::replace(&mut self.row_max, vec![None; depth + 1]);
+        self.prev_moduli = std::mem::replace(&mut self.row_moduli, vec![None; depth + 1]);
         self.levels += 1;
     }
 
@@ -293,17 +330,15 @@ impl Romberg {
         let mut best: Option<Estimate> = None;
         for k in 1..=deepest {
             let fine = eig(&self.row[k])?;
-            let fine_max = max_modulus(&fine);
-            self.row_max[k] = Some(fine_max);
-            let coarse_max = match self.prev_max[k] {
-                Some(m) => m,
-                None => {
-                    let m = max_modulus(&eig(&self.prev[k])?);
-                    self.prev_max[k] = Some(m);
-                    m
-                }
-            };
-            let error = (fine_max - coarse_max).abs() / (4f64.powi(k as i32 + 1) - 1.0);
+            let fine_moduli = sorted_moduli(&fine);
+            if self.prev_moduli[k].is_none() {
+                self.prev_moduli[k] = Some(sorted_moduli(&eig(&self.prev[k])?));
+            }
+            let coarse_moduli = self.prev_moduli[k].as_deref().unwrap_or_default();
+            let scale = 4f64.powi(k as i32 + 1) - 1.0;
+            let moduli_errors = rank_changes(&fine_moduli, coarse_moduli, scale);
+            let error = moduli_errors.first().copied().unwrap_or(f64::INFINITY);
+            self.row_moduli[k] = Some(fine_moduli);
             if let Some(b) = &best {
                 // A larger estimate, or one that is not a number, stops the climb.
                 if error.is_nan() || error > b.error {
@@ -313,6 +348,7 @@ impl Romberg {
             best = Some(Estimate {
                 multipliers: fine,
                 error,
+                moduli_errors,
             });
             if error <= target {
                 break;
@@ -323,6 +359,7 @@ impl Romberg {
             None => Ok(Estimate {
                 multipliers: eig(&self.row[0])?,
                 error: f64::INFINITY,
+                moduli_errors: Vec::new(),
             }),
         }
     }
@@ -343,6 +380,26 @@ fn extrapolate(fine: &Monodromy, coarse: &Monodromy, r: f64) -> Monodromy {
             }
             out
         })
+        .collect()
+}
+
+/// The |μ| in descending order.
+fn sorted_moduli(v: &[Complex64]) -> Vec<f64> {
+    let mut m: Vec<f64> = v.iter().map(|m| m.norm()).collect();
+    m.sort_by(|a, b| b.total_cmp(a));
+    m
+}
+
+/// `|a_r − b_r| / scale` rank by rank of two moduli lists sorted alike: the change of the r-th
+/// largest |μ| between two resolutions, scaled to the error of the finer. Infinite at every
+/// rank for lists of different lengths, and NaN propagates (a NaN change is no estimate).
+fn rank_changes(a: &[f64], b: &[f64], scale: f64) -> Vec<f64> {
+    if a.len() != b.len() {
+        return vec![f64::INFINITY; a.len()];
+    }
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs() / scale)
         .collect()
 }
 
@@ -397,6 +454,68 @@ mod tests {
     use super::*;
     use crate::analysis::stability::{Stability, StabilityLabel};
     use crate::linalg::EigenError;
+
+    /// Moduli ranked in descending order and their rank-by-rank changes: a swap of order
+    /// between two resolutions is no change, and lists of different lengths give no estimate.
+    #[test]
+    fn rank_changes_compare_sorted_moduli() {
+        let a = sorted_moduli(&[
+            Complex64::new(0.0, 0.5),
+            Complex64::new(0.9, 0.0),
+            Complex64::new(-0.2, 0.0),
+        ]);
+        assert_eq!(a, vec![0.9, 0.5, 0.2]);
+        let b = sorted_moduli(&[
+            Complex64::new(0.3, 0.4),
+            Complex64::new(0.21, 0.0),
+            Complex64::new(0.0, -0.9),
+        ]);
+        let d = rank_changes(&a, &b, 2.0);
+        assert!(
+            d[0] == 0.0 && d[1] == 0.0 && (d[2] - 0.005).abs() < 1e-15,
+            "{d:?}"
+        );
+        assert!(rank_changes(&a, &b[..2], 2.0)
+            .iter()
+            .all(|x| x.is_infinite()));
+    }
+
+    /// When a point needs no more steps: the largest |μ| by its own rule, and a lesser |μ| only
+    /// while its side of the unit circle is undecided (or, with `every_tolerance`, while its
+    /// estimate exceeds that).
+    #[test]
+    fn settled_needs_every_side_of_the_circle_decided() {
+        let s = StabilitySettings::default();
+        let estimate = |lesser: f64, lesser_error: f64| Estimate {
+            multipliers: vec![Complex64::new(1.2, 0.0), Complex64::new(0.0, lesser)],
+            error: 1e-9,
+            moduli_errors: vec![1e-9, lesser_error],
+        };
+        // A lesser |μ| far inside the circle: its 1e-5 does not matter.
+        assert!(settled(&estimate(0.9, 1e-5), 0.0, &s));
+        // Within three times its estimate of 1 + margin: its side is undecided.
+        assert!(!settled(&estimate(1.0 + 1e-6 + 2e-5, 1e-5), 0.0, &s));
+        assert!(!settled(&estimate(0.99998, 1e-5), 0.0, &s));
+        // ... unless the estimate is within the tolerance, as for the largest.
+        assert!(settled(&estimate(1.0 + 1e-6 + 2e-8, 1e-8), 0.0, &s));
+        // The truncation estimate counts towards the distance too.
+        assert!(!settled(&estimate(0.9, 1e-5), 0.04, &s));
+        // With every_tolerance, every |μ| is held to it.
+        let strict = StabilitySettings {
+            every_tolerance: Some(3e-7),
+            ..Default::default()
+        };
+        assert!(!settled(&estimate(0.9, 1e-5), 0.0, &strict));
+        assert!(settled(&estimate(0.9, 2e-7), 0.0, &strict));
+        // The largest |μ| keeps its own rule: within decided_tolerance only when decided.
+        let mut e = estimate(0.5, 0.0);
+        e.error = 5e-8;
+        assert!(settled(&e, 0.0, &s));
+        e.multipliers[0] = Complex64::new(1.0 + 1e-6 + 1e-7, 0.0);
+        assert!(!settled(&e, 0.0, &s));
+        e.error = 5e-9;
+        assert!(settled(&e, 0.0, &s));
+    }
 
     /// Two free modes (ω = 2 and 3 rad/s, c = 0.1 1/s) and no element.
     fn two_modes() -> FloquetProblem {
