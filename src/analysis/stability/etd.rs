@@ -108,11 +108,54 @@ pub(super) fn block_functions(a: [f64; 4], tau: f64) -> [[f64; 4]; 3] {
     })
 }
 
+/// `e^{ΔtA_j}` of the h blocks of the state, stored entry by entry (`a[j]`, `b[j]`; `c[j]`,
+/// `d[j]` the rows of block j), so that a state's update runs over contiguous arrays.
+pub(super) struct BlockPropagator {
+    a: Vec<f64>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+    d: Vec<f64>,
+}
+
+impl BlockPropagator {
+    fn new(blocks: &[[f64; 4]]) -> Self {
+        Self {
+            a: blocks.iter().map(|p| p[0]).collect(),
+            b: blocks.iter().map(|p| p[1]).collect(),
+            c: blocks.iter().map(|p| p[2]).collect(),
+            d: blocks.iter().map(|p| p[3]).collect(),
+        }
+    }
+
+    /// The number of blocks h.
+    pub fn len(&self) -> usize {
+        self.a.len()
+    }
+
+    /// `(x_j, v_j) ← e^{ΔtA_j} (x_j, v_j)` for every block j of a state `[x; v]` (2h entries).
+    #[inline(always)]
+    pub fn apply(&self, state: &mut [f64]) {
+        let (x, v) = state.split_at_mut(self.a.len());
+        for (((((x, v), a), b), c), d) in x
+            .iter_mut()
+            .zip(v.iter_mut())
+            .zip(&self.a)
+            .zip(&self.b)
+            .zip(&self.c)
+            .zip(&self.d)
+        {
+            let (xj, vj) = (*x, *v);
+            *x = a * xj + b * vj;
+            *v = c * xj + d * vj;
+        }
+    }
+}
+
 /// The operators of one step of the rule, for a state of h blocks and `d` element (or block)
 /// coordinates.
 pub(super) struct Step {
-    /// `e^{ΔtA_j}` of each block, row-major.
-    pub prop: Vec<[f64; 4]>,
+    /// `e^{ΔtA_j}` of each block.
+    pub prop: BlockPropagator,
     /// `Δt (φ₁ − φ₂)(ΔtA) E` (2h × d).
     pub w1: Mat<f64>,
     /// `Δt φ₂(ΔtA) E` (2h × d).
@@ -148,7 +191,7 @@ impl Step {
         let px = wx * &w2;
         let pv = wv * &w2;
         Self {
-            prop,
+            prop: BlockPropagator::new(&prop),
             w1,
             w2,
             px,
@@ -163,6 +206,31 @@ impl Step {
 /// # Errors
 /// [`LuError`] when the implicit step's `I + k̃ P_x + c P_v` is singular at a node.
 pub(super) fn monodromy(
+    step: &Step,
+    wx: &Mat<f64>,
+    wv: &Mat<f64>,
+    laws: &OrbitLaws,
+) -> Result<Mat<f64>, LuError> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[target_feature(enable = "avx2")]
+        unsafe fn avx2(
+            step: &Step,
+            wx: &Mat<f64>,
+            wv: &Mat<f64>,
+            laws: &OrbitLaws,
+        ) -> Result<Mat<f64>, LuError> {
+            monodromy_kernel(step, wx, wv, laws)
+        }
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { avx2(step, wx, wv, laws) };
+    }
+    monodromy_kernel(step, wx, wv, laws)
+}
+
+/// [`monodromy`], compiled into both variants.
+#[inline(always)]
+fn monodromy_kernel(
     step: &Step,
     wx: &Mat<f64>,
     wv: &Mat<f64>,
@@ -189,13 +257,7 @@ pub(super) fn monodromy(
     for n in 0..n_steps {
         // ŝ = e^{ΔtA} s_n + w1 u_n.
         for col in 0..cols {
-            let (x, v) = z.col_as_slice_mut(col).split_at_mut(h);
-            for j in 0..h {
-                let [a, b, c, dd] = step.prop[j];
-                let (xj, vj) = (x[j], v[j]);
-                x[j] = a * xj + b * vj;
-                v[j] = c * xj + dd * vj;
-            }
+            step.prop.apply(z.col_as_slice_mut(col));
         }
         gemm(z.as_mut(), Accum::Add, step.w1.as_ref(), u.as_ref(), 1.0);
         let next = (n + 1) % n_steps;
@@ -228,6 +290,7 @@ const BY_COLUMNS: usize = 48;
 ///
 /// # Errors
 /// As [`monodromy`].
+#[inline(always)]
 fn monodromy_by_columns(
     step: &Step,
     wx: &Mat<f64>,
@@ -304,13 +367,7 @@ fn monodromy_by_columns(
         s[col] = 1.0;
         apply(&g[..d * cols], s, &mut u);
         for n in 0..n_steps {
-            let (x, v) = s.split_at_mut(h);
-            for j in 0..h {
-                let [a, bb, c, dd] = step.prop[j];
-                let (xj, vj) = (x[j], v[j]);
-                x[j] = a * xj + bb * vj;
-                v[j] = c * xj + dd * vj;
-            }
+            step.prop.apply(s);
             for (l, &ul) in u.iter().enumerate() {
                 for (si, &w) in s.iter_mut().zip(w1[l]) {
                     *si += w * ul;
@@ -329,6 +386,7 @@ fn monodromy_by_columns(
 }
 
 /// `Σ a_i b_i` with four partial sums (a single running sum does not vectorise).
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
