@@ -15,7 +15,7 @@ use crate::analysis::stability::StabilitySettings;
 use crate::config::vehicle::{vehicle_job, VehicleJob};
 use crate::config::ConfigError;
 use crate::continuation::{ContinuationObserver, PointKind, Silent};
-use crate::jobs::frc::{self, BranchSearch, FrcError, FrcOptions, FrcResult};
+use crate::jobs::frc::{self, BranchSearch, FrcError, FrcOptions, FrcResult, FrcRow};
 use rayon::prelude::*;
 
 /// One curve of a figure: a label and the overrides (on the paper preset) that define it.
@@ -166,7 +166,9 @@ pub fn figure_specs() -> Vec<FigureSpec> {
     ]
 }
 
-/// A traced curve of a figure.
+/// A traced curve of a figure: the trace may span more than the figure (figures that draw the
+/// same curve over different ranges share one trace over their union), and `window` is the
+/// part the figure shows.
 #[derive(Debug, Clone)]
 pub struct Curve {
     /// The curve's label and overrides.
@@ -175,6 +177,34 @@ pub struct Curve {
     pub job: VehicleJob,
     /// The traced frequency response.
     pub result: FrcResult,
+    /// The figure's range of ω/ω_c3, `[low, high]`.
+    pub window: (f64, f64),
+}
+
+impl Curve {
+    /// True when a row lies in the figure's window.
+    pub fn shows(&self, r: &FrcRow) -> bool {
+        in_window(r.omega / self.job.vehicle.derived.omega_c3, self.window)
+    }
+
+    /// The runs of consecutive rows of a branch that lie in the window, each drawn as its own
+    /// line (a branch that leaves the window and comes back is not joined across the gap).
+    pub fn runs<'a>(&self, rows: &'a [FrcRow]) -> Vec<&'a [FrcRow]> {
+        window_runs(rows, self.job.vehicle.derived.omega_c3, self.window)
+    }
+}
+
+/// True when ω/ω_c3 lies in `window`, up to the rounding of a trace that ends on its edges.
+fn in_window(omega_norm: f64, window: (f64, f64)) -> bool {
+    let slack = 1e-12 * (window.1 - window.0).abs().max(1.0);
+    omega_norm >= window.0 - slack && omega_norm <= window.1 + slack
+}
+
+/// The runs of consecutive rows in `window` (ω/ω_c3; `wc3` the ω_c3 in rad/s).
+fn window_runs(rows: &[FrcRow], wc3: f64, window: (f64, f64)) -> Vec<&[FrcRow]> {
+    rows.split(|r| !in_window(r.omega / wc3, window))
+        .filter(|run| !run.is_empty())
+        .collect()
 }
 
 /// A regenerated figure.
@@ -224,10 +254,12 @@ pub fn curve_job(
 /// Traces every curve of every figure, in parallel, with Floquet stability when asked;
 /// `progress` is called once per finished curve with (done, total).
 ///
-/// Figures that draw the same curve (Figs 3 and 4, 7 and 8, 9 and 10 plot two outputs of one
-/// set of curves; Fig. 5's β = 5 is Fig. 9's ξ0 = 0.001) share one trace: a curve is traced
-/// once per distinct configuration, the paper preset with the figure's range and the curve's
-/// and the user's overrides resolved, and each figure gets its copy.
+/// Figures that draw the same curve share one trace: Figs 3 and 4, 7 and 8, 9 and 10 plot two
+/// outputs of one set of curves, Fig. 6 enlarges Fig. 5, and Fig. 5's curves (β = 0, 5 over
+/// ω/ω_c3 ∈ [0.95, 1.12]) and Fig. 9's ξ0 = 0.001 are Fig. 7's over a shorter range. A curve
+/// is traced once per distinct configuration (the paper preset with the curve's and the
+/// user's overrides resolved, the range aside), over the union of the ranges of the figures
+/// that draw it, and each figure shows its own range of the trace ([`Curve::window`]).
 pub fn regenerate(
     user: &[String],
     stability: Option<StabilitySettings>,
@@ -238,24 +270,39 @@ pub fn regenerate(
         stability,
     };
     let specs = figure_specs();
-    // The distinct traces, and for each figure's curve the index of its trace.
-    let mut work: Vec<(String, VehicleJob)> = Vec::new();
+    // The distinct traces (a figure and curve that define each, the union of the ranges), and
+    // for each figure's curve the index of its trace.
+    let mut traces: Vec<(usize, CurveSpec, (f64, f64))> = Vec::new();
     let mut keys: Vec<String> = Vec::new();
     let mut uses: Vec<(usize, CurveSpec, usize)> = Vec::new();
     for (fi, f) in specs.iter().enumerate() {
         for c in &f.curves {
-            let job = curve_job(f, c, user)?;
-            let key = trace_key(&job);
+            let key = trace_key(&curve_job(f, c, user)?);
             let ti = match keys.iter().position(|k| *k == key) {
-                Some(i) => i,
+                Some(i) => {
+                    let r = &mut traces[i].2;
+                    *r = (r.0.min(f.range.0), r.1.max(f.range.1));
+                    i
+                }
                 None => {
                     keys.push(key);
-                    work.push((format!("Fig. {} {}", f.number, c.label), job));
-                    work.len() - 1
+                    traces.push((fi, c.clone(), f.range));
+                    traces.len() - 1
                 }
             };
             uses.push((fi, c.clone(), ti));
         }
+    }
+    let mut work: Vec<(String, VehicleJob)> = Vec::with_capacity(traces.len());
+    for (fi, c, range) in &traces {
+        let f = FigureSpec {
+            range: *range,
+            ..specs[*fi].clone()
+        };
+        work.push((
+            format!("Fig. {} {}", f.number, c.label),
+            curve_job(&f, c, user)?,
+        ));
     }
     let total = work.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
@@ -280,22 +327,30 @@ pub fn regenerate(
         .collect();
     for (fi, spec, ti) in uses {
         let (job, result) = traced[ti].clone();
-        figs[fi].curves.push(Curve { spec, job, result });
+        let window = figs[fi].spec.range;
+        figs[fi].curves.push(Curve {
+            spec,
+            job,
+            result,
+            window,
+        });
     }
     Ok(figs)
 }
 
-/// What makes two curve jobs the same trace: the vehicle's validated parameters (the model is
-/// built from them alone), the harmonic-balance settings and the continuation's range and step
-/// control. Two jobs with the same key give the same curve, so it is traced once.
+/// What makes two curve jobs the same curve: the vehicle's validated parameters (the model is
+/// built from them alone), the harmonic-balance settings and the continuation's step control,
+/// the range aside. Two jobs with the same key trace the same curve, so it is traced once over
+/// the union of their ranges.
 fn trace_key(job: &VehicleJob) -> String {
-    format!(
-        "{:?}|{:?}|{:?}",
-        job.vehicle.params, job.job.hb, job.job.continuation
-    )
+    let mut c = job.job.continuation.clone();
+    c.omega_start = 0.0;
+    c.omega_end = 0.0;
+    format!("{:?}|{:?}|{:?}", job.vehicle.params, job.job.hb, c)
 }
 
-/// γ of an output over every row of a result, with ω/ω_c3 and the fold flag.
+/// γ of an output over every row of a result in the curve's window, with ω/ω_c3 and the fold
+/// flag.
 pub fn gamma_points(c: &Curve, output: &str) -> Vec<(usize, f64, f64, bool)> {
     let v = &c.job.vehicle;
     let oi = c
@@ -306,6 +361,7 @@ pub fn gamma_points(c: &Curve, output: &str) -> Vec<(usize, f64, f64, bool)> {
         .expect("vehicle output");
     c.result
         .rows()
+        .filter(|(_, r)| c.shows(r))
         .map(|(b, r)| {
             (
                 b,
@@ -518,30 +574,26 @@ pub fn summary(figs: &[PaperFigure]) -> PaperSummary {
         })
         .collect();
     let wc3 = f5.job.vehicle.derived.omega_c3;
+    // The branches as the figure shows them: their rows in its window.
     let branches: Vec<BranchSummary> = f5
         .result
         .branches
         .iter()
-        .map(|b| BranchSummary {
-            found_by: b.origin.describe(),
-            points: b.rows.len(),
-            folds: b.branch.stats.folds,
-            omega_norm_range: [
-                b.rows.iter().map(|r| r.omega).fold(f64::INFINITY, f64::min) / wc3,
-                b.rows
-                    .iter()
-                    .map(|r| r.omega)
-                    .fold(f64::NEG_INFINITY, f64::max)
-                    / wc3,
-            ],
+        .filter_map(|b| {
+            let shown: Vec<&FrcRow> = b.rows.iter().filter(|r| f5.shows(r)).collect();
+            let omega = shown.iter().map(|r| r.omega);
+            (!shown.is_empty()).then(|| BranchSummary {
+                found_by: b.origin.describe(),
+                points: shown.len(),
+                folds: shown.iter().filter(|r| r.kind == PointKind::Fold).count(),
+                omega_norm_range: [
+                    omega.clone().fold(f64::INFINITY, f64::min) / wc3,
+                    omega.fold(f64::NEG_INFINITY, f64::max) / wc3,
+                ],
+            })
         })
         .collect();
-    let nfolds: usize = f5
-        .result
-        .branches
-        .iter()
-        .map(|b| b.branch.stats.folds)
-        .sum();
+    let nfolds: usize = branches.iter().map(|b| b.folds).sum();
     let by_beta = FIG7_BETA
         .iter()
         .map(|&b| curve_peaks(find(figs, 7, &format!("β = {b}")), Some(b), None))
@@ -564,9 +616,9 @@ pub fn summary(figs: &[PaperFigure]) -> PaperSummary {
             by_omega_s,
         },
         fig5_branches: Fig5Branches {
-            connected_branches: f5.result.branches.len(),
+            connected_branches: branches.len(),
             folds: nfolds,
-            stretches_between_folds: nfolds + f5.result.branches.len(),
+            stretches_between_folds: nfolds + branches.len(),
             paper: 2,
             note: "railvib counts connected solution curves; the folds split them into stretches. The paper's two branches a→b→c and c→d→e→f→g meet at a fold.",
             branches,
@@ -588,20 +640,23 @@ mod tests {
         trace_key(&curve_job(f, c, &[]).expect("paper job"))
     }
 
-    /// Figures that draw the same curve share its trace, and curves that differ in anything
-    /// the trace depends on (range, β, ξ0, the spring model) do not; a user's override
-    /// reaches every key.
+    /// Figures that draw the same curve share its trace, whatever their ranges, and curves
+    /// that differ in anything the trace depends on (β, ξ0, ω_s, the spring model, a user's
+    /// override) do not.
     #[test]
     fn identical_curves_are_traced_once() {
         assert_eq!(key_of(3, "ω_s = 0.98"), key_of(4, "ω_s = 0.98"));
         assert_eq!(key_of(7, "β = 10"), key_of(8, "β = 10"));
         assert_eq!(key_of(9, "ξ0 = 0.003"), key_of(10, "ξ0 = 0.003"));
-        // Fig. 5's β = 5 is Fig. 9's ξ0 = 0.001 (the preset's ξ0), over the same range.
+        // Fig. 5's β = 5 is Fig. 9's ξ0 = 0.001 (the preset's ξ0), Fig. 7's β = 5 over a
+        // longer range and Fig. 6's over a shorter one.
         assert_eq!(key_of(5, "β = 5"), key_of(9, "ξ0 = 0.001"));
-        // Same β, another range (Fig. 7 runs to 1.2, Fig. 6 is a zoom).
-        assert_ne!(key_of(5, "β = 5"), key_of(7, "β = 5"));
-        assert_ne!(key_of(5, "β = 5"), key_of(6, "β = 5"));
+        assert_eq!(key_of(5, "β = 5"), key_of(7, "β = 5"));
+        assert_eq!(key_of(5, "β = 5"), key_of(6, "β = 5"));
+        // β = 0 with the preset's ω_s = 0.98 is Fig. 3's ω_s = 0.98.
+        assert_eq!(key_of(7, "β = 0"), key_of(3, "ω_s = 0.98"));
         assert_ne!(key_of(9, "ξ0 = 0.001"), key_of(9, "ξ0 = 0.002"));
+        assert_ne!(key_of(7, "β = 2"), key_of(7, "β = 5"));
         assert_ne!(key_of(3, "ω_s = 0.98"), key_of(3, "ω_s = 1"));
         assert_ne!(
             key_of(3, "ω_s = ∞ (static spring)"),
@@ -617,13 +672,42 @@ mod tests {
             })
             .collect();
         let drawn: usize = specs.iter().map(|f| f.curves.len()).sum();
-        assert_eq!((drawn, distinct.len()), (28, 15));
-        let specs = figure_specs();
+        // Fig. 3's five, β = 2, 5, 10 (β = 0 is Fig. 3's ω_s = 0.98), ξ0 = 0.002, 0.003.
+        assert_eq!((drawn, distinct.len()), (28, 10));
         let user = vec!["harmonic_balance.harmonics=3".to_string()];
         let f = &specs[0];
         assert_ne!(
             trace_key(&curve_job(f, &f.curves[1], &user).unwrap()),
             key_of(3, "ω_s = 0.98")
         );
+    }
+
+    /// A curve shows the rows of its window only, and a branch that leaves the window and
+    /// comes back is drawn as separate runs.
+    #[test]
+    fn a_curve_shows_its_window() {
+        let specs = figure_specs();
+        let f = specs.iter().find(|f| f.number == 6).unwrap();
+        let job = curve_job(f, &f.curves[0], &[]).unwrap();
+        let wc3 = job.vehicle.derived.omega_c3;
+        let row = |w: f64| FrcRow {
+            omega: w * wc3,
+            kind: PointKind::Regular,
+            iterations: 0,
+            residual: 0.0,
+            outputs: Vec::new(),
+            floquet: None,
+        };
+        let rows: Vec<FrcRow> = [0.98, 0.99, 1.0, 1.04, 1.02, 1.03, 1.05]
+            .iter()
+            .map(|&w| row(w))
+            .collect();
+        let shows = |r: &FrcRow| in_window(r.omega / wc3, f.range);
+        assert!(shows(&rows[1]) && shows(&rows[5]) && !shows(&rows[0]) && !shows(&rows[3]));
+        let runs: Vec<usize> = window_runs(&rows, wc3, f.range)
+            .iter()
+            .map(|r| r.len())
+            .collect();
+        assert_eq!(runs, vec![2, 2]);
     }
 }

@@ -27,11 +27,15 @@ pub fn figure(f: &PaperFigure) -> Figure {
             )
         };
         for b in &c.result.branches {
-            let (s, fo) = super::frc::branch_series(&b.rows, map, &c.spec.label, i);
-            series.extend(s);
-            folds.extend(fo);
+            for run in c.runs(&b.rows) {
+                let (s, fo) = super::frc::branch_series(run, map, &c.spec.label, i);
+                series.extend(s);
+                folds.extend(fo);
+            }
         }
-        for m in super::frc::bifurcation_markers(&c.result, map) {
+        let (lo, hi) = c.window;
+        for mut m in super::frc::bifurcation_markers(&c.result, map) {
+            m.points.retain(|p| p.0 >= lo && p.0 <= hi);
             match bifurcations.iter_mut().find(|x| x.label == m.label) {
                 Some(x) => x.points.extend(m.points),
                 None => bifurcations.push(m),
