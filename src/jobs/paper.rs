@@ -270,40 +270,40 @@ pub fn regenerate(
         stability,
     };
     let specs = figure_specs();
-    // The distinct traces (a figure and curve that define each, the union of the ranges), and
-    // for each figure's curve the index of its trace.
-    let mut traces: Vec<(usize, CurveSpec, (f64, f64))> = Vec::new();
+    // The distinct traces (a label, the job of the first curve that draws it, the union of
+    // the ranges of the figures that draw it), and for each figure's curve its trace.
+    let mut work: Vec<(String, VehicleJob, (f64, f64))> = Vec::new();
     let mut keys: Vec<String> = Vec::new();
     let mut uses: Vec<(usize, CurveSpec, usize)> = Vec::new();
     for (fi, f) in specs.iter().enumerate() {
         for c in &f.curves {
-            let key = trace_key(&curve_job(f, c, user)?);
+            let job = curve_job(f, c, user)?;
+            let key = trace_key(&job);
             let ti = match keys.iter().position(|k| *k == key) {
                 Some(i) => {
-                    let r = &mut traces[i].2;
+                    let r = &mut work[i].2;
                     *r = (r.0.min(f.range.0), r.1.max(f.range.1));
                     i
                 }
                 None => {
                     keys.push(key);
-                    traces.push((fi, c.clone(), f.range));
-                    traces.len() - 1
+                    work.push((format!("Fig. {} {}", f.number, c.label), job, f.range));
+                    work.len() - 1
                 }
             };
             uses.push((fi, c.clone(), ti));
         }
     }
-    let mut work: Vec<(String, VehicleJob)> = Vec::with_capacity(traces.len());
-    for (fi, c, range) in &traces {
-        let f = FigureSpec {
-            range: *range,
-            ..specs[*fi].clone()
-        };
-        work.push((
-            format!("Fig. {} {}", f.number, c.label),
-            curve_job(&f, c, user)?,
-        ));
-    }
+    // Each trace over its union, set as `continuation.omega_norm_*` would set it (× ω_c3).
+    let work: Vec<(String, VehicleJob)> = work
+        .into_iter()
+        .map(|(label, mut job, (lo, hi))| {
+            let wc3 = job.vehicle.derived.omega_c3;
+            job.job.continuation.omega_start = lo * wc3;
+            job.job.continuation.omega_end = hi * wc3;
+            (label, job)
+        })
+        .collect();
     let total = work.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let traced: Vec<(VehicleJob, FrcResult)> = work

@@ -110,66 +110,70 @@ impl FloquetProblem {
         }
         let lim = 1.0 + s.margin;
         let truncation = (self.harmonics as f64 * omega).powi(2) * self.cut_weight;
-        let (multipliers, error, moduli_error, steps, capped, split) = if self.elements.is_empty() {
-            // No element: the monodromy is exp(A T), in closed form.
-            let z = finite(vec![self.linear_monodromy(2.0 * PI / omega)], omega)?;
-            (
-                self.eigen_of(&z, Layout(None), omega)?,
-                0.0,
-                Vec::new(),
-                0,
-                false,
-                false,
-            )
-        } else {
-            let scheme = self.scheme(omega, s);
-            let need = self.steps_with(omega, s, scheme);
-            let cap = s.max_steps.max(4) / 4 * 4;
-            let mut n = need.min(cap);
-            let (z4, s4) = self.monodromy_at(unknowns, omega, n / 4, scheme)?;
-            let (z2, s2) = self.monodromy_at(unknowns, omega, n / 2, scheme)?;
-            let (z1, s1) = self.monodromy_at(unknowns, omega, n, scheme)?;
-            let consistent = s4 == s1 && s2 == s1;
-            let mut split = if consistent { s1 } else { Layout(None) };
-            let whole = |m: usize| self.monodromy_whole(unknowns, omega, m, scheme);
-            // When the symmetry test differs between the resolutions (an orbit at the edge of
-            // its tolerance), every resolution takes the whole monodromy.
-            let mut table = if consistent {
-                Romberg::new(vec![z4, z2, z1])
+        let (multipliers, moduli, error, moduli_error, steps, capped, split) =
+            if self.elements.is_empty() {
+                // No element: the monodromy is exp(A T), in closed form.
+                let z = finite(vec![self.linear_monodromy(2.0 * PI / omega)], omega)?;
+                let multipliers = self.eigen_of(&z, Layout(None), omega)?;
+                let moduli = sorted_moduli(&multipliers);
+                (multipliers, moduli, 0.0, Vec::new(), 0, false, false)
             } else {
-                Romberg::new(vec![whole(n / 4)?, whole(n / 2)?, whole(n)?])
-            };
-            let mut best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega))?;
-            while !settled(&best, truncation, s) && 2 * n <= cap {
-                n *= 2;
-                let (z, sp) = self.monodromy_at(unknowns, omega, n, scheme)?;
-                if sp != split {
-                    split = Layout(None);
-                    let levels = (0..=table.levels().min(2))
-                        .rev()
-                        .map(|i| whole(n >> i))
-                        .collect::<Result<_, _>>()?;
-                    table = Romberg::new(levels);
+                let scheme = self.scheme(omega, s);
+                let need = self.steps_with(omega, s, scheme);
+                let cap = s.max_steps.max(4) / 4 * 4;
+                let mut n = need.min(cap);
+                let (z4, s4) = self.monodromy_at(unknowns, omega, n / 4, scheme)?;
+                let (z2, s2) = self.monodromy_at(unknowns, omega, n / 2, scheme)?;
+                let (z1, s1) = self.monodromy_at(unknowns, omega, n, scheme)?;
+                let consistent = s4 == s1 && s2 == s1;
+                let mut split = if consistent { s1 } else { Layout(None) };
+                let whole = |m: usize| self.monodromy_whole(unknowns, omega, m, scheme);
+                // When the symmetry test differs between the resolutions (an orbit at the edge of
+                // its tolerance), every resolution takes the whole monodromy.
+                let mut table = if consistent {
+                    Romberg::new(vec![z4, z2, z1])
                 } else {
-                    table.push(z);
+                    Romberg::new(vec![whole(n / 4)?, whole(n / 2)?, whole(n)?])
+                };
+                let mut best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega))?;
+                while !settled(&best, truncation, s) && 2 * n <= cap {
+                    n *= 2;
+                    let (z, sp) = self.monodromy_at(unknowns, omega, n, scheme)?;
+                    if sp != split {
+                        split = Layout(None);
+                        let levels = (0..=table.levels().min(2))
+                            .rev()
+                            .map(|i| whole(n >> i))
+                            .collect::<Result<_, _>>()?;
+                        table = Romberg::new(levels);
+                    } else {
+                        table.push(z);
+                    }
+                    best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega))?;
                 }
-                best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega))?;
-            }
-            let capped = need > cap;
-            let Estimate {
-                multipliers: fine,
-                error,
-                moduli_errors,
-            } = best;
-            (fine, error, moduli_errors, n, capped, split.0.is_some())
-        };
+                let capped = need > cap;
+                let Estimate {
+                    multipliers: fine,
+                    moduli,
+                    error,
+                    moduli_errors,
+                } = best;
+                (
+                    fine,
+                    moduli,
+                    error,
+                    moduli_errors,
+                    n,
+                    capped,
+                    split.0.is_some(),
+                )
+            };
         // Every multiplier is finite (`eigen_of`), so each counts as inside or outside.
-        let max_abs = max_modulus(&multipliers);
-        let moduli = sorted_moduli(&multipliers);
+        let max_abs = moduli.first().copied().unwrap_or(0.0);
         let counts_decided = !capped
             && moduli.iter().enumerate().all(|(i, &m)| {
                 let e = moduli_error.get(i).copied().unwrap_or(0.0);
-                (m - lim).abs() > 3.0 * (e + truncation)
+                side_decided(m, e, truncation, lim)
             });
         let real = |m: &Complex64| m.im == 0.0;
         Ok(Floquet {
@@ -226,22 +230,28 @@ fn finite(z: Monodromy, omega: f64) -> Result<Monodromy, FloquetFailure> {
 fn settled(e: &Estimate, truncation: f64, s: &StabilitySettings) -> bool {
     let lim = 1.0 + s.margin;
     let largest = e.error <= s.tolerance || {
-        let distance = (max_modulus(&e.multipliers) - lim).abs();
-        e.error <= s.decided_tolerance && distance > 3.0 * (e.error + truncation)
+        let max = e.moduli.first().copied().unwrap_or(0.0);
+        e.error <= s.decided_tolerance && side_decided(max, e.error, truncation, lim)
     };
     if !largest {
         return false;
     }
-    let moduli = sorted_moduli(&e.multipliers);
-    let sides = moduli
+    let sides = e
+        .moduli
         .iter()
         .zip(&e.moduli_errors)
         .skip(1)
-        .all(|(&m, &d)| d <= s.tolerance || (m - lim).abs() > 3.0 * (d + truncation));
+        .all(|(&m, &d)| d <= s.tolerance || side_decided(m, d, truncation, lim));
     let every = s
         .every_tolerance
         .is_none_or(|t| e.moduli_errors.iter().all(|&d| d <= t));
     sides && every
+}
+
+/// True when a modulus `m` with the error estimates `error` and `truncation` lies on a decided
+/// side of `lim`: farther from it than three times the estimates.
+fn side_decided(m: f64, error: f64, truncation: f64, lim: f64) -> bool {
+    (m - lim).abs() > 3.0 * (error + truncation)
 }
 
 /// Deepest extrapolation of [`Romberg`]: eighth order from a second-order scheme.
@@ -273,6 +283,8 @@ struct Romberg {
 /// The multipliers of one extrapolation in a [`Romberg`] table with their error estimate.
 struct Estimate {
     multipliers: Vec<Complex64>,
+    /// Their |μ| in descending order.
+    moduli: Vec<f64>,
     /// Estimated error of the largest |μ| (infinite when no estimate exists: a table of one
     /// level).
     error: f64,
@@ -338,7 +350,7 @@ impl Romberg {
             let scale = 4f64.powi(k as i32 + 1) - 1.0;
             let moduli_errors = rank_changes(&fine_moduli, coarse_moduli, scale);
             let error = moduli_errors.first().copied().unwrap_or(f64::INFINITY);
-            self.row_moduli[k] = Some(fine_moduli);
+            self.row_moduli[k] = Some(fine_moduli.clone());
             if let Some(b) = &best {
                 // A larger estimate, or one that is not a number, stops the climb.
                 if error.is_nan() || error > b.error {
@@ -347,6 +359,7 @@ impl Romberg {
             }
             best = Some(Estimate {
                 multipliers: fine,
+                moduli: fine_moduli,
                 error,
                 moduli_errors,
             });
@@ -356,11 +369,15 @@ impl Romberg {
         }
         match best {
             Some(b) => Ok(b),
-            None => Ok(Estimate {
-                multipliers: eig(&self.row[0])?,
-                error: f64::INFINITY,
-                moduli_errors: Vec::new(),
-            }),
+            None => {
+                let multipliers = eig(&self.row[0])?;
+                Ok(Estimate {
+                    moduli: sorted_moduli(&multipliers),
+                    multipliers,
+                    error: f64::INFINITY,
+                    moduli_errors: Vec::new(),
+                })
+            }
         }
     }
 }
@@ -401,11 +418,6 @@ fn rank_changes(a: &[f64], b: &[f64], scale: f64) -> Vec<f64> {
         .zip(b)
         .map(|(x, y)| (x - y).abs() / scale)
         .collect()
-}
-
-/// The largest |μ|.
-fn max_modulus(v: &[Complex64]) -> f64 {
-    v.iter().map(|m| m.norm()).fold(0.0, f64::max)
 }
 
 /// A monodromy: the whole matrix, or one matrix per invariant subsystem.
@@ -488,6 +500,7 @@ mod tests {
         let s = StabilitySettings::default();
         let estimate = |lesser: f64, lesser_error: f64| Estimate {
             multipliers: vec![Complex64::new(1.2, 0.0), Complex64::new(0.0, lesser)],
+            moduli: vec![1.2, lesser],
             error: 1e-9,
             moduli_errors: vec![1e-9, lesser_error],
         };
@@ -512,6 +525,7 @@ mod tests {
         e.error = 5e-8;
         assert!(settled(&e, 0.0, &s));
         e.multipliers[0] = Complex64::new(1.0 + 1e-6 + 1e-7, 0.0);
+        e.moduli[0] = 1.0 + 1e-6 + 1e-7;
         assert!(!settled(&e, 0.0, &s));
         e.error = 5e-9;
         assert!(settled(&e, 0.0, &s));
