@@ -710,4 +710,44 @@ mod tests {
             .collect();
         assert_eq!(runs, vec![2, 2]);
     }
+
+    /// A figure's window of a shared trace shows the same curve as a trace over the figure's
+    /// own range (the slower, independent path the shared traces replace): Fig. 5's β = 5,
+    /// traced over [0.95, 1.12] and shown from the trace over Fig. 7's [0.95, 1.2], has the
+    /// same folds in its window to 1e-9 in ω/ω_c3, and the same number of connected branches.
+    #[test]
+    fn a_shared_trace_shows_the_figures_own_curve() {
+        let specs = figure_specs();
+        let f5 = specs.iter().find(|f| f.number == 5).unwrap();
+        let f7 = specs.iter().find(|f| f.number == 7).unwrap();
+        let c = f5.curves.iter().find(|c| c.label == "β = 5").unwrap();
+        let options = FrcOptions {
+            search: BranchSearch::All,
+            stability: None,
+        };
+        let curve = |f: &FigureSpec| {
+            let job = curve_job(f, c, &[]).unwrap();
+            let result = frc::run(&job.job, &options, &mut Silent).unwrap();
+            Curve {
+                spec: c.clone(),
+                job,
+                result,
+                window: f5.range,
+            }
+        };
+        let (own, shared) = (curve(f5), curve(f7));
+        let (a, b) = (folds(&own), folds(&shared));
+        assert_eq!(a.len(), b.len(), "{a:?} against {b:?}");
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x.0 - y.0).abs() < 1e-9, "fold {x:?} against {y:?}");
+        }
+        let branches = |c: &Curve| {
+            c.result
+                .branches
+                .iter()
+                .filter(|b| b.rows.iter().any(|r| c.shows(r)))
+                .count()
+        };
+        assert_eq!(branches(&own), branches(&shared));
+    }
 }
