@@ -160,6 +160,9 @@ pub(super) struct Step {
     pub w1: Mat<f64>,
     /// `Δt φ₂(ΔtA) E` (2h × d).
     pub w2: Mat<f64>,
+    /// `e^{ΔtA} w2 + w1` (2h × d): the input of `u_{n+1}` to the carried state `ŝ_{n+1}`
+    /// ([`monodromy`]).
+    pub carried: Mat<f64>,
     /// `W_x w2` (d × d).
     pub px: Mat<f64>,
     /// `W_v w2` (d × d).
@@ -190,10 +193,17 @@ impl Step {
         }
         let px = wx * &w2;
         let pv = wv * &w2;
+        let prop = BlockPropagator::new(&prop);
+        let mut carried = w2.clone();
+        for l in 0..d {
+            prop.apply(carried.col_as_slice_mut(l));
+        }
+        carried += &w1;
         Self {
-            prop: BlockPropagator::new(&prop),
+            prop,
             w1,
             w2,
+            carried,
             px,
             pv,
         }
@@ -202,6 +212,15 @@ impl Step {
 
 /// The monodromy `Z(T)` over the `laws` at the step nodes `t_n = nΔt` (n = 0..N−1, the last
 /// step ending at `t_N = T`, where the laws repeat those of `t_0`).
+///
+/// The rule is carried on the state before each step's last term, `ŝ_n = e^{ΔtA} s_n + w1 u_n`:
+/// with `u_{n+1} = G_{n+1} ŝ_n` ([`node_map`]) and `s_{n+1} = ŝ_n + w2 u_{n+1}`,
+///
+/// `ŝ_{n+1} = e^{ΔtA} ŝ_n + w̃ u_{n+1}`, `w̃ = e^{ΔtA} w2 + w1`,
+///
+/// from `ŝ_0 = e^{ΔtA} + w1 G_0`, and `Z(T) = ŝ_{N−1} + w2 u_N`. A step is one product by
+/// `G` (over the positions alone when the velocities do not enter the element forces) and one
+/// by `w̃`, where the rule written on `s` takes three products of the same size.
 ///
 /// # Errors
 /// [`LuError`] when the implicit step's `I + k̃ P_x + c P_v` is singular at a node.
@@ -243,50 +262,45 @@ fn monodromy_kernel(
     let d = laws.dim;
     let n_steps = laws.steps();
     let cols = 2 * h;
-    let mut z = Mat::<f64>::identity(2 * h, cols);
-    let mut ax = Mat::<f64>::zeros(d, cols);
-    let mut av = Mat::<f64>::zeros(d, cols);
-    let mut u = Mat::<f64>::zeros(d, cols);
-    let mut rhs = Mat::<f64>::zeros(d, cols);
-    let mut m = vec![0.0; d * d];
-    let mut inv = vec![0.0; d * d];
-    // u_0 = −(k̃ W_x + c W_v) s_0.
-    element_force(
-        laws, 0, wx, wv, &z, &mut ax, &mut av, &mut rhs, None, &mut m, &mut inv, &mut u,
-    )?;
-    for n in 0..n_steps {
-        // ŝ = e^{ΔtA} s_n + w1 u_n.
-        for col in 0..cols {
-            step.prop.apply(z.col_as_slice_mut(col));
-        }
-        gemm(z.as_mut(), Accum::Add, step.w1.as_ref(), u.as_ref(), 1.0);
-        let next = (n + 1) % n_steps;
-        element_force(
-            laws,
-            next,
-            wx,
-            wv,
-            &z,
-            &mut ax,
-            &mut av,
-            &mut rhs,
-            Some(step),
-            &mut m,
-            &mut inv,
-            &mut u,
-        )?;
-        gemm(z.as_mut(), Accum::Add, step.w2.as_ref(), u.as_ref(), 1.0);
+    let gcols = force_columns(laws, wx, h);
+    let mut scratch = NodeScratch::new(d, cols);
+    let mut g = vec![0.0; d * gcols];
+    // ŝ_0 = e^{ΔtA} + w1 G_0.
+    node_map(laws, 0, wx, wv, None, &mut g, &mut scratch)?;
+    let mut s = Mat::<f64>::identity(cols, cols);
+    for col in 0..cols {
+        step.prop.apply(s.col_as_slice_mut(col));
     }
-    Ok(z)
+    let mut u = Mat::<f64>::zeros(d, cols);
+    for i in 0..d {
+        for c in 0..gcols {
+            u[(i, c)] = g[i * gcols + c];
+        }
+    }
+    gemm(s.as_mut(), Accum::Add, step.w1.as_ref(), u.as_ref(), 1.0);
+    for n in 0..n_steps {
+        node_map(laws, (n + 1) % n_steps, wx, wv, Some(step), &mut g, &mut scratch)?;
+        let gn = faer::MatRef::from_row_major_slice(&g, d, gcols);
+        gemm(u.as_mut(), Accum::Replace, gn, s.subrows(0, gcols), 1.0);
+        if n + 1 < n_steps {
+            for col in 0..cols {
+                step.prop.apply(s.col_as_slice_mut(col));
+            }
+            gemm(s.as_mut(), Accum::Add, step.carried.as_ref(), u.as_ref(), 1.0);
+        } else {
+            gemm(s.as_mut(), Accum::Add, step.w2.as_ref(), u.as_ref(), 1.0);
+        }
+    }
+    Ok(s)
 }
 
 /// Largest state (2h) whose monodromy [`monodromy`] integrates column by column.
 const BY_COLUMNS: usize = 48;
 
-/// [`monodromy`] for a small state: the element-force maps `G_n` (d × 2h,
-/// `u_n = G_n ŝ`) are formed once per node, and each column of `Z` is carried through the
-/// whole period on its own, so the operators and the column stay in cache and no matrix
-/// product of the tiny sizes is dispatched per step. The same arithmetic as the general path.
+/// [`monodromy`] for a small state: the element-force maps `G_n` are formed once per node, and
+/// each column of `Z` is carried through the whole period on its own, so the operators and the
+/// column stay in cache and no matrix product of the tiny sizes is dispatched per step. The
+/// same recurrence as the general path.
 ///
 /// # Errors
 /// As [`monodromy`].
@@ -301,63 +315,24 @@ fn monodromy_by_columns(
     let d = laws.dim;
     let n_steps = laws.steps();
     let cols = 2 * h;
-    // G_0 = −(k̃_0 W_x + c_0 W_v) (explicit), G_n = −M_n⁻¹ (k̃_n W_x + c_n W_v) for n = 1..=N
-    // (node N carries the laws of node 0), row-major d × 2h each.
-    let mut g = vec![0.0; (n_steps + 1) * d * cols];
-    let mut b = vec![0.0; d * cols];
-    let mut m = vec![0.0; d * d];
-    let mut inv = vec![0.0; d * d];
-    for node in 0..=n_steps {
-        let n = node % n_steps;
-        let k = laws.stiffness_at(n);
-        let cc = laws.has_damper.then(|| &laws.damping[n * d..(n + 1) * d]);
-        for i in 0..d {
-            let row = &mut b[i * cols..(i + 1) * cols];
-            for (c, v) in row.iter_mut().enumerate() {
-                let mut acc = 0.0;
-                for l in 0..d {
-                    acc += k[(i, l)] * wx[(l, c)];
-                }
-                if let Some(cc) = cc {
-                    acc += cc[i] * wv[(i, c)];
-                }
-                *v = -acc;
-            }
-        }
-        let out = &mut g[node * d * cols..(node + 1) * d * cols];
-        if node == 0 {
-            out.copy_from_slice(&b);
-            continue;
-        }
-        for j in 0..d {
-            for i in 0..d {
-                let mut v = f64::from(i == j);
-                for l in 0..d {
-                    v += k[(i, l)] * step.px[(l, j)];
-                }
-                if let Some(cc) = cc {
-                    v += cc[i] * step.pv[(i, j)];
-                }
-                m[j * d + i] = v;
-            }
-        }
-        crate::linalg::invert_in_place(&mut m, d, &mut inv)?;
-        for i in 0..d {
-            let row = &mut out[i * cols..(i + 1) * cols];
-            row.fill(0.0);
-            for l in 0..d {
-                let f = inv[l * d + i];
-                for (r, &bv) in row.iter_mut().zip(&b[l * cols..(l + 1) * cols]) {
-                    *r += f * bv;
-                }
-            }
-        }
+    let gcols = force_columns(laws, wx, h);
+    let size = d * gcols;
+    // G_0 explicit, G_n for n = 1..=N implicit (node N carries the laws of node 0).
+    let mut g = vec![0.0; (n_steps + 1) * size];
+    let mut scratch = NodeScratch::new(d, cols);
+    for (node, out) in g.chunks_exact_mut(size).enumerate() {
+        let implicit = (node > 0).then_some(step);
+        node_map(laws, node % n_steps, wx, wv, implicit, out, &mut scratch)?;
     }
-    let w1: Vec<&[f64]> = (0..d).map(|l| step.w1.col_as_slice(l)).collect();
-    let w2: Vec<&[f64]> = (0..d).map(|l| step.w2.col_as_slice(l)).collect();
-    let apply = |gn: &[f64], s: &[f64], u: &mut [f64]| {
-        for (i, ui) in u.iter_mut().enumerate() {
-            *ui = dot(&gn[i * cols..(i + 1) * cols], s);
+    let input = |m: &Mat<f64>| -> Vec<Vec<f64>> {
+        (0..d).map(|l| m.col_as_slice(l).to_vec()).collect()
+    };
+    let (w1, carried, w2) = (input(&step.w1), input(&step.carried), input(&step.w2));
+    let axpy = |s: &mut [f64], w: &[Vec<f64>], u: &[f64]| {
+        for (wl, &ul) in w.iter().zip(u) {
+            for (si, &x) in s.iter_mut().zip(wl) {
+                *si += x * ul;
+            }
         }
     };
     let mut z = Mat::<f64>::zeros(cols, cols);
@@ -365,24 +340,38 @@ fn monodromy_by_columns(
     for col in 0..cols {
         let s = z.col_as_slice_mut(col);
         s[col] = 1.0;
-        apply(&g[..d * cols], s, &mut u);
+        // u_0 = G_0 e_col.
+        for (i, ui) in u.iter_mut().enumerate() {
+            *ui = if col < gcols { g[i * gcols + col] } else { 0.0 };
+        }
+        step.prop.apply(s);
+        axpy(s, &w1, &u);
         for n in 0..n_steps {
-            step.prop.apply(s);
-            for (l, &ul) in u.iter().enumerate() {
-                for (si, &w) in s.iter_mut().zip(w1[l]) {
-                    *si += w * ul;
-                }
+            let gn = &g[(n + 1) * size..(n + 2) * size];
+            for (i, ui) in u.iter_mut().enumerate() {
+                *ui = dot(&gn[i * gcols..(i + 1) * gcols], &s[..gcols]);
             }
-            let node = n + 1;
-            apply(&g[node * d * cols..(node + 1) * d * cols], s, &mut u);
-            for (l, &ul) in u.iter().enumerate() {
-                for (si, &w) in s.iter_mut().zip(w2[l]) {
-                    *si += w * ul;
-                }
+            if n + 1 < n_steps {
+                step.prop.apply(s);
+                axpy(s, &carried, &u);
+            } else {
+                axpy(s, &w2, &u);
             }
         }
     }
     Ok(z)
+}
+
+/// How many leading state entries the element forces read: the positions alone (h) when no
+/// element depends on a velocity and `W_x` reads positions only (the modal basis), else all 2h.
+fn force_columns(laws: &OrbitLaws, wx: &Mat<f64>, h: usize) -> usize {
+    let velocities_enter =
+        laws.has_damper || (0..wx.nrows()).any(|l| (h..2 * h).any(|c| wx[(l, c)] != 0.0));
+    if velocities_enter {
+        2 * h
+    } else {
+        h
+    }
 }
 
 /// `Σ a_i b_i` with four partial sums (a single running sum does not vectorise).
@@ -404,44 +393,62 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
-/// `u = −(I + k̃ P_x + c P_v)⁻¹ (k̃ W_x + c W_v) s` at node `n` (without `step`, the explicit
-/// `u = −(k̃ W_x + c W_v) s`).
+/// Work space of [`node_map`].
+struct NodeScratch {
+    /// `−(k̃ W_x + c W_v)`, row-major d × 2h.
+    b: Vec<f64>,
+    m: Vec<f64>,
+    inv: Vec<f64>,
+}
+
+impl NodeScratch {
+    fn new(d: usize, cols: usize) -> Self {
+        Self {
+            b: vec![0.0; d * cols],
+            m: vec![0.0; d * d],
+            inv: vec![0.0; d * d],
+        }
+    }
+}
+
+/// The element-force map of node `n`, `u_n = G_n ŝ`: `G_n = −M_n⁻¹ (k̃_n W_x + c_n W_v)` with
+/// `M_n = I + k̃_n P_x + c_n P_v` (the implicit end of a step), or without `step` the explicit
+/// `G_0 = −(k̃_0 W_x + c_0 W_v)`. Written row-major into `out` (d × g, over the first g state
+/// entries, `g = out.len() / d`: the others must not enter, see [`force_columns`]).
 ///
 /// # Errors
-/// [`LuError`] when `I + k̃ P_x + c P_v` is singular.
-#[allow(clippy::too_many_arguments)]
-fn element_force(
+/// [`LuError`] when `M_n` is singular.
+fn node_map(
     laws: &OrbitLaws,
     n: usize,
     wx: &Mat<f64>,
     wv: &Mat<f64>,
-    s: &Mat<f64>,
-    ax: &mut Mat<f64>,
-    av: &mut Mat<f64>,
-    rhs: &mut Mat<f64>,
     step: Option<&Step>,
-    m: &mut [f64],
-    inv: &mut [f64],
-    u: &mut Mat<f64>,
+    out: &mut [f64],
+    scratch: &mut NodeScratch,
 ) -> Result<(), LuError> {
     let d = laws.dim;
+    let gcols = out.len() / d;
     let k = laws.stiffness_at(n);
-    gemm(ax.as_mut(), Accum::Replace, wx.as_ref(), s.as_ref(), 1.0);
-    gemm(rhs.as_mut(), Accum::Replace, k, ax.as_ref(), -1.0);
     let cc = laws.has_damper.then(|| &laws.damping[n * d..(n + 1) * d]);
-    if let Some(cc) = cc {
-        gemm(av.as_mut(), Accum::Replace, wv.as_ref(), s.as_ref(), 1.0);
-        for col in 0..rhs.ncols() {
+    let NodeScratch { b, m, inv } = scratch;
+    for i in 0..d {
+        let row = &mut b[i * gcols..(i + 1) * gcols];
+        for (c, v) in row.iter_mut().enumerate() {
+            let mut acc = 0.0;
             for l in 0..d {
-                rhs[(l, col)] -= cc[l] * av[(l, col)];
+                acc += k[(i, l)] * wx[(l, c)];
             }
+            if let Some(cc) = cc {
+                acc += cc[i] * wv[(i, c)];
+            }
+            *v = -acc;
         }
     }
     let Some(step) = step else {
-        u.copy_from(&*rhs);
+        out.copy_from_slice(&b[..d * gcols]);
         return Ok(());
     };
-    // M = I + k̃ P_x + c P_v (column-major).
     for j in 0..d {
         for i in 0..d {
             let mut v = f64::from(i == j);
@@ -455,8 +462,16 @@ fn element_force(
         }
     }
     crate::linalg::invert_in_place(m, d, inv)?;
-    let minv = faer::MatRef::from_column_major_slice(inv, d, d);
-    gemm(u.as_mut(), Accum::Replace, minv, rhs.as_ref(), 1.0);
+    for i in 0..d {
+        let row = &mut out[i * gcols..(i + 1) * gcols];
+        row.fill(0.0);
+        for l in 0..d {
+            let f = inv[l * d + i];
+            for (r, &bv) in row.iter_mut().zip(&b[l * gcols..(l + 1) * gcols]) {
+                *r += f * bv;
+            }
+        }
+    }
     Ok(())
 }
 
