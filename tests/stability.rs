@@ -429,3 +429,77 @@ fn symmetry_split_on_the_default_vehicle() {
     eprintln!("default vehicle: worst multiplier difference {worst:e}");
     assert!(worst <= 1e-7, "worst multiplier difference {worst:e}");
 }
+
+/// A point that starts from its predecessor's resolution (`floquet_after`, as
+/// `frc::stability_of` runs a branch) and one started afresh (`floquet`) give the same labels
+/// and counts outside the unit circle, and their largest |μ| agree within their error
+/// estimates (three times their sum, above the 1e-12 of the eigenvalue solves' rounding): on
+/// the paper vehicle's symmetric branch through its folds, where many points need their steps
+/// doubled.
+#[test]
+fn a_point_hinted_by_its_predecessor_agrees_with_one_started_afresh() {
+    let v = Vehicle::build(&VehicleParams::paper()).unwrap();
+    let mut hb = HbSettings::new(5);
+    hb.modes = ModeSelection::Count(53);
+    let w = v.derived.omega_c3;
+    let (mut p, modes) = build_condensed(&v.model, &hb).unwrap();
+    let b = trace(
+        &mut p,
+        &ContinuationSettings::new(0.95 * w, 1.12 * w),
+        &mut Silent,
+    )
+    .unwrap();
+    let att = v.model.attachments();
+    let split = FloquetProblem::new(&modes, &att, &v.model.elements, 5, true)
+        .with_symmetry(&v.symmetry_blocks());
+    let s = StabilitySettings::default();
+    let hinted = frc::stability_of(&split, &s, &b);
+    let (mut doubled, mut worst_ratio, mut same_steps) = (0, 0.0f64, 0);
+    for (q, h) in b.points.iter().zip(&hinted) {
+        let h = h.computed().expect("multipliers");
+        let a = split
+            .floquet(&q.unknowns, q.omega, &s)
+            .expect("multipliers");
+        assert_eq!(
+            (
+                a.is_stable(),
+                a.real_above_one,
+                a.complex_outside,
+                a.counts_decided
+            ),
+            (
+                h.is_stable(),
+                h.real_above_one,
+                h.complex_outside,
+                h.counts_decided
+            ),
+            "Ω = {}",
+            q.omega
+        );
+        let d = (a.max_abs - h.max_abs).abs();
+        let bound = a.error + h.error;
+        worst_ratio = worst_ratio.max(d / bound.max(1e-15));
+        // 1e-12: the rounding of the eigenvalue solves, below which the estimates (of the
+        // discretisation alone) say nothing.
+        assert!(
+            d <= 3.0 * bound + 1e-12,
+            "Ω = {}: |μ| {} afresh, {} hinted, estimates {:e} and {:e}",
+            q.omega,
+            a.max_abs,
+            h.max_abs,
+            a.error,
+            h.error
+        );
+        doubled += usize::from(a.steps > 80);
+        same_steps += usize::from(a.steps == h.steps);
+    }
+    eprintln!(
+        "{} points, {doubled} doubled afresh, {same_steps} at the same steps, worst |Δ|μ|| / \
+         (sum of estimates) {worst_ratio:.2}",
+        b.points.len()
+    );
+    assert!(
+        doubled > 10,
+        "the branch must exercise the hint: {doubled} doubled"
+    );
+}

@@ -579,14 +579,28 @@ fn both_ways<P: HbProblem>(
     })
 }
 
-/// The Floquet analysis of every point of a branch, in parallel over the points.
+/// The Floquet analysis of every point of a branch, in parallel over runs of
+/// [`STABILITY_RUN`] consecutive points. Within a run each point starts from the resolution of
+/// the one before it ([`FloquetProblem::floquet_after`]).
 pub fn stability_of(fp: &FloquetProblem, s: &StabilitySettings, branch: &Branch) -> Vec<Stability> {
     branch
         .points
-        .par_iter()
-        .map(|p| fp.floquet(&p.unknowns, p.omega, s).into())
+        .par_chunks(STABILITY_RUN)
+        .flat_map_iter(|run| {
+            let mut previous = None;
+            run.iter().map(move |p| {
+                let f = fp.floquet_after(&p.unknowns, p.omega, s, previous);
+                previous = f.as_ref().ok().filter(|f| !f.capped).map(|f| f.steps);
+                f.into()
+            })
+        })
         .collect()
 }
+
+/// Consecutive points of a branch whose Floquet analyses run in sequence, each hinted by its
+/// predecessor: long enough that the first, unhinted point of a run is a small share, short
+/// enough that two threads share a branch of a few dozen points.
+const STABILITY_RUN: usize = 16;
 
 /// Rows within which a multiplier crossing +1 is attributed to a located fold: the Floquet
 /// model's fold differs from the harmonic balance's by the time-discretisation error, a few

@@ -279,14 +279,28 @@ fn monodromy_kernel(
     }
     gemm(s.as_mut(), Accum::Add, step.w1.as_ref(), u.as_ref(), 1.0);
     for n in 0..n_steps {
-        node_map(laws, (n + 1) % n_steps, wx, wv, Some(step), &mut g, &mut scratch)?;
+        node_map(
+            laws,
+            (n + 1) % n_steps,
+            wx,
+            wv,
+            Some(step),
+            &mut g,
+            &mut scratch,
+        )?;
         let gn = faer::MatRef::from_row_major_slice(&g, d, gcols);
         gemm(u.as_mut(), Accum::Replace, gn, s.subrows(0, gcols), 1.0);
         if n + 1 < n_steps {
             for col in 0..cols {
                 step.prop.apply(s.col_as_slice_mut(col));
             }
-            gemm(s.as_mut(), Accum::Add, step.carried.as_ref(), u.as_ref(), 1.0);
+            gemm(
+                s.as_mut(),
+                Accum::Add,
+                step.carried.as_ref(),
+                u.as_ref(),
+                1.0,
+            );
         } else {
             gemm(s.as_mut(), Accum::Add, step.w2.as_ref(), u.as_ref(), 1.0);
         }
@@ -324,9 +338,8 @@ fn monodromy_by_columns(
         let implicit = (node > 0).then_some(step);
         node_map(laws, node % n_steps, wx, wv, implicit, out, &mut scratch)?;
     }
-    let input = |m: &Mat<f64>| -> Vec<Vec<f64>> {
-        (0..d).map(|l| m.col_as_slice(l).to_vec()).collect()
-    };
+    let input =
+        |m: &Mat<f64>| -> Vec<Vec<f64>> { (0..d).map(|l| m.col_as_slice(l).to_vec()).collect() };
     let (w1, carried, w2) = (input(&step.w1), input(&step.carried), input(&step.w2));
     let axpy = |s: &mut [f64], w: &[Vec<f64>], u: &[f64]| {
         for (wl, &ul) in w.iter().zip(u) {

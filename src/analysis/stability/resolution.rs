@@ -89,7 +89,7 @@ impl FloquetProblem {
 
     /// The Floquet multipliers at an orbit (see [`Floquet`] for the extrapolation and the
     /// error estimates). Needs `N`, `N/2` and `N/4` steps, `N` from [`Self::steps`] capped at
-    /// [`StabilitySettings::max_steps`].
+    /// [`StabilitySettings::max_steps`], and twice the steps as long as the estimates ask.
     ///
     /// # Errors
     /// [`FloquetFailure`] when the multipliers cannot be computed: an orbit that is not
@@ -101,6 +101,27 @@ impl FloquetProblem {
         unknowns: &[f64],
         omega: f64,
         s: &StabilitySettings,
+    ) -> Result<Floquet, FloquetFailure> {
+        self.floquet_after(unknowns, omega, s, None)
+    }
+
+    /// [`Self::floquet`] at a point that follows, along a branch, one whose finest integration
+    /// took `previous_steps` steps per period. Neighbouring orbits need nearly the same
+    /// resolution, so the table is built at once up to the doublings of `N` that bring it
+    /// nearest to `previous_steps`, and its deepest extrapolation is tried first: a point that
+    /// would have climbed the same ladder reaches the same table with two eigenvalue solves
+    /// instead of one or two per level. When the deepest extrapolation does not settle the
+    /// point, the table is climbed and doubled as [`Self::floquet`] does, so the result meets
+    /// the same rules either way. The hint never lowers the resolution below `N`.
+    ///
+    /// # Errors
+    /// As [`Self::floquet`].
+    pub fn floquet_after(
+        &self,
+        unknowns: &[f64],
+        omega: f64,
+        s: &StabilitySettings,
+        previous_steps: Option<usize>,
     ) -> Result<Floquet, FloquetFailure> {
         if self.residual_missing {
             return Err(FloquetFailure::ResidualMissing);
@@ -122,20 +143,35 @@ impl FloquetProblem {
                 let need = self.steps_with(omega, s, scheme);
                 let cap = s.max_steps.max(4) / 4 * 4;
                 let mut n = need.min(cap);
-                let (z4, s4) = self.monodromy_at(unknowns, omega, n / 4, scheme)?;
-                let (z2, s2) = self.monodromy_at(unknowns, omega, n / 2, scheme)?;
-                let (z1, s1) = self.monodromy_at(unknowns, omega, n, scheme)?;
-                let consistent = s4 == s1 && s2 == s1;
-                let mut split = if consistent { s1 } else { Layout(None) };
+                let first = n;
+                for _ in 0..hinted_doublings(previous_steps, n) {
+                    if 2 * n > cap {
+                        break;
+                    }
+                    n *= 2;
+                }
+                let ladder: Vec<usize> =
+                    std::iter::successors(Some(first / 4), |&m| (m < n).then_some(2 * m)).collect();
+                let mut levels = Vec::with_capacity(ladder.len());
+                let mut layouts = Vec::with_capacity(ladder.len());
+                for &m in &ladder {
+                    let (z, layout) = self.monodromy_at(unknowns, omega, m, scheme)?;
+                    levels.push(z);
+                    layouts.push(layout);
+                }
+                let consistent = layouts.iter().all(|l| *l == layouts[0]);
+                let mut split = if consistent { layouts[0] } else { Layout(None) };
                 let whole = |m: usize| self.monodromy_whole(unknowns, omega, m, scheme);
                 // When the symmetry test differs between the resolutions (an orbit at the edge of
                 // its tolerance), every resolution takes the whole monodromy.
                 let mut table = if consistent {
-                    Romberg::new(vec![z4, z2, z1])
+                    Romberg::new(levels)
                 } else {
-                    Romberg::new(vec![whole(n / 4)?, whole(n / 2)?, whole(n)?])
+                    Romberg::new(ladder.iter().map(|&m| whole(m)).collect::<Result<_, _>>()?)
                 };
-                let mut best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega))?;
+                let accept = |e: &Estimate| settled(e, truncation, s);
+                let mut best =
+                    table.best(s.tolerance, accept, |z| self.eigen_of(z, split, omega))?;
                 while !settled(&best, truncation, s) && 2 * n <= cap {
                     n *= 2;
                     let (z, sp) = self.monodromy_at(unknowns, omega, n, scheme)?;
@@ -149,7 +185,7 @@ impl FloquetProblem {
                     } else {
                         table.push(z);
                     }
-                    best = table.best(s.tolerance, |z| self.eigen_of(z, split, omega))?;
+                    best = table.best(s.tolerance, accept, |z| self.eigen_of(z, split, omega))?;
                 }
                 let capped = need > cap;
                 let Estimate {
@@ -217,6 +253,15 @@ fn finite(z: Monodromy, omega: f64) -> Result<Monodromy, FloquetFailure> {
     }
 }
 
+/// The doublings of `n` steps that bring them nearest to `previous` (none without a hint, or
+/// when `previous` is not above `n`).
+fn hinted_doublings(previous: Option<usize>, n: usize) -> u32 {
+    match previous {
+        Some(p) if n > 0 && p > n => (p as f64 / n as f64).log2().round() as u32,
+        _ => 0,
+    }
+}
+
 /// True when an estimate needs no more steps:
 /// - the largest |μ|: its error is within [`StabilitySettings::tolerance`], or within
 ///   [`StabilitySettings::decided_tolerance`] while it lies farther from `1 + margin` than
@@ -273,6 +318,8 @@ struct Romberg {
     row: Vec<Monodromy>,
     /// The same one level coarser.
     prev: Vec<Monodromy>,
+    /// The multipliers of `row[k]`, once computed.
+    row_multipliers: Vec<Option<Vec<Complex64>>>,
     /// The |μ| of `row[k]` in descending order, once computed.
     row_moduli: Vec<Option<Vec<f64>>>,
     /// The same of `prev[k]`.
@@ -298,6 +345,7 @@ impl Romberg {
         let mut t = Self {
             row: Vec::new(),
             prev: Vec::new(),
+            row_multipliers: Vec::new(),
             row_moduli: Vec::new(),
             prev_moduli: Vec::new(),
             levels: 0,
@@ -323,47 +371,44 @@ impl Romberg {
         }
         self.prev = std::mem::replace(&mut self.row, row);
         self.prev_moduli = std::mem::replace(&mut self.row_moduli, vec![None; depth + 1]);
+        self.row_multipliers = vec![None; depth + 1];
         self.levels += 1;
     }
 
-    /// The extrapolation to report: the deepest k (from 1) along which the error estimates
-    /// decrease, stopping at the first whose estimate is within `target`. The estimate of a
-    /// deeper extrapolation is trusted only while it is smaller than the shallower one's (an
-    /// extrapolation beyond the asymptotic range of the error series makes it larger).
+    /// The extrapolation to report. A table of four or more levels first tries its deepest
+    /// extrapolation and reports it when `accept` takes it. Otherwise the climb: the deepest k
+    /// (from 1) along which the error estimates decrease, stopping at the first whose
+    /// estimate is within `target`. The estimate of a deeper extrapolation is trusted only
+    /// while it is smaller than the shallower one's (an extrapolation beyond the asymptotic
+    /// range of the error series makes it larger). Eigenvalues computed once serve both.
     ///
     /// # Errors
     /// The first error of `eig`.
     fn best(
         &mut self,
         target: f64,
+        accept: impl Fn(&Estimate) -> bool,
         mut eig: impl FnMut(&Monodromy) -> Result<Vec<Complex64>, FloquetFailure>,
     ) -> Result<Estimate, FloquetFailure> {
         let deepest = self.row.len().min(self.prev.len()).saturating_sub(1);
+        if deepest >= 2 {
+            let e = self.estimate(deepest, &mut eig)?;
+            if !e.error.is_nan() && accept(&e) {
+                return Ok(e);
+            }
+        }
         let mut best: Option<Estimate> = None;
         for k in 1..=deepest {
-            let fine = eig(&self.row[k])?;
-            let fine_moduli = sorted_moduli(&fine);
-            if self.prev_moduli[k].is_none() {
-                self.prev_moduli[k] = Some(sorted_moduli(&eig(&self.prev[k])?));
-            }
-            let coarse_moduli = self.prev_moduli[k].as_deref().unwrap_or_default();
-            let scale = 4f64.powi(k as i32 + 1) - 1.0;
-            let moduli_errors = rank_changes(&fine_moduli, coarse_moduli, scale);
-            let error = moduli_errors.first().copied().unwrap_or(f64::INFINITY);
-            self.row_moduli[k] = Some(fine_moduli.clone());
+            let e = self.estimate(k, &mut eig)?;
             if let Some(b) = &best {
                 // A larger estimate, or one that is not a number, stops the climb.
-                if error.is_nan() || error > b.error {
+                if e.error.is_nan() || e.error > b.error {
                     break;
                 }
             }
-            best = Some(Estimate {
-                multipliers: fine,
-                moduli: fine_moduli,
-                error,
-                moduli_errors,
-            });
-            if error <= target {
+            let within = e.error <= target;
+            best = Some(e);
+            if within {
                 break;
             }
         }
@@ -379,6 +424,36 @@ impl Romberg {
                 })
             }
         }
+    }
+
+    /// The k-fold extrapolation at the finest level with its error estimates against the same
+    /// one level coarser (k ≥ 1, both levels present); eigenvalues are cached per level.
+    ///
+    /// # Errors
+    /// The first error of `eig`.
+    fn estimate(
+        &mut self,
+        k: usize,
+        eig: &mut impl FnMut(&Monodromy) -> Result<Vec<Complex64>, FloquetFailure>,
+    ) -> Result<Estimate, FloquetFailure> {
+        if self.row_multipliers[k].is_none() {
+            let fine = eig(&self.row[k])?;
+            self.row_moduli[k] = Some(sorted_moduli(&fine));
+            self.row_multipliers[k] = Some(fine);
+        }
+        if self.prev_moduli[k].is_none() {
+            self.prev_moduli[k] = Some(sorted_moduli(&eig(&self.prev[k])?));
+        }
+        let fine_moduli = self.row_moduli[k].clone().unwrap_or_default();
+        let coarse_moduli = self.prev_moduli[k].as_deref().unwrap_or_default();
+        let scale = 4f64.powi(k as i32 + 1) - 1.0;
+        let moduli_errors = rank_changes(&fine_moduli, coarse_moduli, scale);
+        Ok(Estimate {
+            multipliers: self.row_multipliers[k].clone().unwrap_or_default(),
+            moduli: fine_moduli,
+            error: moduli_errors.first().copied().unwrap_or(f64::INFINITY),
+            moduli_errors,
+        })
     }
 }
 
@@ -529,6 +604,64 @@ mod tests {
         assert!(!settled(&e, 0.0, &s));
         e.error = 5e-9;
         assert!(settled(&e, 0.0, &s));
+    }
+
+    /// The doublings a hint asks for: none without one or below the start, else the nearest.
+    #[test]
+    fn hinted_doublings_round_to_the_nearest_doubling() {
+        assert_eq!(hinted_doublings(None, 80), 0);
+        assert_eq!(hinted_doublings(Some(40), 80), 0);
+        assert_eq!(hinted_doublings(Some(80), 80), 0);
+        assert_eq!(hinted_doublings(Some(160), 80), 1);
+        assert_eq!(hinted_doublings(Some(300), 80), 2);
+        assert_eq!(hinted_doublings(Some(1280), 76), 4);
+    }
+
+    /// A table of four levels tries its deepest extrapolation first: when it is accepted, two
+    /// eigenvalue solves give the point; otherwise the climb runs as before, from k = 1, and
+    /// stops at the first estimate within the target, reusing what the first try computed.
+    /// The levels are `Z_N = μ + a/N² + b/N⁴ + c/N⁶` (1 × 1), whose k = 2 extrapolation
+    /// removes the first two terms.
+    #[test]
+    fn a_deep_table_tries_its_deepest_extrapolation_first() {
+        let level = |n: f64| {
+            vec![Mat::from_fn(1, 1, |_, _| {
+                0.9 + 0.3 / n.powi(2) + 2.0 / n.powi(4) + 5.0 / n.powi(6)
+            })]
+        };
+        let table = || Romberg::new([20.0, 40.0, 80.0, 160.0].map(level).to_vec());
+        let mut calls = 0;
+        let mut eig = |z: &Monodromy| {
+            calls += 1;
+            Ok(vec![Complex64::new(z[0][(0, 0)], 0.0)])
+        };
+        let deep = table().best(1e-12, |_| true, &mut eig).expect("estimate");
+        assert_eq!(calls, 2);
+        // The k = 2 extrapolation leaves 64 c/N⁶ of the last term (the factors −20 and then
+        // −48/15 · −20 of the two Richardson steps), and its estimate against the level
+        // before, 64 c (1/80⁶ − 1/160⁶)/63, is the same.
+        let left = 64.0 * 5.0 / 160f64.powi(6);
+        assert!(
+            ((deep.moduli[0] - 0.9) / left - 1.0).abs() < 1e-3,
+            "{}",
+            deep.moduli[0]
+        );
+        assert!((deep.error / left - 1.0).abs() < 1e-3, "{}", deep.error);
+        calls = 0;
+        let mut eig = |z: &Monodromy| {
+            calls += 1;
+            Ok(vec![Complex64::new(z[0][(0, 0)], 0.0)])
+        };
+        let climbed = table().best(1.0, |_| false, &mut eig).expect("estimate");
+        // Deepest (two solves), then k = 1 (two more), within the loose target.
+        assert_eq!(calls, 4);
+        let k1 = 0.9 + 0.3 / 160f64.powi(2);
+        assert!(
+            (climbed.moduli[0] - 0.9).abs() < (k1 - 0.9).abs(),
+            "{}",
+            climbed.moduli[0]
+        );
+        assert!(climbed.error > deep.error);
     }
 
     /// Two free modes (ω = 2 and 3 rad/s, c = 0.1 1/s) and no element.

@@ -272,14 +272,17 @@ impl SymmetryReduction {
         Some(finest)
     }
 
-    /// `w = Qᵀ diag(d) Q` (column-major, ne × ne) for the element rates `d` of one step.
+    /// `w = Qᵀ diag(d) Q` (column-major, ne × ne, symmetric: each pair computed once) for the
+    /// element rates `d` of one step.
     fn block_rates(&self, q: &[f64], d: &[f64], w: &mut [f64]) {
         let ne = self.basis.nrows();
         for c in 0..ne {
             let qc = &q[c * ne..(c + 1) * ne];
-            for r in 0..ne {
+            for r in 0..=c {
                 let qr = &q[r * ne..(r + 1) * ne];
-                w[c * ne + r] = (0..ne).map(|l| qr[l] * d[l] * qc[l]).sum();
+                let v = qr.iter().zip(d).zip(qc).map(|((a, b), c)| a * b * c).sum();
+                w[c * ne + r] = v;
+                w[r * ne + c] = v;
             }
         }
     }
