@@ -312,9 +312,10 @@ fn monodromy_kernel(
 const BY_COLUMNS: usize = 48;
 
 /// [`monodromy`] for a small state: the element-force maps `G_n` are formed once per node, and
-/// each column of `Z` is carried through the whole period on its own, so the operators and the
-/// column stay in cache and no matrix product of the tiny sizes is dispatched per step. The
-/// same recurrence as the general path.
+/// the columns of `Z` are carried through the whole period [`LANES`] at a time, each state
+/// entry holding one value per column, so that the operators and the columns stay in cache,
+/// every operation runs across the columns in vector registers, and no matrix product of the
+/// tiny sizes is dispatched per step. The same recurrence as the general path.
 ///
 /// # Errors
 /// As [`monodromy`].
@@ -338,41 +339,81 @@ fn monodromy_by_columns(
         let implicit = (node > 0).then_some(step);
         node_map(laws, node % n_steps, wx, wv, implicit, out, &mut scratch)?;
     }
-    let input =
-        |m: &Mat<f64>| -> Vec<Vec<f64>> { (0..d).map(|l| m.col_as_slice(l).to_vec()).collect() };
-    let (w1, carried, w2) = (input(&step.w1), input(&step.carried), input(&step.w2));
-    let axpy = |s: &mut [f64], w: &[Vec<f64>], u: &[f64]| {
-        for (wl, &ul) in w.iter().zip(u) {
-            for (si, &x) in s.iter_mut().zip(wl) {
-                *si += x * ul;
-            }
-        }
-    };
+    let (w1, carried, w2) = (&step.w1, &step.carried, &step.w2);
     let mut z = Mat::<f64>::zeros(cols, cols);
-    let mut u = vec![0.0; d];
-    for col in 0..cols {
-        let s = z.col_as_slice_mut(col);
-        s[col] = 1.0;
-        // u_0 = G_0 e_col.
-        for (i, ui) in u.iter_mut().enumerate() {
-            *ui = if col < gcols { g[i * gcols + col] } else { 0.0 };
+    let mut s = vec![[0.0; LANES]; cols];
+    let mut u = vec![[0.0; LANES]; d];
+    for first in (0..cols).step_by(LANES) {
+        let width = LANES.min(cols - first);
+        s.fill([0.0; LANES]);
+        for k in 0..width {
+            s[first + k][k] = 1.0;
         }
-        step.prop.apply(s);
-        axpy(s, &w1, &u);
+        // u_0 = G_0 s, ŝ_0 = e^{ΔtA} s + w1 u_0.
+        map_lanes(&g[..size], gcols, &s, &mut u);
+        propagate_lanes(&step.prop, &mut s);
+        add_input_lanes(w1, &u, &mut s);
         for n in 0..n_steps {
-            let gn = &g[(n + 1) * size..(n + 2) * size];
-            for (i, ui) in u.iter_mut().enumerate() {
-                *ui = dot(&gn[i * gcols..(i + 1) * gcols], &s[..gcols]);
-            }
+            map_lanes(&g[(n + 1) * size..(n + 2) * size], gcols, &s, &mut u);
             if n + 1 < n_steps {
-                step.prop.apply(s);
-                axpy(s, &carried, &u);
+                propagate_lanes(&step.prop, &mut s);
+                add_input_lanes(carried, &u, &mut s);
             } else {
-                axpy(s, &w2, &u);
+                add_input_lanes(w2, &u, &mut s);
+            }
+        }
+        for k in 0..width {
+            for (i, v) in s.iter().enumerate() {
+                z[(i, first + k)] = v[k];
             }
         }
     }
     Ok(z)
+}
+
+/// Columns of the monodromy that [`monodromy_by_columns`] carries at once (four doubles: one
+/// AVX2 register).
+const LANES: usize = 4;
+
+/// `u_l = Σ_i G_{l,i} s_i` over the first `gcols` entries, column by column of the lanes (`g`
+/// row-major d × `gcols`).
+#[inline(always)]
+fn map_lanes(g: &[f64], gcols: usize, s: &[[f64; LANES]], u: &mut [[f64; LANES]]) {
+    for (ul, gl) in u.iter_mut().zip(g.chunks_exact(gcols)) {
+        let mut acc = [0.0; LANES];
+        for (&gi, si) in gl.iter().zip(s) {
+            for k in 0..LANES {
+                acc[k] += gi * si[k];
+            }
+        }
+        *ul = acc;
+    }
+}
+
+/// `s ← e^{ΔtA} s` block by block, column by column of the lanes.
+#[inline(always)]
+fn propagate_lanes(p: &BlockPropagator, s: &mut [[f64; LANES]]) {
+    let (x, v) = s.split_at_mut(p.len());
+    for j in 0..p.len() {
+        let (a, b, c, d) = (p.a[j], p.b[j], p.c[j], p.d[j]);
+        let (xj, vj) = (x[j], v[j]);
+        for k in 0..LANES {
+            x[j][k] = a * xj[k] + b * vj[k];
+            v[j][k] = c * xj[k] + d * vj[k];
+        }
+    }
+}
+
+/// `s += w u` (w: 2h × d, one column per element coordinate), column by column of the lanes.
+#[inline(always)]
+fn add_input_lanes(w: &Mat<f64>, u: &[[f64; LANES]], s: &mut [[f64; LANES]]) {
+    for (l, ul) in u.iter().enumerate() {
+        for (si, &wi) in s.iter_mut().zip(w.col_as_slice(l)) {
+            for k in 0..LANES {
+                si[k] += wi * ul[k];
+            }
+        }
+    }
 }
 
 /// How many leading state entries the element forces read: the positions alone (h) when no
@@ -385,25 +426,6 @@ fn force_columns(laws: &OrbitLaws, wx: &Mat<f64>, h: usize) -> usize {
     } else {
         h
     }
-}
-
-/// `Σ a_i b_i` with four partial sums (a single running sum does not vectorise).
-#[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in ca.zip(cb) {
-        for k in 0..4 {
-            acc[k] += x[k] * y[k];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// Work space of [`node_map`].
