@@ -503,3 +503,50 @@ fn a_point_hinted_by_its_predecessor_agrees_with_one_started_afresh() {
         "the branch must exercise the hint: {doubled} doubled"
     );
 }
+
+/// `label_only` (the map's settings) settles a point once the largest |μ|'s side of the unit
+/// circle is decided: on the paper vehicle's symmetric branch through its folds every label is
+/// the one the default settings give, never with more steps, and fewer in total.
+#[test]
+fn label_only_gives_the_default_labels_with_fewer_steps() {
+    let v = Vehicle::build(&VehicleParams::paper()).unwrap();
+    let mut hb = HbSettings::new(5);
+    hb.modes = ModeSelection::Count(53);
+    let w = v.derived.omega_c3;
+    let (mut p, modes) = build_condensed(&v.model, &hb).unwrap();
+    let b = trace(
+        &mut p,
+        &ContinuationSettings::new(0.95 * w, 1.12 * w),
+        &mut Silent,
+    )
+    .unwrap();
+    let att = v.model.attachments();
+    let split = FloquetProblem::new(&modes, &att, &v.model.elements, 5, true)
+        .with_symmetry(&v.symmetry_blocks());
+    let full = StabilitySettings::default();
+    let label = StabilitySettings {
+        label_only: true,
+        ..Default::default()
+    };
+    let (mut steps_full, mut steps_label, mut unstable) = (0, 0, 0);
+    for q in &b.points {
+        let a = split
+            .floquet(&q.unknowns, q.omega, &full)
+            .expect("multipliers");
+        let l = split
+            .floquet(&q.unknowns, q.omega, &label)
+            .expect("multipliers");
+        assert_eq!(a.is_stable(), l.is_stable(), "Ω = {}", q.omega);
+        assert!(l.steps <= a.steps, "Ω = {}", q.omega);
+        steps_full += a.steps;
+        steps_label += l.steps;
+        unstable += usize::from(!a.is_stable());
+    }
+    eprintln!(
+        "{} points ({unstable} unstable): {steps_full} steps with the default settings, \
+         {steps_label} label-only",
+        b.points.len()
+    );
+    assert!(unstable > 0, "the branch includes the unstable stretch");
+    assert!(steps_label < steps_full);
+}

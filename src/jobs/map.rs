@@ -833,7 +833,11 @@ pub fn run_with(
 ) -> Result<MapResult, MapError> {
     check(vjob, spec)?;
     let t0 = std::time::Instant::now();
-    let stability = StabilitySettings::default();
+    // The cells need the labels alone (how many stable solutions), not |μ| to its tolerance.
+    let stability = StabilitySettings {
+        label_only: true,
+        ..StabilitySettings::default()
+    };
     let done = std::sync::atomic::AtomicUsize::new(0);
     let rows: Vec<Result<MapRow, MapError>> = (0..spec.rows.len())
         .into_par_iter()

@@ -128,7 +128,7 @@ pub fn files(
             MapQuantity::Engineering(name) => si_unit(name),
         }, "wavelength_m": "m"},
         "value": "the largest amplitude among the solutions at the cell's speed; min_value the smallest",
-        "stability": format!("cells with two or more solutions: each labelled by the Floquet multipliers of the nearer continuation point; bistable = more than one stable; not_computed_solutions = solutions whose multipliers could not be computed (neither stable nor unstable). Along each branch, between its folds, labels are evaluated at both ends of a run and wherever neighbouring labels differ or lie more than {} points apart, and inferred between evaluated neighbours with the same label (floquet_points evaluated, labels_inferred inferred per row)", result.label_stride),
+        "stability": format!("cells with two or more solutions: each labelled by the Floquet multipliers of the nearer continuation point; bistable = more than one stable; not_computed_solutions = solutions whose multipliers could not be computed (neither stable nor unstable). Along each branch, between its folds, labels are evaluated at both ends of a run and wherever neighbouring labels differ or lie more than {} points apart, and inferred between evaluated neighbours with the same label (floquet_points evaluated, labels_inferred inferred per row); an evaluated label is settled as soon as the largest |μ| lies on a decided side of the unit circle (label_only), its |μ| is not reported", result.label_stride),
         "rows": result.rows.iter().map(|r| json!({
             result.row_header: r.value,
             "branches": r.branches,

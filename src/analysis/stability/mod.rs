@@ -127,6 +127,14 @@ pub struct StabilitySettings {
     /// (tests/variational.rs).
     #[serde(default)]
     pub every_tolerance: Option<f64>,
+    /// Settle a point as soon as its label is decided: the largest |μ| lies farther from
+    /// `1 + margin` than three times its error estimates, whatever their size, and the other
+    /// multipliers are not looked at. For a job that reports labels alone (`railvib map`, whose
+    /// cells count the stable solutions): the |μ| it computes may then be far less accurate
+    /// than [`Self::tolerance`], and the counts outside the unit circle undecided. Off by
+    /// default.
+    #[serde(default)]
+    pub label_only: bool,
 }
 
 impl Default for StabilitySettings {
@@ -141,6 +149,7 @@ impl Default for StabilitySettings {
             tolerance: default_tolerance(),
             decided_tolerance: default_decided_tolerance(),
             every_tolerance: None,
+            label_only: false,
         }
     }
 }

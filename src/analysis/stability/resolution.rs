@@ -271,9 +271,16 @@ fn hinted_doublings(previous: Option<usize>, n: usize) -> u32 {
 ///   [`StabilitySettings::tolerance`], or farther from `1 + margin` than three times its
 ///   estimates, so that the counts outside the unit circle, which classify a fold or a
 ///   Neimark–Sacker point, are decided too;
-/// - with [`StabilitySettings::every_tolerance`], every |μ| within it.
+/// - with [`StabilitySettings::every_tolerance`], every |μ| within it;
+/// - with [`StabilitySettings::label_only`], only the largest |μ|: within
+///   [`StabilitySettings::tolerance`], or on a decided side of `1 + margin` whatever its
+///   estimate.
 fn settled(e: &Estimate, truncation: f64, s: &StabilitySettings) -> bool {
     let lim = 1.0 + s.margin;
+    if s.label_only {
+        let max = e.moduli.first().copied().unwrap_or(0.0);
+        return e.error <= s.tolerance || side_decided(max, e.error, truncation, lim);
+    }
     let largest = e.error <= s.tolerance || {
         let max = e.moduli.first().copied().unwrap_or(0.0);
         e.error <= s.decided_tolerance && side_decided(max, e.error, truncation, lim)
@@ -604,6 +611,35 @@ mod tests {
         assert!(!settled(&e, 0.0, &s));
         e.error = 5e-9;
         assert!(settled(&e, 0.0, &s));
+    }
+
+    /// `label_only` looks at the largest |μ| alone: settled when it is within the tolerance or
+    /// on a decided side of the unit circle, whatever the other multipliers' estimates.
+    #[test]
+    fn label_only_settles_on_the_largest_side_alone() {
+        let s = StabilitySettings {
+            label_only: true,
+            ..Default::default()
+        };
+        let estimate = |largest: f64, error: f64| Estimate {
+            multipliers: vec![Complex64::new(largest, 0.0), Complex64::new(0.99999, 0.0)],
+            moduli: vec![largest, 0.99999],
+            error,
+            moduli_errors: vec![error, 1e-3],
+        };
+        // Decided outside (1.2 − 1 > 3 × 1e-3) or inside, with an undecided lesser |μ|.
+        assert!(settled(&estimate(1.2, 1e-3), 0.0, &s));
+        assert!(settled(&estimate(0.9, 1e-3), 0.0, &s));
+        assert!(!settled(
+            &estimate(1.2, 1e-3),
+            0.0,
+            &StabilitySettings::default()
+        ));
+        // Undecided: within three times the estimates (the truncation's included).
+        assert!(!settled(&estimate(1.002, 1e-3), 0.0, &s));
+        assert!(!settled(&estimate(1.2, 1e-3), 0.1, &s));
+        // Within the tolerance it is settled wherever it lies.
+        assert!(settled(&estimate(1.0, 1e-9), 0.0, &s));
     }
 
     /// The doublings a hint asks for: none without one or below the start, else the nearest.
