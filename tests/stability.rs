@@ -430,14 +430,9 @@ fn symmetry_split_on_the_default_vehicle() {
     assert!(worst <= 1e-7, "worst multiplier difference {worst:e}");
 }
 
-/// A point that starts from its predecessor's resolution (`floquet_after`, as
-/// `frc::stability_of` runs a branch) and one started afresh (`floquet`) give the same labels
-/// and counts outside the unit circle, and their largest |μ| agree within their error
-/// estimates (three times their sum, above the 1e-12 of the eigenvalue solves' rounding): on
-/// the paper vehicle's symmetric branch through its folds, where many points need their steps
-/// doubled.
-#[test]
-fn a_point_hinted_by_its_predecessor_agrees_with_one_started_afresh() {
+/// The paper vehicle's symmetric branch over ω/ω_c3 ∈ [0.95, 1.12] (through both folds, H = 5,
+/// 53 modes) and its Floquet problem split by the vehicle's symmetry.
+fn paper_symmetric_branch() -> (railvib::continuation::Branch, FloquetProblem) {
     let v = Vehicle::build(&VehicleParams::paper()).unwrap();
     let mut hb = HbSettings::new(5);
     hb.modes = ModeSelection::Count(53);
@@ -452,6 +447,18 @@ fn a_point_hinted_by_its_predecessor_agrees_with_one_started_afresh() {
     let att = v.model.attachments();
     let split = FloquetProblem::new(&modes, &att, &v.model.elements, 5, true)
         .with_symmetry(&v.symmetry_blocks());
+    (b, split)
+}
+
+/// A point that starts from its predecessor's resolution (`floquet_after`, as
+/// `frc::stability_of` runs a branch) and one started afresh (`floquet`) give the same labels
+/// and counts outside the unit circle, and their largest |μ| agree within their error
+/// estimates (three times their sum, above the 1e-12 of the eigenvalue solves' rounding): on
+/// the paper vehicle's symmetric branch through its folds, where many points need their steps
+/// doubled.
+#[test]
+fn a_point_hinted_by_its_predecessor_agrees_with_one_started_afresh() {
+    let (b, split) = paper_symmetric_branch();
     let s = StabilitySettings::default();
     let hinted = frc::stability_of(&split, &s, &b);
     let (mut doubled, mut worst_ratio, mut same_steps) = (0, 0.0f64, 0);
@@ -509,20 +516,7 @@ fn a_point_hinted_by_its_predecessor_agrees_with_one_started_afresh() {
 /// the one the default settings give, never with more steps, and fewer in total.
 #[test]
 fn label_only_gives_the_default_labels_with_fewer_steps() {
-    let v = Vehicle::build(&VehicleParams::paper()).unwrap();
-    let mut hb = HbSettings::new(5);
-    hb.modes = ModeSelection::Count(53);
-    let w = v.derived.omega_c3;
-    let (mut p, modes) = build_condensed(&v.model, &hb).unwrap();
-    let b = trace(
-        &mut p,
-        &ContinuationSettings::new(0.95 * w, 1.12 * w),
-        &mut Silent,
-    )
-    .unwrap();
-    let att = v.model.attachments();
-    let split = FloquetProblem::new(&modes, &att, &v.model.elements, 5, true)
-        .with_symmetry(&v.symmetry_blocks());
+    let (b, split) = paper_symmetric_branch();
     let full = StabilitySettings::default();
     let label = StabilitySettings {
         label_only: true,
