@@ -399,20 +399,7 @@ fn symmetry_split_multipliers_equal_the_whole_monodromy() {
 /// touch the springs and are kept with their linear multipliers.
 #[test]
 fn symmetry_split_on_the_default_vehicle() {
-    let v = Vehicle::build(&VehicleParams::default()).unwrap();
-    let mut hb = HbSettings::new(5);
-    hb.modes = ModeSelection::Count(53);
-    let w = v.derived.omega_c3;
-    let (mut p, modes) = build_condensed(&v.model, &hb).unwrap();
-    let b = trace(
-        &mut p,
-        &ContinuationSettings::new(0.98 * w, 1.0 * w),
-        &mut Silent,
-    )
-    .unwrap();
-    let att = v.model.attachments();
-    let whole = FloquetProblem::new(&modes, &att, &v.model.elements, 5, true);
-    let split = whole.clone().with_symmetry(&v.symmetry_blocks());
+    let (b, whole, split) = vehicle_branch(&VehicleParams::default(), 0.98, 1.0);
     let s = StabilitySettings::default();
     let mut worst: f64 = 0.0;
     for q in b.points.iter().step_by(b.points.len() / 6) {
@@ -430,23 +417,38 @@ fn symmetry_split_on_the_default_vehicle() {
     assert!(worst <= 1e-7, "worst multiplier difference {worst:e}");
 }
 
-/// The paper vehicle's symmetric branch over ω/ω_c3 ∈ [0.95, 1.12] (through both folds, H = 5,
-/// 53 modes) and its Floquet problem split by the vehicle's symmetry.
-fn paper_symmetric_branch() -> (railvib::continuation::Branch, FloquetProblem) {
-    let v = Vehicle::build(&VehicleParams::paper()).unwrap();
+/// A vehicle's branch from the low end over ω/ω_c3 ∈ [lo, hi] (H = 5, 53 modes), its whole
+/// Floquet problem and the same split by the vehicle's symmetry.
+fn vehicle_branch(
+    params: &VehicleParams,
+    lo: f64,
+    hi: f64,
+) -> (
+    railvib::continuation::Branch,
+    FloquetProblem,
+    FloquetProblem,
+) {
+    let v = Vehicle::build(params).unwrap();
     let mut hb = HbSettings::new(5);
     hb.modes = ModeSelection::Count(53);
     let w = v.derived.omega_c3;
     let (mut p, modes) = build_condensed(&v.model, &hb).unwrap();
     let b = trace(
         &mut p,
-        &ContinuationSettings::new(0.95 * w, 1.12 * w),
+        &ContinuationSettings::new(lo * w, hi * w),
         &mut Silent,
     )
     .unwrap();
     let att = v.model.attachments();
-    let split = FloquetProblem::new(&modes, &att, &v.model.elements, 5, true)
-        .with_symmetry(&v.symmetry_blocks());
+    let whole = FloquetProblem::new(&modes, &att, &v.model.elements, 5, true);
+    let split = whole.clone().with_symmetry(&v.symmetry_blocks());
+    (b, whole, split)
+}
+
+/// The paper vehicle's symmetric branch through both folds (ω/ω_c3 ∈ [0.95, 1.12]) and its
+/// Floquet problem split by the vehicle's symmetry.
+fn paper_symmetric_branch() -> (railvib::continuation::Branch, FloquetProblem) {
+    let (b, _, split) = vehicle_branch(&VehicleParams::paper(), 0.95, 1.12);
     (b, split)
 }
 
