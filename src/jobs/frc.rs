@@ -580,7 +580,7 @@ fn both_ways<P: HbProblem>(
 }
 
 /// The Floquet analysis of every point of a branch, in parallel over runs of
-/// [`STABILITY_RUN`] consecutive points. Within a run each point starts from the resolution of
+/// 16 consecutive points (`STABILITY_RUN`). Within a run each point starts from the resolution of
 /// the one before it ([`FloquetProblem::floquet_after`]).
 pub fn stability_of(fp: &FloquetProblem, s: &StabilitySettings, branch: &Branch) -> Vec<Stability> {
     branch
