@@ -17,8 +17,10 @@ pub struct Floquet {
     /// Richardson–Romberg extrapolation of the monodromy over N/4, N/2, N, … steps (both
     /// integrators are symmetric, so their error is a series in Δt²): the k-fold
     /// extrapolation is of order 2k + 2, k = 1..=3, and its error is estimated as
-    /// `|Δ max|μ|| / (4^{k+1} − 1)` against the same extrapolation one level coarser. The
-    /// deepest k whose estimate still decreases is reported (see `Romberg::best`).
+    /// `|Δ max|μ|| / (4^{k+1} − 1)` against the same extrapolation one level coarser. A
+    /// table of four or more levels reports its deepest k when that settles the point;
+    /// otherwise the deepest k whose estimate still decreases is reported (see
+    /// `Romberg::best`).
     pub error: f64,
     /// Estimated time-discretisation error of every |μ|: the largest over the ranks of the
     /// moduli (sorted in descending order) of the change of the r-th largest |μ| from the
