@@ -325,11 +325,10 @@ struct Romberg {
     row: Vec<Monodromy>,
     /// The same one level coarser.
     prev: Vec<Monodromy>,
-    /// The multipliers of `row[k]`, once computed.
-    row_multipliers: Vec<Option<Vec<Complex64>>>,
-    /// The |μ| of `row[k]` in descending order, once computed.
-    row_moduli: Vec<Option<Vec<f64>>>,
-    /// The same of `prev[k]`.
+    /// The multipliers of `row[k]` and their |μ| in descending order, once computed.
+    row_eigen: Vec<Option<(Vec<Complex64>, Vec<f64>)>>,
+    /// The |μ| of `prev[k]` in descending order, once computed (the coarser level's
+    /// `row_eigen`).
     prev_moduli: Vec<Option<Vec<f64>>>,
     levels: usize,
 }
@@ -352,8 +351,7 @@ impl Romberg {
         let mut t = Self {
             row: Vec::new(),
             prev: Vec::new(),
-            row_multipliers: Vec::new(),
-            row_moduli: Vec::new(),
+            row_eigen: Vec::new(),
             prev_moduli: Vec::new(),
             levels: 0,
         };
@@ -377,8 +375,8 @@ impl Romberg {
             row.push(next);
         }
         self.prev = std::mem::replace(&mut self.row, row);
-        self.prev_moduli = std::mem::replace(&mut self.row_moduli, vec![None; depth + 1]);
-        self.row_multipliers = vec![None; depth + 1];
+        let row_eigen = std::mem::replace(&mut self.row_eigen, vec![None; depth + 1]);
+        self.prev_moduli = row_eigen.into_iter().map(|e| e.map(|(_, m)| m)).collect();
         self.levels += 1;
     }
 
@@ -443,20 +441,20 @@ impl Romberg {
         k: usize,
         eig: &mut impl FnMut(&Monodromy) -> Result<Vec<Complex64>, FloquetFailure>,
     ) -> Result<Estimate, FloquetFailure> {
-        if self.row_multipliers[k].is_none() {
+        if self.row_eigen[k].is_none() {
             let fine = eig(&self.row[k])?;
-            self.row_moduli[k] = Some(sorted_moduli(&fine));
-            self.row_multipliers[k] = Some(fine);
+            let moduli = sorted_moduli(&fine);
+            self.row_eigen[k] = Some((fine, moduli));
         }
         if self.prev_moduli[k].is_none() {
             self.prev_moduli[k] = Some(sorted_moduli(&eig(&self.prev[k])?));
         }
-        let fine_moduli = self.row_moduli[k].clone().unwrap_or_default();
+        let (multipliers, fine_moduli) = self.row_eigen[k].clone().unwrap_or_default();
         let coarse_moduli = self.prev_moduli[k].as_deref().unwrap_or_default();
         let scale = 4f64.powi(k as i32 + 1) - 1.0;
         let moduli_errors = rank_changes(&fine_moduli, coarse_moduli, scale);
         Ok(Estimate {
-            multipliers: self.row_multipliers[k].clone().unwrap_or_default(),
+            multipliers,
             moduli: fine_moduli,
             error: moduli_errors.first().copied().unwrap_or(f64::INFINITY),
             moduli_errors,
