@@ -497,6 +497,9 @@ pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
 /// When `a` or `inv` does not hold n × n entries.
 pub fn invert_in_place(a: &mut [f64], n: usize, inv: &mut [f64]) -> Result<(), LuError> {
     assert!(a.len() == n * n && inv.len() == n * n);
+    if n <= 2 {
+        return invert_small(a, n, inv);
+    }
     for (i, v) in inv.iter_mut().enumerate() {
         *v = f64::from(i % n == i / n);
     }
@@ -545,6 +548,46 @@ pub fn invert_in_place(a: &mut [f64], n: usize, inv: &mut [f64]) -> Result<(), L
         }
     }
     Ok(())
+}
+
+/// [`invert_in_place`] for n ≤ 2 in closed form (the element laws of a few elements are
+/// inverted at every step of a monodromy): the same pivots and the same errors.
+fn invert_small(a: &mut [f64], n: usize, inv: &mut [f64]) -> Result<(), LuError> {
+    let fail = |pivot: usize, size: f64, largest: f64| LuError {
+        n,
+        pivot,
+        size,
+        largest,
+    };
+    let usable = |p: f64| p != 0.0 && p.is_finite();
+    match n {
+        0 => Ok(()),
+        1 => {
+            if !usable(a[0]) {
+                return Err(fail(0, a[0].abs(), 0.0));
+            }
+            inv[0] = 1.0 / a[0];
+            a[0] = 1.0;
+            Ok(())
+        }
+        _ => {
+            // Column-major [a00, a10, a01, a11]; the first pivot is the larger of column 0.
+            let [a00, a10, a01, a11] = [a[0], a[1], a[2], a[3]];
+            let p0 = if a10.abs() > a00.abs() { a10 } else { a00 };
+            if !usable(p0) || a10.is_nan() || a00.is_nan() {
+                return Err(fail(0, p0.abs(), 0.0));
+            }
+            let det = a00 * a11 - a01 * a10;
+            let p1 = det / p0;
+            if !usable(p1) || !(a01.is_finite() && a11.is_finite()) {
+                return Err(fail(1, p1.abs(), p0.abs()));
+            }
+            let r = 1.0 / det;
+            inv.copy_from_slice(&[a11 * r, -a10 * r, -a01 * r, a00 * r]);
+            a.copy_from_slice(&[1.0, 0.0, 0.0, 1.0]);
+            Ok(())
+        }
+    }
 }
 
 /// The determinant of a square matrix by LU with partial pivoting (own elimination, so that the
@@ -664,27 +707,33 @@ mod tests {
     }
 
     /// The Gauss–Jordan inverse times the matrix is the identity, on a matrix that needs
-    /// pivoting (zero leading entry).
+    /// pivoting (zero leading entry), at the closed-form orders 1 and 2 and the eliminated 4.
     #[test]
     fn gauss_jordan_inverse() {
-        let n = 4;
-        let m = Mat::<f64>::from_fn(n, n, |i, j| {
-            if i == 0 && j == 0 {
-                0.0
-            } else {
-                1.0 / (1.0 + i as f64 + 2.0 * j as f64) + f64::from(i == j)
-            }
-        });
-        let mut a: Vec<f64> = (0..n * n).map(|idx| m[(idx % n, idx / n)]).collect();
-        let mut flat = vec![0.0; n * n];
-        invert_in_place(&mut a, n, &mut flat).unwrap();
-        let inv = Mat::<f64>::from_fn(n, n, |i, j| flat[j * n + i]);
-        let p = &m * &inv;
-        for i in 0..n {
-            for j in 0..n {
-                assert!((p[(i, j)] - f64::from(i == j)).abs() < 1e-13, "{i} {j}");
+        for n in [1, 2, 4] {
+            let m = Mat::<f64>::from_fn(n, n, |i, j| {
+                if i == 0 && j == 0 && n > 1 {
+                    0.0
+                } else {
+                    1.0 / (1.0 + i as f64 + 2.0 * j as f64) + f64::from(i == j)
+                }
+            });
+            let mut a: Vec<f64> = (0..n * n).map(|idx| m[(idx % n, idx / n)]).collect();
+            let mut flat = vec![0.0; n * n];
+            invert_in_place(&mut a, n, &mut flat).unwrap();
+            let inv = Mat::<f64>::from_fn(n, n, |i, j| flat[j * n + i]);
+            let p = &m * &inv;
+            for i in 0..n {
+                for j in 0..n {
+                    assert!(
+                        (p[(i, j)] - f64::from(i == j)).abs() < 1e-13,
+                        "{n}: {i} {j}"
+                    );
+                }
             }
         }
+        let e = invert_in_place(&mut [0.0], 1, &mut [0.0]).unwrap_err();
+        assert!(e.n == 1 && e.pivot == 0 && e.size == 0.0, "{e:?}");
         // Rank 1: the second column is twice the first, and the elimination (one step with the
         // pivot 2) leaves an exactly zero second pivot.
         let mut singular = vec![1.0, 2.0, 2.0, 4.0];

@@ -27,27 +27,25 @@ use crate::linalg::LuError;
 use faer::{Accum, Mat};
 use num_complex::Complex64;
 
-/// `φ_k(z)` for k = 0..=3 (`φ₀ = e^z`, `φ_k(z) = (φ_{k−1}(z) − 1/(k−1)!)/z`), by the Taylor
-/// series where the recurrence would cancel (|z| < 1).
+/// `φ_k(z)` for k = 0..=3 (`φ₀ = e^z`, `φ_k(z) = (φ_{k−1}(z) − 1/(k−1)!)/z`). Where the upward
+/// recurrence would cancel (|z| < 1), `φ₃ = Σ_m z^m/(m + 3)!` is summed and the others follow
+/// downwards, `φ_{k−1} = z φ_k + 1/(k−1)!`, which loses nothing for |z| < 1.
 pub(super) fn phi(z: Complex64) -> [Complex64; 4] {
-    if z.norm() < 1.0 {
-        let mut out = [Complex64::new(0.0, 0.0); 4];
-        for (k, o) in out.iter_mut().enumerate() {
-            // Σ_m z^m / (m + k)!
-            let mut fact = (1..=k).map(|i| i as f64).product::<f64>();
-            let mut term = Complex64::new(1.0 / fact, 0.0);
-            let mut sum = term;
-            for m in 1..40 {
-                fact = (m + k) as f64;
-                term = term * z / fact;
-                sum += term;
-                if term.norm() < 1e-18 * sum.norm() {
-                    break;
-                }
+    if z.norm_sqr() < 1.0 {
+        // Terms fall by at least 1/(m + 3) each; 24 of them reach 1e-30 of the sum.
+        let mut term = Complex64::new(1.0 / 6.0, 0.0);
+        let mut p3 = term;
+        for m in 1..40 {
+            term = term * z / (m + 3) as f64;
+            p3 += term;
+            if term.norm_sqr() < 1e-36 * p3.norm_sqr() {
+                break;
             }
-            *o = sum;
         }
-        out
+        let p2 = z * p3 + 0.5;
+        let p1 = z * p2 + 1.0;
+        let p0 = z * p1 + 1.0;
+        [p0, p1, p2, p3]
     } else {
         let p0 = z.exp();
         let p1 = (p0 - 1.0) / z;
@@ -522,6 +520,7 @@ mod tests {
             Complex64::new(0.9, 0.3),
             Complex64::new(-0.99, 0.0),
             Complex64::new(0.0, 0.999),
+            Complex64::new(-0.6, -0.7),
         ] {
             let s = phi(z);
             let p0 = z.exp();
@@ -530,6 +529,20 @@ mod tests {
             let p3 = (p2 - 0.5) / z;
             for (a, b) in s.iter().zip([p0, p1, p2, p3]) {
                 assert!((a - b).norm() < 1e-13, "{z}: {a} vs {b}");
+            }
+        }
+        // Near zero the recurrence cancels; against Taylor's coefficients, to z⁷.
+        for x in [1e-3, -2e-3] {
+            let s = phi(Complex64::new(x, 0.0));
+            let taylor = |k: usize| {
+                let f = |m: usize| (1..=m + k).map(|i| i as f64).product::<f64>();
+                (0..8).map(|m| x.powi(m as i32) / f(m)).sum::<f64>()
+            };
+            for (k, v) in s.iter().enumerate() {
+                assert!(
+                    (v.re - taylor(k)).abs() < 2e-16 && v.im == 0.0,
+                    "φ{k}({x}) = {v}"
+                );
             }
         }
         for &(w, c, t) in &[(3.0, 0.2, 0.7), (1.0, 3.0, 0.4), (2.0, 4.0, 0.3)] {
