@@ -579,7 +579,7 @@ fn invert_small(a: &mut [f64], n: usize, inv: &mut [f64]) -> Result<(), LuError>
             }
             let det = a00 * a11 - a01 * a10;
             let p1 = det / p0;
-            if !usable(p1) || !(a01.is_finite() && a11.is_finite()) {
+            if !(usable(p1) && a01.is_finite() && a11.is_finite()) {
                 return Err(fail(1, p1.abs(), p0.abs()));
             }
             let r = 1.0 / det;
