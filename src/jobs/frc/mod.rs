@@ -20,8 +20,10 @@ use crate::continuation::{
 use crate::harmonic::hb::{build_condensed, BuildError, CondensedHb, HbError, HbProblem};
 use crate::harmonic::response::PeriodicResponse;
 use crate::modes::modal::ModalBasis;
-use rayon::prelude::*;
 use thiserror::Error;
+
+mod stability;
+pub use stability::stability_of;
 
 /// Facts about the problem that was solved, for the record.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -297,12 +299,6 @@ fn run_from(
         residual_correction: job.hb.residual_correction && problem.receptance().is_modal(),
         natural_frequencies: modes.omega[..modes.retained].to_vec(),
     };
-    let mut traced = trace_branches(problem, &job.continuation, options.search, observer)?;
-    if options.search == BranchSearch::All && !observer.stop_requested() {
-        let switched =
-            switch_branches(problem, &job.continuation, &traced, &job.symmetry, observer)?;
-        traced.extend(switched);
-    }
     let floquet = options.stability.as_ref().map(|s| {
         let att = job.model.attachments();
         (
@@ -324,18 +320,43 @@ fn run_from(
             s.clone(),
         )
     });
+    // Every branch, then every point's outputs, on this thread.
+    let mut curve = |observer: &mut dyn ContinuationObserver| -> Result<_, FrcError> {
+        let mut traced = trace_branches(problem, &job.continuation, options.search, observer)?;
+        if options.search == BranchSearch::All && !observer.stop_requested() {
+            let switched =
+                switch_branches(problem, &job.continuation, &traced, &job.symmetry, observer)?;
+            traced.extend(switched);
+        }
+        let rows = traced
+            .iter()
+            .map(|(_, branch)| post_process(problem, branch))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok((traced, rows))
+    };
+    // With stability, the points are analysed beside the curve as they come.
+    let (traced, all_rows, analysed) = match &floquet {
+        Some((fp, s)) => {
+            let (curve, analysed) = stability::trace_beside(fp, s, observer, curve);
+            let (traced, rows) = curve?;
+            (traced, rows, Some(analysed))
+        }
+        None => {
+            let (traced, rows) = curve(observer)?;
+            (traced, rows, None)
+        }
+    };
     let mut branches = Vec::new();
-    for (origin, branch) in traced {
-        let mut rows = post_process(problem, &branch)?;
-        let bifurcations = match &floquet {
-            Some((fp, s)) => {
-                let labels = stability_of(fp, s, &branch);
+    for ((origin, branch), mut rows) in traced.into_iter().zip(all_rows) {
+        let bifurcations = match (&floquet, &analysed) {
+            (Some((fp, s)), Some(analysed)) => {
+                let labels = analysed.labels_of(fp, s, &branch);
                 for (r, f) in rows.iter_mut().zip(labels) {
                     r.floquet = Some(f);
                 }
                 bifurcations_of(&rows)
             }
-            None => Vec::new(),
+            _ => Vec::new(),
         };
         branches.push(BranchResult {
             origin,
@@ -578,29 +599,6 @@ fn both_ways<P: HbProblem>(
         scaling,
     })
 }
-
-/// The Floquet analysis of every point of a branch, in parallel over runs of
-/// 16 consecutive points (`STABILITY_RUN`). Within a run each point starts from the resolution of
-/// the one before it ([`FloquetProblem::floquet_after`]).
-pub fn stability_of(fp: &FloquetProblem, s: &StabilitySettings, branch: &Branch) -> Vec<Stability> {
-    branch
-        .points
-        .par_chunks(STABILITY_RUN)
-        .flat_map_iter(|run| {
-            let mut previous = None;
-            run.iter().map(move |p| {
-                let f = fp.floquet_after(&p.unknowns, p.omega, s, previous);
-                previous = f.as_ref().ok().filter(|f| !f.capped).map(|f| f.steps);
-                f.into()
-            })
-        })
-        .collect()
-}
-
-/// Consecutive points of a branch whose Floquet analyses run in sequence, each hinted by its
-/// predecessor: long enough that the first, unhinted point of a run is a small share, short
-/// enough that two threads share a branch of a few dozen points.
-const STABILITY_RUN: usize = 16;
 
 /// Rows within which a multiplier crossing +1 is attributed to a located fold: the Floquet
 /// model's fold differs from the harmonic balance's by the time-discretisation error, a few

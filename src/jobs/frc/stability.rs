@@ -1,0 +1,362 @@
+//! The Floquet analyses of a curve's points, and how they run beside the continuation.
+//!
+//! [`stability_of`] analyses a branch's points in runs of [`STABILITY_RUN`] consecutive
+//! points, in parallel over the runs; within a run each point starts from its predecessor's
+//! resolution ([`FloquetProblem::floquet_after`]).
+//!
+//! The continuation is sequential: one thread corrects point after point, and the
+//! post-processing follows on the same thread. [`trace_beside`] puts the pool's other threads
+//! to work meanwhile. The continuation's observer hands each run of a branch's points on as
+//! soon as the run is complete (or its branch ends), and the other threads analyse it while
+//! the continuation goes on; the caller's thread joins them once its own work is done.
+//!
+//! When the branches are final, a run of a final branch takes the labels of a run analysed
+//! beside whose points are exactly its own (parameter and unknowns bit for bit, in the same
+//! order); any other run is analysed then. The labels are therefore those of
+//! [`stability_of`] on the final branches, whatever became of the points that the
+//! continuation reported, and the same on any number of threads.
+
+use crate::analysis::stability::{FloquetProblem, Stability, StabilitySettings};
+use crate::continuation::{Branch, BranchPoint, ContinuationObserver, Event, PointKind};
+use rayon::prelude::*;
+use std::collections::{HashMap, VecDeque};
+use std::sync::{Condvar, Mutex, PoisonError};
+
+/// Consecutive points of a branch whose Floquet analyses run in sequence, each hinted by its
+/// predecessor: long enough that the first, unhinted point of a run is a small share, short
+/// enough that two threads share a branch of a few dozen points.
+const STABILITY_RUN: usize = 16;
+
+/// The Floquet analysis of every point of a branch, in parallel over runs of
+/// 16 consecutive points (`STABILITY_RUN`). Within a run each point starts from the resolution of
+/// the one before it ([`FloquetProblem::floquet_after`]).
+pub fn stability_of(fp: &FloquetProblem, s: &StabilitySettings, branch: &Branch) -> Vec<Stability> {
+    branch
+        .points
+        .par_chunks(STABILITY_RUN)
+        .flat_map_iter(|run| analyse_run(fp, s, run.iter().map(|p| (p.omega, &p.unknowns[..]))))
+        .collect()
+}
+
+/// The points of one run in order, each hinted by the one before it.
+fn analyse_run<'p>(
+    fp: &FloquetProblem,
+    s: &StabilitySettings,
+    points: impl IntoIterator<Item = (f64, &'p [f64])>,
+) -> Vec<Stability> {
+    let mut previous = None;
+    points
+        .into_iter()
+        .map(|(omega, unknowns)| {
+            let f = fp.floquet_after(unknowns, omega, s, previous);
+            previous = f.as_ref().ok().filter(|f| !f.capped).map(|f| f.steps);
+            f.into()
+        })
+        .collect()
+}
+
+/// The parameter and unknowns of each point of a run, in order.
+type RunPoints = Vec<(f64, Vec<f64>)>;
+
+/// Runs `body` (the continuation, with the post-processing) on the caller's thread, feeding the
+/// points that it reports to `observer` to the Floquet analyses on the pool's other threads,
+/// and returns what `body` returns with the analyses done, for [`Analysed::labels_of`].
+///
+/// On a pool of one thread, or from within one of the pool's threads (curves traced in
+/// parallel keep every thread busy already), `body` runs alone and every point is analysed
+/// afterwards.
+pub(super) fn trace_beside<R>(
+    fp: &FloquetProblem,
+    s: &StabilitySettings,
+    observer: &mut dyn ContinuationObserver,
+    body: impl FnOnce(&mut dyn ContinuationObserver) -> R,
+) -> (R, Analysed) {
+    let helpers = if rayon::current_thread_index().is_some() {
+        0
+    } else {
+        rayon::current_num_threads().saturating_sub(1)
+    };
+    trace_with_helpers(helpers, fp, s, observer, body)
+}
+
+/// [`trace_beside`] with `helpers` threads beside the caller's.
+fn trace_with_helpers<R>(
+    helpers: usize,
+    fp: &FloquetProblem,
+    s: &StabilitySettings,
+    observer: &mut dyn ContinuationObserver,
+    body: impl FnOnce(&mut dyn ContinuationObserver) -> R,
+) -> (R, Analysed) {
+    if helpers == 0 {
+        return (body(observer), Analysed::default());
+    }
+    let beside = Beside {
+        fp,
+        s,
+        queue: Mutex::new(Queue::default()),
+        arrived: Condvar::new(),
+        done: Mutex::new(Analysed::default()),
+    };
+    let out = std::thread::scope(|scope| {
+        for _ in 0..helpers {
+            scope.spawn(|| beside.work());
+        }
+        // Closed however `body` ends, so that no helper waits for ever.
+        let _closing = CloseOnDrop(&beside);
+        let mut feeding = Feeding {
+            inner: observer,
+            beside: &beside,
+            run: Vec::new(),
+        };
+        let out = body(&mut feeding);
+        feeding.hand_on();
+        beside.close();
+        beside.work();
+        out
+    });
+    let analysed = beside
+        .done
+        .into_inner()
+        .unwrap_or_else(PoisonError::into_inner);
+    (out, analysed)
+}
+
+/// The runs analysed beside the continuation, by the bits of their first point's parameter.
+#[derive(Default)]
+pub(super) struct Analysed {
+    runs: HashMap<u64, Vec<(RunPoints, Vec<Stability>)>>,
+}
+
+impl Analysed {
+    /// The labels of every point of `branch`, as [`stability_of`] gives them: each run's from
+    /// the run analysed beside with exactly its points, the others analysed now, in parallel.
+    pub(super) fn labels_of(
+        &self,
+        fp: &FloquetProblem,
+        s: &StabilitySettings,
+        branch: &Branch,
+    ) -> Vec<Stability> {
+        branch
+            .points
+            .par_chunks(STABILITY_RUN)
+            .flat_map_iter(|run| match self.analysed_run(run) {
+                Some(labels) => labels.to_vec(),
+                None => analyse_run(fp, s, run.iter().map(|p| (p.omega, &p.unknowns[..]))),
+            })
+            .collect()
+    }
+
+    /// The labels of the run analysed beside whose points are exactly `run`'s, if any.
+    fn analysed_run(&self, run: &[BranchPoint]) -> Option<&[Stability]> {
+        let same = |(omega, x): &(f64, Vec<f64>), p: &BranchPoint| {
+            omega.to_bits() == p.omega.to_bits()
+                && x.len() == p.unknowns.len()
+                && x.iter()
+                    .zip(&p.unknowns)
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+        };
+        self.runs
+            .get(&run.first()?.omega.to_bits())?
+            .iter()
+            .find(|(points, _)| {
+                points.len() == run.len() && points.iter().zip(run).all(|(a, p)| same(a, p))
+            })
+            .map(|(_, labels)| &labels[..])
+    }
+}
+
+/// The queue of runs handed on and the runs analysed, shared by the continuation's thread and
+/// the helpers.
+struct Beside<'a> {
+    fp: &'a FloquetProblem,
+    s: &'a StabilitySettings,
+    queue: Mutex<Queue>,
+    arrived: Condvar,
+    done: Mutex<Analysed>,
+}
+
+#[derive(Default)]
+struct Queue {
+    runs: VecDeque<RunPoints>,
+    /// No run will be handed on any more.
+    closed: bool,
+}
+
+impl Beside<'_> {
+    fn hand_on(&self, run: RunPoints) {
+        let mut q = self.queue.lock().unwrap_or_else(PoisonError::into_inner);
+        q.runs.push_back(run);
+        drop(q);
+        self.arrived.notify_one();
+    }
+
+    fn close(&self) {
+        let mut q = self.queue.lock().unwrap_or_else(PoisonError::into_inner);
+        q.closed = true;
+        drop(q);
+        self.arrived.notify_all();
+    }
+
+    /// Analyses runs as they arrive, until the queue is closed and empty.
+    fn work(&self) {
+        loop {
+            let run = {
+                let mut q = self.queue.lock().unwrap_or_else(PoisonError::into_inner);
+                loop {
+                    if let Some(r) = q.runs.pop_front() {
+                        break Some(r);
+                    }
+                    if q.closed {
+                        break None;
+                    }
+                    q = self.arrived.wait(q).unwrap_or_else(PoisonError::into_inner);
+                }
+            };
+            let Some(run) = run else { return };
+            let labels = analyse_run(
+                self.fp,
+                self.s,
+                run.iter().map(|(omega, x)| (*omega, &x[..])),
+            );
+            let key = run[0].0.to_bits();
+            let mut done = self.done.lock().unwrap_or_else(PoisonError::into_inner);
+            done.runs.entry(key).or_default().push((run, labels));
+        }
+    }
+}
+
+struct CloseOnDrop<'b, 'a>(&'b Beside<'a>);
+
+impl Drop for CloseOnDrop<'_, '_> {
+    fn drop(&mut self) {
+        self.0.close();
+    }
+}
+
+/// The observer of the continuation: passes every event on to the caller's observer and the
+/// points, run by run, to [`Beside`]. A run ends after [`STABILITY_RUN`] points, at the start
+/// of the next branch, and when a run of the continuation stops.
+struct Feeding<'b, 'a> {
+    inner: &'b mut dyn ContinuationObserver,
+    beside: &'b Beside<'a>,
+    run: RunPoints,
+}
+
+impl Feeding<'_, '_> {
+    fn hand_on(&mut self) {
+        if !self.run.is_empty() {
+            self.beside.hand_on(std::mem::take(&mut self.run));
+        }
+    }
+}
+
+impl ContinuationObserver for Feeding<'_, '_> {
+    fn event(&mut self, event: &Event<'_>) {
+        self.inner.event(event);
+        match event {
+            Event::Point { point, .. } => {
+                if point.kind == PointKind::Start {
+                    self.hand_on();
+                }
+                self.run.push((point.omega, point.unknowns.clone()));
+                if self.run.len() == STABILITY_RUN {
+                    self.hand_on();
+                }
+            }
+            Event::Stop(_) => self.hand_on(),
+            Event::Fold(_) | Event::Bifurcation(_) => {}
+        }
+    }
+
+    fn stop_requested(&mut self) -> bool {
+        self.inner.stop_requested()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::continuation::{Outcome, Silent, StopReason};
+    use crate::harmonic::hb::build_condensed;
+    use crate::jobs::frc::{trace_branches, BranchSearch};
+    use std::path::Path;
+
+    /// NLvib's example 02 (non-proportional damping, two folds): its branch from the low end
+    /// and its Floquet problem as `frc` builds it.
+    fn example() -> (Branch, FloquetProblem) {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/nlvib-02.toml");
+        let job = crate::config::load_system_job(&path, &[]).expect("example");
+        let (mut problem, modes) = build_condensed(&job.model, &job.hb).expect("problem");
+        let mut traced = trace_branches(
+            &mut problem,
+            &job.continuation,
+            BranchSearch::Single,
+            &mut Silent,
+        )
+        .expect("branch");
+        let fp = FloquetProblem::for_condensed(
+            &modes,
+            problem.receptance(),
+            &job.model.attachments(),
+            &job.model.elements,
+            job.hb.harmonics,
+        );
+        (traced.remove(0).1, fp)
+    }
+
+    /// Reports `points` as one run of the continuation: a start, the others, a stop.
+    fn replay(observer: &mut dyn ContinuationObserver, points: &[BranchPoint]) {
+        for (i, p) in points.iter().enumerate() {
+            let mut p = p.clone();
+            if i == 0 {
+                p.kind = PointKind::Start;
+            }
+            observer.event(&Event::Point {
+                point: &p,
+                progress: 0.0,
+            });
+        }
+        observer.event(&Event::Stop(&Outcome::Finished(StopReason::ReachedEnd)));
+    }
+
+    /// The labels analysed beside a continuation are those of `stability_of` on the final
+    /// branch, on any number of helpers: from the runs analysed beside when the continuation
+    /// reported the branch's points as they are, and analysed afresh for the runs that do not
+    /// line up with any reported (a branch whose first reported point was dropped).
+    #[test]
+    fn labels_analysed_beside_are_those_of_the_final_branch() {
+        let (branch, fp) = example();
+        let s = StabilitySettings::default();
+        let expected = stability_of(&fp, &s, &branch);
+        let runs = branch.points.len().div_ceil(STABILITY_RUN);
+        assert!(runs >= 8, "{} points", branch.points.len());
+        let matched = |a: &Analysed, b: &Branch| {
+            b.points
+                .chunks(STABILITY_RUN)
+                .filter(|r| a.analysed_run(r).is_some())
+                .count()
+        };
+        for helpers in [0, 1, 2] {
+            let (_, analysed) =
+                trace_with_helpers(helpers, &fp, &s, &mut Silent, |o| replay(o, &branch.points));
+            assert_eq!(analysed.labels_of(&fp, &s, &branch), expected, "{helpers}");
+            assert_eq!(
+                matched(&analysed, &branch),
+                if helpers == 0 { 0 } else { runs },
+                "{helpers}"
+            );
+            // The continuation reported one point more at the start than the branch keeps:
+            // no run lines up, and every label is analysed afresh.
+            let mut shorter = branch.clone();
+            shorter.points.remove(0);
+            let (_, analysed) =
+                trace_with_helpers(helpers, &fp, &s, &mut Silent, |o| replay(o, &branch.points));
+            assert_eq!(matched(&analysed, &shorter), 0, "{helpers}");
+            assert_eq!(
+                analysed.labels_of(&fp, &s, &shorter),
+                stability_of(&fp, &s, &shorter),
+                "{helpers}"
+            );
+        }
+    }
+}
