@@ -230,6 +230,29 @@ impl OrbitLaws {
         self.stiffness.len() / (self.dim * self.dim).max(1)
     }
 
+    /// The laws at every `stride`-th step: those of the nodes of a `stride` times coarser
+    /// integration when the laws are taken at the nodes `nΔt` (the exponential rule).
+    fn every(&self, stride: usize) -> Self {
+        let d2 = self.dim * self.dim;
+        let steps = self.steps().max(1);
+        let take = |v: &[f64], per_step: usize| -> Vec<f64> {
+            if per_step == 0 {
+                return Vec::new();
+            }
+            v.chunks_exact(per_step)
+                .step_by(stride)
+                .flatten()
+                .copied()
+                .collect()
+        };
+        Self {
+            dim: self.dim,
+            stiffness: take(&self.stiffness, d2),
+            damping: take(&self.damping, self.damping.len() / steps),
+            has_damper: self.has_damper,
+        }
+    }
+
     /// `k̃_n`.
     fn stiffness_at(&self, n: usize) -> faer::MatRef<'_, f64> {
         let d2 = self.dim * self.dim;

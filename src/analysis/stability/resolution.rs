@@ -23,26 +23,92 @@ impl FloquetProblem {
         steps: usize,
         scheme: Integrator,
     ) -> Result<(Monodromy, Layout<'_>), FloquetFailure> {
-        let rates = self.element_rates(unknowns, omega, steps, scheme);
+        let (laws, layout) =
+            self.laws_along(&self.element_rates(unknowns, omega, steps, scheme))?;
+        Ok((self.monodromy_of(&laws, layout, 1, omega, scheme)?, layout))
+    }
+
+    /// [`Self::monodromy_at`] at each step count of `ladder` (each twice the one before it).
+    /// The exponential rule's nodes `nΔt` of a coarser level are every other node of the next,
+    /// so its laws are evaluated, split and inverted once, at the finest level, and taken
+    /// node by node for the coarser ones, which then share the finest level's reduction.
+    ///
+    /// # Errors
+    /// As [`Self::monodromy_at`].
+    fn ladder_at(
+        &self,
+        unknowns: &[f64],
+        omega: f64,
+        ladder: &[usize],
+        scheme: Integrator,
+    ) -> Result<Vec<(Monodromy, Layout<'_>)>, FloquetFailure> {
+        let finest = ladder.last().copied().unwrap_or(0);
+        let nested = ladder.iter().all(|&m| m > 0 && finest % m == 0);
+        if scheme != Integrator::Exponential || !nested {
+            return ladder
+                .iter()
+                .map(|&m| self.monodromy_at(unknowns, omega, m, scheme))
+                .collect();
+        }
+        let (laws, layout) =
+            self.laws_along(&self.element_rates(unknowns, omega, finest, scheme))?;
+        ladder
+            .iter()
+            .map(|&m| {
+                Ok((
+                    self.monodromy_of(&laws, layout, finest / m, omega, scheme)?,
+                    layout,
+                ))
+            })
+            .collect()
+    }
+
+    /// The laws of the whole problem, or of each part of the reduction that the orbit allows,
+    /// along the element `rates`, with that layout.
+    fn laws_along(
+        &self,
+        rates: &super::ElementRates,
+    ) -> Result<(Vec<super::OrbitLaws>, Layout<'_>), FloquetFailure> {
         let split = match &self.reduction {
-            Some(r) => r.split(&rates, self)?,
+            Some(r) => r.split(rates, self)?,
             None => None,
         };
-        let out = match split {
-            Some((r, part_laws)) => (
-                r.parts
-                    .iter()
-                    .zip(&part_laws)
-                    .map(|(part, laws)| part.problem.monodromy_along(laws, omega, scheme))
-                    .collect::<Result<_, _>>()?,
-                Layout(Some(r)),
-            ),
-            None => (
-                vec![self.monodromy_along(&self.kick_laws(&rates)?, omega, scheme)?],
-                Layout(None),
-            ),
+        Ok(match split {
+            Some((r, part_laws)) => (part_laws, Layout(Some(r))),
+            None => (vec![self.kick_laws(rates)?], Layout(None)),
+        })
+    }
+
+    /// The monodromy along `laws` (one per part of `layout`, or the whole problem's) taken at
+    /// every `stride`-th node.
+    fn monodromy_of(
+        &self,
+        laws: &[super::OrbitLaws],
+        layout: Layout<'_>,
+        stride: usize,
+        omega: f64,
+        scheme: Integrator,
+    ) -> Result<Monodromy, FloquetFailure> {
+        fn strided(l: &super::OrbitLaws, stride: usize) -> std::borrow::Cow<'_, super::OrbitLaws> {
+            if stride == 1 {
+                std::borrow::Cow::Borrowed(l)
+            } else {
+                std::borrow::Cow::Owned(l.every(stride))
+            }
+        }
+        let z = match layout.0 {
+            Some(r) => r
+                .parts
+                .iter()
+                .zip(laws)
+                .map(|(part, l)| {
+                    part.problem
+                        .monodromy_along(&strided(l, stride), omega, scheme)
+                })
+                .collect::<Result<_, _>>()?,
+            None => vec![self.monodromy_along(&strided(&laws[0], stride), omega, scheme)?],
         };
-        finite(out.0, omega).map(|z| (z, out.1))
+        finite(z, omega)
     }
 
     /// The whole monodromy at `steps` steps, never split.
@@ -152,13 +218,10 @@ impl FloquetProblem {
                 }
                 let ladder: Vec<usize> =
                     std::iter::successors(Some(first / 4), |&m| (m < n).then_some(2 * m)).collect();
-                let mut levels = Vec::with_capacity(ladder.len());
-                let mut layouts = Vec::with_capacity(ladder.len());
-                for &m in &ladder {
-                    let (z, layout) = self.monodromy_at(unknowns, omega, m, scheme)?;
-                    levels.push(z);
-                    layouts.push(layout);
-                }
+                let (levels, layouts): (Vec<_>, Vec<_>) = self
+                    .ladder_at(unknowns, omega, &ladder, scheme)?
+                    .into_iter()
+                    .unzip();
                 let consistent = layouts.iter().all(|l| *l == layouts[0]);
                 let mut split = if consistent { layouts[0] } else { Layout(None) };
                 let whole = |m: usize| self.monodromy_whole(unknowns, omega, m, scheme);
@@ -696,6 +759,35 @@ mod tests {
             climbed.moduli[0]
         );
         assert!(climbed.error > deep.error);
+    }
+
+    /// The laws at every other node are those of the nodes `2nΔt`: each 2 × 2 stiffness and
+    /// each step's damping of the even nodes, in order.
+    #[test]
+    fn every_other_node_keeps_the_even_nodes_laws() {
+        let steps = 6;
+        let laws = super::super::OrbitLaws {
+            dim: 2,
+            stiffness: (0..steps * 4).map(|i| i as f64).collect(),
+            damping: (0..steps * 2).map(|i| -(i as f64)).collect(),
+            has_damper: true,
+        };
+        let half = laws.every(2);
+        assert_eq!(half.steps(), 3);
+        for n in 0..3 {
+            assert_eq!(
+                half.stiffness[4 * n..4 * n + 4],
+                laws.stiffness[8 * n..8 * n + 4]
+            );
+            assert_eq!(
+                half.damping[2 * n..2 * n + 2],
+                laws.damping[4 * n..4 * n + 2]
+            );
+        }
+        assert_eq!(
+            laws.every(3).stiffness,
+            [0.0, 1.0, 2.0, 3.0, 12.0, 13.0, 14.0, 15.0]
+        );
     }
 
     /// Two free modes (ω = 2 and 3 rad/s, c = 0.1 1/s) and no element.
