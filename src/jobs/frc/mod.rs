@@ -337,7 +337,11 @@ fn run_from(
     // With stability, the points are analysed beside the curve as they come.
     let (traced, all_rows, analysed) = match &floquet {
         Some((fp, s)) => {
-            let (curve, analysed) = stability::trace_beside(fp, s, observer, curve);
+            let (curve, analysed) =
+                stability::trace_beside(fp, s, observer, curve, |out| match out {
+                    Ok((traced, _)) => traced.iter().map(|(_, b)| b).collect(),
+                    Err(_) => Vec::new(),
+                });
             let (traced, rows) = curve?;
             (traced, rows, Some(analysed))
         }

@@ -61,6 +61,8 @@ type RunPoints = Vec<(f64, Vec<f64>)>;
 /// Runs `body` (the continuation, with the post-processing) on the caller's thread, feeding the
 /// points that it reports to `observer` to the Floquet analyses on the pool's other threads,
 /// and returns what `body` returns with the analyses done, for [`Analysed::labels_of`].
+/// `finals` gives the final branches of what `body` returned: once `body` is done, the queue
+/// holds the runs of those branches that are not analysed yet, and nothing else.
 ///
 /// On a pool of one thread, or from within one of the pool's threads (curves traced in
 /// parallel keep every thread busy already), `body` runs alone and every point is analysed
@@ -70,13 +72,14 @@ pub(super) fn trace_beside<R>(
     s: &StabilitySettings,
     observer: &mut dyn ContinuationObserver,
     body: impl FnOnce(&mut dyn ContinuationObserver) -> R,
+    finals: impl FnOnce(&R) -> Vec<&Branch>,
 ) -> (R, Analysed) {
     let helpers = if rayon::current_thread_index().is_some() {
         0
     } else {
         rayon::current_num_threads().saturating_sub(1)
     };
-    trace_with_helpers(helpers, fp, s, observer, body)
+    trace_with_helpers(helpers, fp, s, observer, body, finals)
 }
 
 /// [`trace_beside`] with `helpers` threads beside the caller's.
@@ -86,6 +89,7 @@ fn trace_with_helpers<R>(
     s: &StabilitySettings,
     observer: &mut dyn ContinuationObserver,
     body: impl FnOnce(&mut dyn ContinuationObserver) -> R,
+    finals: impl FnOnce(&R) -> Vec<&Branch>,
 ) -> (R, Analysed) {
     if helpers == 0 {
         return (body(observer), Analysed::default());
@@ -110,6 +114,7 @@ fn trace_with_helpers<R>(
         };
         let out = body(&mut feeding);
         feeding.hand_on();
+        beside.keep_only(&finals(&out));
         beside.close();
         beside.work();
         out
@@ -148,21 +153,24 @@ impl Analysed {
 
     /// The labels of the run analysed beside whose points are exactly `run`'s, if any.
     fn analysed_run(&self, run: &[BranchPoint]) -> Option<&[Stability]> {
-        let same = |(omega, x): &(f64, Vec<f64>), p: &BranchPoint| {
+        self.runs
+            .get(&run.first()?.omega.to_bits())?
+            .iter()
+            .find(|(points, _)| same_run(points, run))
+            .map(|(_, labels)| &labels[..])
+    }
+}
+
+/// True when `points` are `run`'s, parameter and unknowns bit for bit, in the same order.
+fn same_run(points: &RunPoints, run: &[BranchPoint]) -> bool {
+    points.len() == run.len()
+        && points.iter().zip(run).all(|((omega, x), p)| {
             omega.to_bits() == p.omega.to_bits()
                 && x.len() == p.unknowns.len()
                 && x.iter()
                     .zip(&p.unknowns)
                     .all(|(a, b)| a.to_bits() == b.to_bits())
-        };
-        self.runs
-            .get(&run.first()?.omega.to_bits())?
-            .iter()
-            .find(|(points, _)| {
-                points.len() == run.len() && points.iter().zip(run).all(|(a, p)| same(a, p))
-            })
-            .map(|(_, labels)| &labels[..])
-    }
+        })
 }
 
 /// The queue of runs handed on and the runs analysed, shared by the continuation's thread and
@@ -178,6 +186,8 @@ struct Beside<'a> {
 #[derive(Default)]
 struct Queue {
     runs: VecDeque<RunPoints>,
+    /// The runs being analysed.
+    busy: Vec<RunPoints>,
     /// No run will be handed on any more.
     closed: bool,
 }
@@ -197,6 +207,27 @@ impl Beside<'_> {
         self.arrived.notify_all();
     }
 
+    /// Replaces the runs still queued by the runs of the final `branches` that are neither
+    /// analysed nor being analysed. A queued run that no final branch holds would be analysed
+    /// for nothing: a branch that was dropped, or a half of one traced both ways from a
+    /// resonance, whose halves are joined with one of them reversed.
+    fn keep_only(&self, branches: &[&Branch]) {
+        let mut q = self.queue.lock().unwrap_or_else(PoisonError::into_inner);
+        let done = self.done.lock().unwrap_or_else(PoisonError::into_inner);
+        let needed: VecDeque<RunPoints> = branches
+            .iter()
+            .flat_map(|b| b.points.chunks(STABILITY_RUN))
+            .filter(|run| {
+                done.analysed_run(run).is_none() && !q.busy.iter().any(|r| same_run(r, run))
+            })
+            .map(|run| run.iter().map(|p| (p.omega, p.unknowns.clone())).collect())
+            .collect();
+        drop(done);
+        q.runs = needed;
+        drop(q);
+        self.arrived.notify_all();
+    }
+
     /// Analyses runs as they arrive, until the queue is closed and empty.
     fn work(&self) {
         loop {
@@ -204,6 +235,7 @@ impl Beside<'_> {
                 let mut q = self.queue.lock().unwrap_or_else(PoisonError::into_inner);
                 loop {
                     if let Some(r) = q.runs.pop_front() {
+                        q.busy.push(r.clone());
                         break Some(r);
                     }
                     if q.closed {
@@ -219,8 +251,27 @@ impl Beside<'_> {
                 run.iter().map(|(omega, x)| (*omega, &x[..])),
             );
             let key = run[0].0.to_bits();
+            // Into the analysed runs before out of the busy ones, so that `keep_only` always
+            // sees the run in one of them.
             let mut done = self.done.lock().unwrap_or_else(PoisonError::into_inner);
-            done.runs.entry(key).or_default().push((run, labels));
+            done.runs
+                .entry(key)
+                .or_default()
+                .push((run.clone(), labels));
+            drop(done);
+            let mut q = self.queue.lock().unwrap_or_else(PoisonError::into_inner);
+            let same = |r: &RunPoints| {
+                r.len() == run.len()
+                    && r.iter().zip(&run).all(|((a, x), (b, y))| {
+                        a.to_bits() == b.to_bits()
+                            && x.iter()
+                                .map(|v| v.to_bits())
+                                .eq(y.iter().map(|v| v.to_bits()))
+                    })
+            };
+            if let Some(i) = q.busy.iter().position(same) {
+                q.busy.swap_remove(i);
+            }
         }
     }
 }
@@ -320,41 +371,87 @@ mod tests {
     }
 
     /// The labels analysed beside a continuation are those of `stability_of` on the final
-    /// branch, on any number of helpers: from the runs analysed beside when the continuation
-    /// reported the branch's points as they are, and analysed afresh for the runs that do not
-    /// line up with any reported (a branch whose first reported point was dropped).
+    /// branch, on any number of helpers, and with helpers every run of the final branch is
+    /// analysed beside: taken as reported when the continuation reported the branch's points
+    /// as they are, and queued once the curve is done when the reported runs do not line up
+    /// (a branch whose first reported point was dropped; a branch traced both ways from a
+    /// point, whose halves are joined with one of them reversed).
     #[test]
     fn labels_analysed_beside_are_those_of_the_final_branch() {
         let (branch, fp) = example();
         let s = StabilitySettings::default();
-        let expected = stability_of(&fp, &s, &branch);
-        let runs = branch.points.len().div_ceil(STABILITY_RUN);
-        assert!(runs >= 8, "{} points", branch.points.len());
+        let runs = |b: &Branch| b.points.len().div_ceil(STABILITY_RUN);
+        assert!(runs(&branch) >= 8, "{} points", branch.points.len());
         let matched = |a: &Analysed, b: &Branch| {
             b.points
                 .chunks(STABILITY_RUN)
                 .filter(|r| a.analysed_run(r).is_some())
                 .count()
         };
+        let mut shorter = branch.clone();
+        shorter.points.remove(0);
+        // Traced both ways from the 40th point: the halves as reported, the branch joined.
+        let split = 40;
+        let backward: Vec<BranchPoint> = branch.points[..=split].iter().rev().cloned().collect();
+        let forward = &branch.points[split..];
         for helpers in [0, 1, 2] {
-            let (_, analysed) =
-                trace_with_helpers(helpers, &fp, &s, &mut Silent, |o| replay(o, &branch.points));
-            assert_eq!(analysed.labels_of(&fp, &s, &branch), expected, "{helpers}");
+            // The continuation's result carries its final branches, as `frc`'s does.
+            fn finals(b: &Branch) -> Vec<&Branch> {
+                vec![b]
+            }
+            let (_, analysed) = trace_with_helpers(
+                helpers,
+                &fp,
+                &s,
+                &mut Silent,
+                |o| {
+                    replay(o, &branch.points);
+                    branch.clone()
+                },
+                finals,
+            );
             assert_eq!(
-                matched(&analysed, &branch),
-                if helpers == 0 { 0 } else { runs },
+                analysed.labels_of(&fp, &s, &branch),
+                stability_of(&fp, &s, &branch),
                 "{helpers}"
             );
-            // The continuation reported one point more at the start than the branch keeps:
-            // no run lines up, and every label is analysed afresh.
-            let mut shorter = branch.clone();
-            shorter.points.remove(0);
-            let (_, analysed) =
-                trace_with_helpers(helpers, &fp, &s, &mut Silent, |o| replay(o, &branch.points));
-            assert_eq!(matched(&analysed, &shorter), 0, "{helpers}");
+            let all = |b: &Branch| if helpers == 0 { 0 } else { runs(b) };
+            assert_eq!(matched(&analysed, &branch), all(&branch), "{helpers}");
+            // One point more reported at the start than the branch keeps.
+            let (_, analysed) = trace_with_helpers(
+                helpers,
+                &fp,
+                &s,
+                &mut Silent,
+                |o| {
+                    replay(o, &branch.points);
+                    shorter.clone()
+                },
+                finals,
+            );
+            assert_eq!(matched(&analysed, &shorter), all(&shorter), "{helpers}");
             assert_eq!(
                 analysed.labels_of(&fp, &s, &shorter),
                 stability_of(&fp, &s, &shorter),
+                "{helpers}"
+            );
+            // Both ways from one point.
+            let (_, analysed) = trace_with_helpers(
+                helpers,
+                &fp,
+                &s,
+                &mut Silent,
+                |o| {
+                    replay(o, forward);
+                    replay(o, &backward);
+                    branch.clone()
+                },
+                finals,
+            );
+            assert_eq!(matched(&analysed, &branch), all(&branch), "{helpers}");
+            assert_eq!(
+                analysed.labels_of(&fp, &s, &branch),
+                stability_of(&fp, &s, &branch),
                 "{helpers}"
             );
         }
