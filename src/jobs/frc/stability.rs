@@ -12,7 +12,10 @@
 //!
 //! When the branches are final, a run of a final branch takes the labels of a run analysed
 //! beside whose points are exactly its own (parameter and unknowns bit for bit, in the same
-//! order); any other run is analysed then. The labels are therefore those of
+//! order). At that moment the queue is replaced by the final branches' runs that are neither
+//! analysed nor being analysed, so that no thread spends time on a run that no branch kept
+//! (a branch traced both ways from a resonance joins its halves with one of them reversed,
+//! and its runs do not line up with the reported ones). The labels are therefore those of
 //! [`stability_of`] on the final branches, whatever became of the points that the
 //! continuation reported, and the same on any number of threads.
 
