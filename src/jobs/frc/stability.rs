@@ -37,7 +37,7 @@ pub fn stability_of(fp: &FloquetProblem, s: &StabilitySettings, branch: &Branch)
     branch
         .points
         .par_chunks(STABILITY_RUN)
-        .flat_map_iter(|run| analyse_run(fp, s, run.iter().map(|p| (p.omega, &p.unknowns[..]))))
+        .flat_map_iter(|run| analyse_run(fp, s, of_branch(run)))
         .collect()
 }
 
@@ -60,6 +60,30 @@ fn analyse_run<'p>(
 
 /// The parameter and unknowns of each point of a run, in order.
 type RunPoints = Vec<(f64, Vec<f64>)>;
+
+/// The parameter and unknowns of each of a branch's points.
+fn of_branch(run: &[BranchPoint]) -> impl ExactSizeIterator<Item = (f64, &[f64])> {
+    run.iter().map(|p| (p.omega, &p.unknowns[..]))
+}
+
+/// The parameter and unknowns of each point of a run handed on.
+fn of_run(run: &RunPoints) -> impl ExactSizeIterator<Item = (f64, &[f64])> {
+    run.iter().map(|(omega, x)| (*omega, &x[..]))
+}
+
+/// True when two sequences of points are the same, parameter and unknowns bit for bit, in the
+/// same order.
+fn same_points<'a, 'b>(
+    a: impl ExactSizeIterator<Item = (f64, &'a [f64])>,
+    b: impl ExactSizeIterator<Item = (f64, &'b [f64])>,
+) -> bool {
+    a.len() == b.len()
+        && a.zip(b).all(|((oa, xa), (ob, xb))| {
+            oa.to_bits() == ob.to_bits()
+                && xa.len() == xb.len()
+                && xa.iter().zip(xb).all(|(u, v)| u.to_bits() == v.to_bits())
+        })
+}
 
 /// Runs `body` (the continuation, with the post-processing) on the caller's thread, feeding the
 /// points that it reports to `observer` to the Floquet analyses on the pool's other threads,
@@ -149,7 +173,7 @@ impl Analysed {
             .par_chunks(STABILITY_RUN)
             .flat_map_iter(|run| match self.analysed_run(run) {
                 Some(labels) => labels.to_vec(),
-                None => analyse_run(fp, s, run.iter().map(|p| (p.omega, &p.unknowns[..]))),
+                None => analyse_run(fp, s, of_branch(run)),
             })
             .collect()
     }
@@ -159,21 +183,9 @@ impl Analysed {
         self.runs
             .get(&run.first()?.omega.to_bits())?
             .iter()
-            .find(|(points, _)| same_run(points, run))
+            .find(|(points, _)| same_points(of_run(points), of_branch(run)))
             .map(|(_, labels)| &labels[..])
     }
-}
-
-/// True when `points` are `run`'s, parameter and unknowns bit for bit, in the same order.
-fn same_run(points: &RunPoints, run: &[BranchPoint]) -> bool {
-    points.len() == run.len()
-        && points.iter().zip(run).all(|((omega, x), p)| {
-            omega.to_bits() == p.omega.to_bits()
-                && x.len() == p.unknowns.len()
-                && x.iter()
-                    .zip(&p.unknowns)
-                    .all(|(a, b)| a.to_bits() == b.to_bits())
-        })
 }
 
 /// The queue of runs handed on and the runs analysed, shared by the continuation's thread and
@@ -221,9 +233,17 @@ impl Beside<'_> {
             .iter()
             .flat_map(|b| b.points.chunks(STABILITY_RUN))
             .filter(|run| {
-                done.analysed_run(run).is_none() && !q.busy.iter().any(|r| same_run(r, run))
+                done.analysed_run(run).is_none()
+                    && !q
+                        .busy
+                        .iter()
+                        .any(|r| same_points(of_run(r), of_branch(run)))
             })
-            .map(|run| run.iter().map(|p| (p.omega, p.unknowns.clone())).collect())
+            .map(|run| {
+                of_branch(run)
+                    .map(|(omega, x)| (omega, x.to_vec()))
+                    .collect()
+            })
             .collect();
         drop(done);
         q.runs = needed;
@@ -248,11 +268,7 @@ impl Beside<'_> {
                 }
             };
             let Some(run) = run else { return };
-            let labels = analyse_run(
-                self.fp,
-                self.s,
-                run.iter().map(|(omega, x)| (*omega, &x[..])),
-            );
+            let labels = analyse_run(self.fp, self.s, of_run(&run));
             let key = run[0].0.to_bits();
             // Into the analysed runs before out of the busy ones, so that `keep_only` always
             // sees the run in one of them.
@@ -263,16 +279,11 @@ impl Beside<'_> {
                 .push((run.clone(), labels));
             drop(done);
             let mut q = self.queue.lock().unwrap_or_else(PoisonError::into_inner);
-            let same = |r: &RunPoints| {
-                r.len() == run.len()
-                    && r.iter().zip(&run).all(|((a, x), (b, y))| {
-                        a.to_bits() == b.to_bits()
-                            && x.iter()
-                                .map(|v| v.to_bits())
-                                .eq(y.iter().map(|v| v.to_bits()))
-                    })
-            };
-            if let Some(i) = q.busy.iter().position(same) {
+            if let Some(i) = q
+                .busy
+                .iter()
+                .position(|r| same_points(of_run(r), of_run(&run)))
+            {
                 q.busy.swap_remove(i);
             }
         }
@@ -397,66 +408,34 @@ mod tests {
         let split = 40;
         let backward: Vec<BranchPoint> = branch.points[..=split].iter().rev().cloned().collect();
         let forward = &branch.points[split..];
-        for helpers in [0, 1, 2] {
-            // The continuation's result carries its final branches, as `frc`'s does.
-            fn finals(b: &Branch) -> Vec<&Branch> {
-                vec![b]
-            }
-            let (_, analysed) = trace_with_helpers(
-                helpers,
-                &fp,
-                &s,
-                &mut Silent,
-                |o| {
-                    replay(o, &branch.points);
-                    branch.clone()
-                },
-                finals,
-            );
-            assert_eq!(
-                analysed.labels_of(&fp, &s, &branch),
-                stability_of(&fp, &s, &branch),
-                "{helpers}"
-            );
-            let all = |b: &Branch| if helpers == 0 { 0 } else { runs(b) };
-            assert_eq!(matched(&analysed, &branch), all(&branch), "{helpers}");
+        // (what the continuation reports, the final branch)
+        let cases: [(Vec<&[BranchPoint]>, &Branch); 3] = [
+            (vec![&branch.points], &branch),
             // One point more reported at the start than the branch keeps.
-            let (_, analysed) = trace_with_helpers(
-                helpers,
-                &fp,
-                &s,
-                &mut Silent,
-                |o| {
-                    replay(o, &branch.points);
-                    shorter.clone()
-                },
-                finals,
-            );
-            assert_eq!(matched(&analysed, &shorter), all(&shorter), "{helpers}");
-            assert_eq!(
-                analysed.labels_of(&fp, &s, &shorter),
-                stability_of(&fp, &s, &shorter),
-                "{helpers}"
-            );
-            // Both ways from one point.
-            let (_, analysed) = trace_with_helpers(
-                helpers,
-                &fp,
-                &s,
-                &mut Silent,
-                |o| {
-                    replay(o, forward);
-                    replay(o, &backward);
-                    branch.clone()
-                },
-                finals,
-            );
-            assert_eq!(matched(&analysed, &branch), all(&branch), "{helpers}");
-            assert_eq!(
-                analysed.labels_of(&fp, &s, &branch),
-                stability_of(&fp, &s, &branch),
-                "{helpers}"
-            );
+            (vec![&branch.points], &shorter),
+            (vec![forward, &backward], &branch),
+        ];
+        // The continuation's result carries its final branches, as `frc`'s does.
+        fn finals(b: &Branch) -> Vec<&Branch> {
+            vec![b]
+        }
+        for helpers in [0, 1, 2] {
+            for (k, (reported, last)) in cases.iter().enumerate() {
+                let body = |o: &mut dyn ContinuationObserver| {
+                    for r in reported {
+                        replay(o, r);
+                    }
+                    (*last).clone()
+                };
+                let (_, analysed) = trace_with_helpers(helpers, &fp, &s, &mut Silent, body, finals);
+                assert_eq!(
+                    analysed.labels_of(&fp, &s, last),
+                    stability_of(&fp, &s, last),
+                    "{helpers} helpers, case {k}"
+                );
+                let all = if helpers == 0 { 0 } else { runs(last) };
+                assert_eq!(matched(&analysed, last), all, "{helpers} helpers, case {k}");
+            }
         }
     }
 }
