@@ -846,3 +846,97 @@ fn map_labels_inferred_along_branches_match_every_label_evaluated() {
         "{inferred} inferred, {bistable} bistable"
     );
 }
+
+/// `label_only`, the map's labels, against the default settings on a curve whose monodromy the
+/// axle delays keep whole (106 states): the track speed curve from 100 km/h (6.5 m slab,
+/// harmonics of 0.5, 0.2 and 0.1 mm), at its points with Ω in [107, 119] rad/s
+/// (399–443 km/h). There, tables of about 350 steps are not yet in the asymptotic range of
+/// their error series: they gave |μ| = 1.15–1.30 with estimates of 0.01–0.08 at the 14 stable
+/// points of the window, whose converged |μ| is 0.9997, and the divided estimate called those
+/// points unstable. Every label must be the default's. The default's largest |μ| at the
+/// point nearest Ω = 112.17 rad/s is checked against the Strang splitting at 16 384 steps, an
+/// integrator that shares only the modal model with the exponential rule.
+#[test]
+fn label_only_gives_the_default_labels_on_the_delayed_track_curve() {
+    use railvib::analysis::stability::{FloquetProblem, Integrator, StabilitySettings};
+    let v = job(&[
+        "excitation.kind=\"track\"",
+        "excitation.harmonics=[{order = 1, amplitude = 0.5}, {order = 2, amplitude = 0.2}, {order = 3, amplitude = 0.1}]",
+    ]);
+    let fj = speed::speed_job(&v, 100.0, 450.0).unwrap();
+    assert!(fj.symmetry.is_empty(), "the delays switch the split off");
+    let (mut p, modes) = railvib::harmonic::hb::build_condensed(&fj.model, &fj.hb).unwrap();
+    let b = railvib::continuation::trace(&mut p, &fj.continuation, &mut Silent).unwrap();
+    // The stability model `railvib map` builds.
+    let fp = FloquetProblem::for_condensed(
+        &modes,
+        p.receptance(),
+        &fj.model.attachments(),
+        &fj.model.elements,
+        fj.hb.harmonics,
+    )
+    .with_symmetry(&fj.symmetry);
+    let default = StabilitySettings::default();
+    let label = StabilitySettings {
+        label_only: true,
+        ..Default::default()
+    };
+    let window: Vec<_> = b
+        .points
+        .iter()
+        .filter(|q| (107.0..=119.0).contains(&q.omega))
+        .collect();
+    let (mut stable, mut steps_default, mut steps_label) = (0, 0, 0);
+    for q in &window {
+        let d = fp.floquet(&q.unknowns, q.omega, &default).unwrap();
+        let l = fp.floquet(&q.unknowns, q.omega, &label).unwrap();
+        assert_eq!(
+            d.is_stable(),
+            l.is_stable(),
+            "Ω = {:.4} rad/s: default max|μ| {:.7} ± {:.1e}, label_only {:.7} ± {:.1e} ({} steps)",
+            q.omega,
+            d.max_abs,
+            d.error,
+            l.max_abs,
+            l.error,
+            l.steps
+        );
+        stable += usize::from(d.is_stable());
+        steps_default += d.steps;
+        steps_label += l.steps;
+    }
+    eprintln!(
+        "{} points, {stable} stable: {steps_default} steps with the default settings, \
+         {steps_label} label-only",
+        window.len()
+    );
+    assert!(
+        window.len() >= 40 && stable >= 10 && stable < window.len(),
+        "{} points, {stable} stable: the window must hold both labels",
+        window.len()
+    );
+    let q = window
+        .iter()
+        .min_by(|a, b| {
+            (a.omega - 112.17)
+                .abs()
+                .total_cmp(&(b.omega - 112.17).abs())
+        })
+        .unwrap();
+    let d = fp.floquet(&q.unknowns, q.omega, &default).unwrap();
+    let fine = StabilitySettings {
+        min_steps: 16384,
+        max_steps: 16384,
+        ..Default::default()
+    };
+    let s = fp
+        .clone()
+        .with_integrator(Integrator::Splitting)
+        .floquet(&q.unknowns, q.omega, &fine)
+        .unwrap();
+    eprintln!(
+        "Ω = {:.4} rad/s: max|μ| {:.10} (exponential rule, {} steps), {:.10} (splitting, {} steps)",
+        q.omega, d.max_abs, d.steps, s.max_abs, s.steps
+    );
+    assert!(d.is_stable() && (d.max_abs - s.max_abs).abs() <= 1e-6);
+}

@@ -256,6 +256,7 @@ impl FloquetProblem {
                     moduli,
                     error,
                     moduli_errors,
+                    ..
                 } = best;
                 (
                     fine,
@@ -336,13 +337,18 @@ fn hinted_doublings(previous: Option<usize>, n: usize) -> u32 {
 ///   Neimark–Sacker point, are decided too;
 /// - with [`StabilitySettings::every_tolerance`], every |μ| within it;
 /// - with [`StabilitySettings::label_only`], only the largest |μ|: within
-///   [`StabilitySettings::tolerance`], or on a decided side of `1 + margin` whatever its
-///   estimate.
+///   [`StabilitySettings::tolerance`], or farther from `1 + margin` than three times its
+///   change between the two resolutions compared ([`Estimate::change`], not divided by
+///   `4^{k+1} − 1`) and the truncation estimate, whatever their size. The undivided change
+///   does not trust the table to be in its asymptotic range: on the delayed track curve,
+///   tables of 88–352 steps gave |μ| = 1.15–1.30 with estimates of 0.01–0.08 where the
+///   converged |μ| is 0.9997, and the divided estimate called those points unstable.
 fn settled(e: &Estimate, truncation: f64, s: &StabilitySettings) -> bool {
     let lim = 1.0 + s.margin;
     if s.label_only {
         let max = e.moduli.first().copied().unwrap_or(0.0);
-        return e.error <= s.tolerance || side_decided(max, e.error, truncation, lim);
+        return e.error <= s.tolerance
+            || (!e.deeper_larger && side_decided(max, e.change, truncation, lim));
     }
     let largest = e.error <= s.tolerance || {
         let max = e.moduli.first().copied().unwrap_or(0.0);
@@ -406,6 +412,15 @@ struct Estimate {
     error: f64,
     /// Estimated error of the r-th largest |μ|, r = 0, 1, … (empty when no estimate exists).
     moduli_errors: Vec<f64>,
+    /// The change of the largest |μ| between the two resolutions compared, before the
+    /// division by `4^{k+1} − 1` that makes it `error`: that division assumes the error
+    /// series' asymptotic range, the change itself does not (infinite when no estimate
+    /// exists).
+    change: f64,
+    /// A deeper extrapolation of the same table had a larger estimate (or none that is a
+    /// number), which stopped the climb at this one: the table is not in the asymptotic range
+    /// of its error series, so its estimates are not to be trusted for their size.
+    deeper_larger: bool,
 }
 
 impl Romberg {
@@ -468,9 +483,10 @@ impl Romberg {
         let mut best: Option<Estimate> = None;
         for k in 1..=deepest {
             let e = self.estimate(k, &mut eig)?;
-            if let Some(b) = &best {
+            if let Some(b) = &mut best {
                 // A larger estimate, or one that is not a number, stops the climb.
                 if e.error.is_nan() || e.error > b.error {
+                    b.deeper_larger = true;
                     break;
                 }
             }
@@ -489,6 +505,8 @@ impl Romberg {
                     multipliers,
                     error: f64::INFINITY,
                     moduli_errors: Vec::new(),
+                    change: f64::INFINITY,
+                    deeper_larger: false,
                 })
             }
         }
@@ -520,7 +538,9 @@ impl Romberg {
             multipliers,
             moduli: fine_moduli,
             error: moduli_errors.first().copied().unwrap_or(f64::INFINITY),
+            change: moduli_errors.first().map_or(f64::INFINITY, |e| e * scale),
             moduli_errors,
+            deeper_larger: false,
         })
     }
 }
@@ -646,6 +666,8 @@ mod tests {
             moduli: vec![1.2, lesser],
             error: 1e-9,
             moduli_errors: vec![1e-9, lesser_error],
+            change: 1.5e-8,
+            deeper_larger: false,
         };
         // A lesser |μ| far inside the circle: its 1e-5 does not matter.
         assert!(settled(&estimate(0.9, 1e-5), 0.0, &s));
@@ -687,17 +709,26 @@ mod tests {
             moduli: vec![largest, 0.99999],
             error,
             moduli_errors: vec![error, 1e-3],
+            change: error * 15.0,
+            deeper_larger: false,
         };
-        // Decided outside (1.2 − 1 > 3 × 1e-3) or inside, with an undecided lesser |μ|.
+        // Decided outside (1.2 − 1 > 3 × 15 × 1e-3, the change undivided) or inside, with an
+        // undecided lesser |μ|.
         assert!(settled(&estimate(1.2, 1e-3), 0.0, &s));
         assert!(settled(&estimate(0.9, 1e-3), 0.0, &s));
+        // Not decided by the divided estimate alone: the track curve's table at 352 steps,
+        // Ω = 107.33 rad/s (|μ| 1.1478 against 1.3627 one level coarser, k = 1, estimate
+        // 1.43e-2), whose converged |μ| is 0.99969.
+        let mut garbage = estimate(1.147834, 1.43e-2);
+        garbage.change = 1.362723 - 1.147834;
+        assert!(!settled(&garbage, 0.0, &s));
         assert!(!settled(
             &estimate(1.2, 1e-3),
             0.0,
             &StabilitySettings::default()
         ));
-        // Undecided: within three times the estimates (the truncation's included).
-        assert!(!settled(&estimate(1.002, 1e-3), 0.0, &s));
+        // Undecided: within three times the change (the truncation's included).
+        assert!(!settled(&estimate(1.04, 1e-3), 0.0, &s));
         assert!(!settled(&estimate(1.2, 1e-3), 0.1, &s));
         // Within the tolerance it is settled wherever it lies.
         assert!(settled(&estimate(1.0, 1e-9), 0.0, &s));
