@@ -18,6 +18,7 @@ use railvib::reference::variational::{
 };
 use railvib::structure::system::{Damping, LinearSystem, SparseVector};
 use railvib::test_models::{nlvib_ex02, nlvib_ex02_damping as ex02_damping};
+use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// `exp(λT)` for the eigenvalues λ of the physical state matrix `[[0, I], [−M⁻¹K, −M⁻¹C]]`:
@@ -280,24 +281,27 @@ fn fast_multipliers_default_vehicle() {
         estimate_error: false,
         ..Default::default()
     };
-    let mut worst: f64 = 0.0;
-    for q in [&b.points[0], &b.points[b.points.len() - 1]] {
-        let fast = fp
-            .floquet(&q.unknowns, q.omega, &StabilitySettings::default())
-            .expect("multipliers");
-        let r = reference_floquet(&v.model, 5, &q.unknowns, q.omega, &settings).unwrap();
-        let cmp = compare_multipliers(&fast.multipliers, &r.multipliers, 1.0);
-        eprintln!(
-            "ω/ω_c3 = {:.5}: max|μ| fast {:.9} ref {:.9}; worst |Δ|μ|| {:.2e}; {:?}; {:.0} s",
-            q.omega / w,
-            fast.max_abs,
-            r.max_abs,
-            cmp.worst_modulus,
-            r.stats,
-            r.time_s
-        );
-        worst = worst.max(cmp.worst_modulus);
-    }
+    // The two points are independent: one per thread.
+    let worst = [&b.points[0], &b.points[b.points.len() - 1]]
+        .par_iter()
+        .map(|q| {
+            let fast = fp
+                .floquet(&q.unknowns, q.omega, &StabilitySettings::default())
+                .expect("multipliers");
+            let r = reference_floquet(&v.model, 5, &q.unknowns, q.omega, &settings).unwrap();
+            let cmp = compare_multipliers(&fast.multipliers, &r.multipliers, 1.0);
+            eprintln!(
+                "ω/ω_c3 = {:.5}: max|μ| fast {:.9} ref {:.9}; worst |Δ|μ|| {:.2e}; {:?}; {:.0} s",
+                q.omega / w,
+                fast.max_abs,
+                r.max_abs,
+                cmp.worst_modulus,
+                r.stats,
+                r.time_s
+            );
+            cmp.worst_modulus
+        })
+        .reduce(|| 0.0, f64::max);
     assert!(worst <= 1e-6, "worst |Δ|μ|| {worst:e}");
 }
 
