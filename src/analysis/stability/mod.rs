@@ -128,7 +128,9 @@ pub struct StabilitySettings {
     #[serde(default)]
     pub every_tolerance: Option<f64>,
     /// Settle a point as soon as its label is decided: the largest |μ| lies farther from
-    /// `1 + margin` than three times its error estimates, whatever their size, and the other
+    /// `1 + margin` than three times its change between the two resolutions compared (not
+    /// divided by the extrapolation's gain) and the truncation estimate, whatever their size,
+    /// on a table whose deeper extrapolations do not have larger estimates; the other
     /// multipliers are not looked at. For a job that reports labels alone (`railvib map`, whose
     /// cells count the stable solutions): the |μ| it computes may then be far less accurate
     /// than [`Self::tolerance`], and the counts outside the unit circle undecided. Off by

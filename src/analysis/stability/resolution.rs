@@ -339,9 +339,10 @@ fn hinted_doublings(previous: Option<usize>, n: usize) -> u32 {
 /// - with [`StabilitySettings::label_only`], only the largest |μ|: within
 ///   [`StabilitySettings::tolerance`], or farther from `1 + margin` than three times its
 ///   change between the two resolutions compared ([`Estimate::change`], not divided by
-///   `4^{k+1} − 1`) and the truncation estimate, whatever their size. The undivided change
-///   does not trust the table to be in its asymptotic range: on the delayed track curve,
-///   tables of 88–352 steps gave |μ| = 1.15–1.30 with estimates of 0.01–0.08 where the
+///   `4^{k+1} − 1`) and the truncation estimate, whatever their size, and never on an
+///   extrapolation whose deeper one had a larger estimate ([`Estimate::deeper_larger`]).
+///   Neither trusts the table to be in its asymptotic range: on the delayed track curve,
+///   tables of 320–352 steps gave |μ| = 1.11–1.30 with estimates of 0.01–0.08 where the
 ///   converged |μ| is 0.9997, and the divided estimate called those points unstable.
 fn settled(e: &Estimate, truncation: f64, s: &StabilitySettings) -> bool {
     let lim = 1.0 + s.margin;
@@ -721,6 +722,14 @@ mod tests {
         // 1.43e-2), whose converged |μ| is 0.99969.
         let mut garbage = estimate(1.147834, 1.43e-2);
         garbage.change = 1.362723 - 1.147834;
+        assert!(!settled(&garbage, 0.0, &s));
+        // Nor by the undivided change when the deeper extrapolation's estimate was larger:
+        // the same curve at Ω = 112.17 rad/s, 336 steps (|μ| 1.1876 against 1.2439, k = 1,
+        // estimate 3.75e-3; k = 2 gave 7.8e-2), whose converged |μ| is 0.99970.
+        let mut garbage = estimate(1.187559, 3.75e-3);
+        garbage.change = 1.243872 - 1.187559;
+        assert!(settled(&garbage, 0.0, &s), "decided by the change alone");
+        garbage.deeper_larger = true;
         assert!(!settled(&garbage, 0.0, &s));
         assert!(!settled(
             &estimate(1.2, 1e-3),
