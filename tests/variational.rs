@@ -256,12 +256,13 @@ fn fast_multipliers_cantilever() {
 /// The default vehicle (250 DOFs, ξ0 = 0.001, top mode 6.8e4 rad/s), H = 5 and 53 modes with
 /// residual correction as `railvib frc` uses it, at ω/ω_c3 = 0.99 and 1.0. Every mode keeps
 /// |μ| ≥ e^{−ξ0 ω_max T} ≈ 0.28, so the reference must resolve all of them over the period
-/// (1 260 rad of the top mode): see docs/verification.md for the cost. Run with
+/// (1 260 rad of the top mode): about 19 300 steps and 1 500 s a point (docs/verification.md;
+/// 5.8e-9 in |μ| measured 2026-12-24). Run with
 /// `cargo test --release --test variational fast_multipliers_default_vehicle -- --ignored --nocapture`.
 /// Only the fast multipliers are matched (fast → reference): the fast method keeps 53 modes,
 /// the reference has every one.
 #[test]
-#[ignore = "hours: the reference resolves all 250 modes over the period (docs/verification.md)"]
+#[ignore = "25 min on 2 cores: the reference resolves all 250 modes over the period (docs/verification.md)"]
 fn fast_multipliers_default_vehicle() {
     use railvib::model::vehicle::{Vehicle, VehicleParams};
     let v = Vehicle::build(&VehicleParams::default()).unwrap();
