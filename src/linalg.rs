@@ -289,18 +289,35 @@ fn hessenberg(a: &mut [f64], n: usize) {
 }
 
 /// Eigenvalues of a real square matrix, complex pairs as conjugates (real eigenvalues have an
-/// exactly zero imaginary part).
+/// exactly zero imaginary part): Householder reduction to Hessenberg form, then the
+/// double-shift QR iteration.
+///
+/// A subdiagonal entry is set to zero when it is negligible beside its two diagonal
+/// neighbours, or below ε times `Σ|h_ij|` of the Hessenberg form: a perturbation of the size
+/// of the rounding in every QR step, so the eigenvalues keep the backward error of the QR
+/// iteration, and those far below ε‖M‖ in modulus (the fast modes' multipliers of a damped
+/// structure) are not resolved. The second test deflates such a cluster at once, where the
+/// first alone spends about one iteration of the whole active block on each of its members.
 ///
 /// # Panics
 /// If `m` is not square.
+pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
+    let n = m.nrows();
+    assert_eq!(n, m.ncols(), "eigenvalues of a non-square matrix");
+    eigenvalues_row_major((0..n * n).map(|idx| m[(idx / n, idx % n)]).collect(), n)
+}
+
+/// [`eigenvalues`] of the n × n matrix held row-major in `a` (`a[i·n + j]`), which it works
+/// on in place.
+///
+/// # Panics
+/// If `a` does not hold n × n entries.
 #[expect(
     clippy::float_cmp,
     reason = "the standard deflation test: the subdiagonal is negligible when adding it does not change s in floating point"
 )]
-pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
-    let n = m.nrows();
-    assert_eq!(n, m.ncols(), "eigenvalues of a non-square matrix");
-    let mut a: Vec<f64> = (0..n * n).map(|idx| m[(idx / n, idx % n)]).collect();
+pub fn eigenvalues_row_major(mut a: Vec<f64>, n: usize) -> Result<Vec<Complex64>, EigenError> {
+    assert_eq!(a.len(), n * n, "eigenvalues of a non-square matrix");
     hessenberg(&mut a, n);
     let at = |a: &Vec<f64>, i: usize, j: usize| a[i * n + j];
     let mut out = vec![Complex64::new(0.0, 0.0); n];
@@ -323,7 +340,8 @@ pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
                 if s == 0.0 {
                     s = anorm;
                 }
-                if at(&a, l, l - 1).abs() + s == s {
+                let sub = at(&a, l, l - 1).abs();
+                if sub + s == s || sub <= f64::EPSILON * anorm {
                     a[l * n + l - 1] = 0.0;
                     break;
                 }
@@ -791,6 +809,54 @@ mod tests {
         let exp = sorted(expect);
         for (g, e) in got.iter().zip(&exp) {
             assert!((g - e).norm() < 1e-12, "{g} vs {e}");
+        }
+    }
+
+    /// The spectrum of a damped structure's monodromy (the FE beam example's at Ω = 149.7:
+    /// two pairs of moduli 0.94 and 0.089, twelve between 6e-9 and 2e-26) under a similarity
+    /// `S D S⁻¹`: every eigenvalue within 1e-13, absolutely. The deflation of subdiagonals
+    /// below ε times the Hessenberg form's size leaves the moduli below about 1e-15
+    /// unresolved, which is the rounding of every entry.
+    #[test]
+    fn monodromy_like_spectrum_with_a_cluster_at_zero() {
+        let n = 16;
+        let mut d = Mat::<f64>::zeros(n, n);
+        let mut dominant = Vec::new();
+        for (b, &(rho, th)) in [(0.94f64, 0.7f64), (0.089, 2.1)].iter().enumerate() {
+            let i = 2 * b;
+            d[(i, i)] = rho * th.cos();
+            d[(i, i + 1)] = -rho * th.sin();
+            d[(i + 1, i)] = rho * th.sin();
+            d[(i + 1, i + 1)] = rho * th.cos();
+            dominant.push(Complex64::from_polar(rho, th));
+            dominant.push(Complex64::from_polar(rho, -th));
+        }
+        for i in 4..n {
+            d[(i, i)] = 6e-9 * 10f64.powi(-(i as i32 - 4) * 3 / 2);
+        }
+        let mut seed = 5u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let s = Mat::from_fn(n, n, |i, j| if i == j { 2.0 } else { 0.0 } + rnd());
+        let mut sinv = Mat::<f64>::identity(n, n);
+        s.partial_piv_lu().solve_in_place(sinv.as_mut());
+        let a = &s * &d * &sinv;
+        let mut got = eigenvalues(&a).unwrap();
+        got.sort_by(|x, y| y.norm().total_cmp(&x.norm()));
+        for e in &dominant {
+            let nearest = got[..4]
+                .iter()
+                .map(|g| (g - e).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(nearest < 1e-13, "{e}: nearest {nearest:e} in {got:?}");
+        }
+        let tail: Vec<f64> = (4..n).map(|i| d[(i, i)]).collect();
+        for (g, t) in got[4..].iter().zip(&tail) {
+            assert!((g.norm() - t).abs() < 1e-13, "{g} against {t:e}");
         }
     }
 

@@ -22,6 +22,8 @@
 //! included). The rule is symmetric (the linear interpolant is), so on the resolved part its
 //! error is a series in `Δt²` and the Richardson extrapolation of [`super::Floquet`] applies.
 
+mod columns;
+
 use super::{gemm, OrbitLaws};
 use crate::linalg::LuError;
 use faer::{Accum, Mat};
@@ -116,15 +118,6 @@ pub(super) struct BlockPropagator {
 }
 
 impl BlockPropagator {
-    fn new(blocks: &[[f64; 4]]) -> Self {
-        Self {
-            a: blocks.iter().map(|p| p[0]).collect(),
-            b: blocks.iter().map(|p| p[1]).collect(),
-            c: blocks.iter().map(|p| p[2]).collect(),
-            d: blocks.iter().map(|p| p[3]).collect(),
-        }
-    }
-
     /// The number of blocks h.
     pub fn len(&self) -> usize {
         self.a.len()
@@ -147,6 +140,16 @@ impl BlockPropagator {
             *v = c * xj + d * vj;
         }
     }
+}
+
+/// The operators of the rule that depend on the problem alone: the generators of the blocks of
+/// `A` (row-major 2 × 2), the input `E` (2h × d) and the outputs `W_x`, `W_v` (d × 2h).
+#[derive(Debug, Clone)]
+pub(super) struct Form {
+    pub generators: Vec<[f64; 4]>,
+    pub input: Mat<f64>,
+    pub wx: Mat<f64>,
+    pub wv: Mat<f64>,
 }
 
 /// The operators of one step of the rule, for a state of h blocks and `d` element (or block)
@@ -173,30 +176,39 @@ impl Step {
     pub fn new(gen: &[[f64; 4]], e: &Mat<f64>, wx: &Mat<f64>, wv: &Mat<f64>, dt: f64) -> Self {
         let h = gen.len();
         let d = e.ncols();
-        let mut prop = Vec::with_capacity(h);
+        let mut prop = BlockPropagator {
+            a: Vec::with_capacity(h),
+            b: Vec::with_capacity(h),
+            c: Vec::with_capacity(h),
+            d: Vec::with_capacity(h),
+        };
         let mut w1 = Mat::<f64>::zeros(2 * h, d);
         let mut w2 = Mat::<f64>::zeros(2 * h, d);
+        let mut carried = Mat::<f64>::zeros(2 * h, d);
         for (j, g) in gen.iter().enumerate() {
             let [f0, f1, f2] = block_functions(*g, dt);
-            prop.push(f0);
+            prop.a.push(f0[0]);
+            prop.b.push(f0[1]);
+            prop.c.push(f0[2]);
+            prop.d.push(f0[3]);
             for c in 0..d {
                 let (x, v) = (e[(j, c)], e[(h + j, c)]);
                 let a = [dt * (f1[0] - f2[0]), dt * (f1[1] - f2[1])];
                 let b = [dt * (f1[2] - f2[2]), dt * (f1[3] - f2[3])];
-                w1[(j, c)] = a[0] * x + a[1] * v;
-                w1[(h + j, c)] = b[0] * x + b[1] * v;
-                w2[(j, c)] = dt * (f2[0] * x + f2[1] * v);
-                w2[(h + j, c)] = dt * (f2[2] * x + f2[3] * v);
+                let (x1, v1) = (a[0] * x + a[1] * v, b[0] * x + b[1] * v);
+                let (x2, v2) = (dt * (f2[0] * x + f2[1] * v), dt * (f2[2] * x + f2[3] * v));
+                w1[(j, c)] = x1;
+                w1[(h + j, c)] = v1;
+                w2[(j, c)] = x2;
+                w2[(h + j, c)] = v2;
+                carried[(j, c)] = f0[0] * x2 + f0[1] * v2 + x1;
+                carried[(h + j, c)] = f0[2] * x2 + f0[3] * v2 + v1;
             }
         }
-        let px = wx * &w2;
-        let pv = wv * &w2;
-        let prop = BlockPropagator::new(&prop);
-        let mut carried = w2.clone();
-        for l in 0..d {
-            prop.apply(carried.col_as_slice_mut(l));
-        }
-        carried += &w1;
+        let mut px = Mat::<f64>::zeros(d, d);
+        let mut pv = Mat::<f64>::zeros(d, d);
+        gemm(px.as_mut(), Accum::Replace, wx.as_ref(), w2.as_ref(), 1.0);
+        gemm(pv.as_mut(), Accum::Replace, wv.as_ref(), w2.as_ref(), 1.0);
         Self {
             prop,
             w1,
@@ -310,10 +322,9 @@ fn monodromy_kernel(
 const BY_COLUMNS: usize = 48;
 
 /// [`monodromy`] for a small state: the element-force maps `G_n` are formed once per node, and
-/// the columns of `Z` are carried through the whole period [`LANES`] at a time, each state
-/// entry holding one value per column, so that the operators and the columns stay in cache,
-/// every operation runs across the columns in vector registers, and no matrix product of the
-/// tiny sizes is dispatched per step. The same recurrence as the general path.
+/// the columns of `Z` are carried through the whole period a few at a time (module
+/// [`columns`]), so that no matrix product of the tiny sizes is dispatched per step. The same
+/// recurrence as the general path.
 ///
 /// # Errors
 /// As [`monodromy`].
@@ -327,91 +338,16 @@ fn monodromy_by_columns(
     let h = step.prop.len();
     let d = laws.dim;
     let n_steps = laws.steps();
-    let cols = 2 * h;
     let gcols = force_columns(laws, wx, h);
     let size = d * gcols;
     // G_0 explicit, G_n for n = 1..=N implicit (node N carries the laws of node 0).
     let mut g = vec![0.0; (n_steps + 1) * size];
-    let mut scratch = NodeScratch::new(d, cols);
+    let mut scratch = NodeScratch::new(d, 2 * h);
     for (node, out) in g.chunks_exact_mut(size).enumerate() {
         let implicit = (node > 0).then_some(step);
         node_map(laws, node % n_steps, wx, wv, implicit, out, &mut scratch)?;
     }
-    let (w1, carried, w2) = (&step.w1, &step.carried, &step.w2);
-    let mut z = Mat::<f64>::zeros(cols, cols);
-    let mut s = vec![[0.0; LANES]; cols];
-    let mut u = vec![[0.0; LANES]; d];
-    for first in (0..cols).step_by(LANES) {
-        let width = LANES.min(cols - first);
-        s.fill([0.0; LANES]);
-        for k in 0..width {
-            s[first + k][k] = 1.0;
-        }
-        // u_0 = G_0 s, ŝ_0 = e^{ΔtA} s + w1 u_0.
-        map_lanes(&g[..size], gcols, &s, &mut u);
-        propagate_lanes(&step.prop, &mut s);
-        add_input_lanes(w1, &u, &mut s);
-        for n in 0..n_steps {
-            map_lanes(&g[(n + 1) * size..(n + 2) * size], gcols, &s, &mut u);
-            if n + 1 < n_steps {
-                propagate_lanes(&step.prop, &mut s);
-                add_input_lanes(carried, &u, &mut s);
-            } else {
-                add_input_lanes(w2, &u, &mut s);
-            }
-        }
-        for k in 0..width {
-            for (i, v) in s.iter().enumerate() {
-                z[(i, first + k)] = v[k];
-            }
-        }
-    }
-    Ok(z)
-}
-
-/// Columns of the monodromy that [`monodromy_by_columns`] carries at once (four doubles: one
-/// AVX2 register).
-const LANES: usize = 4;
-
-/// `u_l = Σ_i G_{l,i} s_i` over the first `gcols` entries, column by column of the lanes (`g`
-/// row-major d × `gcols`).
-#[inline(always)]
-fn map_lanes(g: &[f64], gcols: usize, s: &[[f64; LANES]], u: &mut [[f64; LANES]]) {
-    for (ul, gl) in u.iter_mut().zip(g.chunks_exact(gcols)) {
-        let mut acc = [0.0; LANES];
-        for (&gi, si) in gl.iter().zip(s) {
-            for k in 0..LANES {
-                acc[k] += gi * si[k];
-            }
-        }
-        *ul = acc;
-    }
-}
-
-/// `s ← e^{ΔtA} s` block by block, column by column of the lanes.
-#[inline(always)]
-fn propagate_lanes(p: &BlockPropagator, s: &mut [[f64; LANES]]) {
-    let (x, v) = s.split_at_mut(p.len());
-    for j in 0..p.len() {
-        let (a, b, c, d) = (p.a[j], p.b[j], p.c[j], p.d[j]);
-        let (xj, vj) = (x[j], v[j]);
-        for k in 0..LANES {
-            x[j][k] = a * xj[k] + b * vj[k];
-            v[j][k] = c * xj[k] + d * vj[k];
-        }
-    }
-}
-
-/// `s += w u` (w: 2h × d, one column per element coordinate), column by column of the lanes.
-#[inline(always)]
-fn add_input_lanes(w: &Mat<f64>, u: &[[f64; LANES]], s: &mut [[f64; LANES]]) {
-    for (l, ul) in u.iter().enumerate() {
-        for (si, &wi) in s.iter_mut().zip(w.col_as_slice(l)) {
-            for k in 0..LANES {
-                si[k] += wi * ul[k];
-            }
-        }
-    }
+    Ok(columns::carry(step, &g, d, gcols))
 }
 
 /// How many leading state entries the element forces read: the positions alone (h) when no

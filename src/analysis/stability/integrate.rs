@@ -114,29 +114,38 @@ impl FloquetProblem {
     /// The monodromy by the exponential trapezoidal rule (module `etd`) along laws at the
     /// step nodes.
     fn monodromy_exponential(&self, laws: &OrbitLaws, omega: f64) -> Result<Mat<f64>, LuError> {
+        let form = self.exponential.get_or_init(|| self.exponential_form());
+        let dt = 2.0 * PI / omega / laws.steps() as f64;
+        let step = etd::Step::new(&form.generators, &form.input, &form.wx, &form.wv, dt);
+        etd::monodromy(&step, &form.wx, &form.wv, laws)
+    }
+
+    /// The operators of the exponential rule that depend on the problem alone.
+    pub(super) fn exponential_form(&self) -> etd::Form {
         let h = self.modes();
         let d = self.bphi.nrows();
-        let dt = 2.0 * PI / omega / laws.steps() as f64;
-        let (gen, e, wx, wv) = match &self.coupled {
-            Some(c) => (
-                c.pairs
+        match &self.coupled {
+            Some(c) => etd::Form {
+                generators: c
+                    .pairs
                     .iter()
                     .map(|p| match *p {
                         state::Pair::Complex { re, im } => [re, im, -im, re],
                         state::Pair::Real(a, b) => [a, 0.0, 0.0, b],
                     })
-                    .collect::<Vec<_>>(),
-                c.e.clone(),
-                c.wx.clone(),
-                c.wv.clone(),
-            ),
-            None => (
-                self.omega
+                    .collect(),
+                input: c.e.clone(),
+                wx: c.wx.clone(),
+                wv: c.wv.clone(),
+            },
+            None => etd::Form {
+                generators: self
+                    .omega
                     .iter()
                     .zip(&self.damping)
                     .map(|(&w, &c)| [0.0, 1.0, -w * w, -c])
                     .collect(),
-                Mat::from_fn(
+                input: Mat::from_fn(
                     2 * h,
                     d,
                     |r, l| {
@@ -147,8 +156,8 @@ impl FloquetProblem {
                         }
                     },
                 ),
-                Mat::from_fn(d, 2 * h, |l, c| if c < h { self.bphi[(l, c)] } else { 0.0 }),
-                Mat::from_fn(
+                wx: Mat::from_fn(d, 2 * h, |l, c| if c < h { self.bphi[(l, c)] } else { 0.0 }),
+                wv: Mat::from_fn(
                     d,
                     2 * h,
                     |l, c| {
@@ -159,10 +168,8 @@ impl FloquetProblem {
                         }
                     },
                 ),
-            ),
-        };
-        let step = etd::Step::new(&gen, &e, &wx, &wv, dt);
-        etd::monodromy(&step, &wx, &wv, laws)
+            },
+        }
     }
 }
 

@@ -186,6 +186,9 @@ pub struct FloquetProblem {
     cut_weight: f64,
     /// How the monodromy is integrated.
     integrator: Integrator,
+    /// The exponential rule's operators of this problem ([`Self::exponential_form`]), built on
+    /// first use; emptied wherever the modes change ([`Self::build_coupled`]).
+    exponential: std::sync::OnceLock<etd::Form>,
 }
 
 /// The time integration of the monodromy.

@@ -83,6 +83,7 @@ impl FloquetProblem {
             coupled: None,
             cut_weight: 0.0,
             integrator: Integrator::Auto,
+            exponential: std::sync::OnceLock::new(),
         };
         fp.build_coupled();
         fp
@@ -106,8 +107,10 @@ impl FloquetProblem {
         fp
     }
 
-    /// Builds [`Self::coupled`] from the modal damping matrix, when there is one.
+    /// Builds [`Self::coupled`] from the modal damping matrix, when there is one, and empties
+    /// [`Self::exponential`], which is built from the modes on first use.
     pub(super) fn build_coupled(&mut self) {
+        self.exponential = std::sync::OnceLock::new();
         self.coupled = self
             .damping_matrix
             .as_ref()

@@ -609,19 +609,20 @@ impl FloquetProblem {
     /// # Errors
     /// [`FloquetFailure::Eigenvalues`] when the QR iteration does not converge.
     fn multipliers(&self, z: &Mat<f64>) -> Result<Vec<Complex64>, FloquetFailure> {
+        let n = z.nrows();
         let h = self.modes();
-        let mut m = z.clone();
-        // The coupled coordinates are already balanced (unit eigenvector columns).
-        for j in (0..h).filter(|_| self.coupled.is_none()) {
-            let w = self.omega[j];
-            for c in 0..2 * h {
-                m[(h + j, c)] /= w;
-            }
-            for r in 0..2 * h {
-                m[(r, h + j)] *= w;
-            }
+        // The coupled coordinates are already balanced (unit eigenvector columns): the scale
+        // of state entry i is 1, or ω_j on the velocity of mode j.
+        let scale = |i: usize| match &self.coupled {
+            None if i >= h => self.omega[i - h],
+            _ => 1.0,
+        };
+        let mut m = Vec::with_capacity(n * n);
+        for r in 0..n {
+            let sr = scale(r);
+            m.extend((0..n).map(|c| z[(r, c)] * scale(c) / sr));
         }
-        crate::linalg::eigenvalues(&m).map_err(FloquetFailure::Eigenvalues)
+        crate::linalg::eigenvalues_row_major(m, n).map_err(FloquetFailure::Eigenvalues)
     }
 }
 
@@ -847,6 +848,7 @@ mod tests {
             coupled: None,
             cut_weight: 0.0,
             integrator: Integrator::Auto,
+            exponential: std::sync::OnceLock::new(),
         }
     }
 

@@ -207,6 +207,7 @@ impl SymmetryReduction {
                     coupled: None,
                     cut_weight: fp.cut_weight,
                     integrator: fp.integrator,
+                    exponential: std::sync::OnceLock::new(),
                 },
                 residual: residual_q.as_ref().filter(|_| projected).map(|gq| {
                     let mut v = Vec::with_capacity(columns.len() * columns.len());
