@@ -771,6 +771,33 @@ mod tests {
         v
     }
 
+    /// Writes `ρ R(θ)` into rows and columns i, i + 1 of `d`; its eigenvalues `ρ e^{±iθ}`.
+    fn rotation_block(d: &mut Mat<f64>, i: usize, rho: f64, th: f64) -> [Complex64; 2] {
+        d[(i, i)] = rho * th.cos();
+        d[(i, i + 1)] = -rho * th.sin();
+        d[(i + 1, i)] = rho * th.sin();
+        d[(i + 1, i + 1)] = rho * th.cos();
+        [
+            Complex64::from_polar(rho, th),
+            Complex64::from_polar(rho, -th),
+        ]
+    }
+
+    /// `S D S⁻¹` with `S = 2I + R`, R uniform in [−0.5, 0.5) from `seed` (well conditioned).
+    fn hidden_by_similarity(d: &Mat<f64>, mut seed: u64) -> Mat<f64> {
+        let n = d.nrows();
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let s = Mat::from_fn(n, n, |i, j| if i == j { 2.0 } else { 0.0 } + rnd());
+        let mut sinv = Mat::<f64>::identity(n, n);
+        s.partial_piv_lu().solve_in_place(sinv.as_mut());
+        &s * d * &sinv
+    }
+
     /// A block-diagonal matrix with known eigenvalues (real ones and rotation-scaled pairs),
     /// hidden by a similarity `S D S⁻¹` with a random well-conditioned S.
     #[test]
@@ -786,25 +813,9 @@ mod tests {
             .iter()
             .enumerate()
         {
-            let i = 3 + 2 * b;
-            d[(i, i)] = rho * th.cos();
-            d[(i, i + 1)] = -rho * th.sin();
-            d[(i + 1, i)] = rho * th.sin();
-            d[(i + 1, i + 1)] = rho * th.cos();
-            expect.push(Complex64::from_polar(rho, th));
-            expect.push(Complex64::from_polar(rho, -th));
+            expect.extend(rotation_block(&mut d, 3 + 2 * b, rho, th));
         }
-        let mut seed = 7u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let s = Mat::from_fn(n, n, |i, j| if i == j { 2.0 } else { 0.0 } + rnd());
-        let mut sinv = Mat::<f64>::identity(n, n);
-        s.partial_piv_lu().solve_in_place(sinv.as_mut());
-        let a = &s * &d * &sinv;
+        let a = hidden_by_similarity(&d, 7);
         let got = sorted(eigenvalues(&a).unwrap());
         let exp = sorted(expect);
         for (g, e) in got.iter().zip(&exp) {
@@ -823,28 +834,12 @@ mod tests {
         let mut d = Mat::<f64>::zeros(n, n);
         let mut dominant = Vec::new();
         for (b, &(rho, th)) in [(0.94f64, 0.7f64), (0.089, 2.1)].iter().enumerate() {
-            let i = 2 * b;
-            d[(i, i)] = rho * th.cos();
-            d[(i, i + 1)] = -rho * th.sin();
-            d[(i + 1, i)] = rho * th.sin();
-            d[(i + 1, i + 1)] = rho * th.cos();
-            dominant.push(Complex64::from_polar(rho, th));
-            dominant.push(Complex64::from_polar(rho, -th));
+            dominant.extend(rotation_block(&mut d, 2 * b, rho, th));
         }
         for i in 4..n {
             d[(i, i)] = 6e-9 * 10f64.powi(-(i as i32 - 4) * 3 / 2);
         }
-        let mut seed = 5u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let s = Mat::from_fn(n, n, |i, j| if i == j { 2.0 } else { 0.0 } + rnd());
-        let mut sinv = Mat::<f64>::identity(n, n);
-        s.partial_piv_lu().solve_in_place(sinv.as_mut());
-        let a = &s * &d * &sinv;
+        let a = hidden_by_similarity(&d, 5);
         let mut got = eigenvalues(&a).unwrap();
         got.sort_by(|x, y| y.norm().total_cmp(&x.norm()));
         for e in &dominant {
