@@ -290,25 +290,40 @@ fn hessenberg(a: &mut [f64], n: usize) {
 
 /// Eigenvalues of a real square matrix, complex pairs as conjugates (real eigenvalues have an
 /// exactly zero imaginary part): Householder reduction to Hessenberg form, then the
-/// double-shift QR iteration.
-///
-/// A subdiagonal entry is set to zero when it is negligible beside its two diagonal
-/// neighbours, or below ε times `Σ|h_ij|` of the Hessenberg form: a perturbation of the size
-/// of the rounding in every QR step, so the eigenvalues keep the backward error of the QR
-/// iteration, and those far below ε‖M‖ in modulus (the fast modes' multipliers of a damped
-/// structure) are not resolved. The second test deflates such a cluster at once, where the
-/// first alone spends about one iteration of the whole active block on each of its members.
+/// double-shift QR iteration. A subdiagonal entry is set to zero when it is negligible beside
+/// its two diagonal neighbours, which keeps the eigenvalues of a graded (badly scaled) matrix
+/// accurate.
 ///
 /// # Panics
 /// If `m` is not square.
 pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
     let n = m.nrows();
     assert_eq!(n, m.ncols(), "eigenvalues of a non-square matrix");
-    eigenvalues_row_major((0..n * n).map(|idx| m[(idx / n, idx % n)]).collect(), n)
+    eigenvalues_row_major(
+        (0..n * n).map(|idx| m[(idx / n, idx % n)]).collect(),
+        n,
+        Deflation::Relative,
+    )
+}
+
+/// When the QR iteration sets a subdiagonal entry of the Hessenberg form to zero.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Deflation {
+    /// Negligible beside its two diagonal neighbours (their sum unchanged by adding it).
+    Relative,
+    /// That, or below ε times `Σ|h_ij|` of the Hessenberg form: a perturbation of the size
+    /// of the rounding in every QR step, so the backward error is that of the QR iteration.
+    /// For a balanced matrix only, whose entries share one scale: the eigenvalues far below
+    /// ε‖M‖ in modulus are then not resolved, and a cluster of them (the fast modes'
+    /// multipliers of a damped structure) deflates at once, where the relative test alone
+    /// spends about one iteration of the whole active block on each. On a graded matrix the
+    /// norm-wise test perturbs the small-scale part: on the default vehicle's 500-state
+    /// physical monodromy it moved multipliers by 5e-8.
+    NormWise,
 }
 
 /// [`eigenvalues`] of the n × n matrix held row-major in `a` (`a[i·n + j]`), which it works
-/// on in place.
+/// on in place, with the deflation test `deflation`.
 ///
 /// # Panics
 /// If `a` does not hold n × n entries.
@@ -316,7 +331,11 @@ pub fn eigenvalues(m: &Mat<f64>) -> Result<Vec<Complex64>, EigenError> {
     clippy::float_cmp,
     reason = "the standard deflation test: the subdiagonal is negligible when adding it does not change s in floating point"
 )]
-pub fn eigenvalues_row_major(mut a: Vec<f64>, n: usize) -> Result<Vec<Complex64>, EigenError> {
+pub fn eigenvalues_row_major(
+    mut a: Vec<f64>,
+    n: usize,
+    deflation: Deflation,
+) -> Result<Vec<Complex64>, EigenError> {
     assert_eq!(a.len(), n * n, "eigenvalues of a non-square matrix");
     hessenberg(&mut a, n);
     let at = |a: &Vec<f64>, i: usize, j: usize| a[i * n + j];
@@ -325,6 +344,7 @@ pub fn eigenvalues_row_major(mut a: Vec<f64>, n: usize) -> Result<Vec<Complex64>
         .flat_map(|i| (i.saturating_sub(1)..n).map(move |j| (i, j)))
         .map(|(i, j)| a[i * n + j].abs())
         .sum();
+    let norm_wise = deflation == Deflation::NormWise;
     let max_iterations = 30 * n.max(1);
     let mut total_iterations = 0;
     let mut nn = n as isize - 1;
@@ -341,7 +361,7 @@ pub fn eigenvalues_row_major(mut a: Vec<f64>, n: usize) -> Result<Vec<Complex64>
                     s = anorm;
                 }
                 let sub = at(&a, l, l - 1).abs();
-                if sub + s == s || sub <= f64::EPSILON * anorm {
+                if sub + s == s || (norm_wise && sub <= f64::EPSILON * anorm) {
                     a[l * n + l - 1] = 0.0;
                     break;
                 }
@@ -825,9 +845,9 @@ mod tests {
 
     /// The spectrum of a damped structure's monodromy (the FE beam example's at Ω = 149.7:
     /// two pairs of moduli 0.94 and 0.089, twelve between 6e-9 and 2e-26) under a similarity
-    /// `S D S⁻¹`: every eigenvalue within 1e-13, absolutely. The deflation of subdiagonals
-    /// below ε times the Hessenberg form's size leaves the moduli below about 1e-15
-    /// unresolved, which is the rounding of every entry.
+    /// `S D S⁻¹`, with the norm-wise deflation ([`Deflation::NormWise`]): every eigenvalue
+    /// within 1e-13, absolutely. The moduli below about 1e-15, the rounding of every entry,
+    /// are not resolved.
     #[test]
     fn monodromy_like_spectrum_with_a_cluster_at_zero() {
         let n = 16;
@@ -840,7 +860,8 @@ mod tests {
             d[(i, i)] = 6e-9 * 10f64.powi(-(i as i32 - 4) * 3 / 2);
         }
         let a = hidden_by_similarity(&d, 5);
-        let mut got = eigenvalues(&a).unwrap();
+        let rows = (0..n * n).map(|idx| a[(idx / n, idx % n)]).collect();
+        let mut got = eigenvalues_row_major(rows, n, Deflation::NormWise).unwrap();
         got.sort_by(|x, y| y.norm().total_cmp(&x.norm()));
         for e in &dominant {
             let nearest = got[..4]

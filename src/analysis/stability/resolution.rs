@@ -622,7 +622,10 @@ impl FloquetProblem {
             let sr = scale(r);
             m.extend((0..n).map(|c| z[(r, c)] * scale(c) / sr));
         }
-        crate::linalg::eigenvalues_row_major(m, n).map_err(FloquetFailure::Eigenvalues)
+        // Balanced, so the norm-wise deflation applies: the multipliers far below 1e-15, the
+        // fast modes' of a damped structure, deflate at once.
+        crate::linalg::eigenvalues_row_major(m, n, crate::linalg::Deflation::NormWise)
+            .map_err(FloquetFailure::Eigenvalues)
     }
 }
 
