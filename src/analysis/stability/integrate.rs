@@ -121,7 +121,7 @@ impl FloquetProblem {
     }
 
     /// The operators of the exponential rule that depend on the problem alone.
-    pub(super) fn exponential_form(&self) -> etd::Form {
+    fn exponential_form(&self) -> etd::Form {
         let h = self.modes();
         let d = self.bphi.nrows();
         match &self.coupled {
