@@ -162,6 +162,9 @@ pub struct HillExponents {
     /// The multipliers and labels, as the exact monodromy reports them ([`Floquet::steps`] is
     /// 0: nothing is integrated).
     pub floquet: Floquet,
+    /// The bordering vectors (the null vectors' estimates) of each tracked root and its
+    /// partner at `H`, which start the next point's iteration.
+    borders: Vec<[Border; 2]>,
 }
 
 /// The element laws along the orbit as Fourier coefficients.
@@ -176,6 +179,18 @@ struct Laws {
 }
 
 impl Laws {
+    /// The same coefficients up to `|j| ≤ span` (at most `self.span`).
+    fn narrowed(&self, span: usize) -> Laws {
+        let ne = self.ne;
+        let from = (self.span - span) * ne;
+        let to = from + (2 * span + 1) * ne;
+        Laws {
+            ne,
+            span,
+            kq: self.kq[from..to].to_vec(),
+            kv: self.kv[from..to].to_vec(),
+        }
+    }
     fn kq(&self, j: isize, l: usize) -> Complex64 {
         self.kq[(j + self.span as isize) as usize * self.ne + l]
     }
@@ -194,6 +209,7 @@ struct Hill<'a> {
 }
 
 /// The bordering vectors of the determinant function, carried from one iteration to the next.
+#[derive(Debug, Clone, PartialEq)]
 struct Border {
     b: Vec<Complex64>,
     c: Vec<Complex64>,
@@ -334,25 +350,29 @@ impl FloquetProblem {
         let samples = (4 * (2 * nh + span + 1)).max(64);
         let mut kq = vec![Complex64::new(0.0, 0.0); (2 * span + 1) * ne];
         let mut kv = kq.clone();
+        // The samples' phases are N-th roots of unity: `e^{ijτ_n}` is `roots[(j·n) mod N]`,
+        // each computed once.
+        let roots: Vec<Complex64> = (0..samples)
+            .map(|m| Complex64::from_polar(1.0, 2.0 * PI * m as f64 / samples as f64))
+            .collect();
         let mut dq = vec![0.0; nc];
         for l in 0..ne {
             let c = &unknowns[l * nc..(l + 1) * nc];
             crate::harmonic::aft::derivative_coefficients(c, &mut dq);
             for n in 0..samples {
-                let tau = 2.0 * PI * n as f64 / samples as f64;
                 let at = |v: &[f64]| {
                     (1..=nh).fold(v[0], |a, k| {
-                        let (s, co) = (k as f64 * tau).sin_cos();
-                        a + v[2 * k - 1] * co + v[2 * k] * s
+                        let e = roots[(k * n) % samples];
+                        a + v[2 * k - 1] * e.re + v[2 * k] * e.im
                     })
                 };
                 let (q, qd) = (at(c), omega * at(&dq));
                 let (_, k, d) = self.elements[l].kind.evaluate(q, qd);
+                let scale = 1.0 / samples as f64;
                 for j in 0..=2 * span {
-                    let e = Complex64::from_polar(
-                        1.0 / samples as f64,
-                        -((j as isize - span as isize) as f64) * tau,
-                    );
+                    // e^{−i(j − span)τ_n}
+                    let m = ((span * n) % samples + samples - (j * n) % samples) % samples;
+                    let e = roots[m] * scale;
                     kq[j * ne + l] += e * k;
                     kv[j * ne + l] += e * d;
                 }
@@ -382,15 +402,18 @@ impl FloquetProblem {
         }
         let period = 2.0 * PI / omega;
         let hh = self.harmonics;
+        // One sampling of the laws serves both truncations: the H matrix takes its central
+        // coefficients.
+        let wide = self.laws(unknowns, omega, hh + hs.extra_harmonics);
         let base = Hill {
             fp: self,
-            laws: self.laws(unknowns, omega, hh),
+            laws: wide.narrowed(2 * hh),
             omega,
             hh,
         };
         let fine = Hill {
             fp: self,
-            laws: self.laws(unknowns, omega, hh + hs.extra_harmonics),
+            laws: wide,
             omega,
             hh: hh + hs.extra_harmonics,
         };
@@ -450,49 +473,79 @@ impl FloquetProblem {
         let mut found: Vec<Complex64> = Vec::new();
         let mut found_fine: Vec<Complex64> = Vec::new();
         let mut tracked = Vec::with_capacity(ranked.len());
-        for &(r, p, estimate) in &ranked {
-            let before = previous.and_then(|e| e.tracked.iter().find(|t| t.mode == r));
-            // The pair from the previous point's, else from the estimate and its mirror, a
-            // little apart so that a pair that locks can split along the line.
-            let fresh = |z: Complex64| (z, split_mirror(z, omega));
-            let starts = match before {
-                Some(b) if b.locked => vec![(b.lambda, b.partner), fresh(estimate)],
-                Some(b) => {
-                    // Also as a pair locked on the nearest line, should it lock here.
-                    let half = 0.5 * omega;
-                    let line = (b.lambda.im / half).round() * half;
-                    let d = (b.lambda.im - line).abs();
-                    vec![
-                        fresh(b.lambda),
-                        (
-                            Complex64::new(b.lambda.re + d, line),
-                            Complex64::new(b.lambda.re - d, line),
-                        ),
-                        fresh(estimate),
-                    ]
-                }
-                None => vec![fresh(estimate)],
-            };
-            let (lambda, partner, locked) = starts
-                .iter()
-                .find_map(|&(z1, z2)| base.pair(z1, z2, &found, hs))
-                .ok_or(HillFailure::Newton { mode: r })?;
-            // Distinct from every root found before, modulo the copies.
+        let mut borders = Vec::with_capacity(ranked.len());
+        // Distinct from every root found before, modulo the copies.
+        let distinct = |found: &[Complex64], lambda: Complex64, partner: Complex64| {
             let close = |a: Complex64, b: Complex64| {
                 let d = a - b;
                 let k = (d.im / omega).round();
                 (d - Complex64::new(0.0, k * omega)).norm() <= 1e-7 * omega.max(a.norm())
             };
-            if found
+            !found
                 .iter()
                 .any(|&f| close(f, lambda) || close(f.conj(), lambda) || close(f, partner))
-            {
-                return Err(HillFailure::Duplicate { mode: r });
-            }
+        };
+        for &(r, p, estimate) in &ranked {
+            let before = previous.and_then(|e| {
+                let i = e.tracked.iter().position(|t| t.mode == r)?;
+                Some((&e.tracked[i], e.borders.get(i)))
+            });
+            // Warm: from the previous point's roots and null vectors, one member of a complex
+            // pair (the other is its mirror), both of a locked one.
+            let warm = before.and_then(|(b, bd)| {
+                let bd = bd?;
+                let got = if b.locked {
+                    base.pair(b.lambda, b.partner, &found, hs, Some(bd.clone()))
+                } else {
+                    base.follow(b.lambda, &found, hs, bd[0].clone())
+                }?;
+                distinct(&found, got.0, got.1).then_some(got)
+            });
+            let (lambda, partner, locked, bd) = match warm {
+                Some(w) => w,
+                None => {
+                    // The pair from the previous point's, else from the estimate and its
+                    // mirror, a little apart so that a pair that locks can split along the line.
+                    let fresh = |z: Complex64| (z, split_mirror(z, omega));
+                    let starts = match before.map(|b| b.0) {
+                        Some(b) if b.locked => vec![(b.lambda, b.partner), fresh(estimate)],
+                        Some(b) => {
+                            // Also as a pair locked on the nearest line, should it lock here.
+                            let half = 0.5 * omega;
+                            let line = (b.lambda.im / half).round() * half;
+                            let d = (b.lambda.im - line).abs();
+                            vec![
+                                fresh(b.lambda),
+                                (
+                                    Complex64::new(b.lambda.re + d, line),
+                                    Complex64::new(b.lambda.re - d, line),
+                                ),
+                                fresh(estimate),
+                            ]
+                        }
+                        None => vec![fresh(estimate)],
+                    };
+                    let got = starts
+                        .iter()
+                        .find_map(|&(z1, z2)| base.pair(z1, z2, &found, hs, None))
+                        .ok_or(HillFailure::Newton { mode: r })?;
+                    if !distinct(&found, got.0, got.1) {
+                        return Err(HillFailure::Duplicate { mode: r });
+                    }
+                    got
+                }
+            };
             found.push(lambda);
             found.push(partner);
+            // H + 2 from the H roots and their null vectors (zero on the added harmonics);
+            // the whole pair search where that does not settle.
+            let padded = [fine.pad(&bd[0], hh), fine.pad(&bd[1], hh)];
             let (refined, refined_partner, refined_locked) = fine
-                .pair(lambda, partner, &found_fine, hs)
+                .refine(lambda, partner, locked, &found_fine, hs, padded)
+                .or_else(|| {
+                    fine.pair(lambda, partner, &found_fine, hs, None)
+                        .map(|(a, b, l, _)| (a, b, l))
+                })
                 .ok_or(HillFailure::Newton { mode: r })?;
             found_fine.push(refined);
             found_fine.push(refined_partner);
@@ -506,6 +559,7 @@ impl FloquetProblem {
                 refined_partner,
                 refined_locked,
             });
+            borders.push(bd);
         }
         // Every exponent: the tracked pairs, the untracked modes' p_r.
         let all = self.linear_exponents();
@@ -537,7 +591,11 @@ impl FloquetProblem {
             }
         }
         let floquet = label(multipliers, &fine_moduli, self, omega, s);
-        Ok(HillExponents { tracked, floquet })
+        Ok(HillExponents {
+            tracked,
+            floquet,
+            borders,
+        })
     }
 }
 
@@ -743,23 +801,23 @@ impl Hill<'_> {
         z2: Complex64,
         deflate: &[Complex64],
         hs: &HillSettings,
-    ) -> Option<(Complex64, Complex64, bool)> {
-        let n = self.size();
-        // A fixed start border with no special direction.
-        let unit = |i: usize| Complex64::from_polar(1.0 / (n as f64).sqrt(), 0.7 * i as f64);
-        let border = || Border {
-            b: (0..n).map(unit).collect(),
-            c: (0..n).map(|i| unit(i).conj()).collect(),
-        };
-        let mut borders = [border(), border()];
+        warm: Option<[Border; 2]>,
+    ) -> Option<(Complex64, Complex64, bool, [Border; 2])> {
         let scale = self.omega;
         let near_roots = self.copies_near(z1, deflate, 2 * self.hh as isize + 2);
         let mut z = [z1, z2];
-        // The first evaluation only turns the arbitrary border towards the null vectors: the
-        // Newton step of a border far from them is no guide.
-        for i in 0..2 {
-            self.step(z[i], &mut borders[i])?;
-        }
+        let mut borders = match warm {
+            Some(b) => b,
+            None => {
+                let mut b = [self.start_border(), self.start_border()];
+                // The first evaluation only turns the arbitrary border towards the null
+                // vectors: the Newton step of a border far from them is no guide.
+                for i in 0..2 {
+                    self.step(z[i], &mut b[i])?;
+                }
+                b
+            }
+        };
         let mut converged = [false, false];
         for _ in 0..hs.max_iterations {
             for i in 0..2 {
@@ -811,13 +869,157 @@ impl Hill<'_> {
             // A complex pair: the first and its mirror, the two iterates averaged.
             let m = mirror(b, self.omega);
             let lambda = 0.5 * (a + m);
-            Some((lambda, mirror(lambda, self.omega), false))
+            Some((lambda, mirror(lambda, self.omega), false, borders))
         } else {
             let (sa, sb) = (snap(a, self.omega), snap(b, self.omega));
             (on_line(sa, self.omega) && on_line(sb, self.omega) && (sa.im - sb.im).abs() <= tol)
-                .then_some((sa, Complex64::new(sb.re, sa.im), true))
+                .then_some((sa, Complex64::new(sb.re, sa.im), true, borders))
         }
     }
+
+    /// A fixed start border with no special direction.
+    fn start_border(&self) -> Border {
+        let n = self.size();
+        let unit = |i: usize| Complex64::from_polar(1.0 / (n as f64).sqrt(), 0.7 * i as f64);
+        Border {
+            b: (0..n).map(unit).collect(),
+            c: (0..n).map(|i| unit(i).conj()).collect(),
+        }
+    }
+
+    /// A border of the problem with `from` harmonics as a border of this one, zero on the
+    /// harmonics `from < |k| ≤ hh`.
+    fn pad(&self, border: &Border, from: usize) -> Border {
+        let ne = self.laws.ne;
+        let extra = (self.hh - from) * ne;
+        let widen = |v: &[Complex64]| {
+            let mut w = vec![Complex64::new(0.0, 0.0); self.size()];
+            w[extra..extra + v.len()].copy_from_slice(v);
+            w
+        };
+        Border {
+            b: widen(&border.b),
+            c: widen(&border.c),
+        }
+    }
+
+    /// Newton's iteration on the bordered determinant function from `z` with `border`, its
+    /// logarithmic derivative deflated by the points `deflate` (roots found before and their
+    /// copies, or a point near another root). It stops when the step is within the tolerance,
+    /// or when the next step, `|δ|²/gap` for a root whose nearest neighbour lies `gap` away
+    /// (quadratic convergence), is predicted to be a tenth of it.
+    fn newton(
+        &self,
+        mut z: Complex64,
+        mut border: Border,
+        deflate: &[Complex64],
+        gap: f64,
+        hs: &HillSettings,
+    ) -> Option<(Complex64, Border)> {
+        let scale = self.omega;
+        for _ in 0..hs.max_iterations {
+            let (g, dg) = self.step(z, &mut border)?;
+            if g == Complex64::new(0.0, 0.0) {
+                return Some((z, border));
+            }
+            let mut log = dg / g;
+            for &r in deflate {
+                log -= (z - r).inv();
+            }
+            let delta = -log.inv();
+            if !(delta.re.is_finite() && delta.im.is_finite()) {
+                return None;
+            }
+            let limit = 0.1 * scale;
+            let delta = if delta.norm() > limit {
+                delta * (limit / delta.norm())
+            } else {
+                delta
+            };
+            z += delta;
+            let bound = hs.newton_tolerance * scale.max(z.norm());
+            let d = delta.norm();
+            if d <= bound || d * d <= 0.1 * bound * gap {
+                return Some((z, border));
+            }
+        }
+        None
+    }
+
+    /// One member `λ` of a complex pair followed from the previous point's root `z` (its
+    /// mirror [`mirror`] is the other member), with the previous null vectors as the border.
+    /// `None` when `z` lies within [`WARM_GAP`] Ω of its line `Im λ = jΩ/2` (the pair may lock)
+    /// or the root found is not `z`'s side of the line.
+    fn follow(
+        &self,
+        z: Complex64,
+        deflate: &[Complex64],
+        hs: &HillSettings,
+        border: Border,
+    ) -> Option<(Complex64, Complex64, bool, [Border; 2])> {
+        let d = line_distance(z, self.omega);
+        if d <= WARM_GAP * self.omega {
+            return None;
+        }
+        let near = self.copies_near(z, deflate, 2 * self.hh as isize + 2);
+        let (root, border) = self.newton(z, border, &near, 2.0 * d, hs)?;
+        let moved = (root - z).norm();
+        (moved < 0.5 * d && line_distance(root, self.omega) > 0.5 * d).then(|| {
+            (
+                root,
+                mirror(root, self.omega),
+                false,
+                [border.clone(), border],
+            )
+        })
+    }
+
+    /// The pair `(λ, partner)` found with fewer harmonics, refined with this truncation from
+    /// the borders `padded`: `λ` alone when the pair is complex (the partner its mirror), both
+    /// when it is locked. `None` when a root moves by more than a quarter of the pair's
+    /// separation or the pair changes its kind, for the caller to search the pair afresh.
+    fn refine(
+        &self,
+        lambda: Complex64,
+        partner: Complex64,
+        locked: bool,
+        deflate: &[Complex64],
+        hs: &HillSettings,
+        padded: [Border; 2],
+    ) -> Option<(Complex64, Complex64, bool)> {
+        let gap = (lambda - partner).norm().min(self.omega);
+        let [b0, b1] = padded;
+        let near = self.copies_near(lambda, deflate, 2 * self.hh as isize + 2);
+        if !locked {
+            let (r, _) = self.newton(lambda, b0, &near, gap, hs)?;
+            return ((r - lambda).norm() <= 0.25 * gap && !on_line(r, self.omega))
+                .then(|| (r, mirror(r, self.omega), false));
+        }
+        let with = |other: Complex64| {
+            let mut d = near.clone();
+            d.push(other);
+            d
+        };
+        let (ra, _) = self.newton(lambda, b0, &with(partner), gap, hs)?;
+        let (rb, _) = self.newton(partner, b1, &with(lambda), gap, hs)?;
+        let (sa, sb) = (snap(ra, self.omega), snap(rb, self.omega));
+        let kept = (ra - lambda).norm() <= 0.25 * gap
+            && (rb - partner).norm() <= 0.25 * gap
+            && on_line(sa, self.omega)
+            && on_line(sb, self.omega)
+            && (sa.im - sb.im).abs() <= PAIR * self.omega;
+        kept.then_some((sa, Complex64::new(sb.re, sa.im), true))
+    }
+}
+
+/// Distance (relative to Ω) from its line `Im λ = jΩ/2` below which a complex pair is sought
+/// as a pair, both members at once, since it may lock onto the line.
+const WARM_GAP: f64 = 1e-3;
+
+/// The distance of `λ` from the nearest line `Im λ = jΩ/2` (1/s).
+fn line_distance(lambda: Complex64, omega: f64) -> f64 {
+    let half = 0.5 * omega;
+    (lambda.im - (lambda.im / half).round() * half).abs()
 }
 
 /// Distance (relative to Ω) within which two iterates count as one pair's mirror images.
