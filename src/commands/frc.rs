@@ -15,6 +15,8 @@ pub struct FrcArgs {
     pub single: bool,
     /// The Floquet stability of every point.
     pub stability: bool,
+    /// How the multipliers are computed (default: the exact monodromy at every point).
+    pub multipliers: crate::analysis::stability::Multipliers,
 }
 
 /// Traces the curve of the configuration and builds its files; the summary counts branches,
@@ -27,7 +29,7 @@ pub fn run(args: &FrcArgs, monitor: &mut impl Monitor) -> Result<Outcome<FrcResu
     }
     let result = crate::jobs::frc::run(
         loaded.job(),
-        &frc_options(args.single, args.stability),
+        &frc_options(args.single, args.stability).with_multipliers(args.multipliers),
         monitor,
     )?;
     monitor.finish();

@@ -11,6 +11,8 @@ pub struct PaperArgs {
     pub set: Vec<String>,
     /// The Floquet stability of every point.
     pub stability: bool,
+    /// How the multipliers are computed (default: the exact monodromy at every point).
+    pub multipliers: crate::analysis::stability::Multipliers,
 }
 
 /// Traces every curve of every figure, in parallel, and builds the files; the summary states
@@ -26,7 +28,10 @@ pub fn run(
     let figs = crate::jobs::paper::regenerate(
         &args.set,
         args.stability
-            .then(crate::analysis::stability::StabilitySettings::default),
+            .then(|| crate::analysis::stability::StabilitySettings {
+                multipliers: args.multipliers,
+                ..Default::default()
+            }),
         &|done, total| {
             m.stage(total, "curves");
             m.done(done);

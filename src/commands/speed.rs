@@ -20,6 +20,8 @@ pub struct SpeedArgs {
     pub single: bool,
     /// The Floquet stability of every point.
     pub stability: bool,
+    /// How the multipliers are computed (default: the exact monodromy at every point).
+    pub multipliers: crate::analysis::stability::Multipliers,
 }
 
 /// The vehicle of `source`, its derived quantities and warnings sent to the monitor's notes;
@@ -48,7 +50,7 @@ pub fn run(
         &v,
         args.from,
         args.to,
-        &frc_options(args.single, args.stability),
+        &frc_options(args.single, args.stability).with_multipliers(args.multipliers),
         monitor,
     )?;
     monitor.finish();

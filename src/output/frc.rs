@@ -367,6 +367,26 @@ pub fn frc_json(
             "bifurcations": result.branches.iter().enumerate().flat_map(|(i, b)| b.bifurcations.iter().map(move |x| json!({"branch": i, "label": x.label, "kind": x.kind, "omega": x.omega, "multipliers": x.multipliers}))).collect::<Vec<_>>(),
         })
     };
+    // With the Hill exponents (points with no integration step, or audited), how they were
+    // audited by the exact monodromy.
+    let mut stability = stability;
+    let hill_points = floquets.iter().filter(|f| f.steps == 0).count();
+    let audits: Vec<f64> = floquets.iter().filter_map(|f| f.audit).collect();
+    if let (Some(obj), true) = (
+        stability.as_object_mut(),
+        hill_points > 0 || !audits.is_empty(),
+    ) {
+        obj.insert(
+            "multipliers".into(),
+            json!({
+                "method": "Hill exponents of the condensed harmonic balance (roots of det(I + R(λ)K(λ)) tracked from point to point, H + 2 harmonics for the reported multipliers and their error), audited by the exact monodromy at the first point of every run of audit_every points and at every event (a label change, |μ| within audit_band of 1, undecided counts, roots not found); an audited point reports the exact multipliers",
+                "hill_points": hill_points,
+                "audited_points": audits.len(),
+                "monodromy_points_without_hill": floquets.iter().filter(|f| f.steps > 0 && f.audit.is_none()).count(),
+                "largest_audit_disagreement": audits.iter().copied().fold(0.0, f64::max),
+            }),
+        );
+    }
     let doc = json!({
         "railvib_version": env!("CARGO_PKG_VERSION"),
         "config_file": source,

@@ -642,6 +642,7 @@ fn label(
         steps: 0,
         capped: false,
         by_symmetry: false,
+        audit: None,
         multipliers,
     }
 }

@@ -52,6 +52,9 @@ pub struct Floquet {
     /// subsystems of the model's symmetry
     /// ([`FloquetProblem::with_symmetry`](super::FloquetProblem::with_symmetry)).
     pub by_symmetry: bool,
+    /// At a point of a curve labelled by the Hill exponents and audited by the exact monodromy
+    /// (these multipliers), `|max|μ|_Hill − max|μ|_exact|`; `None` elsewhere.
+    pub audit: Option<f64>,
 }
 
 impl Floquet {

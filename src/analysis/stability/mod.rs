@@ -76,6 +76,29 @@ fn default_tolerance() -> f64 {
 fn default_decided_tolerance() -> f64 {
     1e-7
 }
+fn default_audit_every() -> usize {
+    32
+}
+fn default_audit_band() -> f64 {
+    1e-4
+}
+
+/// How the multipliers of a curve's points are computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Multipliers {
+    /// The exact monodromy ([`FloquetProblem::floquet`]) at every point. The default.
+    #[default]
+    Exact,
+    /// The Hill exponents of the condensed harmonic balance ([`FloquetProblem::hill`]),
+    /// tracked from point to point, audited by the exact monodromy at the first point of
+    /// every run of [`StabilitySettings::audit_every`] points (a new branch starts a run) and
+    /// at every event: a point whose Hill label differs from its predecessor's, whose largest
+    /// |μ| lies within [`StabilitySettings::audit_band`] of 1 or whose counts are not decided,
+    /// and a point where the Hill roots are not found. An audited point reports the exact
+    /// multipliers with the disagreement ([`Floquet::audit`]).
+    Hill,
+}
 
 /// Settings of the Floquet analysis.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -143,6 +166,19 @@ pub struct StabilitySettings {
     /// default.
     #[serde(default)]
     pub label_only: bool,
+    /// How the multipliers are computed along a curve ([`Multipliers`]). Default exact.
+    #[serde(default)]
+    pub multipliers: Multipliers,
+    /// With [`Multipliers::Hill`], the points of a run between two routine audits by the exact
+    /// monodromy (at least 1). Default 32: on a curve of a few hundred points, about ten
+    /// audits, each the cost of one exact point.
+    #[serde(default = "default_audit_every")]
+    pub audit_every: usize,
+    /// With [`Multipliers::Hill`], a point whose largest Hill |μ| lies within this of 1 is
+    /// audited (its label is the exact monodromy's). Default 1e-4, a thousand times the
+    /// largest disagreement measured between the two methods on the test models (1e-7).
+    #[serde(default = "default_audit_band")]
+    pub audit_band: f64,
 }
 
 impl Default for StabilitySettings {
@@ -158,6 +194,9 @@ impl Default for StabilitySettings {
             decided_tolerance: default_decided_tolerance(),
             every_tolerance: None,
             label_only: false,
+            multipliers: Multipliers::Exact,
+            audit_every: default_audit_every(),
+            audit_band: default_audit_band(),
         }
     }
 }

@@ -299,6 +299,7 @@ impl FloquetProblem {
             steps,
             capped,
             by_symmetry: split,
+            audit: None,
         })
     }
 }

@@ -50,6 +50,11 @@ pub(crate) enum Command {
         /// Skip the Floquet stability of the points (no `stable` column, no dashed stretches).
         #[arg(long)]
         no_stability: bool,
+        /// How the Floquet multipliers are computed: `exact` (the monodromy at every point) or
+        /// `hill` (the Hill exponents of the condensed harmonic balance, audited by the
+        /// monodromy every 32 points and at every event).
+        #[arg(long, value_enum, default_value_t = MultipliersArg::Exact)]
+        multipliers: MultipliersArg,
     },
     /// Print and write the natural frequencies (modes.csv, modes.json); for a vehicle each mode
     /// is labelled by where its kinetic energy sits, B1–B5 are set beside the paper's Table 1, and
@@ -216,6 +221,11 @@ pub(crate) enum Command {
         /// Skip the Floquet stability of the points.
         #[arg(long)]
         no_stability: bool,
+        /// How the Floquet multipliers are computed: `exact` (the monodromy at every point) or
+        /// `hill` (the Hill exponents of the condensed harmonic balance, audited by the
+        /// monodromy every 32 points and at every event).
+        #[arg(long, value_enum, default_value_t = MultipliersArg::Exact)]
+        multipliers: MultipliersArg,
     },
     /// Map an output's amplitude over speed × wavelength (or × wheel order), in parallel, with
     /// the bistable cells marked (map.csv, map.json, map.svg, map.png); vehicles only.
@@ -274,7 +284,8 @@ pub(crate) enum Command {
         /// Run one section only and write it to `<out>/performance-<SECTION>.md` (no figure):
         /// `stability` (the curves without and with stability), `speed` (running speed:
         /// `speed` curves and a `map`), `track` (the same `speed` curve on the rigid rail and
-        /// on the flexible track) or `fe` (the FE-scale car body at 10³, 10⁴, 10⁵ DOFs,
+        /// on the flexible track), `hill` (curves without stability, with the exact monodromy
+        /// and with the Hill exponents, and their labels compared) or `fe` (the FE-scale car body at 10³, 10⁴, 10⁵ DOFs,
         /// written to `<out>/fe-bench.md`); performance.md is left alone.
         #[arg(long, value_name = "SECTION")]
         only: Option<String>,
@@ -297,6 +308,10 @@ pub(crate) enum Command {
         /// Compute the Floquet stability of every point (dashed unstable stretches).
         #[arg(long)]
         stability: bool,
+        /// How the Floquet multipliers are computed with --stability: `exact` (the monodromy
+        /// at every point) or `hill` (the Hill exponents, audited by the monodromy).
+        #[arg(long, value_enum, default_value_t = MultipliersArg::Exact)]
+        multipliers: MultipliersArg,
     },
 }
 
@@ -306,6 +321,24 @@ impl Common {
         Source {
             config: self.config.clone(),
             set: self.set.clone(),
+        }
+    }
+}
+
+/// `--multipliers`: how the Floquet multipliers of a curve are computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum MultipliersArg {
+    /// The exact monodromy at every point.
+    Exact,
+    /// The Hill exponents, audited by the exact monodromy.
+    Hill,
+}
+
+impl From<MultipliersArg> for railvib::analysis::stability::Multipliers {
+    fn from(m: MultipliersArg) -> Self {
+        match m {
+            MultipliersArg::Exact => Self::Exact,
+            MultipliersArg::Hill => Self::Hill,
         }
     }
 }

@@ -36,17 +36,18 @@ fn run_bench(quick: bool, only: Option<&str>, out: &Path) -> Result<Status> {
             print!("{md}");
             files.add("fe-bench.md", md.into_bytes());
         }
-        Some(section @ ("stability" | "speed" | "track")) => {
+        Some(section @ ("stability" | "speed" | "track" | "hill")) => {
             let md = match section {
                 "stability" => bench::stability_sections(quick, &say),
                 "speed" => bench::speed_cases(quick),
+                "hill" => bench::hill::hill_cases(quick),
                 _ => bench::track_cases(quick),
             };
             files.add(format!("performance-{section}.md"), md.into_bytes());
         }
         Some(section) => bail!(
             "--only {section}: unknown section (the sections that run alone are `stability`, \
-             `speed`, `track` and `fe`)"
+             `speed`, `track`, `hill` and `fe`)"
         ),
         None => {
             let report = bench::run(quick, &say);
@@ -87,11 +88,13 @@ fn run(command: &Command) -> Result<Status> {
             common: c,
             single,
             no_stability,
+            multipliers,
         } => {
             let args = frc::FrcArgs {
                 source: c.source(),
                 single: *single,
                 stability: !*no_stability,
+                multipliers: (*multipliers).into(),
             };
             finish(frc::run(&args, p)?, &c.out)
         }
@@ -200,6 +203,7 @@ fn run(command: &Command) -> Result<Status> {
             to,
             single,
             no_stability,
+            multipliers,
         } => {
             let args = speed::SpeedArgs {
                 source: c.source(),
@@ -207,6 +211,7 @@ fn run(command: &Command) -> Result<Status> {
                 to: *to,
                 single: *single,
                 stability: !*no_stability,
+                multipliers: (*multipliers).into(),
             };
             finish(speed::run(&args, p)?, &c.out)
         }
@@ -252,10 +257,12 @@ fn run(command: &Command) -> Result<Status> {
             set,
             quiet: _,
             stability,
+            multipliers,
         } => {
             let args = paper::PaperArgs {
                 set: set.clone(),
                 stability: *stability,
+                multipliers: (*multipliers).into(),
             };
             finish(paper::run(&args, p)?, out)
         }

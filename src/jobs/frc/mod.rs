@@ -215,6 +215,16 @@ pub struct FrcOptions {
     pub stability: Option<StabilitySettings>,
 }
 
+impl FrcOptions {
+    /// The same options with the multipliers computed by `m` (when stability is on).
+    pub fn with_multipliers(mut self, m: crate::analysis::stability::Multipliers) -> Self {
+        if let Some(s) = self.stability.as_mut() {
+            s.multipliers = m;
+        }
+        self
+    }
+}
+
 impl Default for FrcOptions {
     fn default() -> Self {
         Self {

@@ -19,7 +19,10 @@
 //! [`stability_of`] on the final branches, whatever became of the points that the
 //! continuation reported, and the same on any number of threads.
 
-use crate::analysis::stability::{FloquetProblem, Stability, StabilitySettings};
+use crate::analysis::stability::{
+    Floquet, FloquetFailure, FloquetProblem, HillExponents, HillSettings, Multipliers, Stability,
+    StabilitySettings,
+};
 use crate::continuation::{Branch, BranchPoint, ContinuationObserver, Event, PointKind};
 use rayon::prelude::*;
 use std::collections::{HashMap, VecDeque};
@@ -30,13 +33,23 @@ use std::sync::{Condvar, Mutex, PoisonError};
 /// enough that two threads share a branch of a few dozen points.
 const STABILITY_RUN: usize = 16;
 
+/// The points of a run: [`STABILITY_RUN`] with the exact monodromy, the audit period
+/// [`StabilitySettings::audit_every`] with the Hill exponents (a run's first point is audited).
+fn run_length(s: &StabilitySettings) -> usize {
+    match s.multipliers {
+        Multipliers::Exact => STABILITY_RUN,
+        Multipliers::Hill => s.audit_every.max(1),
+    }
+}
+
 /// The Floquet analysis of every point of a branch, in parallel over runs of
-/// 16 consecutive points (`STABILITY_RUN`). Within a run each point starts from the resolution of
-/// the one before it ([`FloquetProblem::floquet_after`]).
+/// consecutive points (16, `STABILITY_RUN`, with the exact monodromy; the audit period with
+/// the Hill exponents). Within a run each point starts from the one before it
+/// ([`FloquetProblem::floquet_after`], [`FloquetProblem::hill`]).
 pub fn stability_of(fp: &FloquetProblem, s: &StabilitySettings, branch: &Branch) -> Vec<Stability> {
     branch
         .points
-        .par_chunks(STABILITY_RUN)
+        .par_chunks(run_length(s))
         .flat_map_iter(|run| analyse_run(fp, s, of_branch(run)))
         .collect()
 }
@@ -47,6 +60,9 @@ fn analyse_run<'p>(
     s: &StabilitySettings,
     points: impl IntoIterator<Item = (f64, &'p [f64])>,
 ) -> Vec<Stability> {
+    if s.multipliers == Multipliers::Hill {
+        return hill_run(fp, s, points);
+    }
     let mut previous = None;
     points
         .into_iter()
@@ -54,6 +70,66 @@ fn analyse_run<'p>(
             let f = fp.floquet_after(unknowns, omega, s, previous);
             previous = f.as_ref().ok().filter(|f| !f.capped).map(|f| f.steps);
             f.into()
+        })
+        .collect()
+}
+
+/// The points of one run by the Hill exponents, each tracked from the one before it, audited
+/// by the exact monodromy at the run's first point and at every event
+/// ([`Multipliers::Hill`]): an audited point reports the exact multipliers, with the
+/// disagreement of the largest |μ| in [`Floquet::audit`]. Where the Hill roots are not found
+/// the point takes the exact monodromy, and the next point is tracked afresh.
+fn hill_run<'p>(
+    fp: &FloquetProblem,
+    s: &StabilitySettings,
+    points: impl IntoIterator<Item = (f64, &'p [f64])>,
+) -> Vec<Stability> {
+    let hs = HillSettings::default();
+    let mut previous: Option<HillExponents> = None;
+    let mut hint = None;
+    let exact = |omega: f64, unknowns: &[f64], hint: &mut Option<usize>| {
+        let f = fp.floquet_after(unknowns, omega, s, *hint);
+        *hint = f
+            .as_ref()
+            .ok()
+            .filter(|f| !f.capped)
+            .map(|f| f.steps)
+            .or(*hint);
+        f
+    };
+    points
+        .into_iter()
+        .enumerate()
+        .map(|(i, (omega, unknowns))| {
+            let hill = fp.hill(unknowns, omega, s, &hs, previous.as_ref());
+            let result: Result<Floquet, FloquetFailure> = match hill {
+                Ok(h) => {
+                    let f = &h.floquet;
+                    let crossing = previous
+                        .as_ref()
+                        .is_some_and(|p| p.floquet.is_stable() != f.is_stable());
+                    let near = (f.max_abs - 1.0).abs() <= s.audit_band || !f.counts_decided;
+                    let out = if i == 0 || crossing || near {
+                        match exact(omega, unknowns, &mut hint) {
+                            Ok(mut e) => {
+                                e.audit = Some((f.max_abs - e.max_abs).abs());
+                                Ok(e)
+                            }
+                            // The monodromy's own failure: the Hill result stands.
+                            Err(_) => Ok(f.clone()),
+                        }
+                    } else {
+                        Ok(f.clone())
+                    };
+                    previous = Some(h);
+                    out
+                }
+                Err(_) => {
+                    previous = None;
+                    exact(omega, unknowns, &mut hint)
+                }
+            };
+            result.into()
         })
         .collect()
 }
@@ -170,7 +246,7 @@ impl Analysed {
     ) -> Vec<Stability> {
         branch
             .points
-            .par_chunks(STABILITY_RUN)
+            .par_chunks(run_length(s))
             .flat_map_iter(|run| match self.analysed_run(run) {
                 Some(labels) => labels.to_vec(),
                 None => analyse_run(fp, s, of_branch(run)),
@@ -231,7 +307,7 @@ impl Beside<'_> {
         let done = self.done.lock().unwrap_or_else(PoisonError::into_inner);
         let needed: VecDeque<RunPoints> = branches
             .iter()
-            .flat_map(|b| b.points.chunks(STABILITY_RUN))
+            .flat_map(|b| b.points.chunks(run_length(self.s)))
             .filter(|run| {
                 done.analysed_run(run).is_none()
                     && !q
@@ -324,7 +400,7 @@ impl ContinuationObserver for Feeding<'_, '_> {
                     self.hand_on();
                 }
                 self.run.push((point.omega, point.unknowns.clone()));
-                if self.run.len() == STABILITY_RUN {
+                if self.run.len() == run_length(self.beside.s) {
                     self.hand_on();
                 }
             }
@@ -437,5 +513,60 @@ mod tests {
                 assert_eq!(matched(&analysed, last), all, "{helpers} helpers, case {k}");
             }
         }
+    }
+    /// The Hill policy on NLvib's example 02 (non-proportional damping, two folds) against the
+    /// exact monodromy at every point ([`stability_of`] with [`Multipliers::Exact`], an
+    /// independent time integration): the same label at every point (the Hill module's tests
+    /// measured the largest |μ| to 1e-7 along this branch, far inside the audit band, so no
+    /// point is marginal here), the largest |μ| within 1e-6, the exact monodromy at the first
+    /// point of every run and at each of the label changes (an audit, or the fall-back where a
+    /// run's first Hill roots are not found), the disagreement of every audit within 1e-6, and
+    /// fewer than a quarter of the points integrated.
+    #[test]
+    fn hill_labels_are_the_exact_labels() {
+        let (branch, fp) = example();
+        let exact = stability_of(&fp, &StabilitySettings::default(), &branch);
+        let s = StabilitySettings {
+            multipliers: Multipliers::Hill,
+            ..StabilitySettings::default()
+        };
+        let hill = stability_of(&fp, &s, &branch);
+        assert_eq!(hill.len(), exact.len());
+        let (mut audits, mut changes, mut integrated) = (0, 0, 0);
+        for (i, (h, e)) in hill.iter().zip(&exact).enumerate() {
+            let (h, e) = (h.computed().expect("hill"), e.computed().expect("exact"));
+            assert_eq!(h.is_stable(), e.is_stable(), "point {i}");
+            assert!(
+                (h.max_abs - e.max_abs).abs() < 1e-6,
+                "point {i}: {} against {}",
+                h.max_abs,
+                e.max_abs
+            );
+            if let Some(d) = h.audit {
+                audits += 1;
+                assert!(d < 1e-6, "point {i}: audit {d:e}");
+            }
+            // The exact monodromy (an audit, or the fall-back where the Hill roots are not
+            // found) at the first point of every run and at every label change.
+            if i % s.audit_every == 0 {
+                assert!(h.steps > 0, "point {i}: no exact monodromy");
+            }
+            if i > 0 && exact[i - 1].computed().expect("exact").is_stable() != e.is_stable() {
+                changes += 1;
+                assert!(
+                    h.steps > 0,
+                    "label change at point {i} without the monodromy"
+                );
+            }
+            integrated += usize::from(h.steps > 0);
+        }
+        assert!(changes >= 2, "{changes} label changes");
+        assert!(audits >= 1, "{audits} audits");
+        // Most points are the Hill exponents alone.
+        assert!(
+            integrated * 4 < branch.points.len(),
+            "{integrated} points integrated of {}",
+            branch.points.len()
+        );
     }
 }

@@ -15,12 +15,14 @@
 //! - [`stability`]: the curves without and with stability (`--only stability`);
 //! - [`scaling`]: the cost against the model's size, the parallel sweep and the figure;
 //! - [`speed`]: running speed, `speed` curves and a `map` (`--only speed`);
+//! - [`hill`]: the Hill exponents against the exact monodromy on curves (`--only hill`);
 //! - [`fe`]: the FE-scale car body from Matrix Market files (`--only fe`);
 //! - [`track`]: the same `speed` curve on the rigid rail and on the flexible track
 //!   (`--only track`).
 
 pub(crate) mod baselines;
 pub(crate) mod fe;
+pub(crate) mod hill;
 pub(crate) mod scaling;
 pub(crate) mod speed;
 pub(crate) mod stability;
