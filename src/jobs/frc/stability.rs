@@ -78,8 +78,7 @@ fn analyse_run<'p>(
 /// by the exact monodromy at the run's first point and at every event
 /// ([`Multipliers::Hill`]): an audited point reports the exact multipliers, with the
 /// disagreement of the largest |μ| in [`Floquet::audit`]. Where the Hill roots are not found
-/// the point and the rest of its run take the exact monodromy: a search from the first-order
-/// estimates that failed once is not repeated at every point.
+/// the point takes the exact monodromy, and the next point is tracked afresh.
 fn hill_run<'p>(
     fp: &FloquetProblem,
     s: &StabilitySettings,
@@ -87,7 +86,6 @@ fn hill_run<'p>(
 ) -> Vec<Stability> {
     let hs = HillSettings::default();
     let mut previous: Option<HillExponents> = None;
-    let mut given_up = false;
     let mut hint = None;
     let exact = |omega: f64, unknowns: &[f64], hint: &mut Option<usize>| {
         let f = fp.floquet_after(unknowns, omega, s, *hint);
@@ -103,9 +101,6 @@ fn hill_run<'p>(
         .into_iter()
         .enumerate()
         .map(|(i, (omega, unknowns))| {
-            if given_up {
-                return exact(omega, unknowns, &mut hint).into();
-            }
             let hill = fp.hill(unknowns, omega, s, &hs, previous.as_ref());
             let result: Result<Floquet, FloquetFailure> = match hill {
                 Ok(h) => {
@@ -130,7 +125,7 @@ fn hill_run<'p>(
                     out
                 }
                 Err(_) => {
-                    given_up = true;
+                    previous = None;
                     exact(omega, unknowns, &mut hint)
                 }
             };
