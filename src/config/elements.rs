@@ -40,7 +40,9 @@ pub struct ForceSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NonlinearSection {
-    /// Element law: `cubic`, `polynomial`, `viscous`, `cubic_damper` or `stop`.
+    /// Element law: `cubic`, `polynomial`, `viscous`, `cubic_damper`, `stop`,
+    /// `tanh_dry_friction`, `unilateral_spring`, `hydraulic_damper` or `elastic_dry_friction`
+    /// (docs/elements.md).
     pub kind: String,
     /// DOFs (0-based) whose weighted sum is the element coordinate q = Σ w_i x_i; at least one.
     pub dofs: Vec<i64>,
@@ -53,12 +55,37 @@ pub struct NonlinearSection {
     pub coefficient: Option<f64>,
     /// Coefficients c_1, c_2, … of `polynomial`, f = Σ c_p q^p (N/m^p); 1 to 12 entries.
     pub coefficients: Option<Vec<f64>>,
-    /// Contact stiffness of a `stop` (N/m).
+    /// Contact stiffness of a `stop` or `unilateral_spring`, tangential stiffness k_t of an
+    /// `elastic_dry_friction` (N/m).
     pub stiffness: Option<f64>,
     /// Clearance of a `stop` before contact (m, ≥ 0).
     pub gap: Option<f64>,
-    /// Which side of a `stop` makes contact (default `both`).
+    /// Which side of a `stop` (default `both`) or a `unilateral_spring` (`positive` or
+    /// `negative`, default `positive`) makes contact.
     pub side: Option<StopSide>,
+    /// Friction limit force μN of `tanh_dry_friction` or `elastic_dry_friction` (N, > 0).
+    pub limit_force: Option<f64>,
+    /// Regularising velocity ε of `tanh_dry_friction` (m/s, > 0).
+    pub epsilon: Option<f64>,
+    /// Damping c₁ of a `hydraulic_damper` below its knee velocity (N·s/m, > 0).
+    pub damping_low: Option<f64>,
+    /// Damping c₂ of a `hydraulic_damper` above its knee velocity (N·s/m, ≥ 0).
+    pub damping_high: Option<f64>,
+    /// Knee (blow-off) velocity v_k of a `hydraulic_damper` (m/s, > 0).
+    pub knee_velocity: Option<f64>,
+}
+
+impl NonlinearSection {
+    /// The keys of the friction and damper laws, with whether each is given.
+    fn friction_keys(&self) -> [(&'static str, bool); 5] {
+        [
+            ("limit_force", self.limit_force.is_some()),
+            ("epsilon", self.epsilon.is_some()),
+            ("damping_low", self.damping_low.is_some()),
+            ("damping_high", self.damping_high.is_some()),
+            ("knee_velocity", self.knee_velocity.is_some()),
+        ]
+    }
 }
 
 /// `[[output]]`: a named output coordinate, one DOF or a weighted combination.
@@ -111,7 +138,7 @@ fn acts_on_something(
     Ok(())
 }
 
-fn finite(v: f64, file: &str, key: &str, what: &str) -> Result<f64, ConfigError> {
+pub(super) fn finite(v: f64, file: &str, key: &str, what: &str) -> Result<f64, ConfigError> {
     if v.is_finite() {
         Ok(v)
     } else {
@@ -191,7 +218,16 @@ pub fn nonlinear_element(
         }
         Ok(())
     };
+    if matches!(
+        s.kind.as_str(),
+        "cubic" | "viscous" | "cubic_damper" | "polynomial" | "stop"
+    ) {
+        unused(&s.friction_keys())?;
+    }
     let kind = match s.kind.as_str() {
+        "tanh_dry_friction" | "unilateral_spring" | "hydraulic_damper" | "elastic_dry_friction" => {
+            super::friction::friction_kind(s, index, file)?
+        }
         "cubic" | "viscous" | "cubic_damper" => {
             unused(&[
                 ("coefficients", s.coefficients.is_some()),
@@ -265,9 +301,19 @@ pub fn nonlinear_element(
                 ConfigProblem::UnknownName {
                     what: "kind",
                     given: other.to_string(),
-                    allowed: ["cubic", "polynomial", "viscous", "cubic_damper", "stop"]
-                        .map(String::from)
-                        .to_vec(),
+                    allowed: [
+                        "cubic",
+                        "polynomial",
+                        "viscous",
+                        "cubic_damper",
+                        "stop",
+                        "tanh_dry_friction",
+                        "unilateral_spring",
+                        "hydraulic_damper",
+                        "elastic_dry_friction",
+                    ]
+                    .map(String::from)
+                    .to_vec(),
                 },
             ))
         }

@@ -41,6 +41,7 @@
 
 mod elements;
 mod error;
+mod friction;
 mod read;
 mod solver;
 mod structure;

@@ -276,6 +276,18 @@ impl AftPlan {
         jacobian: Option<&mut [f64]>,
         d_omega: Option<&mut [f64]>,
     ) {
+        if let crate::model::nonlinear::NonlinearKind::ElasticFriction {
+            stiffness,
+            limit_force,
+        } = element.kind
+        {
+            // Hysteretic: marched over the period (rate-independent, so ∂F/∂Ω = 0).
+            super::hysteretic::jenkins_forces(self, stiffness, limit_force, q, f_out, jacobian);
+            if let Some(dw) = d_omega {
+                dw.fill(0.0);
+            }
+            return;
+        }
         let mut q_samples = std::mem::take(&mut self.q_samples);
         let mut qtau_samples = std::mem::take(&mut self.qtau_samples);
         let mut qd = std::mem::take(&mut self.qd_samples);
@@ -448,6 +460,20 @@ mod tests {
                 stiffness: 5.0,
                 gap: 0.1,
                 side: StopSide::Both,
+            },
+            NonlinearKind::TanhFriction {
+                limit_force: 0.8,
+                epsilon: 0.05,
+            },
+            NonlinearKind::UnilateralSpring {
+                stiffness: 5.0,
+                gap: -0.1,
+                side: StopSide::Negative,
+            },
+            NonlinearKind::HydraulicDamper {
+                damping_low: 2.0,
+                damping_high: 0.3,
+                knee_velocity: 0.2,
             },
         ];
         for &(h, n) in &[(3usize, 16usize), (5, 21), (1, 3), (0, 4)] {

@@ -61,6 +61,9 @@ pub enum HbError {
     /// The model stands on a flexible track, which this evaluation does not include.
     #[error(transparent)]
     FlexibleTrack(#[from] crate::model::track::FlexibleTrackUnsupported),
+    /// A stage that evaluates the laws one instant at a time met a hysteretic element.
+    #[error(transparent)]
+    Hysteretic(#[from] crate::model::nonlinear::HystereticUnsupported),
     /// A problem that has no linear response to start from was asked for one (the extended
     /// system of a fold curve, which starts from a located fold).
     #[error(

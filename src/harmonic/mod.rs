@@ -12,5 +12,6 @@
 
 pub mod aft;
 pub mod hb;
+pub mod hysteretic;
 pub mod newton;
 pub mod response;

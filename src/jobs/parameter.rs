@@ -293,6 +293,38 @@ pub fn scaled_elements(model: &Model, s: f64) -> Model {
                 gap: *gap,
                 side: *side,
             },
+            NonlinearKind::TanhFriction {
+                limit_force,
+                epsilon,
+            } => NonlinearKind::TanhFriction {
+                limit_force: limit_force * s,
+                epsilon: *epsilon,
+            },
+            NonlinearKind::UnilateralSpring {
+                stiffness,
+                gap,
+                side,
+            } => NonlinearKind::UnilateralSpring {
+                stiffness: stiffness * s,
+                gap: *gap,
+                side: *side,
+            },
+            NonlinearKind::HydraulicDamper {
+                damping_low,
+                damping_high,
+                knee_velocity,
+            } => NonlinearKind::HydraulicDamper {
+                damping_low: damping_low * s,
+                damping_high: damping_high * s,
+                knee_velocity: *knee_velocity,
+            },
+            NonlinearKind::ElasticFriction {
+                stiffness,
+                limit_force,
+            } => NonlinearKind::ElasticFriction {
+                stiffness: stiffness * s,
+                limit_force: limit_force * s,
+            },
         };
     }
     m
@@ -333,7 +365,23 @@ fn element_numbers(m: &Model) -> Vec<f64> {
             | NonlinearKind::ViscousDamper { coefficient }
             | NonlinearKind::CubicDamper { coefficient } => v.push(*coefficient),
             NonlinearKind::Polynomial { coefficients } => v.extend(coefficients),
-            NonlinearKind::Stop { stiffness, gap, .. } => v.extend([*stiffness, *gap]),
+            NonlinearKind::Stop { stiffness, gap, .. }
+            | NonlinearKind::UnilateralSpring { stiffness, gap, .. } => {
+                v.extend([*stiffness, *gap])
+            }
+            NonlinearKind::TanhFriction {
+                limit_force,
+                epsilon,
+            } => v.extend([*limit_force, *epsilon]),
+            NonlinearKind::HydraulicDamper {
+                damping_low,
+                damping_high,
+                knee_velocity,
+            } => v.extend([*damping_low, *damping_high, *knee_velocity]),
+            NonlinearKind::ElasticFriction {
+                stiffness,
+                limit_force,
+            } => v.extend([*stiffness, *limit_force]),
         }
     }
     v

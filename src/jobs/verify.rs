@@ -205,6 +205,7 @@ pub fn verify_at(
         TIME_INTEGRATION,
         "check the harmonic balance without verify",
     )?;
+    crate::model::nonlinear::refuse_hysteresis(&model.elements, TIME_INTEGRATION)?;
     let names: Vec<String> = model.outputs.iter().map(|o| o.name.clone()).collect();
     let fp = FloquetProblem::for_condensed(
         modes,

@@ -51,6 +51,80 @@ pub enum NonlinearKind {
         /// Which side makes contact.
         side: StopSide,
     },
+    /// Regularised Coulomb friction `f = μN tanh(q̇/ε)` (μN in N, ε in m/s): the force tends
+    /// to `μN sign(q̇)` as `ε → 0`. `∂f/∂q̇ = (μN/ε)(1 − tanh²(q̇/ε))`. Smooth but not a
+    /// polynomial, so the AFT converges fast in N without being exact.
+    TanhFriction {
+        /// Friction limit force μN (N, > 0).
+        limit_force: f64,
+        /// Regularising velocity ε (m/s, > 0).
+        epsilon: f64,
+    },
+    /// One-sided spring beyond a signed gap: `f = k (q − g)` for `q > g` (`side` positive) or
+    /// for `q < g` (`side` negative), zero otherwise (k in N/m, g in m, any sign: a negative
+    /// gap on the positive side is a contact preloaded by `k|g|` at `q = 0`). NLvib's
+    /// `unilateralSpring` is the positive side. A kink in the slope, as for the stop.
+    UnilateralSpring {
+        /// Contact stiffness k (N/m, > 0).
+        stiffness: f64,
+        /// Position g of the contact (m).
+        gap: f64,
+        /// `Positive` or `Negative` ([`StopSide::Both`] is the [`NonlinearKind::Stop`]).
+        side: StopSide,
+    },
+    /// Hydraulic damper with a blow-off knee, continuous and piecewise linear in `q̇`:
+    /// `f = c₁ q̇` for `|q̇| ≤ v_k`, `f = sign(q̇)(c₁ v_k + c₂ (|q̇| − v_k))` above
+    /// (c in N·s/m, v_k in m/s). `∂f/∂q̇` is c₁ or c₂; a kink at `|q̇| = v_k`.
+    HydraulicDamper {
+        /// Damping c₁ below the knee (N·s/m, > 0).
+        damping_low: f64,
+        /// Damping c₂ above the knee, after the blow-off valve opens (N·s/m, ≥ 0).
+        damping_high: f64,
+        /// Knee velocity v_k (m/s, > 0).
+        knee_velocity: f64,
+    },
+    /// Jenkins element (elastic dry friction): a spring k_t in series with a Coulomb slider of
+    /// limit force μN. Its force depends on the history: while the slider sticks,
+    /// `ḟ = k_t q̇`; it slips, with `|f| = μN`, when the spring force would exceed the limit.
+    /// The harmonic balance marches it over the period (`crate::harmonic::hysteretic`);
+    /// [`NonlinearKind::evaluate`] gives only its virgin curve (monotonic loading from an
+    /// unstressed slider at `q = 0`), and the stages that evaluate laws one instant at a time
+    /// (time integration, Floquet multipliers) refuse it with
+    /// [`HystereticUnsupported`].
+    ElasticFriction {
+        /// Tangential stiffness k_t of the spring (N/m, > 0).
+        stiffness: f64,
+        /// Slip limit force μN of the slider (N, > 0).
+        limit_force: f64,
+    },
+}
+
+/// A stage that evaluates the element laws one instant at a time was given a hysteretic
+/// element, whose force needs the history of the slider.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "{stage} cannot take the hysteretic element `{element}` (elastic_dry_friction): its \
+     force depends on the slider's history, which {stage} does not carry"
+)]
+pub struct HystereticUnsupported {
+    /// The stage that refuses (`the time integration of verify`).
+    pub stage: &'static str,
+    /// The name of the first hysteretic element.
+    pub element: String,
+}
+
+/// `Err` naming the first hysteretic element of `elements`, for a stage that cannot march it.
+pub fn refuse_hysteresis(
+    elements: &[NonlinearElement],
+    stage: &'static str,
+) -> Result<(), HystereticUnsupported> {
+    match elements.iter().find(|e| e.kind.is_hysteretic()) {
+        Some(e) => Err(HystereticUnsupported {
+            stage,
+            element: e.name.clone(),
+        }),
+        None => Ok(()),
+    }
 }
 
 impl NonlinearKind {
@@ -89,6 +163,51 @@ impl NonlinearKind {
                     (0.0, 0.0, 0.0)
                 }
             }
+            NonlinearKind::TanhFriction {
+                limit_force: mu_n,
+                epsilon: eps,
+            } => {
+                let t = (qd / eps).tanh();
+                (mu_n * t, 0.0, mu_n / eps * (1.0 - t * t))
+            }
+            NonlinearKind::UnilateralSpring {
+                stiffness: k,
+                gap: g,
+                side,
+            } => {
+                let contact = match side {
+                    StopSide::Negative => q < *g,
+                    StopSide::Positive | StopSide::Both => q > *g,
+                };
+                if contact {
+                    (k * (q - g), *k, 0.0)
+                } else {
+                    (0.0, 0.0, 0.0)
+                }
+            }
+            NonlinearKind::HydraulicDamper {
+                damping_low: c1,
+                damping_high: c2,
+                knee_velocity: vk,
+            } => {
+                if qd.abs() <= *vk {
+                    (c1 * qd, 0.0, *c1)
+                } else {
+                    let f = c1 * vk + c2 * (qd.abs() - vk);
+                    (f.copysign(qd), 0.0, *c2)
+                }
+            }
+            NonlinearKind::ElasticFriction {
+                stiffness: k,
+                limit_force: mu_n,
+            } => {
+                let f = k * q;
+                if f.abs() < *mu_n {
+                    (f, *k, 0.0)
+                } else {
+                    (mu_n.copysign(f), 0.0, 0.0)
+                }
+            }
         }
     }
 
@@ -99,7 +218,11 @@ impl NonlinearKind {
             NonlinearKind::Cubic { .. } | NonlinearKind::CubicDamper { .. } => Some(3),
             NonlinearKind::ViscousDamper { .. } => Some(1),
             NonlinearKind::Polynomial { coefficients } => Some(coefficients.len().max(1)),
-            NonlinearKind::Stop { .. } => None,
+            NonlinearKind::Stop { .. }
+            | NonlinearKind::TanhFriction { .. }
+            | NonlinearKind::UnilateralSpring { .. }
+            | NonlinearKind::HydraulicDamper { .. }
+            | NonlinearKind::ElasticFriction { .. } => None,
         }
     }
 
@@ -107,8 +230,17 @@ impl NonlinearKind {
     pub fn depends_on_velocity(&self) -> bool {
         matches!(
             self,
-            NonlinearKind::ViscousDamper { .. } | NonlinearKind::CubicDamper { .. }
+            NonlinearKind::ViscousDamper { .. }
+                | NonlinearKind::CubicDamper { .. }
+                | NonlinearKind::TanhFriction { .. }
+                | NonlinearKind::HydraulicDamper { .. }
         )
+    }
+
+    /// True for a law whose force depends on its history (the Jenkins element), which the
+    /// AFT marches over the period instead of evaluating sample by sample.
+    pub fn is_hysteretic(&self) -> bool {
+        matches!(self, NonlinearKind::ElasticFriction { .. })
     }
 
     /// Short name of the kind, as used in configuration files.
@@ -119,6 +251,10 @@ impl NonlinearKind {
             NonlinearKind::ViscousDamper { .. } => "viscous",
             NonlinearKind::CubicDamper { .. } => "cubic_damper",
             NonlinearKind::Stop { .. } => "stop",
+            NonlinearKind::TanhFriction { .. } => "tanh_dry_friction",
+            NonlinearKind::UnilateralSpring { .. } => "unilateral_spring",
+            NonlinearKind::HydraulicDamper { .. } => "hydraulic_damper",
+            NonlinearKind::ElasticFriction { .. } => "elastic_dry_friction",
         }
     }
 }
@@ -172,6 +308,25 @@ mod tests {
                 gap: 0.2,
                 side: StopSide::Both,
             },
+            NonlinearKind::TanhFriction {
+                limit_force: 2.0,
+                epsilon: 0.5,
+            },
+            NonlinearKind::UnilateralSpring {
+                stiffness: 7.0,
+                gap: -0.1,
+                side: StopSide::Positive,
+            },
+            NonlinearKind::UnilateralSpring {
+                stiffness: 7.0,
+                gap: 0.1,
+                side: StopSide::Negative,
+            },
+            NonlinearKind::HydraulicDamper {
+                damping_low: 3.0,
+                damping_high: 0.5,
+                knee_velocity: 0.35,
+            },
         ];
         let h = 1e-6;
         for kind in &kinds {
@@ -179,7 +334,7 @@ mod tests {
                 let (_, dq, dqd) = kind.evaluate(q, qd);
                 let fq = (kind.evaluate(q + h, qd).0 - kind.evaluate(q - h, qd).0) / (2.0 * h);
                 let fqd = (kind.evaluate(q, qd + h).0 - kind.evaluate(q, qd - h).0) / (2.0 * h);
-                // Central differences of polynomials of degree ≤ 4 err by O(h²·f''') ~ 1e-11.
+                // Central differences err by O(h²·f'''/6): ≤ 1e-11 for these laws (tanh: μN/ε³ = 16).
                 assert!((dq - fq).abs() < 1e-8, "{} dq {dq} vs {fq}", kind.name());
                 assert!(
                     (dqd - fqd).abs() < 1e-8,
@@ -202,6 +357,32 @@ mod tests {
         let (f, df, _) = k.evaluate(2.0, 0.0);
         assert_eq!(f, 2.0 * 2.0 + 3.0 * 8.0);
         assert_eq!(df, 2.0 + 9.0 * 4.0);
+    }
+
+    /// The hydraulic law is continuous at the knee and odd; the unilateral spring with a
+    /// negative gap pushes with `k|g|` at `q = 0` (its preload).
+    #[test]
+    fn hydraulic_knee_and_unilateral_preload() {
+        let d = NonlinearKind::HydraulicDamper {
+            damping_low: 3.0,
+            damping_high: 0.5,
+            knee_velocity: 0.2,
+        };
+        for v in [0.2, -0.2] {
+            let below = d.evaluate(0.0, v * (1.0 - 1e-12)).0;
+            let above = d.evaluate(0.0, v * (1.0 + 1e-12)).0;
+            assert!((below - above).abs() < 1e-10 && (below - 3.0 * v).abs() < 1e-10);
+        }
+        let (f, _, _) = d.evaluate(0.0, -1.2);
+        // f = −(c₁ v_k + c₂ (1.2 − v_k)) = −(0.6 + 0.5).
+        assert!((f + 1.1).abs() < 1e-12);
+        let u = NonlinearKind::UnilateralSpring {
+            stiffness: 4.0,
+            gap: -0.25,
+            side: StopSide::Positive,
+        };
+        assert!((u.evaluate(0.0, 0.0).0 - 1.0).abs() < 1e-15);
+        assert_eq!(u.evaluate(-0.3, 0.0), (0.0, 0.0, 0.0));
     }
 
     #[test]

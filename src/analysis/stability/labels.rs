@@ -116,12 +116,17 @@ pub enum FloquetFailure {
          basis: build the Floquet problem from the receptance (FloquetProblem::for_condensed)"
     )]
     ResidualMissing,
+    /// A hysteretic element (the Jenkins element) is in the model: its force depends on the
+    /// slider's history, and the variational equations here evaluate each law at one instant.
+    #[error(transparent)]
+    Hysteretic(crate::model::nonlinear::HystereticUnsupported),
 }
 
 impl FloquetFailure {
     /// A short machine-readable name of the failure (`eigenvalues_not_converged`,
     /// `singular_element_law`, `non_finite_orbit`, `non_finite_monodromy`,
-    /// `non_finite_estimate`, `residual_flexibility_missing`), for the JSON outputs.
+    /// `non_finite_estimate`, `residual_flexibility_missing`, `hysteretic_element`), for the
+    /// JSON outputs.
     pub fn kind(&self) -> &'static str {
         match self {
             Self::Eigenvalues(_) => "eigenvalues_not_converged",
@@ -130,6 +135,7 @@ impl FloquetFailure {
             Self::NonFinite { .. } => "non_finite_monodromy",
             Self::NonFiniteEstimate { .. } => "non_finite_estimate",
             Self::ResidualMissing => "residual_flexibility_missing",
+            Self::Hysteretic(_) => "hysteretic_element",
         }
     }
 }

@@ -192,6 +192,8 @@ impl FloquetProblem {
         if self.residual_missing {
             return Err(FloquetFailure::ResidualMissing);
         }
+        crate::model::nonlinear::refuse_hysteresis(&self.elements, "the Floquet analysis")
+            .map_err(FloquetFailure::Hysteretic)?;
         if !unknowns.iter().all(|v| v.is_finite()) {
             return Err(FloquetFailure::NonFiniteOrbit { omega });
         }
