@@ -282,3 +282,94 @@ fn friction_keys_are_checked() {
         assert!(e.to_string().contains(says), "{section}: {e}");
     }
 }
+
+/// A slow, independent integration of `q̈ + c q̇ + k q + f = P cos Ωt` with the damper in series
+/// with a rubber, `ḟ = k_s (q̇ − g⁻¹(f))` (g the blow-off law c₁ / c₂ with knee v_k): classical
+/// RK4 on the state (q, q̇, f) from rest, `steps` per period. Returns the first-harmonic
+/// amplitude of q over the last of `periods` periods.
+fn series_damper_oscillator_a1(
+    (c1, c2, vk, ks): (f64, f64, f64, f64),
+    omega: f64,
+    periods: usize,
+    steps: usize,
+) -> f64 {
+    let (m, c, k, p) = (1.0, 0.05, 1.0, 0.18);
+    let hinv = |f: f64| {
+        if f.abs() <= c1 * vk {
+            f / c1
+        } else {
+            (vk + (f.abs() - c1 * vk) / c2).copysign(f)
+        }
+    };
+    let rhs = |t: f64, y: [f64; 3]| {
+        [
+            y[1],
+            (p * (omega * t).cos() - c * y[1] - k * y[0] - y[2]) / m,
+            ks * (y[1] - hinv(y[2])),
+        ]
+    };
+    let dt = 2.0 * std::f64::consts::PI / omega / steps as f64;
+    let mut y = [0.0f64; 3];
+    let (mut cs, mut sn) = (0.0, 0.0);
+    for n in 0..periods * steps {
+        let t = n as f64 * dt;
+        let add =
+            |y: [f64; 3], k: [f64; 3], s: f64| [y[0] + s * k[0], y[1] + s * k[1], y[2] + s * k[2]];
+        let k1 = rhs(t, y);
+        let k2 = rhs(t + 0.5 * dt, add(y, k1, 0.5 * dt));
+        let k3 = rhs(t + 0.5 * dt, add(y, k2, 0.5 * dt));
+        let k4 = rhs(t + dt, add(y, k3, dt));
+        for i in 0..3 {
+            y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        if n >= (periods - 1) * steps {
+            let tau = omega * (t + dt);
+            cs += y[0] * tau.cos();
+            sn += y[0] * tau.sin();
+        }
+    }
+    2.0 / steps as f64 * cs.hypot(sn)
+}
+
+/// The hydraulic damper in series with its rubber (c₁ = 0.3, c₂ = 0.05 above v_k = 0.2,
+/// k_s = 2) on the oscillator: the harmonic balance (H = 9, 512 samples, the internal force
+/// solved periodic on the grid) against the RK4 integration above, below, on and above
+/// resonance, with the valve opening near resonance. Same tolerance as the memoryless laws:
+/// harmonic truncation of a kinked law, plus the trapezoidal rule's O(N⁻²) on the grid.
+#[test]
+fn series_hydraulic_damper_matches_time_integration() {
+    let law = (0.3, 0.05, 0.2, 2.0);
+    let model = oscillator(NonlinearKind::SeriesHydraulicDamper {
+        damping_low: law.0,
+        damping_high: law.1,
+        knee_velocity: law.2,
+        series_stiffness: law.3,
+    });
+    let mut hb = HbSettings::new(9);
+    hb.samples = Some(512);
+    let (mut p, _) = build_condensed(&model, &hb).unwrap();
+    let b = trace(&mut p, &ContinuationSettings::new(0.4, 2.2), &mut Silent).unwrap();
+    let amp = |x: &[f64]| x[1].hypot(x[2]);
+    let peak = b
+        .points
+        .iter()
+        .max_by(|a, c| amp(&a.unknowns).total_cmp(&amp(&c.unknowns)))
+        .unwrap()
+        .omega;
+    let newton = railvib::harmonic::newton::NewtonSettings {
+        max_iterations: 30,
+        tolerance: 1e-12,
+    };
+    for omega in [0.5, peak, 2.0] {
+        let sols = railvib::continuation::solutions_at(&mut p, &b, omega, &newton);
+        assert_eq!(sols.len(), 1, "one solution expected at Ω = {omega}");
+        let q = railvib::harmonic::hb::HbProblem::outputs(&mut p, &sols[0], omega)
+            .unwrap()
+            .remove(0);
+        let a_hb = q[1].hypot(q[2]);
+        let a_td = series_damper_oscillator_a1(law, omega, 400, 2000);
+        let e = (a_hb - a_td).abs() / a_td;
+        eprintln!("series damper: Ω = {omega:.4}: a1 HB {a_hb:.6}, time {a_td:.6}, rel {e:.2e}");
+        assert!(e < FIRST_HARMONIC_TOLERANCE, "Ω = {omega}: rel {e:e}");
+    }
+}

@@ -73,17 +73,21 @@ pub struct NonlinearSection {
     pub damping_high: Option<f64>,
     /// Knee (blow-off) velocity v_k of a `hydraulic_damper` (m/s, > 0).
     pub knee_velocity: Option<f64>,
+    /// Rubber-bushing stiffness k_s in series with a `hydraulic_damper` (N/m, > 0; optional:
+    /// without it the damper is rigidly mounted).
+    pub series_stiffness: Option<f64>,
 }
 
 impl NonlinearSection {
     /// The keys of the friction and damper laws, with whether each is given.
-    fn friction_keys(&self) -> [(&'static str, bool); 5] {
+    fn friction_keys(&self) -> [(&'static str, bool); 6] {
         [
             ("limit_force", self.limit_force.is_some()),
             ("epsilon", self.epsilon.is_some()),
             ("damping_low", self.damping_low.is_some()),
             ("damping_high", self.damping_high.is_some()),
             ("knee_velocity", self.knee_velocity.is_some()),
+            ("series_stiffness", self.series_stiffness.is_some()),
         ]
     }
 }

@@ -22,7 +22,7 @@ pub(super) fn friction_kind(
         key: key(k),
         problem: Box::new(problem),
     };
-    let given: [(&str, bool); 10] = [
+    let given: [(&str, bool); 11] = [
         ("coefficient", s.coefficient.is_some()),
         ("coefficients", s.coefficients.is_some()),
         ("stiffness", s.stiffness.is_some()),
@@ -33,11 +33,17 @@ pub(super) fn friction_kind(
         ("damping_low", s.damping_low.is_some()),
         ("damping_high", s.damping_high.is_some()),
         ("knee_velocity", s.knee_velocity.is_some()),
+        ("series_stiffness", s.series_stiffness.is_some()),
     ];
     let own: &[&str] = match s.kind.as_str() {
         "tanh_dry_friction" => &["limit_force", "epsilon"],
         "unilateral_spring" => &["stiffness", "gap", "side"],
-        "hydraulic_damper" => &["damping_low", "damping_high", "knee_velocity"],
+        "hydraulic_damper" => &[
+            "damping_low",
+            "damping_high",
+            "knee_velocity",
+            "series_stiffness",
+        ],
         "elastic_dry_friction" => &["stiffness", "limit_force"],
         other => panic!("friction_kind called for kind `{other}`"),
     };
@@ -120,10 +126,37 @@ pub(super) fn friction_kind(
                     },
                 ));
             }
-            NonlinearKind::HydraulicDamper {
-                damping_low: low,
-                damping_high: high,
-                knee_velocity: positive("knee_velocity", s.knee_velocity, "knee velocity", "m/s")?,
+            let knee = positive("knee_velocity", s.knee_velocity, "knee velocity", "m/s")?;
+            match s.series_stiffness {
+                None => NonlinearKind::HydraulicDamper {
+                    damping_low: low,
+                    damping_high: high,
+                    knee_velocity: knee,
+                },
+                Some(_) => {
+                    if high <= 0.0 {
+                        // The stroke rate must follow from the force: g must be invertible.
+                        return Err(err(
+                            "damping_high",
+                            ConfigProblem::NotPositive {
+                                value: high,
+                                quantity: "damping above the knee with a series_stiffness",
+                                unit: "N·s/m",
+                            },
+                        ));
+                    }
+                    NonlinearKind::SeriesHydraulicDamper {
+                        damping_low: low,
+                        damping_high: high,
+                        knee_velocity: knee,
+                        series_stiffness: positive(
+                            "series_stiffness",
+                            s.series_stiffness,
+                            "series stiffness",
+                            "N/m",
+                        )?,
+                    }
+                }
             }
         }
     })

@@ -276,16 +276,17 @@ impl AftPlan {
         jacobian: Option<&mut [f64]>,
         d_omega: Option<&mut [f64]>,
     ) {
-        if let crate::model::nonlinear::NonlinearKind::ElasticFriction {
-            stiffness,
-            limit_force,
-        } = element.kind
-        {
-            // Hysteretic: marched over the period (rate-independent, so ∂F/∂Ω = 0).
-            super::hysteretic::jenkins_forces(self, stiffness, limit_force, q, f_out, jacobian);
-            if let Some(dw) = d_omega {
-                dw.fill(0.0);
-            }
+        if element.kind.is_hysteretic() {
+            // An internal state: solved over the period.
+            super::hysteretic::state_forces(
+                self,
+                &element.kind,
+                q,
+                omega,
+                f_out,
+                jacobian,
+                d_omega,
+            );
             return;
         }
         let mut q_samples = std::mem::take(&mut self.q_samples);

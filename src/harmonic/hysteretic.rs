@@ -28,6 +28,7 @@
 //! on a stick–slip switch. The law does not depend on the rate, so `∂F/∂Ω = 0`.
 
 use super::aft::{coefficient_count, harmonic_of, AftPlan};
+use crate::model::nonlinear::NonlinearKind;
 
 /// Where the force of one sample of the second period comes from.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -78,6 +79,49 @@ fn basis(b: usize, tau: f64) -> f64 {
         c
     } else {
         s
+    }
+}
+
+/// Force coefficients, `∂F/∂Q` and `∂F/∂Ω` of a law with an internal state
+/// ([`NonlinearKind::is_hysteretic`]), at the coefficients `q` (m) and frequency `omega`
+/// (rad/s): the Jenkins element marched here, the damper with series rubber solved by
+/// [`super::maxwell`].
+///
+/// # Panics
+/// If `kind` has no internal state.
+pub fn state_forces(
+    plan: &mut AftPlan,
+    kind: &NonlinearKind,
+    q: &[f64],
+    omega: f64,
+    f_out: &mut [f64],
+    jacobian: Option<&mut [f64]>,
+    d_omega: Option<&mut [f64]>,
+) {
+    match *kind {
+        NonlinearKind::ElasticFriction {
+            stiffness,
+            limit_force,
+        } => {
+            jenkins_forces(plan, stiffness, limit_force, q, f_out, jacobian);
+            // Rate-independent.
+            if let Some(dw) = d_omega {
+                dw.fill(0.0);
+            }
+        }
+        NonlinearKind::SeriesHydraulicDamper {
+            damping_low,
+            damping_high,
+            knee_velocity,
+            series_stiffness,
+        } => super::maxwell::SeriesDamper {
+            damping_low,
+            damping_high,
+            knee_velocity,
+            series_stiffness,
+        }
+        .forces(plan, q, omega, f_out, jacobian, d_omega),
+        _ => panic!("state_forces called for the memoryless law {}", kind.name()),
     }
 }
 

@@ -13,5 +13,6 @@
 pub mod aft;
 pub mod hb;
 pub mod hysteretic;
+pub mod maxwell;
 pub mod newton;
 pub mod response;

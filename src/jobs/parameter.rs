@@ -325,6 +325,17 @@ pub fn scaled_elements(model: &Model, s: f64) -> Model {
                 stiffness: stiffness * s,
                 limit_force: limit_force * s,
             },
+            NonlinearKind::SeriesHydraulicDamper {
+                damping_low,
+                damping_high,
+                knee_velocity,
+                series_stiffness,
+            } => NonlinearKind::SeriesHydraulicDamper {
+                damping_low: damping_low * s,
+                damping_high: damping_high * s,
+                knee_velocity: *knee_velocity,
+                series_stiffness: series_stiffness * s,
+            },
         };
     }
     m
@@ -382,6 +393,17 @@ fn element_numbers(m: &Model) -> Vec<f64> {
                 stiffness,
                 limit_force,
             } => v.extend([*stiffness, *limit_force]),
+            NonlinearKind::SeriesHydraulicDamper {
+                damping_low,
+                damping_high,
+                knee_velocity,
+                series_stiffness,
+            } => v.extend([
+                *damping_low,
+                *damping_high,
+                *knee_velocity,
+                *series_stiffness,
+            ]),
         }
     }
     v

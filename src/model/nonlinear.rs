@@ -97,20 +97,38 @@ pub enum NonlinearKind {
         /// Slip limit force μN of the slider (N, > 0).
         limit_force: f64,
     },
+    /// Hydraulic damper (the blow-off law of [`NonlinearKind::HydraulicDamper`] on its stroke
+    /// `d`) in series with a rubber stiffness k_s: `f = k_s (q − d) = g(ḋ)`, so the force is an
+    /// internal state, `ḟ = k_s (q̇ − g⁻¹(f))`. The harmonic balance solves its periodic
+    /// internal equation on the AFT grid (`crate::harmonic::maxwell`);
+    /// [`NonlinearKind::evaluate`] gives the limit of a rigid rubber, `g(q̇)`, and the stages
+    /// that evaluate laws one instant at a time refuse it with [`HystereticUnsupported`].
+    SeriesHydraulicDamper {
+        /// Damping c₁ below the knee (N·s/m, > 0).
+        damping_low: f64,
+        /// Damping c₂ above the knee (N·s/m, > 0: the stroke rate must follow from the force).
+        damping_high: f64,
+        /// Knee velocity v_k (m/s, > 0).
+        knee_velocity: f64,
+        /// Series (rubber bushing) stiffness k_s (N/m, > 0).
+        series_stiffness: f64,
+    },
 }
 
 /// A stage that evaluates the element laws one instant at a time was given a hysteretic
 /// element, whose force needs the history of the slider.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
-    "{stage} cannot take the hysteretic element `{element}` (elastic_dry_friction): its \
-     force depends on the slider's history, which {stage} does not carry"
+    "{stage} cannot take the element `{element}` ({kind}): its force depends on an internal \
+     state (a slider's position or a damper's stroke), which {stage} does not carry"
 )]
 pub struct HystereticUnsupported {
     /// The stage that refuses (`the time integration of verify`).
     pub stage: &'static str,
-    /// The name of the first hysteretic element.
+    /// The name of the first element with an internal state.
     pub element: String,
+    /// Its kind (`elastic_dry_friction`, `hydraulic_damper`).
+    pub kind: &'static str,
 }
 
 /// `Err` naming the first hysteretic element of `elements`, for a stage that cannot march it.
@@ -122,6 +140,7 @@ pub fn refuse_hysteresis(
         Some(e) => Err(HystereticUnsupported {
             stage,
             element: e.name.clone(),
+            kind: e.kind.name(),
         }),
         None => Ok(()),
     }
@@ -189,6 +208,12 @@ impl NonlinearKind {
                 damping_low: c1,
                 damping_high: c2,
                 knee_velocity: vk,
+            }
+            | NonlinearKind::SeriesHydraulicDamper {
+                damping_low: c1,
+                damping_high: c2,
+                knee_velocity: vk,
+                ..
             } => {
                 if qd.abs() <= *vk {
                     (c1 * qd, 0.0, *c1)
@@ -222,7 +247,8 @@ impl NonlinearKind {
             | NonlinearKind::TanhFriction { .. }
             | NonlinearKind::UnilateralSpring { .. }
             | NonlinearKind::HydraulicDamper { .. }
-            | NonlinearKind::ElasticFriction { .. } => None,
+            | NonlinearKind::ElasticFriction { .. }
+            | NonlinearKind::SeriesHydraulicDamper { .. } => None,
         }
     }
 
@@ -234,13 +260,18 @@ impl NonlinearKind {
                 | NonlinearKind::CubicDamper { .. }
                 | NonlinearKind::TanhFriction { .. }
                 | NonlinearKind::HydraulicDamper { .. }
+                | NonlinearKind::SeriesHydraulicDamper { .. }
         )
     }
 
-    /// True for a law whose force depends on its history (the Jenkins element), which the
-    /// AFT marches over the period instead of evaluating sample by sample.
+    /// True for a law whose force depends on an internal state (the Jenkins element, the
+    /// damper with series rubber), which the AFT solves over the period instead of
+    /// evaluating sample by sample.
     pub fn is_hysteretic(&self) -> bool {
-        matches!(self, NonlinearKind::ElasticFriction { .. })
+        matches!(
+            self,
+            NonlinearKind::ElasticFriction { .. } | NonlinearKind::SeriesHydraulicDamper { .. }
+        )
     }
 
     /// Short name of the kind, as used in configuration files.
@@ -253,7 +284,9 @@ impl NonlinearKind {
             NonlinearKind::Stop { .. } => "stop",
             NonlinearKind::TanhFriction { .. } => "tanh_dry_friction",
             NonlinearKind::UnilateralSpring { .. } => "unilateral_spring",
-            NonlinearKind::HydraulicDamper { .. } => "hydraulic_damper",
+            NonlinearKind::HydraulicDamper { .. } | NonlinearKind::SeriesHydraulicDamper { .. } => {
+                "hydraulic_damper"
+            }
             NonlinearKind::ElasticFriction { .. } => "elastic_dry_friction",
         }
     }
