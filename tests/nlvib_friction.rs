@@ -66,10 +66,11 @@ fn stuck_guess(model: &Model, harmonics: usize, omega: f64) -> Vec<f64> {
             .unwrap();
         a.swap(c, piv);
         x.swap(c, piv);
+        let pivot = a[c].clone();
         for r in c + 1..n {
-            let f = a[r][c] / a[c][c];
-            for j in c..n {
-                a[r][j] -= f * a[c][j];
+            let f = a[r][c] / pivot[c];
+            for (v, p) in a[r][c..].iter_mut().zip(&pivot[c..]) {
+                *v -= f * p;
             }
             x[r] -= f * x[c];
         }
@@ -180,7 +181,8 @@ fn compare(example: &str, min_points: usize) -> (f64, usize) {
         rows.len()
     );
     eprintln!(
-        "{example}: {compared} of {} points, worst relative difference {worst:.2e}",
+        "{example}: {compared} of {} points compared ({uncovered} off our branches), worst \
+         relative difference {worst:.2e}",
         rows.len()
     );
     (worst, compared)

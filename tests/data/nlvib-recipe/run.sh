@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Re-makes the NLvib reference curves of tests/data/nlvib-03 and nlvib-07 under GNU Octave
-# (each folder's README.md says how its points are reached; about 4 min for 03, 3 min for 07).
+# (each folder's README.md says how its points are reached; about 4 min for 03, 6 min for 07 on a loaded machine).
 # Usage: tests/data/nlvib-recipe/run.sh /path/to/NLvib
 # NLvib (the MATLAB/Octave toolbox of M. Krack and J. Gross, GPL) is not part of railvib:
 # give the path of a checkout of it. These scripts only call its functions.
