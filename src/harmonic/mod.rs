@@ -12,5 +12,7 @@
 
 pub mod aft;
 pub mod hb;
+pub mod hysteretic;
+pub mod maxwell;
 pub mod newton;
 pub mod response;
