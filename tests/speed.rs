@@ -941,3 +941,111 @@ fn label_only_gives_the_default_labels_on_the_delayed_track_curve() {
     );
     assert!(d.is_stable() && (d.max_abs - s.max_abs).abs() <= 1e-6);
 }
+
+/// `speed.json`'s peaks under a harmonic-4 track excitation. With loads on HB harmonic 4 only,
+/// the cubic spring maps multiples of 4 onto multiples of 4 (the products of cos 4kτ are
+/// cosines of multiples of 4τ), so the exact harmonic-1 response is zero: the `*_a1` columns
+/// hold round-off, which the CSV shows (below 1e-9 of the `force_max` columns), and no peak of
+/// them is reported. Every reported peak names its base frequency Ω/2π and its response
+/// harmonic, here 4, and the response frequency 4·Ω/2π. The x tick labels of `speed.svg`
+/// (three panels over 290–340 km/h, the range of the documented slab case) stand apart by at
+/// least half their glyphs' height, about a space: before, eleven labels per panel stood 2 px
+/// apart and read as one string.
+#[test]
+fn speed_peaks_are_of_responding_columns_at_their_harmonic() {
+    let mut set = vec![
+        "excitation.kind=\"track\"",
+        "excitation.harmonics=[{order = 4, amplitude = 0.002}]",
+        "harmonic_balance.harmonics=6",
+    ];
+    set.extend(COIL);
+    let v = job(&set);
+    let r = speed::run(&v, 290.0, 340.0, &quick(), &mut Silent).unwrap();
+    let dir = std::env::temp_dir().join(format!("railvib-speed-peaks-{}", std::process::id()));
+    railvib::output::speed::files(&v, &r, "test")
+        .unwrap()
+        .commit(&dir)
+        .unwrap();
+    let (h, rows) = csv_of(&dir.join("speed.csv"));
+    let largest = |name: &str| {
+        let c = h.iter().position(|x| x == name).unwrap();
+        rows.iter().map(|r| r[c].abs()).fold(0.0, f64::max)
+    };
+    for s in 1..=4 {
+        let a1 = largest(&format!("spring{s}_force_a1"));
+        let max = largest(&format!("spring{s}_force_max"));
+        assert!(
+            max > 0.0 && a1 <= 1e-9 * max,
+            "spring {s}: {a1} against {max}"
+        );
+    }
+    let j: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("speed.json")).unwrap()).unwrap();
+    let svg = std::fs::read_to_string(dir.join("speed.svg")).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let labels = numeric_labels(&svg);
+    assert!(labels.len() > 10, "{labels:?}");
+    for (i, a) in labels.iter().enumerate() {
+        for b in &labels[i + 1..] {
+            let same_row = a.2 < b.3 && b.2 < a.3;
+            let gap = 0.5 * (a.3 - a.2).max(b.3 - b.2);
+            let apart = a.1 + gap <= b.0 || b.1 + gap <= a.0;
+            assert!(!same_row || apart, "tick labels overlap: {a:?} and {b:?}");
+        }
+    }
+    let peaks = j["extra"]["engineering"]["peaks"].as_object().unwrap();
+    assert!(peaks.contains_key("coil_stress") && peaks.contains_key("carbody_wz"));
+    for (name, p) in peaks {
+        assert!(!name.ends_with("_a1"), "a peak of round-off: {name} {p}");
+        let w = p["omega"].as_f64().unwrap();
+        let base = p["base_frequency_hz"].as_f64().unwrap();
+        let resp = p["response_frequency_hz"].as_f64().unwrap();
+        assert_eq!(p["harmonic"].as_u64(), Some(4), "{name} {p}");
+        assert!((base - w / (2.0 * std::f64::consts::PI)).abs() <= 1e-12 * base);
+        assert!((resp - 4.0 * base).abs() <= 1e-12 * resp, "{name} {p}");
+    }
+    // The comfort figure names the standard whose constants it uses.
+    let unit = j["extra"]["engineering"]["units"]["awb_rms"]
+        .as_str()
+        .unwrap();
+    assert!(
+        unit.contains("EN 12299") && !unit.contains("2631"),
+        "{unit}"
+    );
+}
+
+/// The bounding boxes `(x_min, x_max, y_min, y_max, text)` (px) of the numeric labels of an
+/// SVG that railvib writes: each label is a `<path>` of glyph outlines with its text as
+/// `<title>`, and every command of its `d` attribute (M, L, Q, C, Z) lists x y pairs, whose
+/// extent is the label's box.
+fn numeric_labels(svg: &str) -> Vec<(f64, f64, f64, f64, String)> {
+    let mut out = Vec::new();
+    for line in svg.lines() {
+        let (Some(d), Some(t)) = (
+            line.strip_prefix("<path d=\"")
+                .and_then(|l| l.split('"').next()),
+            line.split("<title>")
+                .nth(1)
+                .and_then(|t| t.split("</title>").next()),
+        ) else {
+            continue;
+        };
+        if t.parse::<f64>().is_err() {
+            continue;
+        }
+        let nums: Vec<f64> = d
+            .split(|c: char| c.is_ascii_alphabetic() || c == ' ')
+            .filter_map(|x| x.parse().ok())
+            .collect();
+        let (mut bx, mut by) = (
+            (f64::INFINITY, f64::NEG_INFINITY),
+            (f64::INFINITY, f64::NEG_INFINITY),
+        );
+        for p in nums.chunks_exact(2) {
+            bx = (bx.0.min(p[0]), bx.1.max(p[0]));
+            by = (by.0.min(p[1]), by.1.max(p[1]));
+        }
+        out.push((bx.0, bx.1, by.0, by.1, t.to_string()));
+    }
+    out
+}

@@ -24,8 +24,8 @@
 //!
 //! # EN 12299 weighted rms acceleration (Wb)
 //!
-//! The vertical weighting Wb of EN 12299:2009 (Annex A), which is ISO 2631-4:2001's Wb, is the
-//! product, with s = iω and ω_i = 2π f_i,
+//! The vertical weighting Wb of EN 12299:2009 (Annex A) is the product, with s = iω and
+//! ω_i = 2π f_i,
 //! - band limiting high pass, f₁ = 0.4 Hz, Q₁ = 1/√2: `s² / (s² + ω₁ s/Q₁ + ω₁²)`;
 //! - band limiting low pass, f₂ = 100 Hz, Q₂ = 1/√2: `ω₂² / (s² + ω₂ s/Q₂ + ω₂²)`;
 //! - acceleration–velocity transition, f₃ = f₄ = 16 Hz, Q₄ = 0.63:
@@ -33,6 +33,10 @@
 //! - upward step, f₅ = 2.5 Hz, Q₅ = 0.8, f₆ = 4 Hz, Q₆ = 0.8:
 //!   `(s² + ω₅ s/Q₅ + ω₅²) / (s² + ω₆ s/Q₆ + ω₆²) · ω₆²/ω₅²`;
 //! - gain K = 0.4.
+//!
+//! These are EN 12299's constants as `docs/railway-facts.md` lists them. ISO 2631-4 defines a
+//! Wb of its own, which this module does not implement: the results are labelled EN 12299
+//! alone.
 //!
 //! For a steady periodic signal the weighted rms over a period is exact from the harmonics:
 //! `a_wb,rms = √(Σ_k |Wb(f_k)|² b_k² / 2)`; the mean (k = 0) is removed by the high pass.
@@ -72,7 +76,7 @@ pub fn sperling(harmonics: &[(f64, f64)]) -> f64 {
         .powf(0.1)
 }
 
-/// The EN 12299 / ISO 2631-4 Wb weighting as a complex gain at f (Hz).
+/// The EN 12299 Wb weighting (module docs) as a complex gain at f (Hz).
 pub fn wb(f: f64) -> Complex64 {
     let s = Complex64::new(0.0, 2.0 * PI * f);
     let w = |hz: f64| 2.0 * PI * hz;

@@ -113,24 +113,135 @@ fn power_of(header: &str) -> f64 {
     }
 }
 
+/// Share of the largest column of its kind ([`kind_of`]) below which a column carries no
+/// response and gets no peak: a quantity that is zero in exact arithmetic (the harmonic-1
+/// force under a harmonic-4 excitation, which a polynomial spring never maps back onto
+/// harmonic 1) holds round-off, 10⁻¹³ or less of the largest; a true response a millionth of
+/// the largest is far below anything an engineer reads off a peak. The comparison is made on
+/// `(y / y_max)^(1/p)`, p the power of [`power_of`], so that Wz (∝ b^0.3, whose round-off
+/// is 10⁻⁴ of the largest) is judged by the acceleration it comes from.
+pub const PEAK_THRESHOLD: f64 = 1e-6;
+
+/// The kind of quantity a column holds, whose columns are compared with each other by
+/// [`PEAK_THRESHOLD`]: forces (N), stresses (Pa), accelerations (m/s², weighted or not),
+/// Wz, and ratios.
+fn kind_of(header: &str) -> &'static str {
+    if header.ends_with("_wz") {
+        "wz"
+    } else if header == "coil_stress_ratio" {
+        "ratio"
+    } else {
+        display_unit(header).1
+    }
+}
+
+/// The harmonic k whose frequency k·Ω the quantity `header` responds at in a row: 1 for the
+/// first-harmonic columns; for the other spring and coil columns the harmonic of the largest
+/// force amplitude over the links (of that spring, or of every spring for the coil-wide
+/// columns); for the accelerations the harmonic of the largest amplitude at that point, and
+/// for Wz and the Wb rms the harmonic whose weighted term is largest
+/// ([`crate::analysis::comfort`]). `None` when nothing responds (every amplitude zero).
+pub fn response_harmonic(header: &str, q: &RowQuantities) -> Option<usize> {
+    use crate::analysis::comfort::{sperling_single, wb};
+    use crate::analysis::engineering::{ACCELERATION_POINTS, COMFORT_POINTS};
+    let argmax = |amp: &dyn Fn(usize) -> f64, h: usize| -> Option<usize> {
+        (1..=h)
+            .map(|k| (k, amp(k)))
+            .filter(|(_, a)| a.is_finite() && *a > 0.0)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(k, _)| k)
+    };
+    if header.ends_with("_a1") {
+        return Some(1);
+    }
+    let springs: Vec<usize> = match header
+        .strip_prefix("spring")
+        .and_then(|t| t.split_once('_'))
+        .and_then(|(n, _)| n.parse::<usize>().ok())
+    {
+        Some(s) if (1..=q.springs.len()).contains(&s) => vec![s - 1],
+        _ if header.starts_with("coil_") => (0..q.springs.len()).collect(),
+        _ => Vec::new(),
+    };
+    if !springs.is_empty() {
+        let links: Vec<_> = springs
+            .iter()
+            .flat_map(|&s| q.springs[s].links.iter())
+            .collect();
+        let h = links.iter().map(|l| l.harmonics()).max().unwrap_or(0);
+        let amp = |k: usize| links.iter().map(|l| l.amplitude(k)).fold(0.0, f64::max);
+        return argmax(&amp, h);
+    }
+    let (p, name, tail) = ACCELERATION_POINTS
+        .iter()
+        .enumerate()
+        .find_map(|(p, name)| {
+            let tail = header.strip_prefix(name)?;
+            ["_acc_max", "_wz", "_awb_rms"]
+                .contains(&tail)
+                .then_some((p, *name, tail))
+        })?;
+    let a = &q.accelerations[p];
+    let f = |k: usize| k as f64 * a.omega / (2.0 * PI);
+    let comfort = COMFORT_POINTS.contains(&name);
+    match tail {
+        "_wz" if comfort => argmax(&|k| sperling_single(a.amplitude(k), f(k)), a.harmonics()),
+        "_awb_rms" if comfort => argmax(&|k| wb(f(k)).norm() * a.amplitude(k), a.harmonics()),
+        _ => argmax(&|k| a.amplitude(k), a.harmonics()),
+    }
+}
+
 /// `engineering` of the JSON record: units, the coils, the static stress, and the refined
-/// peak (Ω in rad/s and ω/ω_c3, with branch and stability) of every column except the
-/// per-harmonic accelerations and the 0/1 flag.
+/// peak of every column that carries response ([`PEAK_THRESHOLD`]) except the per-harmonic
+/// accelerations and the 0/1 flag: its value, Ω (rad/s) and ω/ω_c3, the base frequency Ω/2π
+/// (Hz), the harmonic k of the response there ([`response_harmonic`], at the largest sample)
+/// and its frequency k·Ω/2π (Hz), with branch and stability.
 pub fn json(result: &FrcResult, v: &Vehicle) -> serde_json::Value {
     let cols = columns(result, v);
     if cols.is_empty() {
         return serde_json::Value::Null;
     }
+    let q = row_quantities(result, v).unwrap_or_default();
     let w = v.derived.omega_c3;
+    let largest = |c: &Column| {
+        c.values
+            .iter()
+            .copied()
+            .filter(|y| y.is_finite())
+            .fold(0.0, f64::max)
+    };
+    let mut kind_max: std::collections::HashMap<&str, f64> = Default::default();
+    for c in &cols {
+        let m = kind_max.entry(kind_of(&c.header)).or_insert(0.0);
+        *m = m.max(largest(c));
+    }
+    let starts: Vec<usize> = result
+        .branches
+        .iter()
+        .scan(0, |o, b| {
+            let s = *o;
+            *o += b.rows.len();
+            Some(s)
+        })
+        .collect();
     let mut peaks = serde_json::Map::new();
     for c in cols
         .iter()
         .filter(|c| !c.header.contains("_acc_a") && c.header != "coil_over_limit")
     {
-        if let Some((b, p, stable)) = peak_of(result, &c.values, power_of(&c.header)) {
+        let power = power_of(&c.header);
+        let top = kind_max[kind_of(&c.header)];
+        if !(top > 0.0 && (largest(c) / top).powf(1.0 / power) >= PEAK_THRESHOLD) {
+            continue;
+        }
+        if let Some((b, p, stable)) = peak_of(result, &c.values, power) {
+            let base = p.x / (2.0 * PI);
+            let k = q
+                .get(starts[b] + p.sample)
+                .and_then(|r| response_harmonic(&c.header, r));
             peaks.insert(
                 c.header.clone(),
-                json!({"value": p.y, "omega": p.x, "omega_norm": p.x / w, "frequency_hz": p.x / (2.0 * PI), "branch": b, "refined": p.refined, "stable": stable}),
+                json!({"value": p.y, "omega": p.x, "omega_norm": p.x / w, "base_frequency_hz": base, "harmonic": k, "response_frequency_hz": k.map(|k| k as f64 * base), "branch": b, "refined": p.refined, "stable": stable}),
             );
         }
     }
@@ -149,7 +260,7 @@ pub fn json(result: &FrcResult, v: &Vehicle) -> serde_json::Value {
             "stress": "Pa (shear, τ = K_W·8FD/(πd³))",
             "acceleration": "m/s²",
             "wz": "Sperling's ride index (vertical, Garg & Dukkipati 1984 §12.3)",
-            "awb_rms": "m/s², Wb-weighted rms (EN 12299 / ISO 2631-4)",
+            "awb_rms": "m/s², Wb-weighted rms (the Wb weighting of EN 12299)",
             "omega": "rad/s",
         },
         "static_force_n": static_force(v),

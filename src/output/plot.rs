@@ -218,12 +218,14 @@ where
     DB::ErrorType: 'static,
 {
     let ((x0, x1), (y0, y1)) = ranges(fig)?;
+    let plot_width = f64::from(root.dim_in_pixel().0) - 2.0 * MARGIN - Y_LABEL_AREA;
+    let x_ticks = x_tick_count(x0, x1, plot_width);
     let mut builder = ChartBuilder::on(&root);
     builder
         .caption(&fig.title, ("sans-serif", 26))
-        .margin(18)
+        .margin(MARGIN as u32)
         .x_label_area_size(62)
-        .y_label_area_size(100);
+        .y_label_area_size(Y_LABEL_AREA as u32);
     if fig.log_y {
         let mut chart = builder
             .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
@@ -235,7 +237,9 @@ where
             .label_style(("sans-serif", 17))
             .axis_desc_style(("sans-serif", 20))
             .light_line_style(RGBColor(235, 235, 235))
+            .x_labels(x_ticks)
             .y_label_formatter(&|v| format!("{v:.1e}"))
+            .x_label_formatter(&|v| short_number(*v))
             .draw()
             .map_err(draw_err)?;
         draw_series(&mut chart, fig)?;
@@ -250,6 +254,7 @@ where
             .label_style(("sans-serif", 17))
             .axis_desc_style(("sans-serif", 20))
             .light_line_style(RGBColor(235, 235, 235))
+            .x_labels(x_ticks)
             .y_label_formatter(&|v| short_number(*v))
             .x_label_formatter(&|v| short_number(*v))
             .draw()
@@ -257,6 +262,58 @@ where
         draw_series(&mut chart, fig)?;
     }
     Ok(())
+}
+
+/// Margin around a chart (px).
+const MARGIN: f64 = 18.0;
+/// Width of the y-axis label area (px).
+const Y_LABEL_AREA: f64 = 100.0;
+/// Size of the tick labels (px), as the mesh sets it.
+const TICK_LABEL_SIZE: f32 = 17.0;
+/// Least free space between two x tick labels (px), about one digit.
+const TICK_GAP: f64 = 12.0;
+
+/// Width (px) of `text` in the embedded DejaVu Sans at `size` px, kerning included, as the
+/// backends lay it out.
+fn text_width(text: &str, size: f32) -> f64 {
+    use ab_glyph::{Font, ScaleFont};
+    let font = super::svg::font();
+    let sf = font.as_scaled(size);
+    let mut x = 0.0;
+    let mut prev = None;
+    for c in text.chars() {
+        let g = sf.glyph_id(c);
+        if let Some(p) = prev {
+            x += sf.kern(p, g);
+        }
+        x += sf.h_advance(g);
+        prev = Some(g);
+    }
+    f64::from(x)
+}
+
+/// Most x tick labels on an axis `x0..x1` drawn `plot_width` px wide, so that no two labels
+/// touch: plotters places at most n labels at a step s > (x1 − x0)/n (a count
+/// `⌊(x1 − x0)/s⌋ + 1 ≤ n`), so their centres lie more than `plot_width/n` apart, and n is
+/// the largest (at most plotters' default of 10) for which that spacing holds the widest
+/// label and [`TICK_GAP`]. The widest label is bounded by [`short_number`] of the end of
+/// largest magnitude with a minus sign and the decimals of the finest step that can occur,
+/// one more than those of (x1 − x0)/n (a step 2.5·10^k has one more than 10^k).
+pub(crate) fn x_tick_count(x0: f64, x1: f64, plot_width: f64) -> usize {
+    let span = (x1 - x0).abs();
+    let big = x0.abs().max(x1.abs());
+    (2..=10)
+        .rev()
+        .find(|&n| {
+            let label = if (1e-3..1e5).contains(&big) && span > 0.0 {
+                let decimals = (1.0 - (span / n as f64).log10().floor()).max(0.0) as usize;
+                format!("-{big:.decimals$}")
+            } else {
+                format!("{:.2e}", -big)
+            };
+            plot_width / n as f64 >= text_width(&label, TICK_LABEL_SIZE) + TICK_GAP
+        })
+        .unwrap_or(2)
 }
 
 /// A tick label with no more digits than needed.
