@@ -30,8 +30,10 @@ pub struct EigenError {
 /// NaN/∞ already present in `A`).
 #[derive(Debug, Error, Clone, Copy, PartialEq)]
 #[error(
-    "singular {n}×{n} matrix: pivot {pivot} of the LU factorisation is {size:e} \
-     (largest pivot {largest:e})"
+    "singular {n}×{n} matrix: pivot {pivot} of the LU factorisation is {size} \
+     (largest pivot {largest})",
+    size = crate::limits::Sig(*size),
+    largest = crate::limits::Sig(*largest)
 )]
 pub struct LuError {
     /// Order `n` of the matrix.

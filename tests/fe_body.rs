@@ -345,7 +345,7 @@ fn bad_modal_data_names_the_file_and_the_key() {
         &moved,
         "",
         "vehicle.body.modal_data.front_pivot",
-        &["x_m = 4.2", "3.69"],
+        &["x_m = 4.2", "3.7 m"],
     );
     // Not a number; a negative elastic frequency; a repeated mode; a non-positive modal mass.
     let line3 = modes.lines().nth(3).unwrap().to_string();
@@ -394,7 +394,7 @@ fn bad_modal_data_names_the_file_and_the_key() {
     write(&dir, "vehicle.toml", &body("mass = 40000.0"));
     let e = load(&cfg).expect_err("a mass mismatch is refused");
     assert_eq!(e.key, "vehicle.body.mass", "{e}");
-    assert!(e.to_string().contains("4.400000e4"), "{e}");
+    assert!(e.to_string().contains("set body.mass = 44000"), "{e}");
     // Both ways of giving the body's modes.
     write(
         &dir,

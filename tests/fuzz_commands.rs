@@ -24,7 +24,8 @@
 //! campaign of 1500 cases (seed 20261225, 152 s) ended 176/1295/24 in exit 0/1/2 with 5
 //! reported failures, all of the harness: a drawn `a:b:0:n` is a one-value list, not a range,
 //! so shard 0/2 of its one-point grid is empty and exits 0 with nothing computed, which the
-//! generator had counted as out of range.
+//! generator had counted as out of range. The generator now draws a zero count only as the
+//! range's own third field (`a:b:0`), and a bad end as `NaN`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -218,7 +219,10 @@ fn draw(rng: &mut Rng) -> Case {
             let jobs = take(&mut ok, rng.pick(&["1"], &["0", "100000"]));
             let a = take(
                 &mut ok,
-                rng.pick(&["0.05:0.1", "0.1:0.15"], &["NaN:0.1", "0.1:0.2:0"]),
+                // The count is the range's third field, drawn above (0 among its bad values):
+                // an end pair with a count of its own would make four fields, which the grid
+                // reads as a one-value list, not as a range.
+                rng.pick(&["0.05:0.1", "0.1:0.15"], &["NaN:0.1", "0.1:NaN"]),
             );
             let mut v = s(&[
                 "sweep",

@@ -234,6 +234,7 @@ fn grids_and_jobs_beyond_their_caps_are_refused_at_once() {
 #[test]
 fn absurd_values_are_refused_at_load_naming_the_key() {
     let d = tmpdir("absurd");
+    let duf = duffing();
     let o = d.join("out");
     let o = o.to_str().unwrap();
     let coil = [
@@ -275,6 +276,14 @@ fn absurd_values_are_refused_at_load_naming_the_key() {
             "--at must lie in [1e-6, 1e6]",
         ),
         (
+            vec!["frc", &duf, "--set", "continuation.omega_end=1e300"],
+            "key `continuation.omega_end`: Ω = 1e300 rad/s must lie in [1e-6, 1e6] rad/s",
+        ),
+        (
+            vec!["frc", "--set", "continuation.omega_norm_start=1e-300"],
+            "key `continuation.omega_start`: Ω = 3.3959",
+        ),
+        (
             vec!["map", "--speed", "1e-300:300:3", "--wavelength", "2:10:2"],
             "--speed: every speed must lie in",
         ),
@@ -292,7 +301,13 @@ fn absurd_values_are_refused_at_load_naming_the_key() {
         );
         let longest = err
             .split(|c: char| !(c.is_ascii_digit() || c == '.'))
-            .map(|t| t.chars().filter(char::is_ascii_digit).count())
+            // Significant digits: the leading zeros of 0.000339596 are not.
+            .map(|t| {
+                t.trim_start_matches(['0', '.'])
+                    .chars()
+                    .filter(char::is_ascii_digit)
+                    .count()
+            })
             .max()
             .unwrap_or(0);
         assert!(
@@ -301,6 +316,41 @@ fn absurd_values_are_refused_at_load_naming_the_key() {
         );
         assert!(!Path::new(o).exists(), "{args:?} wrote files");
     }
+}
+
+/// Numbers in error messages printed every digit of their shortest round trip (`{}`) or 16
+/// digits of mantissa (`{:e}`): the LU failure that followed an absurd range read "pivot 5 of the
+/// LU factorisation is 9.93217244215106e-1 (largest pivot 1.0289668455404948e0)". Every f64
+/// of an error message now goes through `limits::Sig` (6 significant digits); the expected
+/// texts are that rule applied by hand.
+#[test]
+fn numbers_in_error_messages_keep_six_significant_digits() {
+    let lu = railvib::linalg::LuError {
+        n: 16,
+        pivot: 5,
+        size: 9.93217244215106e-1,
+        largest: 1.0289668455404948,
+    };
+    assert_eq!(
+        lu.to_string(),
+        "singular 16×16 matrix: pivot 5 of the LU factorisation is 0.993217 (largest pivot \
+         1.02897)"
+    );
+    let p = railvib::model::vehicle::VehicleProblem::NotInOpen {
+        value: 1.0 / 3.0,
+        min: 0.0,
+        max: 5.235987755982988e21,
+    };
+    assert_eq!(p.to_string(), "must lie in (0, 5.23599e21), got 0.333333");
+    let n: railvib::harmonic::newton::NewtonError<railvib::harmonic::hb::HbError> =
+        railvib::harmonic::newton::NewtonError::NotConverged {
+            iterations: 30,
+            residual: 1.234567891e-7,
+        };
+    assert_eq!(
+        n.to_string(),
+        "Newton did not converge in 30 iterations (residual 1.23457e-7)"
+    );
 }
 
 // ---- errors that name the right file ---------------------------------------------------------

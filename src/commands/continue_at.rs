@@ -94,7 +94,9 @@ pub fn run(
 /// DOFs with K_ii > 0 and M_ii > 0: each is the frequency of DOF i with every other held, and
 /// their range brackets the natural frequencies in order of magnitude. `None` for a sparse
 /// structure or when no DOF has both.
-fn diagonal_frequencies(system: &crate::structure::system::LinearSystem) -> Option<(f64, f64)> {
+pub(super) fn diagonal_frequencies(
+    system: &crate::structure::system::LinearSystem,
+) -> Option<(f64, f64)> {
     if system.sparse().is_some() {
         return None;
     }

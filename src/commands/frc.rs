@@ -22,6 +22,7 @@ pub struct FrcArgs {
 /// `continuation.max_points`.
 pub fn run(args: &FrcArgs, monitor: &mut impl Monitor) -> Result<Outcome<FrcResult>, CommandError> {
     let loaded = args.source.load()?;
+    super::check_frequency_range(&loaded)?;
     if let Some(v) = loaded.vehicle() {
         monitor.note(&vehicle_line(v));
     }

@@ -188,10 +188,32 @@ pub enum CommandError {
         /// The highest (rad/s).
         hi: f64,
     },
-    /// `--at` lies outside the configured continuation range.
+    /// An end of the configured frequency range further than
+    /// [`crate::limits::MAX_FREQUENCY_RATIO`] from the model's frequencies (ω_c3 for a
+    /// vehicle, the diagonal frequencies √(K_ii/M_ii) of a general structure).
     #[error(
-        "--at {at} (Ω = {omega} rad/s) lies outside the continuation range [{lo}, {hi}] rad/s"
+        "key `continuation.{key}`: Ω = {omega} rad/s must lie in [{lo}, {hi}] rad/s, a factor \
+         {ratio} either side of the model's {what} ({FREQUENCY_REASON})",
+        omega = crate::limits::Sig(*omega),
+        lo = crate::limits::Sig(*lo),
+        hi = crate::limits::Sig(*hi),
+        ratio = crate::limits::Sig(crate::limits::MAX_FREQUENCY_RATIO),
+        FREQUENCY_REASON = crate::limits::FREQUENCY_REASON
     )]
+    FrequencyFarFromModes {
+        /// The key (`omega_start` or `omega_end`; `omega_norm_*` of a vehicle sets them).
+        key: &'static str,
+        /// The frequency it gives (rad/s).
+        omega: f64,
+        /// The lowest allowed frequency (rad/s).
+        lo: f64,
+        /// The highest (rad/s).
+        hi: f64,
+        /// The model's frequencies the bounds come from, in words.
+        what: String,
+    },
+    /// `--at` lies outside the configured continuation range.
+    #[error("--at {at} (Ω = {omega} rad/s) lies outside the continuation range [{lo}, {hi}] rad/s", at = crate::limits::Sig(*at), omega = crate::limits::Sig(*omega), lo = crate::limits::Sig(*lo), hi = crate::limits::Sig(*hi))]
     AtOutsideRange {
         /// The value given.
         at: f64,
@@ -203,13 +225,13 @@ pub enum CommandError {
         hi: f64,
     },
     /// No harmonic-balance solution lies at the requested frequency.
-    #[error("no harmonic-balance solution found at Ω = {omega} rad/s")]
+    #[error("no harmonic-balance solution found at Ω = {omega} rad/s", omega = crate::limits::Sig(*omega))]
     NoSolution {
         /// The frequency (rad/s).
         omega: f64,
     },
     /// `--step-factor` outside (0, 1].
-    #[error("--step-factor must lie in (0, 1], got {value}")]
+    #[error("--step-factor must lie in (0, 1], got {value}", value = crate::limits::Sig(*value))]
     StepFactor {
         /// The value given.
         value: f64,
@@ -357,6 +379,48 @@ fn omega_of(loaded: &Loaded, at: f64, rad_s: bool) -> f64 {
         .filter(|_| !rad_s)
         .unwrap_or(1.0);
     at * scale
+}
+
+/// Checks the ends of the configured continuation range against the model's frequencies: for
+/// a vehicle Ω/ω_c3, for a dense general structure Ω against its diagonal frequencies
+/// √(K_ii/M_ii), each within [`crate::limits::MAX_FREQUENCY_RATIO`] (no mode responds other
+/// than statically or as a mass further out). A sparse structure is not checked (its modes are
+/// not at hand before the run).
+pub fn check_frequency_range(loaded: &Loaded) -> Result<(), CommandError> {
+    let r = crate::limits::MAX_FREQUENCY_RATIO;
+    let (lo, hi, what) = if let Some(v) = loaded.vehicle() {
+        let w = v.derived.omega_c3;
+        let what = format!(
+            "ω_c3 = {} rad/s; omega_norm_start and omega_norm_end give Ω/ω_c3",
+            crate::limits::Sig(w)
+        );
+        (w / r, w * r, what)
+    } else if let Some((a, b)) = continue_at::diagonal_frequencies(&loaded.job().model.system) {
+        (
+            a / r,
+            b * r,
+            format!(
+                "diagonal frequencies √(K_ii/M_ii) in [{}, {}] rad/s",
+                crate::limits::Sig(a),
+                crate::limits::Sig(b)
+            ),
+        )
+    } else {
+        return Ok(());
+    };
+    let c = &loaded.job().continuation;
+    for (key, omega) in [("omega_start", c.omega_start), ("omega_end", c.omega_end)] {
+        if !(lo..=hi).contains(&omega) {
+            return Err(CommandError::FrequencyFarFromModes {
+                key,
+                omega,
+                lo,
+                hi,
+                what,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// The frc options of the command line: every branch or the one from omega_start, with or

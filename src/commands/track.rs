@@ -28,7 +28,7 @@ pub struct TrackArgs {
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum TrackRangeError {
     /// `--from` or `--to` not a finite number > 0.
-    #[error("--{option}: must be a finite frequency > 0 Hz, got {value}")]
+    #[error("--{option}: must be a finite frequency > 0 Hz, got {value}", value = crate::limits::Sig(*value))]
     NotPositive {
         /// `from` or `to`.
         option: &'static str,
@@ -36,7 +36,7 @@ pub enum TrackRangeError {
         value: f64,
     },
     /// `--from` not below `--to`.
-    #[error("--from ({from} Hz) must be below --to ({to} Hz)")]
+    #[error("--from ({from} Hz) must be below --to ({to} Hz)", from = crate::limits::Sig(*from), to = crate::limits::Sig(*to))]
     Reversed {
         /// `--from` (Hz).
         from: f64,

@@ -68,7 +68,7 @@ pub enum ConfigProblem {
         why: &'static str,
     },
     /// A number that must be finite and > 0 was not.
-    #[error("must be a finite {quantity} > 0 {unit}, got {value}")]
+    #[error("must be a finite {quantity} > 0 {unit}, got {value}", value = crate::limits::Sig(*value))]
     NotPositive {
         /// The value given.
         value: f64,
@@ -78,7 +78,7 @@ pub enum ConfigProblem {
         unit: &'static str,
     },
     /// A number that must be ≥ 0 was negative.
-    #[error("must be ≥ 0 {unit}, got {value}")]
+    #[error("must be ≥ 0 {unit}, got {value}", value = crate::limits::Sig(*value))]
     Negative {
         /// The value given.
         value: f64,
@@ -107,7 +107,7 @@ pub enum ConfigProblem {
         dofs: usize,
     },
     /// A number that must be finite was not.
-    #[error("{what} must be a finite number, got {value}")]
+    #[error("{what} must be a finite number, got {value}", value = crate::limits::Sig(*value))]
     NotFinite {
         /// What the number is (`a weight`, `the amplitude`).
         what: String,

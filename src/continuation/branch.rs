@@ -106,12 +106,10 @@ impl std::fmt::Display for CorrectorFailure {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ContinuationError {
     /// The first point did not converge, even after the retries.
-    #[error(
-        "the first point at {omega} did not converge: {failure} (after more Newton iterations \
+    #[error("the first point at {omega} did not converge: {failure} (after more Newton iterations \
          and a homotopy from the linear response); try a start where the response is closer \
          to linear — a smaller load or nonlinear coefficient, or `railvib continue` in that \
-         key from a small value — or more harmonics and time samples"
-    )]
+         key from a small value — or more harmonics and time samples", omega = crate::limits::Sig(*omega))]
     StartNotConverged {
         /// The parameter at the first point (rad/s for Ω; the key's value otherwise).
         omega: f64,
@@ -119,9 +117,7 @@ pub enum ContinuationError {
         failure: NewtonError<HbError>,
     },
     /// The step was halved below `min_step` without a converged corrector.
-    #[error(
-        "the step fell below min_step = {min_step:e} at Ω = {omega} rad/s (last corrector: {last})"
-    )]
+    #[error("the step fell below min_step = {min_step} at Ω = {omega} rad/s (last corrector: {last})", min_step = crate::limits::Sig(*min_step), omega = crate::limits::Sig(*omega))]
     StepTooSmall {
         /// The parameter at the last converged point (rad/s for Ω; the key's value otherwise).
         omega: f64,
@@ -133,10 +129,8 @@ pub enum ContinuationError {
         last: CorrectorFailure,
     },
     /// The point placed on the range's boundary did not converge.
-    #[error(
-        "the end point at the range's boundary {omega} did not converge: {failure}; the branch \
-         stops at its last converged point"
-    )]
+    #[error("the end point at the range's boundary {omega} did not converge: {failure}; the branch \
+         stops at its last converged point", omega = crate::limits::Sig(*omega))]
     EndNotConverged {
         /// The boundary value of the parameter (rad/s for Ω; the key's value otherwise).
         omega: f64,
@@ -144,10 +138,8 @@ pub enum ContinuationError {
         failure: NewtonError<HbError>,
     },
     /// The bordered Jacobian was singular, so no tangent exists there.
-    #[error(
-        "the tangent could not be computed at Ω = {omega} rad/s (singular bordered Jacobian: \
-         {pivot})"
-    )]
+    #[error("the tangent could not be computed at Ω = {omega} rad/s (singular bordered Jacobian: \
+         {pivot})", omega = crate::limits::Sig(*omega))]
     SingularTangent {
         /// The parameter at the point (rad/s for Ω; the key's value otherwise).
         omega: f64,
@@ -158,7 +150,7 @@ pub enum ContinuationError {
     #[error(transparent)]
     Evaluation(#[from] HbError),
     /// The observer asked the run to stop (an interrupt from the user, a time budget).
-    #[error("interrupted at Ω = {omega} rad/s")]
+    #[error("interrupted at Ω = {omega} rad/s", omega = crate::limits::Sig(*omega))]
     Interrupted {
         /// The parameter at the last converged point (rad/s for Ω; the key's value otherwise).
         omega: f64,

@@ -243,19 +243,19 @@ pub enum SettingsProblem {
         value: f64,
     },
     /// `omega_end` equal to `omega_start`.
-    #[error("must differ from omega_start (both are {value})")]
+    #[error("must differ from omega_start (both are {value})", value = crate::limits::Sig(*value))]
     EmptyRange {
         /// The common value (rad/s).
         value: f64,
     },
     /// A step length that is not finite and > 0.
-    #[error("must be > 0, got {value}")]
+    #[error("must be > 0, got {value}", value = crate::limits::Sig(*value))]
     NotPositive {
         /// The value given (scaled arclength).
         value: f64,
     },
     /// A step length above the one that bounds it (`min_step ≤ step ≤ max_step`).
-    #[error("must be ≤ {bound_key} = {bound}, got {value}")]
+    #[error("must be ≤ {bound_key} = {bound}, got {value}", bound = crate::limits::Sig(*bound), value = crate::limits::Sig(*value))]
     AboveBound {
         /// The value given (scaled arclength).
         value: f64,
@@ -273,13 +273,13 @@ pub enum SettingsProblem {
         min: usize,
     },
     /// `max_angle` outside (0, π/2) rad.
-    #[error("must lie in (0, π/2) rad, got {value}")]
+    #[error("must lie in (0, π/2) rad, got {value}", value = crate::limits::Sig(*value))]
     MaxAngle {
         /// The value given (rad).
         value: f64,
     },
     /// `resonance_resolution` outside (0, 1].
-    #[error("must lie in (0, 1], got {value}")]
+    #[error("must lie in (0, 1], got {value}", value = crate::limits::Sig(*value))]
     ResonanceResolution {
         /// The value given (dimensionless).
         value: f64,
@@ -297,11 +297,9 @@ pub enum SettingsProblem {
         max: usize,
     },
     /// `newton.tolerance` outside `[min, max)`.
-    #[error(
-        "must lie in [{min:e}, {max:e}), got {value:e}: the residual is relative to the \
+    #[error("must lie in [{min}, {max}), got {value}: the residual is relative to the \
          point's own solution and load, and its round-off alone (a few ε = 2.2e-16 per term) \
-         is about 1e-15 of that"
-    )]
+         is about 1e-15 of that", min = crate::limits::Sig(*min), max = crate::limits::Sig(*max), value = crate::limits::Sig(*value))]
     NewtonTolerance {
         /// The value given (relative residual).
         value: f64,

@@ -32,16 +32,14 @@ pub enum HbError {
     #[error(transparent)]
     Receptance(#[from] ReceptanceError),
     /// A Fourier coefficient of the element forces from the AFT is NaN or infinite.
-    #[error("the nonlinear forces are not finite at Ω = {omega} rad/s")]
+    #[error("the nonlinear forces are not finite at Ω = {omega} rad/s", omega = crate::limits::Sig(*omega))]
     NonFiniteForce {
         /// The excitation frequency Ω (rad/s).
         omega: f64,
     },
     /// An output's harmonics are not finite (an undamped mode resonant at a harmonic of Ω).
-    #[error(
-        "output {output} (0-based) is not finite at Ω = {omega} rad/s: an undamped mode that the loads \
-         or the elements drive is resonant at a harmonic of Ω there; add damping or move the range"
-    )]
+    #[error("output {output} (0-based) is not finite at Ω = {omega} rad/s: an undamped mode that the loads \
+         or the elements drive is resonant at a harmonic of Ω there; add damping or move the range", omega = crate::limits::Sig(*omega))]
     NonFiniteResponse {
         /// The excitation frequency Ω (rad/s).
         omega: f64,
@@ -49,7 +47,7 @@ pub enum HbError {
         output: usize,
     },
     /// A continuation parameter's model could not be rebuilt at `value`.
-    #[error("cannot rebuild the model with {key} = {value}: {cause}")]
+    #[error("cannot rebuild the model with {key} = {value}: {cause}", value = crate::limits::Sig(*value))]
     Rebuild {
         /// The configuration key `p`.
         key: String,
@@ -63,10 +61,8 @@ pub enum HbError {
     FlexibleTrack(#[from] crate::model::track::FlexibleTrackUnsupported),
     /// A problem that has no linear response to start from was asked for one (the extended
     /// system of a fold curve, which starts from a located fold).
-    #[error(
-        "the {problem} has no linear response at p = {value} to start from: it starts from a \
-         located fold"
-    )]
+    #[error("the {problem} has no linear response at p = {value} to start from: it starts from a \
+         located fold", value = crate::limits::Sig(*value))]
     NoLinearResponse {
         /// Which problem (`fold system`).
         problem: &'static str,

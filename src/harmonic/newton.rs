@@ -47,7 +47,7 @@ impl Default for NewtonSettings {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum NewtonError<E: std::error::Error> {
     /// `max_iterations` updates did not bring `‖f‖∞` to the tolerance.
-    #[error("Newton did not converge in {iterations} iterations (residual {residual:e})")]
+    #[error("Newton did not converge in {iterations} iterations (residual {residual})", residual = crate::limits::Sig(*residual))]
     NotConverged {
         /// Updates made (`max_iterations`).
         iterations: usize,
@@ -55,7 +55,7 @@ pub enum NewtonError<E: std::error::Error> {
         residual: f64,
     },
     /// `‖f‖∞` grew above 1e4 times its first value (or the tolerance) after iteration 2.
-    #[error("Newton diverged at iteration {iteration} (residual {residual:e})")]
+    #[error("Newton diverged at iteration {iteration} (residual {residual})", residual = crate::limits::Sig(*residual))]
     Diverged {
         /// The iteration it happened at.
         iteration: usize,

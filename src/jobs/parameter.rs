@@ -33,6 +33,7 @@ use crate::harmonic::hb::{
 };
 use crate::harmonic::hb::{HbProblem, Resonance};
 use crate::harmonic::response::PeriodicResponse;
+use crate::limits::Sig;
 use crate::model::nonlinear::NonlinearKind;
 use crate::model::Model;
 use crate::modes::modal::ModalBasis;
@@ -134,12 +135,14 @@ pub enum StartStep {
 impl StartStep {
     /// The step, with the key and its values, as a phrase.
     pub fn describe(&self, key: &str, value: f64) -> String {
+        let value = Sig(value);
         match self {
             StartStep::LinearResponse => {
                 format!("the linear response at {key} = {value} (the first point's guess)")
             }
             StartStep::Scaling { end } => format!(
-                "the linear response over {key} = {value}…{end} (which scales the unknowns)"
+                "the linear response over {key} = {value}…{} (which scales the unknowns)",
+                Sig(*end)
             ),
             StartStep::FirstPoint => {
                 format!("Newton at {key} = {value} from the linear response")
@@ -152,6 +155,7 @@ impl StartStep {
 
     /// Advice for the step, as a line that starts with a newline (empty where there is none).
     pub fn hint(&self, key: &str, value: f64) -> String {
+        let value = Sig(value);
         match self {
             StartStep::FirstPoint => format!(
                 "\nhint: the first point is solved at {key} = {value} from the linear response; \
@@ -190,7 +194,7 @@ fn trace_from_start<L: ContinuationProblem>(
 #[derive(Debug, Error)]
 pub enum ContinueError {
     /// The job cannot be built at a value of the range.
-    #[error("cannot set up the problem with {key} = {value}: {cause}")]
+    #[error("cannot set up the problem with {key} = {value}: {cause}", value = crate::limits::Sig(*value))]
     Setup {
         /// The configuration key `p`.
         key: String,

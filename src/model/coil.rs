@@ -585,7 +585,8 @@ mod tests {
             }
         );
         assert!(
-            e.to_string().contains(&format!("{:.6e}", s.stiffness)),
+            e.to_string()
+                .contains(&crate::limits::Sig(s.stiffness).to_string()),
             "{e}"
         );
     }

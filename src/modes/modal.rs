@@ -130,10 +130,8 @@ pub enum ModalError {
         pivot: usize,
     },
     /// A mode has ω² ≤ 0 but is not a rigid-body mode: K is not positive semi-definite.
-    #[error(
-        "stiffness matrix is not positive semi-definite: mode {mode} has ω² = {value:e} (rad/s)², \
-         which is not a rigid-body mode (Kφ does not vanish); a structure needs K ≥ 0"
-    )]
+    #[error("stiffness matrix is not positive semi-definite: mode {mode} has ω² = {value} (rad/s)², \
+         which is not a rigid-body mode (Kφ does not vanish); a structure needs K ≥ 0", value = crate::limits::Sig(*value))]
     NegativeStiffness {
         /// Index of the mode (0-based, in ascending order of ω²).
         mode: usize,
@@ -142,11 +140,9 @@ pub enum ModalError {
     },
     /// ω² of a mode is not a finite f64 (above 1.8e308 (rad/s)², or NaN from such a term):
     /// the stiffness and mass matrices' units are too far apart to be represented.
-    #[error(
-        "mode {mode} has ω² = {value:e} (rad/s)², beyond the range of f64 (1.8e308): the \
+    #[error("mode {mode} has ω² = {value} (rad/s)², beyond the range of f64 (1.8e308): the \
          stiffness and mass matrices are in units too far apart (K/M); express them in other \
-         units"
-    )]
+         units", value = crate::limits::Sig(*value))]
     FrequencyOverflow {
         /// Index of the mode (0-based, in ascending order of ω²).
         mode: usize,
@@ -162,7 +158,7 @@ pub enum ModalError {
         available: usize,
     },
     /// The cut-off frequency is below the lowest mode.
-    #[error("no mode lies below the cut-off of {cutoff} rad/s")]
+    #[error("no mode lies below the cut-off of {cutoff} rad/s", cutoff = crate::limits::Sig(*cutoff))]
     NoModesBelowCutoff {
         /// The cut-off frequency (rad/s).
         cutoff: f64,
@@ -193,7 +189,7 @@ pub enum ModalError {
         dofs: usize,
     },
     /// The computed modes fail the check `max |ΦᵀMΦ − I| ≤ ORTHONORMALITY_LIMIT`.
-    #[error("the modes are not M-orthonormal: max |ΦᵀMΦ − I| = {deviation:e} (above {limit:e})")]
+    #[error("the modes are not M-orthonormal: max |ΦᵀMΦ − I| = {deviation} (above {limit})", deviation = crate::limits::Sig(*deviation), limit = crate::limits::Sig(*limit))]
     NotOrthonormal {
         /// `max |ΦᵀMΦ − I|` found (dimensionless).
         deviation: f64,

@@ -206,7 +206,7 @@ pub struct RadauStats {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum RadauError {
     /// The step size fell to `1e-14·max(|t₁ − t₀|, |t|)` or below.
-    #[error("the step size fell to {step:e} s at t = {t:e} s (the solution is not smooth there or it diverges)")]
+    #[error("the step size fell to {step} s at t = {t} s (the solution is not smooth there or it diverges)", step = crate::limits::Sig(*step), t = crate::limits::Sig(*t))]
     StepTooSmall {
         /// Time at which it happened (s).
         t: f64,
@@ -214,7 +214,7 @@ pub enum RadauError {
         step: f64,
     },
     /// The step budget was used up over an interval.
-    #[error("more than {max} steps between t = {from:e} s and {to:e} s")]
+    #[error("more than {max} steps between t = {from} s and {to} s", from = crate::limits::Sig(*from), to = crate::limits::Sig(*to))]
     TooManySteps {
         /// The step budget `max_steps` (attempts, rejected ones included).
         max: usize,
@@ -224,7 +224,7 @@ pub enum RadauError {
         to: f64,
     },
     /// A step's error estimate is NaN or infinite (the solution is not finite).
-    #[error("a non-finite value appeared at t = {t:e} s")]
+    #[error("a non-finite value appeared at t = {t} s", t = crate::limits::Sig(*t))]
     NonFinite {
         /// Time at which it appeared (s).
         t: f64,

@@ -80,7 +80,7 @@ pub enum ReferenceError {
         harmonics: usize,
     },
     /// Ω is not positive and finite.
-    #[error("Ω = {omega} rad/s: the frequency must be positive and finite")]
+    #[error("Ω = {omega} rad/s: the frequency must be positive and finite", omega = crate::limits::Sig(*omega))]
     BadFrequency {
         /// The frequency given (rad/s).
         omega: f64,

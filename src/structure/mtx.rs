@@ -198,7 +198,7 @@ pub enum MtxProblem {
         text: String,
     },
     /// A value that parses to ±∞ or NaN.
-    #[error("line {line}: value {value} is not finite")]
+    #[error("line {line}: value {value} is not finite", value = crate::limits::Sig(*value))]
     NotFinite {
         /// The line.
         line: usize,
@@ -207,10 +207,8 @@ pub enum MtxProblem {
     },
     /// In a file declared symmetric, an entry that differs from its mirror beyond
     /// [`crate::structure::system::SYMMETRY_TOLERANCE`] (relative).
-    #[error(
-        "line {line}: the matrix is declared symmetric, but entry ({row}, {col}) = {value:e} \
-         differs from ({col}, {row}) = {mirror:e}"
-    )]
+    #[error("line {line}: the matrix is declared symmetric, but entry ({row}, {col}) = {value} \
+         differs from ({col}, {row}) = {mirror}", value = crate::limits::Sig(*value), mirror = crate::limits::Sig(*mirror))]
     Asymmetric {
         /// The line of the entry.
         line: usize,

@@ -166,7 +166,7 @@ pub enum SystemError {
         found: usize,
     },
     /// A matrix entry is NaN or infinite.
-    #[error("{matrix} matrix has a non-finite entry ({value}) at row {row}, column {col}")]
+    #[error("{matrix} matrix has a non-finite entry ({value}) at row {row}, column {col}", value = crate::limits::Sig(*value))]
     NonFinite {
         /// Which matrix (`mass`, `stiffness` or `damping`).
         matrix: &'static str,
@@ -178,9 +178,7 @@ pub enum SystemError {
         value: f64,
     },
     /// `|a_ij − a_ji|` exceeds `SYMMETRY_TOLERANCE`·max|a|.
-    #[error(
-        "{matrix} matrix is not symmetric: entry ({row},{col}) = {a:e} but ({col},{row}) = {b:e}"
-    )]
+    #[error("{matrix} matrix is not symmetric: entry ({row},{col}) = {a} but ({col},{row}) = {b}", a = crate::limits::Sig(*a), b = crate::limits::Sig(*b))]
     NotSymmetric {
         /// Which matrix (`mass`, `stiffness` or `damping`).
         matrix: &'static str,
@@ -212,7 +210,7 @@ pub enum SystemError {
     #[error("the system has no degrees of freedom")]
     Empty,
     /// A modal damping ratio is NaN or outside [0, 1).
-    #[error("modal damping ratio {value} for mode {mode} is outside the allowed range [0, 1)")]
+    #[error("modal damping ratio {value} for mode {mode} is outside the allowed range [0, 1)", value = crate::limits::Sig(*value))]
     BadDampingRatio {
         /// Mode index (0-based; 0 for a uniform ratio).
         mode: usize,

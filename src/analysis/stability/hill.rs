@@ -125,7 +125,7 @@ pub enum HillFailure {
         mode: usize,
     },
     /// The orbit's coefficients or a matrix entry are not finite.
-    #[error("the condensed Hill matrix is not finite at Ω = {omega} rad/s")]
+    #[error("the condensed Hill matrix is not finite at Ω = {omega} rad/s", omega = crate::limits::Sig(*omega))]
     NonFinite {
         /// The orbit's frequency Ω (rad/s).
         omega: f64,

@@ -79,14 +79,14 @@ pub enum FloquetFailure {
     #[error("a singular matrix in the linearised element laws along the orbit: {0}")]
     SingularLaw(LuError),
     /// A coefficient of the orbit is not finite, at the frequency Ω (rad/s).
-    #[error("the orbit's coefficients are not finite at Ω = {omega} rad/s")]
+    #[error("the orbit's coefficients are not finite at Ω = {omega} rad/s", omega = crate::limits::Sig(*omega))]
     NonFiniteOrbit {
         /// The orbit's frequency Ω (rad/s).
         omega: f64,
     },
     /// The monodromy matrix or a multiplier is not finite (a vanishing Ω, an overflowing
     /// state), at the frequency Ω (rad/s).
-    #[error("the monodromy matrix is not finite at Ω = {omega} rad/s")]
+    #[error("the monodromy matrix is not finite at Ω = {omega} rad/s", omega = crate::limits::Sig(*omega))]
     NonFinite {
         /// The orbit's frequency Ω (rad/s).
         omega: f64,
@@ -94,10 +94,8 @@ pub enum FloquetFailure {
     /// The multipliers were computed but a multiplier or an error estimate is not finite (a
     /// point whose steps per period were capped has an infinite error estimate): its label
     /// cannot be trusted either way.
-    #[error(
-        "the {quantity} is not finite ({value}){}",
-        if *capped { ": the steps per period the point needs exceed stability.max_steps" } else { "" }
-    )]
+    #[error("the {quantity} is not finite ({value}){}",
+        if *capped { ": the steps per period the point needs exceed stability.max_steps" } else { "" }, value = crate::limits::Sig(*value))]
     NonFiniteEstimate {
         /// Which (`largest multiplier`, `multiplier error estimate`, `truncation error
         /// estimate`, `multiplier`).

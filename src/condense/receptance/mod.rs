@@ -72,11 +72,9 @@ pub fn recip(z: Complex64) -> Complex64 {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ReceptanceError {
     /// A static (harmonic-0) load or a nonlinear element is not orthogonal to a rigid-body mode.
-    #[error(
-        "{what} is not orthogonal to rigid-body mode {mode} (|bᵀφ| = {projection:e} against a \
-         scale of {scale:e}); a static (harmonic-0) load on a free structure has no steady state. \
-         Connect the structure to ground or make the load self-equilibrated"
-    )]
+    #[error("{what} is not orthogonal to rigid-body mode {mode} (|bᵀφ| = {projection} against a \
+         scale of {scale}); a static (harmonic-0) load on a free structure has no steady state. \
+         Connect the structure to ground or make the load self-equilibrated", projection = crate::limits::Sig(*projection), scale = crate::limits::Sig(*scale))]
     RigidBodyLoad {
         /// The load or element, named (`static load 'x'`, `nonlinear element 'y'`).
         what: String,
@@ -88,11 +86,9 @@ pub enum ReceptanceError {
         scale: f64,
     },
     /// The modal receptance was asked for with a damping matrix that couples the modes.
-    #[error(
-        "the damping matrix is not proportional (ΦᵀCΦ has off-diagonal terms up to {coupling:e} \
+    #[error("the damping matrix is not proportional (ΦᵀCΦ has off-diagonal terms up to {coupling} \
          of its diagonal), so the modal receptance would drop the modal coupling; use the direct \
-         receptance (receptance = \"direct\" or \"auto\")"
-    )]
+         receptance (receptance = \"direct\" or \"auto\")", coupling = crate::limits::Sig(*coupling))]
     NonProportionalDamping {
         /// `max |(ΦᵀCΦ)_ij, i≠j| / max |(ΦᵀCΦ)_jj|` (dimensionless).
         coupling: f64,
@@ -110,7 +106,7 @@ pub enum ReceptanceError {
     },
     /// The dynamic stiffness `K − (kΩ)²M + ikΩC` of the direct receptance (or the condensed
     /// linear system, reported as harmonic 0) is singular.
-    #[error("the dynamic stiffness is singular at Ω = {omega} rad/s (harmonic {harmonic})")]
+    #[error("the dynamic stiffness is singular at Ω = {omega} rad/s (harmonic {harmonic})", omega = crate::limits::Sig(*omega))]
     SingularDynamic {
         /// The excitation frequency Ω (rad/s).
         omega: f64,

@@ -9,6 +9,7 @@ use crate::harmonic::hb::{BuildError, HbError};
 use crate::harmonic::newton::NewtonError;
 use crate::harmonic::response::PeriodicResponse;
 use crate::jobs::parameter::{ParamRange, Rebuilder};
+use crate::limits::Sig;
 use faer::Mat;
 use thiserror::Error;
 
@@ -20,7 +21,7 @@ pub type Subspaces = (Mat<f64>, Mat<f64>);
 pub enum FoldsError {
     /// The model cannot be built at a value of the range (an unknown or non-numeric key, or a
     /// value the key does not admit).
-    #[error("--param {key}={start}:{end}: cannot set up the problem at {key} = {value}: {cause}")]
+    #[error("--param {key}={start}:{end}: cannot set up the problem at {key} = {value}: {cause}", start = crate::limits::Sig(*start), end = crate::limits::Sig(*end), value = crate::limits::Sig(*value))]
     Setup {
         /// The configuration key `p` (dotted, as given to `--param`).
         key: String,
@@ -34,7 +35,7 @@ pub enum FoldsError {
         cause: Box<ConfigError>,
     },
     /// The range is not two distinct finite values.
-    #[error("--param {key}={start}:{end}: the range must be two distinct finite values")]
+    #[error("--param {key}={start}:{end}: the range must be two distinct finite values", start = crate::limits::Sig(*start), end = crate::limits::Sig(*end))]
     Range {
         /// The configuration key `p`.
         key: String,
@@ -218,7 +219,7 @@ pub enum SeedFailure {
     #[error("branch points: {0}")]
     BranchPoints(HbError),
     /// The residual or the Jacobian at the fold could not be evaluated.
-    #[error("at Ω = {omega} rad/s: {source}")]
+    #[error("at Ω = {omega} rad/s: {source}", omega = crate::limits::Sig(*omega))]
     Evaluation {
         /// The fold's Ω (rad/s).
         omega: f64,
@@ -226,13 +227,13 @@ pub enum SeedFailure {
         source: HbError,
     },
     /// The Jacobian at the fold has no computable null vector.
-    #[error("at Ω = {omega} rad/s: the Jacobian's null vector could not be computed")]
+    #[error("at Ω = {omega} rad/s: the Jacobian's null vector could not be computed", omega = crate::limits::Sig(*omega))]
     NullVector {
         /// The fold's Ω (rad/s).
         omega: f64,
     },
     /// Newton on the extended system at the seed's `p` did not converge.
-    #[error("at Ω = {omega} rad/s: {source}")]
+    #[error("at Ω = {omega} rad/s: {source}", omega = crate::limits::Sig(*omega))]
     NotConverged {
         /// The fold's Ω (rad/s).
         omega: f64,
@@ -240,7 +241,7 @@ pub enum SeedFailure {
         source: NewtonError<HbError>,
     },
     /// The curve from the converged seed could not be traced.
-    #[error("at Ω = {omega} rad/s: {source}")]
+    #[error("at Ω = {omega} rad/s: {source}", omega = crate::limits::Sig(*omega))]
     Trace {
         /// The fold's Ω (rad/s).
         omega: f64,
@@ -406,18 +407,27 @@ pub fn curve_failure(e: &ContinuationError, key: &str) -> String {
             last,
             ..
         } => format!(
-            "the step fell below min_step = {min_step:e} at {key} = {omega} (last corrector: {last})"
+            "the step fell below min_step = {} at {key} = {} (last corrector: {last})",
+            Sig(*min_step),
+            Sig(*omega)
         ),
         ContinuationError::SingularTangent { omega, pivot } => format!(
-            "the tangent could not be computed at {key} = {omega} (singular bordered Jacobian: \
-             {pivot})"
+            "the tangent could not be computed at {key} = {} (singular bordered Jacobian: \
+             {pivot})",
+            Sig(*omega)
         ),
-        ContinuationError::Interrupted { omega } => format!("interrupted at {key} = {omega}"),
+        ContinuationError::Interrupted { omega } => {
+            format!("interrupted at {key} = {}", Sig(*omega))
+        }
         ContinuationError::StartNotConverged { omega, failure } => {
-            format!("the seed at {key} = {omega} did not converge: {failure}")
+            format!(
+                "the seed at {key} = {} did not converge: {failure}",
+                Sig(*omega)
+            )
         }
         ContinuationError::EndNotConverged { omega, failure } => format!(
-            "the end point at the range's boundary {key} = {omega} did not converge: {failure}"
+            "the end point at the range's boundary {key} = {} did not converge: {failure}",
+            Sig(*omega)
         ),
         // Evaluation errors name their key already.
         other => other.to_string(),

@@ -74,10 +74,8 @@ pub enum CouplingError {
         dofs: usize,
     },
     /// A position or the contact stiffness is not finite, or `k_H ≤ 0`.
-    #[error(
-        "the contact stiffness must be finite and positive (N/m) and every position finite (m); \
-         got k_H = {contact_stiffness}"
-    )]
+    #[error("the contact stiffness must be finite and positive (N/m) and every position finite (m); \
+         got k_H = {contact_stiffness}", contact_stiffness = crate::limits::Sig(*contact_stiffness))]
     Value {
         /// The contact stiffness given (N/m).
         contact_stiffness: f64,

@@ -80,7 +80,7 @@ pub enum VehicleProblem {
         unit: &'static str,
     },
     /// A number outside the half-open range `[min, max)`.
-    #[error("must lie in [{min}, {max}), got {value}")]
+    #[error("must lie in [{min}, {max}), got {value}", min = crate::limits::Sig(*min), max = crate::limits::Sig(*max), value = crate::limits::Sig(*value))]
     NotInHalfOpen {
         /// The value given.
         value: f64,
@@ -90,7 +90,7 @@ pub enum VehicleProblem {
         max: f64,
     },
     /// A number outside the open range `(min, max)`.
-    #[error("must lie in ({min}, {max}), got {value}")]
+    #[error("must lie in ({min}, {max}), got {value}", min = crate::limits::Sig(*min), max = crate::limits::Sig(*max), value = crate::limits::Sig(*value))]
     NotInOpen {
         /// The value given.
         value: f64,
@@ -101,10 +101,8 @@ pub enum VehicleProblem {
     },
     /// A coil's free length that does not leave room for its static compression above its
     /// solid length.
-    #[error(
-        "must exceed the solid length (n_a + 2)·d = {solid_length} m plus the static \
-         compression x0 = {static_compression} m, got {value} m"
-    )]
+    #[error("must exceed the solid length (n_a + 2)·d = {solid_length} m plus the static \
+         compression x0 = {static_compression} m, got {value} m", solid_length = crate::limits::Sig(*solid_length), static_compression = crate::limits::Sig(*static_compression), value = crate::limits::Sig(*value))]
     CoilTooShort {
         /// The free length given (m).
         value: f64,
@@ -206,9 +204,7 @@ pub enum VehicleProblem {
     )]
     ModalDataNotRead,
     /// The secondary-suspension pivots outside the car body.
-    #[error(
-        "must lie in (0, {half_length}) m so that the pivots are inside the car body, got {value}"
-    )]
+    #[error("must lie in (0, {half_length}) m so that the pivots are inside the car body, got {value}", half_length = crate::limits::Sig(*half_length), value = crate::limits::Sig(*value))]
     PivotOutsideBody {
         /// The pivot half-distance given (m).
         value: f64,
@@ -216,7 +212,7 @@ pub enum VehicleProblem {
         half_length: f64,
     },
     /// A half wheelbase that puts a wheelset beyond an end of the car body.
-    #[error("puts a wheelset outside the car body's length (l_w = {half_wheelbase} m)")]
+    #[error("puts a wheelset outside the car body's length (l_w = {half_wheelbase} m)", half_wheelbase = crate::limits::Sig(*half_wheelbase))]
     WheelsetOutsideBody {
         /// The half wheelbase l_w given (m).
         half_wheelbase: f64,
@@ -246,9 +242,7 @@ pub enum VehicleProblem {
     )]
     UndampedModal,
     /// A dispersed spring whose blocks are lighter than the normal floating-point range.
-    #[error(
-        "gives a block mass m_s/N = {block_mass:e} kg that is below the range of floating point"
-    )]
+    #[error("gives a block mass m_s/N = {block_mass} kg that is below the range of floating point", block_mass = crate::limits::Sig(*block_mass))]
     BlockMassSubnormal {
         /// The mass m_s/N of one block (kg).
         block_mass: f64,
@@ -256,11 +250,9 @@ pub enum VehicleProblem {
         blocks: usize,
     },
     /// A quantity derived from the parameters that is not finite and positive (or ≥ 0).
-    #[error(
-        "gives a derived {quantity} of {value:e}, which is not a finite {} number; bring it \
+    #[error("gives a derived {quantity} of {value}, which is not a finite {} number; bring it \
          closer to the preset's value",
-        if *zero_allowed { "non-negative" } else { "positive" }
-    )]
+        if *zero_allowed { "non-negative" } else { "positive" }, value = crate::limits::Sig(*value))]
     Derived {
         /// What is derived, with its unit (`ω_c3 (rad/s)`).
         quantity: &'static str,
@@ -335,10 +327,8 @@ pub enum VehicleProblem {
         given: usize,
     },
     /// A coil whose mean diameter does not exceed its wire diameter.
-    #[error(
-        "must exceed the wire diameter (spring index C = D/d > 1 for the Wahl factor), got D = \
-         {mean_diameter} m, d = {wire_diameter} m"
-    )]
+    #[error("must exceed the wire diameter (spring index C = D/d > 1 for the Wahl factor), got D = \
+         {mean_diameter} m, d = {wire_diameter} m", mean_diameter = crate::limits::Sig(*mean_diameter), wire_diameter = crate::limits::Sig(*wire_diameter))]
     SpringIndex {
         /// Mean coil diameter D (m).
         mean_diameter: f64,
@@ -346,13 +336,11 @@ pub enum VehicleProblem {
         wire_diameter: f64,
     },
     /// A given K_pz that differs from the coils' by more than the tolerance.
-    #[error(
-        "is {given} N/m, but the coils of [vehicle.primary.coil] give K_pz = Σ count·G d⁴/(8 D³ \
-         n_a) = {coils:.6e} N/m ({:.2} % apart; at most {} % allowed): give one of them, or make \
+    #[error("is {given} N/m, but the coils of [vehicle.primary.coil] give K_pz = Σ count·G d⁴/(8 D³ \
+         n_a) = {coils} N/m ({:.2} % apart; at most {} % allowed): give one of them, or make \
          them agree",
         100.0 * ((given - coils).abs() / coils),
-        100.0 * tolerance
-    )]
+        100.0 * tolerance, given = crate::limits::Sig(*given), coils = crate::limits::Sig(*coils))]
     CoilStiffness {
         /// K_pz given (N/m).
         given: f64,
@@ -362,10 +350,8 @@ pub enum VehicleProblem {
         tolerance: f64,
     },
     /// A rail-seat spacing as long as the car or longer.
-    #[error(
-        "must be shorter than the car ({car_length} m, body.length), got {value} m: rail seats \
-         are spaced well under a metre on every track"
-    )]
+    #[error("must be shorter than the car ({car_length} m, body.length), got {value} m: rail seats \
+         are spaced well under a metre on every track", car_length = crate::limits::Sig(*car_length), value = crate::limits::Sig(*value))]
     SpacingBeyondCar {
         /// The spacing given (m).
         value: f64,
@@ -445,10 +431,8 @@ pub enum VehicleProblem {
         label: String,
     },
     /// A modal mass that is not > 0.
-    #[error(
-        "{} line {line}: modal_mass_kg of mode {label} must be > 0 kg, got {value}",
-        path.display()
-    )]
+    #[error("{} line {line}: modal_mass_kg of mode {label} must be > 0 kg, got {value}",
+        path.display(), value = crate::limits::Sig(*value))]
     ModalMassNotPositive {
         /// The modes file.
         path: PathBuf,
@@ -460,11 +444,9 @@ pub enum VehicleProblem {
         value: f64,
     },
     /// A negative frequency of a mode that is not rigid.
-    #[error(
-        "{} line {line}: frequency_hz of mode {label} is {value}: a negative frequency is \
+    #[error("{} line {line}: frequency_hz of mode {label} is {value}: a negative frequency is \
          allowed only for a rigid mode (|f| < {rigid_hz} Hz)",
-        path.display()
-    )]
+        path.display(), value = crate::limits::Sig(*value), rigid_hz = crate::limits::Sig(*rigid_hz))]
     NegativeFrequency {
         /// The modes file.
         path: PathBuf,
@@ -505,12 +487,10 @@ pub enum VehicleProblem {
         path: PathBuf,
     },
     /// A point whose `x_m` is not where the vehicle's geometry puts it.
-    #[error(
-        "node {node:?} is at x_m = {x} m in {}, but body.length and body.pivot_half_distance \
+    #[error("node {node:?} is at x_m = {x} m in {}, but body.length and body.pivot_half_distance \
          put the {} at {station} m from the front end",
         path.display(),
-        point.replace('_', " ")
-    )]
+        point.replace('_', " "), x = crate::limits::Sig(*x), station = crate::limits::Sig(*station))]
     StationMismatch {
         /// The node.
         node: String,
@@ -527,11 +507,9 @@ pub enum VehicleProblem {
         tolerance: f64,
     },
     /// Modal data whose rigid modes that move the pivots are not exactly two.
-    #[error(
-        "{} has {found} rigid mode(s) that move the pivots vertically; the vertical car body \
+    #[error("{} has {found} rigid mode(s) that move the pivots vertically; the vertical car body \
          needs exactly two, bounce and pitch (|frequency_hz| < {rigid_hz})",
-        path.display()
-    )]
+        path.display(), rigid_hz = crate::limits::Sig(*rigid_hz))]
     RigidModeCount {
         /// The modes file.
         path: PathBuf,
@@ -541,13 +519,11 @@ pub enum VehicleProblem {
         rigid_hz: f64,
     },
     /// A `body.mass` that differs from the mass of the rigid bounce mode.
-    #[error(
-        "is {given} kg, but the rigid bounce mode of {} implies a car-body mass of \
-         {implied:.6e} kg (1/ψ², ψ its mass-normalised displacement); they must agree within \
-         {} %: set body.mass = {implied:.6e}",
+    #[error("is {given} kg, but the rigid bounce mode of {} implies a car-body mass of \
+         {implied} kg (1/ψ², ψ its mass-normalised displacement); they must agree within \
+         {} %: set body.mass = {implied}",
         path.display(),
-        tolerance * 100.0
-    )]
+        tolerance * 100.0, given = crate::limits::Sig(*given), implied = crate::limits::Sig(*implied))]
     BodyMass {
         /// `body.mass` given (kg).
         given: f64,
