@@ -113,13 +113,14 @@ fn power_of(header: &str) -> f64 {
     }
 }
 
-/// Share of the largest column of its kind ([`kind_of`]) below which a column carries no
-/// response and gets no peak: a quantity that is zero in exact arithmetic (the harmonic-1
-/// force under a harmonic-4 excitation, which a polynomial spring never maps back onto
-/// harmonic 1) holds round-off, 10⁻¹³ or less of the largest; a true response a millionth of
-/// the largest is far below anything an engineer reads off a peak. The comparison is made on
-/// `(y / y_max)^(1/p)`, p the power of [`power_of`], so that Wz (∝ b^0.3, whose round-off
-/// is 10⁻⁴ of the largest) is judged by the acceleration it comes from.
+/// Share of the largest column of its kind (forces, stresses, accelerations, Wz, ratios)
+/// below which a column carries no response and gets no peak: a quantity that is zero in
+/// exact arithmetic (the harmonic-1 force under a harmonic-4 excitation, which a polynomial
+/// spring never maps back onto harmonic 1) holds round-off, 10⁻¹³ or less of the largest; a
+/// true response a millionth of the largest is far below anything an engineer reads off a
+/// peak. The comparison is made on `(y / y_max)^(1/p)`, p the power of the peak refinement, so
+/// that Wz (∝ b^0.3, whose round-off is 10⁻⁴ of the largest) is judged by the acceleration it
+/// comes from.
 pub const PEAK_THRESHOLD: f64 = 1e-6;
 
 /// The kind of quantity a column holds, whose columns are compared with each other by
