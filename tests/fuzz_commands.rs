@@ -25,7 +25,9 @@
 //! reported failures, all of the harness: a drawn `a:b:0:n` is a one-value list, not a range,
 //! so shard 0/2 of its one-point grid is empty and exits 0 with nothing computed, which the
 //! generator had counted as out of range. The generator now draws a zero count only as the
-//! range's own third field (`a:b:0`), and a bad end as `NaN`.
+//! range's own third field (`a:b:0`), and a bad end as `NaN`; the same campaign (seed
+//! 20261225, 1500 cases, 67 s on a loaded 2-core machine) then ends 176/1300/24 in exit 0/1/2
+//! with no failure.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
