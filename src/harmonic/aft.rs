@@ -266,7 +266,9 @@ impl AftPlan {
     /// (row-major `(2H+1)²`) and `∂F/∂Ω` (length `2H+1`).
     ///
     /// `q` are the coefficients of the element coordinate (m), `omega` the fundamental
-    /// frequency (rad/s); `q̇ = Ω dq/dτ`.
+    /// frequency (rad/s); `q̇ = Ω dq/dτ`. An element with a known input `r(τ)`
+    /// ([`crate::model::nonlinear::KnownInput`]) is evaluated at `q + r`, `q̇ + Ω r′` on the
+    /// same samples; `∂F/∂Q` is with respect to `q` alone and `∂F/∂Ω` includes `r′`.
     pub fn element_forces(
         &mut self,
         element: &NonlinearElement,
@@ -287,6 +289,16 @@ impl AftPlan {
         self.to_time(q, &mut q_samples);
         derivative_coefficients(q, &mut qtau);
         self.to_time(&qtau, &mut qtau_samples);
+        // A known input r(τ) (the irregularity of a contact) adds to the coordinate and to its
+        // τ-rate; the derivatives stay those with respect to the unknown coefficients.
+        if let Some(input) = element.kind.known_input() {
+            let step = 2.0 * std::f64::consts::PI / self.n as f64;
+            for i in 0..self.n {
+                let (r, dr) = input.at(step * i as f64);
+                q_samples[i] += r;
+                qtau_samples[i] += dr;
+            }
+        }
         for i in 0..self.n {
             qd[i] = omega * qtau_samples[i];
         }
@@ -334,7 +346,8 @@ impl AftPlan {
 
 /// Reference AFT by explicit sums (no FFT), `O(N·(2H+1)²)`: force coefficients, Jacobian
 /// `∂F_a/∂Q_b = proj_a(∂f/∂q · ψ_b + ∂f/∂q̇ · Ω ψ_b')` and `∂F/∂Ω = proj(∂f/∂q̇ · q_τ)`,
-/// with ψ the basis functions. It is the oracle that the FFT path is tested against.
+/// with ψ the basis functions, the element's known input `r(τ)` added to `q` and `r′(τ)` to
+/// `q_τ`. It is the oracle that the FFT path is tested against.
 pub fn dft_element_forces(
     element: &NonlinearElement,
     q: &[f64],
@@ -369,6 +382,11 @@ pub fn dft_element_forces(
             let (p, dp) = basis(j, tau);
             qv += qj * p;
             qt += qj * dp;
+        }
+        if let Some(input) = element.kind.known_input() {
+            let (r, dr) = input.at(tau);
+            qv += r;
+            qt += dr;
         }
         let (fv, s, d) = element.kind.evaluate(qv, omega * qt);
         for a in 0..nc {
@@ -449,6 +467,7 @@ mod tests {
                 gap: 0.1,
                 side: StopSide::Both,
             },
+            hertz_with_input(),
         ];
         for &(h, n) in &[(3usize, 16usize), (5, 21), (1, 3), (0, 4)] {
             let nc = coefficient_count(h);
@@ -476,6 +495,69 @@ mod tests {
                         kind.name()
                     );
                 }
+            }
+        }
+    }
+
+    /// A Hertz difference law with an irregularity deep enough to lift the wheel off over part
+    /// of the period: δ_s = (W/C_H)^{2/3} = 0.83, the input reaches −1.05.
+    fn hertz_with_input() -> NonlinearKind {
+        use crate::model::nonlinear::KnownInput;
+        use num_complex::Complex64;
+        NonlinearKind::Hertz {
+            coefficient: 2.0,
+            static_load: 1.5,
+            input: KnownInput {
+                harmonics: vec![
+                    (1, Complex64::new(0.8, 0.2)),
+                    (2, Complex64::new(0.1, -0.3)),
+                ],
+            },
+        }
+    }
+
+    /// The analytic Jacobian of the Hertz element with a known input (the derivative with
+    /// respect to the unknown coefficients only) against central differences of the AFT
+    /// forces, on an orbit that lifts off. The law is C¹ with a jump of f″ at lift-off, so the
+    /// differences err by O(h·f″-jump) at the one or two samples next to it: with h = 1e-7 and
+    /// f″ ≤ 3·C_H/(4√δ) this stays below 1e-6 of the Jacobian's scale.
+    #[test]
+    fn hertz_jacobian_matches_finite_differences() {
+        let e = element(hertz_with_input());
+        let (h, n) = (4usize, 256usize);
+        let nc = coefficient_count(h);
+        let q: Vec<f64> = (0..nc)
+            .map(|j| 0.05 * ((j * 3 + 1) % 4) as f64 - 0.07)
+            .collect();
+        let mut plan = AftPlan::new(h, n).unwrap();
+        let mut f = vec![0.0; nc];
+        let mut jac = vec![0.0; nc * nc];
+        plan.element_forces(&e, &q, 1.3, &mut f, Some(&mut jac), None);
+        // The orbit lifts off: some sample has δ_s + q + r ≤ 0.
+        let (mut qs, mut lifted) = (vec![0.0; n], false);
+        plan.to_time(&q, &mut qs);
+        for (i, qi) in qs.iter().enumerate() {
+            let tau = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
+            let r = e.kind.known_input().unwrap().at(tau).0;
+            lifted |= crate::model::nonlinear::hertz_static_compression(2.0, 1.5) + qi + r <= 0.0;
+        }
+        assert!(lifted, "the test orbit must lift off");
+        let step = 1e-7;
+        let scale = jac.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for b in 0..nc {
+            let (mut qp, mut qm) = (q.clone(), q.clone());
+            qp[b] += step;
+            qm[b] -= step;
+            let (mut fp, mut fm) = (vec![0.0; nc], vec![0.0; nc]);
+            plan.element_forces(&e, &qp, 1.3, &mut fp, None, None);
+            plan.element_forces(&e, &qm, 1.3, &mut fm, None, None);
+            for a in 0..nc {
+                let fd = (fp[a] - fm[a]) / (2.0 * step);
+                assert!(
+                    (jac[a * nc + b] - fd).abs() < 1e-6 * scale,
+                    "J[{a},{b}] = {} vs {fd}",
+                    jac[a * nc + b]
+                );
             }
         }
     }

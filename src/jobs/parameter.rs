@@ -293,6 +293,17 @@ pub fn scaled_elements(model: &Model, s: f64) -> Model {
                 gap: *gap,
                 side: *side,
             },
+            // f(δ; sC_H, sW) = s f(δ; C_H, W): the Hertz difference law is homogeneous in its
+            // coefficient and static load together (δ_s is unchanged, k_H scales by s).
+            NonlinearKind::Hertz {
+                coefficient,
+                static_load,
+                input,
+            } => NonlinearKind::Hertz {
+                coefficient: coefficient * s,
+                static_load: static_load * s,
+                input: input.clone(),
+            },
         };
     }
     m
@@ -334,6 +345,14 @@ fn element_numbers(m: &Model) -> Vec<f64> {
             | NonlinearKind::CubicDamper { coefficient } => v.push(*coefficient),
             NonlinearKind::Polynomial { coefficients } => v.extend(coefficients),
             NonlinearKind::Stop { stiffness, gap, .. } => v.extend([*stiffness, *gap]),
+            NonlinearKind::Hertz {
+                coefficient,
+                static_load,
+                input,
+            } => {
+                v.extend([*coefficient, *static_load]);
+                v.extend(input.harmonics.iter().flat_map(|(_, a)| [a.re, a.im]));
+            }
         }
     }
     v

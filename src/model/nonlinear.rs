@@ -1,8 +1,46 @@
 //! Local nonlinear elements. Each acts on one relative coordinate `q = bᵀx` (m) and its rate
 //! `q̇ = bᵀẋ` (m/s), and returns a force `f(q, q̇)` (N) that acts as `−b f` on the structure,
 //! together with its two derivatives, which the analytic Jacobian of the harmonic balance uses.
+//!
+//! An element may also see a known signal added to its coordinate ([`KnownInput`], the
+//! wheel–rail irregularity of a [`NonlinearKind::Hertz`] contact): its law is then evaluated at
+//! `q + r(τ)`, `q̇ + Ω r′(τ)` with `τ = Ωt` ([`NonlinearElement::evaluate_at`]), and its
+//! derivatives are those of the law there, with respect to the unknown `q` and `q̇` only.
 
 use crate::structure::system::SparseVector;
+use num_complex::Complex64;
+
+/// A known periodic signal added to an element's coordinate (m):
+/// `r(τ) = Σ_k Re(R_k e^{ikτ})`, `τ = Ωt`, with complex amplitudes `R_k` in the crate's
+/// convention (`R_k = r_{c,k} − i r_{s,k}`). Its time derivative is `Ω r′(τ)`. Harmonic 0 is
+/// allowed (a constant offset).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct KnownInput {
+    /// `(k, R_k)`: harmonic and complex amplitude (m).
+    pub harmonics: Vec<(usize, Complex64)>,
+}
+
+impl KnownInput {
+    /// `(r(τ), r′(τ) = dr/dτ)` (m, m per radian).
+    #[inline]
+    pub fn at(&self, tau: f64) -> (f64, f64) {
+        let mut r = 0.0;
+        let mut dr = 0.0;
+        for &(k, a) in &self.harmonics {
+            let kf = k as f64;
+            let (s, c) = (kf * tau).sin_cos();
+            // Re(a e^{ikτ}) = a.re cos kτ − a.im sin kτ.
+            r += a.re * c - a.im * s;
+            dr += -kf * (a.re * s + a.im * c);
+        }
+        (r, dr)
+    }
+
+    /// Highest harmonic of the signal (0 when empty).
+    pub fn highest_harmonic(&self) -> usize {
+        self.harmonics.iter().map(|(k, _)| *k).max().unwrap_or(0)
+    }
+}
 
 /// Which side of a [`NonlinearKind::Stop`] is active.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -51,6 +89,24 @@ pub enum NonlinearKind {
         /// Which side makes contact.
         side: StopSide,
     },
+    /// The difference between Hertz's wheel–rail law and its tangent at the static load, on
+    /// the dynamic contact compression `δ = q + r(τ)` (m, [`crate::model::contact`]):
+    ///
+    /// `f(δ) = F_H(δ) − W − k_H δ`, `F_H(δ) = C_H (δ_s + δ)^{3/2}` for `δ_s + δ > 0`, else 0,
+    ///
+    /// with `δ_s = (W/C_H)^{2/3}` the static compression and `k_H = 1.5 C_H^{2/3} W^{1/3}` the
+    /// tangent, which the linear structure carries as a spring; so `f(0) = f′(0) = 0` and the
+    /// element carries only the curvature and the lift-off. Its coordinate is `q = u − z_w`
+    /// (rail minus wheel), so that `−b f` pushes the wheel up and the rail down. `f` and `f′`
+    /// are continuous at lift-off (`F_H′ → 0`), `f″` is not: the AFT is not exact.
+    Hertz {
+        /// C_H of the wheelset (N/m^{3/2}).
+        coefficient: f64,
+        /// W, the static wheel load of the wheelset (N).
+        static_load: f64,
+        /// The irregularity `r(τ)` under this wheelset (m), added to `q`.
+        input: KnownInput,
+    },
 }
 
 impl NonlinearKind {
@@ -89,6 +145,22 @@ impl NonlinearKind {
                     (0.0, 0.0, 0.0)
                 }
             }
+            NonlinearKind::Hertz {
+                coefficient,
+                static_load,
+                ..
+            } => {
+                let (f, df) = hertz_difference(*coefficient, *static_load, q);
+                (f, df, 0.0)
+            }
+        }
+    }
+
+    /// The known signal this kind adds to its coordinate, if any.
+    pub fn known_input(&self) -> Option<&KnownInput> {
+        match self {
+            NonlinearKind::Hertz { input, .. } => Some(input),
+            _ => None,
         }
     }
 
@@ -99,7 +171,7 @@ impl NonlinearKind {
             NonlinearKind::Cubic { .. } | NonlinearKind::CubicDamper { .. } => Some(3),
             NonlinearKind::ViscousDamper { .. } => Some(1),
             NonlinearKind::Polynomial { coefficients } => Some(coefficients.len().max(1)),
-            NonlinearKind::Stop { .. } => None,
+            NonlinearKind::Stop { .. } | NonlinearKind::Hertz { .. } => None,
         }
     }
 
@@ -119,8 +191,37 @@ impl NonlinearKind {
             NonlinearKind::ViscousDamper { .. } => "viscous",
             NonlinearKind::CubicDamper { .. } => "cubic_damper",
             NonlinearKind::Stop { .. } => "stop",
+            NonlinearKind::Hertz { .. } => "hertz",
         }
     }
+}
+
+/// The static compression `δ_s = (W/C_H)^{2/3}` (m) of Hertz's law `F = C_H δ^{3/2}` under the
+/// load `W` (N), `C_H` in N/m^{3/2}.
+pub fn hertz_static_compression(coefficient: f64, static_load: f64) -> f64 {
+    (static_load / coefficient).powf(2.0 / 3.0)
+}
+
+/// The tangent `k_H = dF/dδ = 1.5 C_H δ_s^{1/2} = 1.5 C_H^{2/3} W^{1/3}` (N/m) of Hertz's law at
+/// the static load `W` (N).
+pub fn hertz_tangent(coefficient: f64, static_load: f64) -> f64 {
+    1.5 * coefficient.powf(2.0 / 3.0) * static_load.cbrt()
+}
+
+/// `(f, df/dδ)` of [`NonlinearKind::Hertz`] at the dynamic compression `δ` (m):
+/// `f = C_H (δ_s + δ)₊^{3/2} − W − k_H δ` (N), `f′ = 1.5 C_H (δ_s + δ)₊^{1/2} − k_H` (N/m).
+#[inline]
+pub fn hertz_difference(coefficient: f64, static_load: f64, delta: f64) -> (f64, f64) {
+    let ds = hertz_static_compression(coefficient, static_load);
+    let kh = 1.5 * coefficient * ds.sqrt();
+    let total = ds + delta;
+    let (fh, dfh) = if total > 0.0 {
+        let r = total.sqrt();
+        (coefficient * total * r, 1.5 * coefficient * r)
+    } else {
+        (0.0, 0.0)
+    };
+    (fh - static_load - kh * delta, dfh - kh)
 }
 
 /// A nonlinear element: a law acting on `q = bᵀx`.
@@ -135,6 +236,20 @@ pub struct NonlinearElement {
 }
 
 impl NonlinearElement {
+    /// `(f, ∂f/∂q, ∂f/∂q̇)` at the phase `τ = Ωt` (rad) of the fundamental `omega` (rad/s):
+    /// the law at `q + r(τ)`, `q̇ + Ω r′(τ)` when the kind has a [`KnownInput`] `r`, else at
+    /// `(q, q̇)`. The derivatives are with respect to the unknown `q` and `q̇`.
+    #[inline]
+    pub fn evaluate_at(&self, q: f64, qd: f64, tau: f64, omega: f64) -> (f64, f64, f64) {
+        match self.kind.known_input() {
+            Some(input) => {
+                let (r, dr) = input.at(tau);
+                self.kind.evaluate(q + r, qd + omega * dr)
+            }
+            None => self.kind.evaluate(q, qd),
+        }
+    }
+
     /// Evaluates the law at `n` samples: `f[i]`, `df_dq[i]`, `df_dqd[i]` from `q[i]`, `qd[i]`.
     pub fn evaluate_samples(
         &self,
@@ -172,6 +287,12 @@ mod tests {
                 gap: 0.2,
                 side: StopSide::Both,
             },
+            // δ_s = (W/C)^{2/3} = 0.72; every test point has δ_s + q > 0.
+            NonlinearKind::Hertz {
+                coefficient: 3.0,
+                static_load: 1.8,
+                input: KnownInput::default(),
+            },
         ];
         let h = 1e-6;
         for kind in &kinds {
@@ -202,6 +323,55 @@ mod tests {
         let (f, df, _) = k.evaluate(2.0, 0.0);
         assert_eq!(f, 2.0 * 2.0 + 3.0 * 8.0);
         assert_eq!(df, 2.0 + 9.0 * 4.0);
+    }
+
+    /// The Hertz difference vanishes with its slope at the static load, equals −W − k_H δ on
+    /// lift-off (F_H = 0), and adds to W + k_H δ to give C_H (δ_s + δ)^{3/2} (Hertz's law).
+    #[test]
+    fn hertz_difference_is_the_law_minus_its_tangent() {
+        let (c, w) = (8.6e10, 7.0e4);
+        let ds = hertz_static_compression(c, w);
+        let kh = hertz_tangent(c, w);
+        // k_H = 1.5 C_H δ_s^{1/2} and W = C_H δ_s^{3/2}, the two forms of the tangent.
+        assert!((kh - 1.5 * c * ds.sqrt()).abs() < 1e-12 * kh);
+        assert!((c * ds.powf(1.5) - w).abs() < 1e-9 * w);
+        let (f0, d0) = hertz_difference(c, w, 0.0);
+        assert!(f0.abs() < 1e-9 * w && d0.abs() < 1e-9 * kh, "{f0} {d0}");
+        for &delta in &[0.3 * ds, -0.5 * ds, 2.0 * ds] {
+            let (f, _) = hertz_difference(c, w, delta);
+            let law = c * (ds + delta).powf(1.5);
+            assert!((f + w + kh * delta - law).abs() < 1e-9 * w, "δ = {delta}");
+        }
+        let (f, df) = hertz_difference(c, w, -1.5 * ds);
+        assert!((f - (-w + kh * 1.5 * ds)).abs() < 1e-9 * w);
+        assert!((df + kh).abs() < 1e-12 * kh);
+    }
+
+    /// The known input shifts the coordinate: `evaluate_at(q, τ) = evaluate(q + r(τ))`, with
+    /// r(τ) = Re(R e^{iτ}) written out by hand for R = 0.3 − 0.4i.
+    #[test]
+    fn known_input_shifts_the_coordinate() {
+        let input = KnownInput {
+            harmonics: vec![(1, Complex64::new(0.3, -0.4))],
+        };
+        let e = NonlinearElement {
+            name: "contact".into(),
+            kind: NonlinearKind::Hertz {
+                coefficient: 3.0,
+                static_load: 1.8,
+                input,
+            },
+            weights: SparseVector::unit(1, 0),
+        };
+        let tau: f64 = 0.7;
+        let r = 0.3 * tau.cos() + 0.4 * tau.sin();
+        let dr = -0.3 * tau.sin() + 0.4 * tau.cos();
+        let (rr, dd) = e.kind.known_input().unwrap().at(tau);
+        assert!((rr - r).abs() < 1e-15 && (dd - dr).abs() < 1e-15);
+        assert_eq!(
+            e.evaluate_at(0.1, 0.0, tau, 2.0),
+            e.kind.evaluate(0.1 + r, 0.0)
+        );
     }
 
     #[test]

@@ -149,8 +149,8 @@ impl<'a> FullModel<'a> {
         }
     }
 
-    /// Element forces and rates at the state in column 0 of `y`.
-    fn element_laws(&self, y: MatRef<'_, f64>) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    /// Element forces and rates at time `t` (s) and the state in column 0 of `y`.
+    fn element_laws(&self, t: f64, y: MatRef<'_, f64>) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let n = self.s.n;
         let ne = self.elements.len();
         let (mut f, mut k, mut c) = (vec![0.0; ne], vec![0.0; ne], vec![0.0; ne]);
@@ -163,15 +163,15 @@ impl<'a> FullModel<'a> {
                     qd += b * y[(n + i, 0)];
                 }
             }
-            (f[l], k[l], c[l]) = self.elements[l].kind.evaluate(q, qd);
+            (f[l], k[l], c[l]) = self.elements[l].evaluate_at(q, qd, self.omega * t, self.omega);
         }
         (f, k, c)
     }
 }
 
 impl Dynamics for FullModel<'_> {
-    fn newton_rates(&self, _t: f64, y: MatRef<'_, f64>) -> (Vec<f64>, Vec<f64>) {
-        let (_, k, c) = self.element_laws(y);
+    fn newton_rates(&self, t: f64, y: MatRef<'_, f64>) -> (Vec<f64>, Vec<f64>) {
+        let (_, k, c) = self.element_laws(t, y);
         (k, c)
     }
 
@@ -179,7 +179,7 @@ impl Dynamics for FullModel<'_> {
         let n = self.s.n;
         let m = y.ncols();
         self.s.linear_part(y, out.rb_mut());
-        let (f, k, c) = self.element_laws(y);
+        let (f, k, c) = self.element_laws(t, y);
         for (h, v) in &self.loads {
             let ph = Complex64::from_polar(1.0, *h as f64 * self.omega * t);
             for i in 0..n {

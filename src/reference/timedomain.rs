@@ -254,8 +254,17 @@ impl<'a> Integrator<'a> {
         harmonic_load(&self.loads, self.omega, t, out);
     }
 
-    /// Internal force `C v + K x + Σ b f(bᵀx, bᵀv)` into `out`, and the elements' tangents.
-    fn internal(&self, x: &[f64], v: &[f64], out: &mut [f64], kt: &mut [f64], ct: &mut [f64]) {
+    /// Internal force `C v + K x + Σ b f(bᵀx, bᵀv)` at time `t` (s, which an element's known
+    /// input depends on) into `out`, and the elements' tangents.
+    fn internal(
+        &self,
+        t: f64,
+        x: &[f64],
+        v: &[f64],
+        out: &mut [f64],
+        kt: &mut [f64],
+        ct: &mut [f64],
+    ) {
         let n = x.len();
         let k = self.model.system.stiffness();
         for i in 0..n {
@@ -268,7 +277,7 @@ impl<'a> Integrator<'a> {
         for (l, e) in self.model.elements.iter().enumerate() {
             let q = e.weights.dot(x);
             let qd = e.weights.dot(v);
-            let (f, dk, dc) = e.kind.evaluate(q, qd);
+            let (f, dk, dc) = e.evaluate_at(q, qd, self.omega * t, self.omega);
             kt[l] = dk;
             ct[l] = dc;
             for &(i, w) in e.weights.entries() {
@@ -284,7 +293,7 @@ impl<'a> Integrator<'a> {
         let mut f = vec![0.0; n];
         let mut p = vec![0.0; n];
         let (mut kt, mut ct) = (vec![0.0; ne], vec![0.0; ne]);
-        self.internal(x, v, &mut f, &mut kt, &mut ct);
+        self.internal(t, x, v, &mut f, &mut kt, &mut ct);
         self.load(t, &mut p);
         let mut rhs = Mat::from_fn(n, 1, |i, _| p[i] - f[i]);
         self.model
@@ -313,7 +322,7 @@ impl<'a> Integrator<'a> {
         let mut a = self.acceleration(0.0, &x, &v);
         let (mut kt, mut ct) = (vec![0.0; ne], vec![0.0; ne]);
         let mut f_old = vec![0.0; n];
-        self.internal(&x, &v, &mut f_old, &mut kt, &mut ct);
+        self.internal(0.0, &x, &v, &mut f_old, &mut kt, &mut ct);
         let mut p_old = vec![0.0; n];
         self.load(0.0, &mut p_old);
         let mut p_new = vec![0.0; n];
@@ -335,7 +344,7 @@ impl<'a> Integrator<'a> {
                     an[i] = (xn[i] - x[i] - dt * v[i]) / (be * dt * dt) - (0.5 / be - 1.0) * a[i];
                     vn[i] = v[i] + dt * ((1.0 - ga) * a[i] + ga * an[i]);
                 }
-                self.internal(&xn, &vn, &mut f_new, &mut kt, &mut ct);
+                self.internal(t_new, &xn, &vn, &mut f_new, &mut kt, &mut ct);
                 // g = M a + (1+α)(f_new − p_new) − α(f_old − p_old)
                 let mut g = Mat::<f64>::zeros(n, 1);
                 let mut gmax: f64 = 0.0;
@@ -396,7 +405,7 @@ impl<'a> Integrator<'a> {
                 an[i] = (xn[i] - x[i] - dt * v[i]) / (be * dt * dt) - (0.5 / be - 1.0) * a[i];
                 vn[i] = v[i] + dt * ((1.0 - ga) * a[i] + ga * an[i]);
             }
-            self.internal(&xn, &vn, &mut f_new, &mut kt, &mut ct);
+            self.internal(t_new, &xn, &vn, &mut f_new, &mut kt, &mut ct);
             x = xn;
             v = vn;
             a = an;
@@ -707,14 +716,22 @@ impl<'a> ModalIntegrator<'a> {
         harmonic_load(&self.loads, self.omega, t, out);
     }
 
-    /// Element coordinates, forces and tangents at a modal state.
-    fn elements(&self, eta: &[f64], etad: &[f64], f: &mut [f64], kt: &mut [f64], ct: &mut [f64]) {
+    /// Element coordinates, forces and tangents at a modal state at time `t` (s).
+    fn elements(
+        &self,
+        t: f64,
+        eta: &[f64],
+        etad: &[f64],
+        f: &mut [f64],
+        kt: &mut [f64],
+        ct: &mut [f64],
+    ) {
         let n = eta.len();
         for (l, e) in self.model.elements.iter().enumerate() {
             let row = &self.bphi[l * n..(l + 1) * n];
             let q: f64 = row.iter().zip(eta).map(|(a, b)| a * b).sum();
             let qd: f64 = row.iter().zip(etad).map(|(a, b)| a * b).sum();
-            let (fv, k, c) = e.kind.evaluate(q, qd);
+            let (fv, k, c) = e.evaluate_at(q, qd, self.omega * t, self.omega);
             f[l] = fv;
             kt[l] = k;
             ct[l] = c;
@@ -739,7 +756,7 @@ impl<'a> ModalIntegrator<'a> {
         let (mut f, mut kt, mut ct) = (vec![0.0; ne], vec![0.0; ne], vec![0.0; ne]);
         let mut p_old = vec![0.0; n];
         self.modal_load(0.0, &mut p_old);
-        self.elements(&x, &v, &mut f, &mut kt, &mut ct);
+        self.elements(0.0, &x, &v, &mut f, &mut kt, &mut ct);
         // Modal internal force g_j = c_j v_j + ω_j² x_j + (Bφᵀ f)_j, and a = p − g.
         let internal = |x: &[f64], v: &[f64], f: &[f64], out: &mut [f64]| {
             for j in 0..n {
@@ -778,7 +795,7 @@ impl<'a> ModalIntegrator<'a> {
                     an[j] = (xn[j] - x[j] - dt * v[j]) / (be * dt * dt) - (0.5 / be - 1.0) * a[j];
                     vn[j] = v[j] + dt * ((1.0 - ga) * a[j] + ga * an[j]);
                 }
-                self.elements(&xn, &vn, &mut f, &mut kt, &mut ct);
+                self.elements(t_new, &xn, &vn, &mut f, &mut kt, &mut ct);
                 // Newton step: (A + Bφᵀ S Bφ) δ = −g; with y = A⁻¹(−g) = A⁻¹(d − (1+α)Bφᵀf) − x,
                 // δ = y − A⁻¹Bφᵀ (I + S Bφ A⁻¹ Bφᵀ)⁻¹ S Bφ y.
                 let mut y: Vec<f64> = (0..n)
@@ -832,7 +849,7 @@ impl<'a> ModalIntegrator<'a> {
                 an[j] = (xn[j] - x[j] - dt * v[j]) / (be * dt * dt) - (0.5 / be - 1.0) * a[j];
                 vn[j] = v[j] + dt * ((1.0 - ga) * a[j] + ga * an[j]);
             }
-            self.elements(&xn, &vn, &mut f, &mut kt, &mut ct);
+            self.elements(t_new, &xn, &vn, &mut f, &mut kt, &mut ct);
             internal(&xn, &vn, &f, &mut g_old);
             std::mem::swap(&mut x, &mut xn);
             std::mem::swap(&mut v, &mut vn);

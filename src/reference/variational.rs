@@ -180,7 +180,7 @@ impl<'a> OrbitLinearisation<'a> {
         for (l, e) in self.elements.iter().enumerate() {
             let q = evaluate_at(&self.q[l], tau);
             let qd = self.omega * evaluate_at(&self.dq[l], tau);
-            let (_, kl, cl) = e.kind.evaluate(q, qd);
+            let (_, kl, cl) = e.evaluate_at(q, qd, tau, self.omega);
             k.push(kl);
             c.push(cl);
         }

@@ -347,7 +347,7 @@ impl FloquetProblem {
                     })
                 };
                 let (q, qd) = (at(c), omega * at(&dq));
-                let (_, k, d) = self.elements[l].kind.evaluate(q, qd);
+                let (_, k, d) = self.elements[l].evaluate_at(q, qd, tau, omega);
                 for j in 0..=2 * span {
                     let e = Complex64::from_polar(
                         1.0 / samples as f64,

@@ -267,7 +267,8 @@ impl FloquetProblem {
             for l in 0..ne {
                 let q = at(&unknowns[l * nc..(l + 1) * nc]);
                 let qd = omega * at(&derivs[l]);
-                let (_, kl, cl) = self.elements[l].kind.evaluate(q, qd);
+                let tau = omega * (n as f64 + offset) * dt;
+                let (_, kl, cl) = self.elements[l].evaluate_at(q, qd, tau, omega);
                 rates.stiffness.push(kl);
                 rates.damping.push(cl);
             }
