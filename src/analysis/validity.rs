@@ -16,7 +16,10 @@
 //!
 //! The flags (a point is valid when it has none):
 //! - [`Flag::ContactLoss`]: `contact_force_min ≤ 0`. With the linear `hertz` contact the answer
-//!   is then an extrapolation (the spring pulls the wheel down onto the rail).
+//!   is then an extrapolation (the spring pulls the wheel down onto the rail). With
+//!   `hertz_nonlinear` the law itself lifts the wheel off (`F = 0`, never negative), so the
+//!   flag still says that the wheel leaves the rail (what EN 14363 judges) but the point stays
+//!   a valid answer of the model ([`PointValidity::lift_off_modelled`]).
 //! - [`Flag::SpringUnloaded`]: a primary spring's dynamic deflection exceeds its static one in
 //!   extension, `max_t (−Δ_s(t)) ≥ x0`, with `Δ_s = Σ_j Δ_j` the spring's dynamic compression
 //!   (wheelset minus bogie point, the sum over the links of the dispersed chain) and x0 its
@@ -95,12 +98,17 @@ pub struct PointValidity {
     pub truncation: Option<f64>,
     /// What fails, in the order of [`Flag::ALL`].
     pub flags: Vec<Flag>,
+    /// True when the contact law models the lift-off (`hertz_nonlinear`): a
+    /// [`Flag::ContactLoss`] then reports the event without making the point invalid.
+    pub lift_off_modelled: bool,
 }
 
 impl PointValidity {
-    /// True when no flag is raised.
+    /// True when no flag is raised, a modelled contact loss aside.
     pub fn valid(&self) -> bool {
-        self.flags.is_empty()
+        self.flags
+            .iter()
+            .all(|&f| f == Flag::ContactLoss && self.lift_off_modelled)
     }
 
     /// The flags as the files write them: names joined by `;` (empty when valid).
@@ -249,6 +257,7 @@ impl ValidityLayout {
             spring_compression_max: comp,
             truncation,
             flags,
+            lift_off_modelled: self.contact.is_some_and(|l| l.models_lift_off()),
         }
     }
 }

@@ -19,7 +19,7 @@ use crate::condense::receptance::ReceptanceMethod;
 use crate::continuation::ContinuationSettings;
 use crate::harmonic::hb::HbSettings;
 use crate::model::fe_body::FeBody;
-use crate::model::vehicle::{Vehicle, VehicleParams};
+use crate::model::vehicle::{Contact, Vehicle, VehicleParams};
 use crate::modes::modal::ModeSelection;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -144,6 +144,8 @@ impl VehicleJob {
         receptance: std::sync::Arc<dyn crate::model::track::TrackReceptance>,
     ) -> Result<(), crate::model::vehicle::VehicleError> {
         self.vehicle.stand_on_track(receptance)?;
+        // The Hertz contact elements now reach the rail displacements.
+        self.job.model.elements = self.vehicle.model.elements.clone();
         let coupling = self
             .vehicle
             .model
@@ -214,7 +216,11 @@ pub fn vehicle_job_in(
         key: format!("vehicle.{}", e.key),
         problem: Box::new(ConfigProblem::Vehicle(e)),
     })?;
+    check_hertz_stiffness(user, &parsed, &vehicle, file)?;
     let (harmonics, samples) = hb_section(&parsed.harmonic_balance, file)?;
+    if parsed.vehicle.wheelset.contact == Contact::HertzNonlinear {
+        check_hertz_samples(samples, harmonics, file)?;
+    }
     let (highest, source_key) = parsed.vehicle.excitation.highest_harmonic();
     if highest > harmonics {
         return Err(ConfigError {
@@ -264,6 +270,82 @@ pub fn vehicle_job_in(
         },
         vehicle,
         warnings,
+    })
+}
+
+/// The fewest AFT samples per period that `hertz_nonlinear` accepts with `h` harmonics:
+/// `16·(2h + 1)`. The force is C¹ with a jump of its curvature at lift-off, so the AFT error of
+/// its coefficients falls as N^{−2.5}; docs/contact.md gives the measured errors, and below
+/// this count a lift-off orbit's force coefficients err by more than 1e-3 of the static load.
+pub fn hertz_min_samples(h: usize) -> usize {
+    16 * (2 * h + 1)
+}
+
+/// `harmonic_balance.time_samples`, when given with `hertz_nonlinear`, must be at least
+/// [`hertz_min_samples`] (the default, `max(256, 16·(2H+1))`, always is).
+fn check_hertz_samples(samples: Option<usize>, h: usize, file: &str) -> Result<(), ConfigError> {
+    let min = hertz_min_samples(h);
+    match samples {
+        Some(n) if n < min => Err(ConfigError {
+            file: file.into(),
+            key: "harmonic_balance.time_samples".into(),
+            problem: Box::new(ConfigProblem::OutOfRange {
+                value: n as i64,
+                min: min as i64,
+                max: 1 << 16,
+                why: "at least 16·(2·harmonics + 1) for the non-smooth Hertz contact \
+                      (wheelset.contact = \"hertz_nonlinear\"), whose lift-off the AFT must \
+                      resolve"
+                    .into(),
+            }),
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// With `contact = "hertz_nonlinear"`, `contact_stiffness` is the tangent of Hertz's law at the
+/// axle load, derived from `wheel_radius`; a `contact_stiffness` that the user gave as well must
+/// agree with it within 1 % (the preset's value is replaced silently).
+fn check_hertz_stiffness(
+    user: &toml::Table,
+    parsed: &VehicleFile,
+    vehicle: &Vehicle,
+    file: &str,
+) -> Result<(), ConfigError> {
+    let w = &parsed.vehicle.wheelset;
+    if w.contact != Contact::HertzNonlinear {
+        return Ok(());
+    }
+    let given = user
+        .get("vehicle")
+        .and_then(|v| v.get("wheelset"))
+        .and_then(|p| p.get("contact_stiffness"))
+        .is_some();
+    if !given {
+        return Ok(());
+    }
+    let tangent = vehicle.params.wheelset.contact_stiffness;
+    if (w.contact_stiffness - tangent).abs() <= 0.01 * tangent {
+        return Ok(());
+    }
+    Err(ConfigError {
+        file: file.into(),
+        key: "vehicle.wheelset.contact_stiffness".into(),
+        problem: Box::new(ConfigProblem::Vehicle(
+            crate::model::vehicle::VehicleError::new(
+                "wheelset.contact_stiffness",
+                crate::model::vehicle::VehicleProblem::Implausible {
+                    value: w.contact_stiffness,
+                    min: 0.99 * tangent,
+                    max: 1.01 * tangent,
+                    unit: "N/m",
+                    reason:
+                        "with contact = \"hertz_nonlinear\" it is derived from wheel_radius as \
+                         the tangent 1.5 C_H^(2/3) W^(1/3) of Hertz's law at the axle load; \
+                         leave it out or give the tangent within 1 %",
+                },
+            ),
+        )),
     })
 }
 

@@ -231,14 +231,20 @@ pub fn json(
     }
     let lo = result.rows().map(|(_, r)| x(r)).reduce(f64::min);
     let hi = result.rows().map(|(_, r)| x(r)).reduce(f64::max);
-    let first_any = firsts.iter().filter_map(|(_, a)| *a).reduce(f64::min);
+    // A contact loss that the law models (hertz_nonlinear) leaves the point valid.
+    let modelled = v.contact_law().is_some_and(|l| l.models_lift_off());
+    let first_any = firsts
+        .iter()
+        .filter(|(f, _)| !(modelled && *f == crate::analysis::validity::Flag::ContactLoss))
+        .filter_map(|(_, a)| *a)
+        .reduce(f64::min);
     let intervals = invalid_intervals(result, &p, x);
     let extreme = |f: &dyn Fn(&PointValidity) -> Option<f64>, max: bool| {
         p.iter()
             .filter_map(f)
             .reduce(if max { f64::max } else { f64::min })
     };
-    json!({
+    let mut record = json!({
         "abscissa": x_name,
         "truncation_tolerance": v.params.validity.truncation_tolerance,
         "points": p.len(),
@@ -258,7 +264,12 @@ pub fn json(
             "coil_solid": "x0 plus a primary spring's dynamic compression reaches the travel from the coils' free length to their solid length (n_a + 2)·d",
             "truncation": "the H+2 estimate of the harmonics H+1, H+2 (one receptance step from the converged harmonics) exceeds truncation_tolerance of the largest element motion",
         },
-    })
+    });
+    if modelled {
+        record["contact_loss_modelled"] = json!(true);
+        record["definitions"]["contact_loss"] = json!("the smallest wheel–rail force over the period and the wheelsets (static load included) reaches 0: the wheel lifts off; with hertz_nonlinear the law models it (the force stays ≥ 0), so the point stays a valid answer and the flag reports the event");
+    }
+    record
 }
 
 /// The one warning line for a curve with invalid points (`None` when every point is valid):

@@ -3,7 +3,7 @@
 //! mass, stiffness and damping matrices (kg, N/m, N·s/m) of every part.
 
 use super::{
-    BodyModel, BodyPoint, Contact, DampingModel, DofMap, PrimaryModel, VehicleError, VehicleParams,
+    BodyModel, BodyPoint, DampingModel, DofMap, PrimaryModel, VehicleError, VehicleParams,
     VehicleProblem,
 };
 use crate::model::beam::Beam;
@@ -203,7 +203,7 @@ pub(super) fn assemble(p: &VehicleParams, model: PrimaryModel, spring_mass: f64)
     for s in 0..4 {
         let w = wheelset[s];
         m[(w, w)] = p.wheelset.mass;
-        if p.wheelset.contact == Contact::Hertz {
+        if p.wheelset.contact.has_spring() {
             k[(w, w)] += p.wheelset.contact_stiffness;
         }
         let g = s / 2;

@@ -175,6 +175,13 @@ impl Vehicle {
         let resolved = coil.as_ref().map(|(p, _)| p);
         let params = resolved.unwrap_or(params);
         params.validate()?;
+        let with_tangent;
+        let params = if params.wheelset.contact == Contact::HertzNonlinear {
+            with_tangent = hertz_tangent_into(params, coil.as_ref().map(|(_, c)| c.mass))?;
+            &with_tangent
+        } else {
+            params
+        };
         let omega_c3 = derived(
             "primary.stiffness",
             "ω_c3 (rad/s)",
@@ -236,6 +243,14 @@ impl Vehicle {
         let d = &asm.dofs;
         let lw = params.bogie.half_wheelbase;
         let mut elements = Vec::new();
+        let hertz = (params.wheelset.contact == Contact::HertzNonlinear).then(|| {
+            (
+                super::contact::wheelset_coefficient(params.wheelset.wheel_radius),
+                params
+                    .excitation
+                    .irregularity(super::excitation::wheelset_positions(params)),
+            )
+        });
         for s in 0..4 {
             let gi = s / 2;
             let arm = if s % 2 == 0 { -lw } else { lw };
@@ -262,6 +277,22 @@ impl Vehicle {
                     },
                     weights: SparseVector::new(n, [(w, 1.0), (zb, -1.0), (pb, -arm)]),
                 }),
+            }
+            // The Hertz contact of wheelset s, after its spring's elements (so the symmetry
+            // blocks keep one group per wheelset), on q = −z_w (the rail is rigid here; a
+            // flexible track adds u_s, `stand_on_track`).
+            if let Some((coefficient, irregularity)) = &hertz {
+                elements.push(NonlinearElement {
+                    name: contact_element_name(s + 1),
+                    kind: NonlinearKind::Hertz {
+                        coefficient: *coefficient,
+                        static_load: axle_load,
+                        input: crate::model::nonlinear::KnownInput {
+                            harmonics: irregularity.iter().map(|(k, a)| (*k, a[s])).collect(),
+                        },
+                    },
+                    weights: SparseVector::new(n, [(w, -1.0)]),
+                });
             }
         }
         let loads = params.excitation.loads(
@@ -377,13 +408,44 @@ impl Vehicle {
         &mut self,
         receptance: std::sync::Arc<dyn super::track::TrackReceptance>,
     ) -> Result<(), VehicleError> {
-        if self.params.wheelset.contact != Contact::Hertz {
+        if !self.params.wheelset.contact.has_spring() {
             return Err(VehicleError::new(
                 "wheelset.contact",
                 VehicleProblem::TrackNeedsContact,
             ));
         }
         let coupling = self.track_coupling(receptance);
+        if let Some(law) = self.contact_law().filter(|l| l.models_lift_off()) {
+            // The track carries the static wheel load too: its static deflection W·A(0) must
+            // stay within what a linear track model represents.
+            let a0 = coupling.receptance.matrix(
+                num_complex::Complex64::new(0.0, 0.0),
+                &coupling.positions[..1],
+            );
+            let deflection = law.static_load() * a0[(0, 0)].re;
+            if !(deflection.is_finite() && deflection <= MAX_TRACK_STATIC_DEFLECTION) {
+                return Err(VehicleError::new(
+                    "track",
+                    VehicleProblem::Implausible {
+                        value: deflection,
+                        min: 0.0,
+                        max: MAX_TRACK_STATIC_DEFLECTION,
+                        unit: "m",
+                        reason: "the static deflection W·A(0) of the rail under the axle load \
+                                 with hertz_nonlinear; a stiffer pad or foundation lowers it",
+                    },
+                ));
+            }
+            // The contact compression includes the rail: q = u_s − z_w.
+            let n = self.dofs.total;
+            let nw = coupling.wheel_count();
+            for e in self.model.elements.iter_mut() {
+                if let Some(s) = contact_element_index(&e.name) {
+                    e.weights =
+                        SparseVector::new(n + nw, [(n + s, 1.0), (self.dofs.wheelset[s], -1.0)]);
+                }
+            }
+        }
         self.model
             .couple_track(coupling)
             .expect("the vehicle's wheelsets, positions and k_H are validated");
@@ -489,6 +551,12 @@ impl Vehicle {
                 stiffness: self.params.wheelset.contact_stiffness,
                 static_load: self.derived.axle_load,
             }),
+            Contact::HertzNonlinear => Some(super::contact::ContactLaw::Hertz {
+                coefficient: super::contact::wheelset_coefficient(
+                    self.params.wheelset.wheel_radius,
+                ),
+                static_load: self.derived.axle_load,
+            }),
             Contact::None => None,
         }
     }
@@ -521,6 +589,56 @@ impl Vehicle {
     pub fn middle_block_dof(&self, s: usize) -> Option<usize> {
         (self.dofs.blocks > 0).then(|| self.dofs.spring_start[s] + middle_block(self.dofs.blocks))
     }
+}
+
+/// Largest static deflection of the track under the axle load (m) that `hertz_nonlinear` on a
+/// flexible track accepts: 10 mm, five times a soft ballasted track's (about 2 mm; a slab
+/// track deflects about 1 mm, docs/track.md).
+pub const MAX_TRACK_STATIC_DEFLECTION: f64 = 0.01;
+
+/// Name of the Hertz contact element of wheelset `s` (1-based) under `hertz_nonlinear`.
+pub fn contact_element_name(s: usize) -> String {
+    format!("contact{s}")
+}
+
+/// The wheelset (0-based) whose Hertz contact element has the name `name`, if it is one.
+fn contact_element_index(name: &str) -> Option<usize> {
+    let s: usize = name.strip_prefix("contact")?.parse().ok()?;
+    (1..=4).contains(&s).then(|| s - 1)
+}
+
+/// The parameters with `wheelset.contact_stiffness` set to the tangent of Hertz's law at the
+/// axle load, `k_H = 1.5 C_H^{2/3} W^{1/3}` ([`super::contact`]). W depends on k_H only
+/// through ω_c3 (which sets the spring mass m_s from ω_s, when no coil gives it), a dependence
+/// of order k_wheelset/k_H ≈ 1e-3 per step, so the fixed point is reached to 1e-13 in a few
+/// steps. `coil_mass` is the spring mass that a coil geometry gives.
+fn hertz_tangent_into(
+    params: &VehicleParams,
+    coil_mass: Option<f64>,
+) -> Result<VehicleParams, VehicleError> {
+    let mut p = params.clone();
+    let c = super::contact::wheelset_coefficient(p.wheelset.wheel_radius);
+    let g = p.gravity;
+    for _ in 0..8 {
+        let pr = &p.primary;
+        let ms = match (pr.model, coil_mass) {
+            (PrimaryModel::Static, _) => 0.0,
+            (PrimaryModel::Dispersed, Some(m)) => m,
+            (PrimaryModel::Dispersed, None) => {
+                let wc3 = static_omega_c3(&p)?;
+                spring_mass_for(pr.stiffness, pr.omega_s * wc3, pr.blocks)
+            }
+        };
+        let w = (p.body.mass / 4.0 + p.bogie.mass / 2.0 + p.wheelset.mass + ms) * g;
+        let k = crate::model::nonlinear::hertz_tangent(c, w);
+        let k = derived("wheelset.wheel_radius", "Hertz tangent k_H (N/m)", k, false)?;
+        let done = (k - p.wheelset.contact_stiffness).abs() <= 1e-13 * k;
+        p.wheelset.contact_stiffness = k;
+        if done || coil_mass.is_some() || pr.model == PrimaryModel::Static {
+            break;
+        }
+    }
+    Ok(p)
 }
 
 /// Name of the internal output that is the bounce `z_w` of wheelset `s` (1-based), for the

@@ -70,9 +70,24 @@ impl Default for BogieParams {
 pub enum Contact {
     /// A linearised Hertz spring to rigid ground.
     Hertz,
+    /// Hertz's law `F = C_H δ^{3/2}`, zero on lift-off ([`crate::model::contact`]): the tangent
+    /// spring at the static load stays in the linear model and a nonlinear element per
+    /// wheelset carries the difference ([`crate::model::nonlinear::NonlinearKind::Hertz`]).
+    /// `C_H` comes from `wheel_radius` by Zhai's formula and `contact_stiffness` is derived as
+    /// the tangent `1.5 C_H^{2/3} W^{1/3}` (a value given as well must agree within 1 %).
+    #[serde(rename = "hertz_nonlinear")]
+    HertzNonlinear,
     /// No contact stiffness: the wheelsets are driven by the force alone (the vehicle then has
     /// rigid-body bounce and pitch).
     None,
+}
+
+impl Contact {
+    /// True for the contacts that put a spring between the wheelset and the rail (`hertz`,
+    /// `hertz_nonlinear`).
+    pub fn has_spring(self) -> bool {
+        !matches!(self, Contact::None)
+    }
 }
 
 /// The wheelsets (all alike).
@@ -83,8 +98,13 @@ pub struct WheelsetParams {
     pub mass: f64,
     /// Wheel–rail contact model. Default hertz.
     pub contact: Contact,
-    /// Linearised Hertz stiffness per wheelset (N/m). Default 2.44e9.
+    /// Linearised Hertz stiffness per wheelset (N/m). Default 2.44e9. With
+    /// `contact = "hertz_nonlinear"` it is derived from `wheel_radius` (the tangent of Hertz's
+    /// law at the axle load) and this value is replaced.
     pub contact_stiffness: f64,
+    /// Rolling radius R of the wheels (m), for Zhai's Hertz coefficient under
+    /// `contact = "hertz_nonlinear"`. Default 0.46 (a 920 mm CRH3 wheel). Allowed 0.2–0.8 m.
+    pub wheel_radius: f64,
 }
 
 impl Default for WheelsetParams {
@@ -93,6 +113,7 @@ impl Default for WheelsetParams {
             mass: 1_800.0,
             contact: Contact::Hertz,
             contact_stiffness: 2.44e9,
+            wheel_radius: 0.46,
         }
     }
 }
@@ -297,6 +318,11 @@ pub const MAX_BENDING_FREQUENCIES: usize = 20;
 /// The paper's Table 1: ω_ci/ω_c3 of the first five bending modes of the vehicle system.
 pub const TABLE1_RATIOS: [f64; 5] = [0.33, 0.66, 1.0, 1.41, 1.98];
 
+/// Smallest wheel radius (m) that `hertz_nonlinear` takes.
+pub const MIN_WHEEL_RADIUS: f64 = 0.2;
+/// Largest wheel radius (m) that `hertz_nonlinear` takes.
+pub const MAX_WHEEL_RADIUS: f64 = 0.8;
+
 fn positive(key: &str, v: f64, unit: &'static str) -> Result<(), VehicleError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
@@ -439,6 +465,21 @@ impl VehicleParams {
                 self.wheelset.contact_stiffness,
                 "N/m",
             )?;
+        }
+        if self.wheelset.contact == Contact::HertzNonlinear {
+            let r = self.wheelset.wheel_radius;
+            if !(r.is_finite() && (MIN_WHEEL_RADIUS..=MAX_WHEEL_RADIUS).contains(&r)) {
+                return Err(VehicleError::new(
+                    "wheelset.wheel_radius",
+                    VehicleProblem::Implausible {
+                        value: r,
+                        min: MIN_WHEEL_RADIUS,
+                        max: MAX_WHEEL_RADIUS,
+                        unit: "m",
+                        reason: "railway wheels, the range of Zhai's contact-flexibility fit",
+                    },
+                ));
+            }
         }
         let p = &self.primary;
         positive("primary.stiffness", p.stiffness, "N/m")?;
