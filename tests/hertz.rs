@@ -276,3 +276,175 @@ fn lift_off_against_time_integration() {
     }
     assert!(lifted, "the case must lose contact");
 }
+
+fn load_error(text: &str) -> railvib::config::ConfigError {
+    match railvib::config::load_str(text, "hertz.toml", std::path::Path::new("")) {
+        Err(e) => e,
+        Ok(_) => panic!("accepted:\n{text}"),
+    }
+}
+
+/// Every bad input of `hertz_nonlinear` is refused with the key and the allowed range: too few
+/// AFT samples for the non-smooth contact, a `contact_stiffness` that disagrees with the
+/// tangent, a wheel radius outside Zhai's range, and a track that deflects more than 10 mm
+/// under the axle load. A `contact_stiffness` within 1 % of the tangent is taken, and then
+/// replaced by the tangent.
+#[test]
+fn bad_inputs_name_their_key_and_range() {
+    let base = "[vehicle.wheelset]\ncontact = \"hertz_nonlinear\"\n";
+    let e = load_error(&format!(
+        "{base}[harmonic_balance]\nharmonics = 5\ntime_samples = 64\n"
+    ));
+    assert_eq!(e.key, "harmonic_balance.time_samples");
+    let text = e.to_string();
+    assert!(
+        text.contains("88") && text.contains("hertz_nonlinear"),
+        "{text}"
+    );
+    let e = load_error(&format!("{base}contact_stiffness = 3.0e9\n"));
+    assert_eq!(e.key, "vehicle.wheelset.contact_stiffness");
+    assert!(e.to_string().contains("tangent"), "{e}");
+    let e = load_error(&format!("{base}wheel_radius = 2.0\n"));
+    assert_eq!(e.key, "vehicle.wheelset.wheel_radius");
+    assert!(e.to_string().contains("0.8"), "{e}");
+    let e = load_error(&format!(
+        "{base}[vehicle.track]\nenabled = true\nfoundation = \"rigid\"\n\
+         [vehicle.track.pad]\nstiffness = 1.0e4\n"
+    ));
+    assert_eq!(e.key, "vehicle.track", "{e}");
+    assert!(e.to_string().contains("0.01"), "{e}");
+    // Within 1 % of the tangent: accepted, and the model carries the tangent itself.
+    let loaded = railvib::config::load_str(
+        &format!("{base}contact_stiffness = 2.44e9\n"),
+        "h.toml",
+        std::path::Path::new(""),
+    )
+    .unwrap();
+    let v = loaded.vehicle().unwrap();
+    let law = v.contact_law().unwrap();
+    assert!((v.params.wheelset.contact_stiffness - law.tangent()).abs() < 1e-9 * law.tangent());
+    // The default time samples are accepted.
+    railvib::config::load_str(base, "h.toml", std::path::Path::new("")).unwrap();
+}
+
+/// On the flexible track the contact element's coordinate is `u_s − z_w`: the rail
+/// displacement is the extended coordinate N + s of the coupled model.
+#[test]
+fn on_the_track_the_contact_reaches_the_rail() {
+    let mut p = params(Contact::HertzNonlinear, 0.1, 0.02);
+    p.track.enabled = true;
+    let v = Vehicle::build(&p).unwrap();
+    let n = v.dofs.total;
+    for s in 0..4 {
+        let e = v
+            .model
+            .elements
+            .iter()
+            .find(|e| e.name == format!("contact{}", s + 1))
+            .unwrap();
+        let mut entries = e.weights.entries().to_vec();
+        entries.sort_by_key(|&(i, _)| i);
+        assert_eq!(entries, vec![(v.dofs.wheelset[s], -1.0), (n + s, 1.0)]);
+    }
+    // And the coupled problem solves: at small amplitude, as the linear contact on the same
+    // track does, within ε = |D₁|/(4δ_s) ≈ 1e-3 (the rail moves too, so D₁ is bounded by r).
+    let omega = 2.0 * std::f64::consts::PI * 60.0;
+    let fundamental = |contact| {
+        let mut p = params(contact, 0.004, 0.02);
+        p.track.enabled = true;
+        let v = Vehicle::build(&p).unwrap();
+        let (mut pr, _) = build_condensed(&v.model, &HbSettings::new(3)).unwrap();
+        let g = vec![0.0; pr.unknowns()];
+        let (x, _) = solve_at(&mut pr, omega, &g, scaling(omega), &newton()).unwrap();
+        amp(
+            &output(
+                &v,
+                &pr.outputs(&x, omega).unwrap(),
+                &wheelset_output_name(1),
+            ),
+            1,
+        )
+    };
+    let (lin, non) = (
+        fundamental(Contact::Hertz),
+        fundamental(Contact::HertzNonlinear),
+    );
+    eprintln!("flexible track, 60 Hz, 4 µm: |z_w1| {lin:e} (hertz) vs {non:e} (hertz_nonlinear)");
+    assert!((lin - non).abs() < 1e-3 * lin, "{lin} vs {non}");
+}
+
+/// The lift-off case of [`lift_off_against_time_integration`] (21 % of the period off the
+/// rail) converges in the AFT samples and in H. AFT: the contact element's force coefficients
+/// at N = 4, 8, 16, 32 × (2H+1) samples against N = 2¹⁶ (the force is C¹ with a jump of its
+/// curvature, so the error falls about as N^{−2.5}; measured 1.1e-6, 1.9e-7, 3.0e-8 and
+/// 4.2e-9 W); at the minimum 8·(2H+1) that `hertz_nonlinear` accepts it must be below 1e-6 W. H: the fraction off the rail and the
+/// bounce's first harmonic at H = 9, 11, …, 23 against H = 25, the differences falling as H
+/// grows (each H+2 step at most as large as the one before, over the pairs).
+#[test]
+fn lift_off_converges_in_samples_and_harmonics() {
+    use railvib::harmonic::aft::{coefficient_count, AftPlan};
+    let omega = 2.0 * std::f64::consts::PI * 250.0;
+    let run = |h: usize| {
+        let (v, mut p, _, x) = solve(Contact::HertzNonlinear, 0.05, 0.02, h, omega, 10);
+        let law = v.contact_law().unwrap();
+        let ds = -law.lift_off();
+        let z = PeriodicResponse {
+            coefficients: output(&v, &p.outputs(&x, omega).unwrap(), &wheelset_output_name(1)),
+            omega,
+        };
+        let frac = lift_off_fraction(&v.irregularity(h)[0], &z, ds, 8192);
+        (v, x, frac, amp(&z.coefficients, 1))
+    };
+    let h = 25;
+    let (v, x, frac_ref, z_ref) = run(h);
+    let nc = coefficient_count(h);
+    let l = v
+        .model
+        .elements
+        .iter()
+        .position(|e| e.name == "contact1")
+        .unwrap();
+    let e = &v.model.elements[l];
+    let q = &x[l * nc..(l + 1) * nc];
+    let w = v.contact_law().unwrap().static_load();
+    let forces = |n: usize| {
+        let mut plan = AftPlan::new(h, n).unwrap();
+        let mut f = vec![0.0; nc];
+        plan.element_forces(e, q, omega, &mut f, None, None);
+        f
+    };
+    let reference = forces(1 << 16);
+    let mut last = f64::INFINITY;
+    for m in [4usize, 8, 16, 32] {
+        let n = m * (2 * h + 1);
+        let err = forces(n)
+            .iter()
+            .zip(&reference)
+            .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()))
+            / w;
+        eprintln!("AFT N = {n} ({m}·(2H+1)): max force-coefficient error {err:e} W");
+        assert!(err < last, "the AFT error must fall with N");
+        if m == 8 {
+            assert!(err < 1e-6, "at the minimum sample count: {err:e} W");
+        }
+        last = err;
+    }
+    let mut diffs = Vec::new();
+    for hh in (9..h).step_by(2) {
+        let (_, _, frac, z1) = run(hh);
+        let d = ((frac - frac_ref).abs(), (z1 - z_ref).abs() / z_ref);
+        eprintln!(
+            "H = {hh}: off the rail {frac:.6} (H = 25: {frac_ref:.6}), first harmonic differs {:e}",
+            d.1
+        );
+        diffs.push(d);
+    }
+    // Convergence over pairs of H+2 steps: the first-harmonic difference at least halves from
+    // H = 9 to H = 23, and the fraction off the rail is within 0.005 from H = 15 on.
+    assert!(diffs.last().unwrap().1 < 0.5 * diffs[0].1, "{diffs:?}");
+    for (i, d) in diffs.iter().enumerate() {
+        if 9 + 2 * i >= 15 {
+            assert!(d.0 < 0.005, "H = {}: {d:?}", 9 + 2 * i);
+        }
+    }
+}

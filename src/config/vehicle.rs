@@ -274,11 +274,12 @@ pub fn vehicle_job_in(
 }
 
 /// The fewest AFT samples per period that `hertz_nonlinear` accepts with `h` harmonics:
-/// `16·(2h + 1)`. The force is C¹ with a jump of its curvature at lift-off, so the AFT error of
-/// its coefficients falls as N^{−2.5}; docs/contact.md gives the measured errors, and below
-/// this count a lift-off orbit's force coefficients err by more than 1e-3 of the static load.
+/// `8·(2h + 1)`. The force is C¹ with a jump of its curvature at lift-off, so the AFT error of
+/// its coefficients falls about as N^{−2.5}: on an orbit 21 % of its period off the rail
+/// (H = 25) it is 1.1e-6 W at 4·(2H+1) samples, 1.9e-7 W at 8·(2H+1) and 3.0e-8 W at the
+/// default 16·(2H+1) (docs/contact.md, `tests/hertz.rs`).
 pub fn hertz_min_samples(h: usize) -> usize {
-    16 * (2 * h + 1)
+    8 * (2 * h + 1)
 }
 
 /// `harmonic_balance.time_samples`, when given with `hertz_nonlinear`, must be at least
@@ -293,7 +294,7 @@ fn check_hertz_samples(samples: Option<usize>, h: usize, file: &str) -> Result<(
                 value: n as i64,
                 min: min as i64,
                 max: 1 << 16,
-                why: "at least 16·(2·harmonics + 1) for the non-smooth Hertz contact \
+                why: "at least 8·(2·harmonics + 1) for the non-smooth Hertz contact \
                       (wheelset.contact = \"hertz_nonlinear\"), whose lift-off the AFT must \
                       resolve"
                     .into(),
