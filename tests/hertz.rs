@@ -229,15 +229,15 @@ fn lift_off_against_time_integration() {
     );
     let irr = v.irregularity(100);
     let mut lifted = false;
-    for s in 0..4 {
+    for (s, irr_s) in irr.iter().enumerate() {
         let name = wheelset_output_name(s + 1);
         let zh = PeriodicResponse {
             coefficients: output(&v, &outs, &name),
             omega,
         };
         let zt = ss.outputs[v.model.outputs.iter().position(|o| o.name == name).unwrap()].clone();
-        let fh = lift_off_fraction(&irr[s][..2 * h + 1], &zh, ds, 4096);
-        let ft = lift_off_fraction(&irr[s], &zt, ds, 4096);
+        let fh = lift_off_fraction(&irr_s[..2 * h + 1], &zh, ds, 4096);
+        let ft = lift_off_fraction(irr_s, &zt, ds, 4096);
         let first =
             (amp(&zh.coefficients, 1) - amp(&zt.coefficients, 1)).abs() / amp(&zt.coefficients, 1);
         eprintln!(
@@ -257,7 +257,7 @@ fn lift_off_against_time_integration() {
             .position(|e| e.name == format!("contact{}", s + 1))
             .unwrap()];
         let rr = PeriodicResponse {
-            coefficients: irr[s].clone(),
+            coefficients: irr_s.clone(),
             omega,
         };
         let kh = v.params.wheelset.contact_stiffness;

@@ -157,6 +157,10 @@ mod tests {
     /// under the crh3 axle load: W = (M_c/4 + M_b/2 + M_w + m_s) g with the preset's masses
     /// (44 000, 3 500, 1 800 kg and m_s ≈ 20 kg) is 143.2 kN, and
     /// `2 · 1.5 (W/2)^{1/3}/G` (Zhai 2020, §2.4) gives 2.436e9 N/m by hand.
+    #[expect(
+        clippy::float_cmp,
+        reason = "the clipped law returns the literal 0.0 on lift-off"
+    )]
     #[test]
     fn zhai_tangent_is_the_preset_stiffness() {
         let w = (44_000.0 / 4.0 + 3_500.0 / 2.0 + 1_800.0 + 20.0) * 9.81;
