@@ -26,7 +26,7 @@
 //! on two rails with one compression, so the wheelset's coefficient is `C_H = 2 G^{−3/2}` and
 //! its static load the axle load W (each wheel carries W/2); its tangent is then
 //! `k_H = 1.5 C_H^{2/3} W^{1/3} = 2 · 1.5 (W/2)^{1/3} / G`, the value the `crh3` preset gives
-//! as `contact_stiffness` (2.44e9 N/m for R = 0.46 m, rounded from 2.43e9).
+//! as `contact_stiffness` (2.44e9 N/m for R = 0.46 m, rounded from 2.436e9).
 //!
 //! # References
 //! - W. Zhai, *Vehicle–Track Coupled Dynamics: Theory and Applications*, Springer 2020, §2.4
@@ -155,16 +155,16 @@ mod tests {
 
     /// The preset's `contact_stiffness = 2.44e9` N/m is, within 1 %, the tangent of Zhai's law
     /// at R = 0.46 m under the crh3 axle load: W = (M_c/4 + M_b/2 + M_w + m_s) g with the
-    /// preset's masses (44 000, 3 500, 1 800 kg and a spring mass of some 20 kg) is 142.9 kN,
-    /// G = 5.131e-8 m N^{−2/3} and `2 · 1.5 (W/2)^{1/3}/G` (Zhai 2020, §2.4) gives 2.427e9 N/m
-    /// by hand.
+    /// preset's masses (44 000, 3 500, 1 800 kg and the spring mass m_s = 209.6 kg that
+    /// `railvib` prints for it) is 144.8 kN, G = 5.131e-8 m N^{−2/3} and
+    /// `2 · 1.5 (W/2)^{1/3}/G` (Zhai 2020, §2.4) gives 2.436e9 N/m by hand.
     #[expect(
         clippy::float_cmp,
         reason = "the clipped law returns the literal 0.0 on lift-off"
     )]
     #[test]
     fn zhai_tangent_is_the_preset_stiffness() {
-        let w = (44_000.0 / 4.0 + 3_500.0 / 2.0 + 1_800.0 + 20.0) * 9.81;
+        let w = (44_000.0 / 4.0 + 3_500.0 / 2.0 + 1_800.0 + 209.6) * 9.81;
         let law = ContactLaw::Hertz {
             coefficient: wheelset_coefficient(0.46),
             static_load: w,
