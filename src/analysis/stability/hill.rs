@@ -367,7 +367,8 @@ impl FloquetProblem {
                     })
                 };
                 let (q, qd) = (at(c), omega * at(&dq));
-                let (_, k, d) = self.elements[l].kind.evaluate(q, qd);
+                let tau = 2.0 * PI * n as f64 / samples as f64;
+                let (_, k, d) = self.elements[l].evaluate_at(q, qd, tau, omega);
                 let scale = 1.0 / samples as f64;
                 for j in 0..=2 * span {
                     // e^{−i(j − span)τ_n}
