@@ -25,6 +25,7 @@
 
 pub mod coupling;
 pub mod discrete;
+pub mod finite;
 pub mod params;
 pub mod quadrature;
 pub mod wavenumber;
