@@ -35,10 +35,14 @@
 //! each contact (a grid node closer than a third of an element to a contact gives way to it,
 //! so no element is shorter than `h/3`). The ends reflect what reaches them: a wave leaves the
 //! contact, decays as `e^{−Im(k) x}` and comes back after `2 margin`, so the margin must be
-//! several decay lengths `1/Im k` at the least-damped frequency. With the default tracks the
-//! least damping is at the top of the band (1000 Hz, `Im k ≈ 0.15 rad/m` for the rail on the
-//! slab), and [`MARGIN`] = 80 m makes the round trip `e^{−2·0.15·80} ≈ 4e-11`; docs/track.md
-//! gives the convergence in margin and mesh.
+//! several decay lengths `1/Im k` at the least-damped frequency. The slab's bending wave above
+//! its cut-on on the mortar (about 250 Hz) is the least damped wave of the default track
+//! (`Im k ≈ 0.03 rad/m` at 1000 Hz), the rail's (`Im k ≈ 0.15 rad/m` there) decays faster;
+//! with [`MARGIN`] = 80 m the receptances of the default tracks change by less than 1e-4 of the
+//! point receptance when the margin is doubled. The mesh sets the phase of the cross
+//! receptance: a Hermite element's wavenumber error grows as `(kh)⁴` and accumulates over the
+//! distance, so the cross receptance 19.9 m away at 1000 Hz needs 16 elements per bay
+//! (`3e-5`; 8 per bay give `5e-4`). docs/track.md gives the convergence figures.
 
 use super::params::{Beam, Foundation, Support, TrackParams};
 use super::TrackReceptance;
@@ -50,11 +54,13 @@ use num_complex::Complex64;
 /// Default track modelled beyond each outer contact (m): see the module's "Mesh and ends".
 pub const MARGIN: f64 = 80.0;
 
-/// Default elements per bay for the Euler–Bernoulli rail (Hermite cubics).
-pub const EULER_BERNOULLI_ELEMENTS_PER_BAY: usize = 8;
+/// Default elements per bay for the Euler–Bernoulli rail (Hermite cubics, `h⁴` convergence
+/// of the phase; see the module's "Mesh and ends").
+pub const EULER_BERNOULLI_ELEMENTS_PER_BAY: usize = 16;
 
-/// Default elements per bay for the Timoshenko rail (linear elements, `h²` convergence).
-pub const TIMOSHENKO_ELEMENTS_PER_BAY: usize = 64;
+/// Default elements per bay for the Timoshenko rail (linear elements, `h²` convergence:
+/// about 1e-3 on the cross receptance 19.9 m away at 500 Hz).
+pub const TIMOSHENKO_ELEMENTS_PER_BAY: usize = 128;
 
 /// A finite track model: what `params` describes, with the leading contact `offset` metres
 /// past a rail seat, `margin` metres of track beyond the outer contacts and at least
@@ -262,7 +268,12 @@ impl FiniteTrack {
             (Foundation::Rigid, _) => None,
             (Foundation::Slab, _) => {
                 let s = p.slab.clone().unwrap_or_default();
-                Some((s.mass_per_length, s.bending_stiffness, s.stiffness, s.damping))
+                Some((
+                    s.mass_per_length,
+                    s.bending_stiffness,
+                    s.stiffness,
+                    s.damping,
+                ))
             }
             (Foundation::Ballast, Support::Continuous) => {
                 let b = p.ballast.clone().unwrap_or_default();
@@ -477,7 +488,9 @@ mod tests {
                 }
             }
         }
-        let (alpha, _) = t.rail_receptances(Complex64::new(0.0, 0.0), &[0.0]).unwrap();
+        let (alpha, _) = t
+            .rail_receptances(Complex64::new(0.0, 0.0), &[0.0])
+            .unwrap();
         let kf = 7.7e7;
         let beta = (kf / (4.0 * p.rail.bending_stiffness)).powf(0.25);
         let exact = beta / (2.0 * kf);
