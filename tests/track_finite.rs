@@ -22,13 +22,6 @@ fn omega(f: f64) -> Complex64 {
     Complex64::new(2.0 * PI * f, 0.0)
 }
 
-/// `n` frequencies spaced logarithmically over 1–1000 Hz.
-fn band(n: usize) -> Vec<f64> {
-    (0..n)
-        .map(|i| 10f64.powf(3.0 * i as f64 / (n - 1) as f64))
-        .collect()
-}
-
 /// The bay average of the finite model over the offsets DiscreteTrack averages over.
 fn finite_average(t: &FiniteTrack, w: Complex64) -> faer::Mat<Complex64> {
     let d = t.params.pad.spacing;
@@ -205,7 +198,7 @@ fn finite_model_is_the_closed_form_on_a_continuous_layer() {
 }
 
 /// The finite model converges in its margin and its mesh on the default slab track, discrete
-/// seats: doubling the margin (80 → 160 m) or the elements per bay (16 → 32) changes no entry
+/// seats: doubling the margin (160 → 320 m) or the elements per bay (16 → 32) changes no entry
 /// by more than 1e-4 (of itself, or of the point receptance for the entries below 1e-4 of it).
 #[test]
 fn finite_model_converges_in_margin_and_mesh() {
@@ -260,7 +253,7 @@ fn layered_track_against_finite_model() {
 /// (1) DiscreteTrack as the vehicle uses it (40 m margin, 4 elements per bay): within 10 %,
 /// its error being that of its margin and mesh at 1000 Hz on the far cross receptances (the
 /// figures are in docs/track.md); (2) DiscreteTrack with the finite model's margin and mesh
-/// (80 m, 16 per bay): two independent assemblies and solvers of the same discretised
+/// (160 m, 16 per bay): two independent assemblies and solvers of the same discretised
 /// physics agree to 1e-5.
 #[test]
 fn discrete_track_against_finite_model() {
@@ -329,7 +322,7 @@ fn timoshenko_discrete_against_finite_model() {
     };
     let fin = FiniteTrack {
         offset: 0.5 * p.pad.spacing,
-        margin: 40.0,
+        margin: 80.0,
         ..FiniteTrack::new(p.clone())
     };
     let freqs = [10.0, 100.0, 300.0, 500.0];

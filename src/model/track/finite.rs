@@ -35,11 +35,14 @@
 //! each contact (a grid node closer than a third of an element to a contact gives way to it,
 //! so no element is shorter than `h/3`). The ends reflect what reaches them: a wave leaves the
 //! contact, decays as `e^{−Im(k) x}` and comes back after `2 margin`, so the margin must be
-//! several decay lengths `1/Im k` at the least-damped frequency. The slab's bending wave above
-//! its cut-on on the mortar (about 250 Hz) is the least damped wave of the default track
-//! (`Im k ≈ 0.03 rad/m` at 1000 Hz), the rail's (`Im k ≈ 0.15 rad/m` there) decays faster;
-//! with [`MARGIN`] = 80 m the receptances of the default tracks change by less than 1e-4 of the
-//! point receptance when the margin is doubled. The mesh sets the phase of the cross
+//! several decay lengths `1/Im k` at the least-damped frequency. On the default tracks that is
+//! the top of the band: on discrete seats near the rail's pinned–pinned resonance (about
+//! 1200 Hz for the Euler–Bernoulli rail on 0.65 m seats) the rail's wave has its nodes near the
+//! seats, the pads hardly damp it, and it decays as slowly as `Im k ≈ 0.04 rad/m` at 1000 Hz
+//! (80 m of margin leave a 2e-3 reflection on the far cross receptances); on the continuous
+//! layer the slab's bending wave above its cut-on (`Im k ≈ 0.03 rad/m`) is the slowest. With
+//! [`MARGIN`] = 160 m the receptances of the default tracks change by less than 1e-4 when the
+//! margin is doubled. The mesh sets the phase of the cross
 //! receptance: a Hermite element's wavenumber error grows as `(kh)⁴` and accumulates over the
 //! distance, so the cross receptance 19.9 m away at 1000 Hz needs 16 elements per bay
 //! (`3e-5`; 8 per bay give `5e-4`). docs/track.md gives the convergence figures.
@@ -52,7 +55,7 @@ use faer::Mat;
 use num_complex::Complex64;
 
 /// Default track modelled beyond each outer contact (m): see the module's "Mesh and ends".
-pub const MARGIN: f64 = 80.0;
+pub const MARGIN: f64 = 160.0;
 
 /// Default elements per bay for the Euler–Bernoulli rail (Hermite cubics, `h⁴` convergence
 /// of the phase; see the module's "Mesh and ends").
