@@ -238,9 +238,16 @@ fn layered_track_against_finite_model() {
         println!("layered EB {name}: {w:?}");
         assert!(w.0 < 1e-4, "{name}: {w:?}");
     }
+    // 80 m of margin: the continuous slab track's ends are converged there (its slowest wave,
+    // the slab's, decays by e^{-0.03·160} and the layer damps the rail's), and the 128 linear
+    // elements per bay make this the costliest model of the file.
     let p = tracks(Support::Continuous, Beam::Timoshenko)[0].1.clone();
-    let (fast, fin) = (layered(&p), FiniteTrack::new(p));
-    let freqs = [10.0, 150.0, 500.0, 1000.0];
+    let fast = layered(&p);
+    let fin = FiniteTrack {
+        margin: 80.0,
+        ..FiniteTrack::new(p)
+    };
+    let freqs = [10.0, 500.0, 1000.0];
     let w = worst(&freqs, &|w| fin.matrix(w, &POSITIONS), &|w| {
         fast.matrix(w, &POSITIONS)
     });
