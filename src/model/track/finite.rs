@@ -145,6 +145,9 @@ fn rail_w(beam: Beam, s: f64, l: f64) -> [f64; 4] {
     }
 }
 
+/// The deflection shapes of one field on an element, as a function of `s ∈ [0, 1]`.
+type Shape<'a> = &'a dyn Fn(f64) -> [f64; 4];
+
 /// Triplet lists of K, C, M.
 #[derive(Default)]
 struct Triplets {
@@ -197,12 +200,11 @@ impl Triplets {
     }
 
     /// A layer `∫ (k, c) (w_a − w_b)²` between two fields (or field `a` and the ground).
-    #[allow(clippy::too_many_arguments)]
     fn layer(
         &mut self,
         da: [usize; 4],
-        sa: &dyn Fn(f64) -> [f64; 4],
-        db: Option<([usize; 4], &dyn Fn(f64) -> [f64; 4])>,
+        sa: Shape<'_>,
+        db: Option<([usize; 4], Shape<'_>)>,
         l: f64,
         k: f64,
         c: f64,
@@ -344,7 +346,7 @@ impl FiniteTrack {
                 t.layer(df, &fw, None, l, km, cm);
             }
             if p.support == Support::Continuous {
-                let other = df.map(|df| (df, &fw as &dyn Fn(f64) -> [f64; 4]));
+                let other = df.map(|df| (df, &fw as Shape<'_>));
                 t.layer(dr, &rw, other, l, kf, cf);
             }
         }
