@@ -373,3 +373,72 @@ fn moving_load_difference_at_350_kmh_on_the_default_track() {
         eprintln!("{line}");
     }
 }
+
+/// The certified table of src/model/track/cache.rs against direct evaluation on the default
+/// slab track, continuous and discrete, at the CRH3 wheelsets, over 0–200 Hz (the harmonics of
+/// a speed curve up to 450 km/h on the 6.5 m slab, ten of them) at frequencies that are
+/// neither nodes nor check points: value and derivative within the table's tolerances (1e-7
+/// and 1e-5) of the largest point receptance (and its derivative) at that frequency. Prints the cost of the
+/// build against one direct evaluation.
+#[test]
+fn cache_matches_direct_evaluation_on_the_default_tracks() {
+    use railvib::model::track::cache::{CachedTrack, DERIVATIVE_TOLERANCE, TOLERANCE};
+    use railvib::model::track::Support;
+    use std::sync::Arc;
+    use std::time::Instant;
+    for support in [Support::Continuous, Support::Discrete] {
+        let p = TrackParams {
+            support,
+            ..TrackParams::default()
+        };
+        let direct: Arc<dyn TrackReceptance> = Arc::from(build(&p, 0.0));
+        let cached = CachedTrack::new(direct.clone());
+        let (mut worst, mut worst_d): (f64, f64) = (0.0, 0.0);
+        let mut direct_time = std::time::Duration::ZERO;
+        let samples = 61;
+        for s in 0..samples {
+            // An irrational stride: never a dyadic node or check point.
+            let f = 200.0 * ((s as f64 * std::f64::consts::SQRT_2).fract() * 0.999 + 0.0005);
+            let w = omega(f);
+            let t0 = Instant::now();
+            let (a, d) = (
+                direct.matrix(w, &WHEELSETS),
+                direct.derivative(w, &WHEELSETS),
+            );
+            direct_time += t0.elapsed();
+            let (ac, dc) = (
+                cached.matrix(w, &WHEELSETS),
+                cached.derivative(w, &WHEELSETS),
+            );
+            let diag =
+                |m: &faer::Mat<Complex64>| (0..4).fold(0.0f64, |x, i| x.max(m[(i, i)].norm()));
+            let diff = |x: &faer::Mat<Complex64>, y: &faer::Mat<Complex64>| {
+                let mut e: f64 = 0.0;
+                for i in 0..4 {
+                    for j in 0..4 {
+                        e = e.max((x[(i, j)] - y[(i, j)]).norm());
+                    }
+                }
+                e
+            };
+            worst = worst.max(diff(&a, &ac) / diag(&a));
+            worst_d = worst_d.max(diff(&d, &dc) / diag(&d));
+        }
+        let st = cached.stats();
+        let per_direct = direct_time.as_secs_f64() / samples as f64;
+        eprintln!(
+            "{support:?}: worst {worst:.2e} (derivative {worst_d:.2e}); {} intervals, {} \
+             evaluations ({} uncertified) in {:.3} s, {:.1} ms per direct matrix+derivative",
+            st.intervals,
+            st.evaluations,
+            st.uncertified,
+            st.build_time.as_secs_f64(),
+            1e3 * per_direct
+        );
+        assert!(
+            worst <= TOLERANCE && worst_d <= DERIVATIVE_TOLERANCE,
+            "{support:?}: {worst:.2e} {worst_d:.2e}"
+        );
+        assert_eq!(st.uncertified, 0, "{support:?}: {st:?}");
+    }
+}

@@ -150,7 +150,8 @@ impl TrackCoupling {
 /// the layered continuous track ([`super::wavenumber::LayeredTrack`], the pads smeared into
 /// `k_pad/d`, `c_pad/d` per metre, sleepers into `M_s/d` on `(k_b, c_b)/d`) or the rail on
 /// discrete seats ([`super::discrete::DiscreteTrack`], averaged over the bay, what a rolling
-/// vehicle meets), stationary.
+/// vehicle meets), stationary, behind the certified frequency table of
+/// [`super::cache::CachedTrack`] (direct evaluation at complex frequencies).
 ///
 /// # Errors
 /// `moving = true` ([`crate::model::vehicle::VehicleProblem::MovingNotCoupled`]). A foundation
@@ -165,7 +166,9 @@ pub fn receptance_of(
             VehicleProblem::MovingNotCoupled,
         ));
     }
-    Ok(Arc::from(super::build(params, 0.0)))
+    Ok(Arc::new(super::cache::CachedTrack::new(Arc::from(
+        super::build(params, 0.0),
+    ))))
 }
 
 /// A stage that cannot honour a flexible track yet, asked to run on a model coupled to one: it

@@ -437,6 +437,14 @@ impl TrackReceptance for DiscreteTrack {
     fn derivative(&self, omega: Complex64, positions: &[f64]) -> Mat<Complex64> {
         self.matrices(omega, positions).1
     }
+
+    fn matrix_and_derivative(
+        &self,
+        omega: Complex64,
+        positions: &[f64],
+    ) -> (Mat<Complex64>, Mat<Complex64>) {
+        self.matrices(omega, positions)
+    }
 }
 
 /// A complex band matrix and its LU factorisation with partial pivoting (the scheme of

@@ -23,6 +23,7 @@
 //! with `k_f = k_pad / d`, `c_f = c_pad / d` (per metre of rail, `d` the pad spacing) and `β`
 //! the principal fourth root, `|arg β| ≤ π/4`, the root whose waves decay away from the load.
 
+pub mod cache;
 pub mod coupling;
 pub mod discrete;
 pub mod params;
@@ -54,6 +55,20 @@ pub trait TrackReceptance: std::fmt::Debug + Send + Sync {
     /// `dA/dω` (m/N per rad/s) at `omega`, same layout as [`TrackReceptance::matrix`]: the
     /// continuation's tangent needs the derivative of the condensed receptance in Ω.
     fn derivative(&self, omega: Complex64, positions: &[f64]) -> Mat<Complex64>;
+
+    /// `(A(ω), dA/dω)` together, as [`TrackReceptance::matrix`] and
+    /// [`TrackReceptance::derivative`] give them; models that compute both from one
+    /// quadrature or one factorisation override it to do so once.
+    fn matrix_and_derivative(
+        &self,
+        omega: Complex64,
+        positions: &[f64],
+    ) -> (Mat<Complex64>, Mat<Complex64>) {
+        (
+            self.matrix(omega, positions),
+            self.derivative(omega, positions),
+        )
+    }
 }
 
 /// An Euler–Bernoulli rail on a continuous viscoelastic layer over a rigid base.

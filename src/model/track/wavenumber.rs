@@ -383,6 +383,14 @@ impl TrackReceptance for LayeredTrack {
     fn derivative(&self, omega: Complex64, positions: &[f64]) -> Mat<Complex64> {
         self.matrices(omega, positions).1
     }
+
+    fn matrix_and_derivative(
+        &self,
+        omega: Complex64,
+        positions: &[f64],
+    ) -> (Mat<Complex64>, Mat<Complex64>) {
+        self.matrices(omega, positions)
+    }
 }
 
 #[cfg(test)]
