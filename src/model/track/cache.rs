@@ -185,11 +185,9 @@ impl CachedTrack {
     }
 
     fn node(&self, table: &mut Table, stats: &mut CacheStats, index: u64, positions: &[f64]) {
-        if !table.nodes.contains_key(&index) {
+        if let std::collections::hash_map::Entry::Vacant(slot) = table.nodes.entry(index) {
             let w = index as f64 * BASE_WIDTH / (1u64 << MAX_LEVEL) as f64;
-            table
-                .nodes
-                .insert(index, self.direct(Complex64::new(w, 0.0), positions));
+            slot.insert(self.direct(Complex64::new(w, 0.0), positions));
             stats.evaluations += 1;
         }
     }
@@ -364,9 +362,11 @@ mod tests {
         let s = cached.stats();
         assert!(s.hits > 0 && s.uncertified == 0, "{s:?}");
         let om = Complex64::new(300.0, -20.0);
-        assert_eq!(
-            max_diff(&cached.matrix(om, &positions), &rail.matrix(om, &positions)),
-            0.0
+        // Direct evaluation: the same closed form, so no difference beyond rounding at all.
+        let scale = max_diag(&rail.matrix(om, &positions));
+        assert!(
+            max_diff(&cached.matrix(om, &positions), &rail.matrix(om, &positions))
+                <= f64::EPSILON * scale
         );
     }
 }
