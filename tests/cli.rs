@@ -882,3 +882,51 @@ fn verify_sweep_and_bad_arguments() {
         assert!(!bad.exists());
     }
 }
+
+/// `railvib frc examples/nlvib-07.toml` starts and traces the curve from the command line:
+/// the start of a model with Jenkins elements is the response with every slider stuck
+/// (`CondensedHb::linear_solution`), from which Newton reaches the stuck orbit. Its first
+/// point (Ω = 0.5) is NLvib's (tests/data/nlvib-07/frc.csv, row 1: NLvib under GNU Octave, the
+/// recipe in tests/data/nlvib-recipe) to 1e-6 relative, as in tests/nlvib_friction.rs.
+#[test]
+fn nlvib_07_example_runs_from_the_command_line() {
+    let dir = tmpdir("nlvib07");
+    let example = format!("{ROOT}/examples/nlvib-07.toml");
+    let (code, _, err) = run(&[
+        "frc",
+        &example,
+        "--out",
+        dir.to_str().unwrap(),
+        "--set",
+        "continuation.omega_end=0.6",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let ours = std::fs::read_to_string(dir.join("frc.csv")).unwrap();
+    let reference = std::fs::read_to_string(format!("{ROOT}/tests/data/nlvib-07/frc.csv")).unwrap();
+    let columns = |text: &str| -> Vec<(String, f64)> {
+        let mut lines = text.lines();
+        let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+        let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+        header
+            .into_iter()
+            .zip(row)
+            .filter_map(|(h, v)| v.parse::<f64>().ok().map(|v| (h, v)))
+            .collect()
+    };
+    let (ours, reference) = (columns(&ours), columns(&reference));
+    let value = |cols: &[(String, f64)], name: &str| {
+        cols.iter()
+            .find(|(h, _)| h == name)
+            .unwrap_or_else(|| panic!("no column {name}"))
+            .1
+    };
+    assert!((value(&ours, "omega") - value(&reference, "Om")).abs() < 1e-12);
+    for dof in 1..=3 {
+        for what in ["a1", "max"] {
+            let name = format!("dof{dof}_{what}");
+            let (a, b) = (value(&ours, &name), value(&reference, &name));
+            assert!((a - b).abs() <= 1e-6 * b.abs(), "{name}: {a} vs NLvib {b}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -311,6 +311,62 @@ impl CondensedHb {
     }
 }
 
+impl CondensedHb {
+    /// Replace the grounded linear response `x = R p` by the response with every elastic dry
+    /// friction element stuck, when the model has one: a Jenkins element carries its spring
+    /// `k_t` until it slips, so at small amplitude its linear response solves
+    /// `(I + R K_t) X = R p` per harmonic (`K_t` diagonal, `k_t` on the Jenkins elements, zero
+    /// elsewhere): the complex form of the condensed residual `X + R F = R p` with
+    /// `F = K_t X`. Without it the start sees a free slider and Newton does not reach the
+    /// stuck orbit. Other models keep `R p` unchanged, and so does a singular `I + R K_t` (the
+    /// start is only a first guess).
+    fn stick_hysteretic(&self, x: &mut [f64]) {
+        use crate::model::nonlinear::NonlinearKind;
+        let stuck: Vec<f64> = self
+            .elements
+            .iter()
+            .map(|e| match e.kind {
+                NonlinearKind::ElasticFriction { stiffness, .. } => stiffness,
+                _ => 0.0,
+            })
+            .collect();
+        if stuck.iter().all(|&k| k == 0.0) {
+            return;
+        }
+        let ne = self.elements.len();
+        let nc = coefficient_count(self.h);
+        for k in 0..=self.h {
+            let g = &self.blocks.bb[k];
+            // [Re −Im; Im Re] of I + G K_t, and [Re; Im] of P = R p.
+            let mut a = Mat::<f64>::zeros(2 * ne, 2 * ne);
+            let mut b = Mat::<f64>::zeros(2 * ne, 1);
+            for l in 0..ne {
+                for m in 0..ne {
+                    let e = g[l * ne + m] * stuck[m] + if l == m { 1.0 } else { 0.0 };
+                    a[(l, m)] = e.re;
+                    a[(l, ne + m)] = -e.im;
+                    a[(ne + l, m)] = e.im;
+                    a[(ne + l, ne + m)] = e.re;
+                }
+                let p = self.blocks.bp[k][l];
+                b[(l, 0)] = p.re;
+                b[(ne + l, 0)] = p.im;
+            }
+            if crate::linalg::lu_solve_in_place(&a, &mut b).is_err() {
+                return;
+            }
+            for l in 0..ne {
+                if k == 0 {
+                    x[l * nc] = b[(l, 0)];
+                } else {
+                    x[l * nc + 2 * k - 1] = b[(l, 0)];
+                    x[l * nc + 2 * k] = -b[(ne + l, 0)];
+                }
+            }
+        }
+    }
+}
+
 impl HbProblem for CondensedHb {
     fn unknowns(&self) -> usize {
         self.elements.len() * coefficient_count(self.h)
@@ -411,6 +467,7 @@ impl HbProblem for CondensedHb {
                 x[l * nc + 2 * k] = -p.im;
             }
         }
+        self.stick_hysteretic(&mut x);
         Ok(x)
     }
 
