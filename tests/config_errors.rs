@@ -321,14 +321,25 @@ fn unknown_names_list_what_is_allowed() {
         ConfigProblem::UnknownName {
             what: "kind",
             given: "cubik".into(),
-            allowed: ["cubic", "polynomial", "viscous", "cubic_damper", "stop"]
-                .map(String::from)
-                .to_vec()
+            allowed: [
+                "cubic",
+                "polynomial",
+                "viscous",
+                "cubic_damper",
+                "stop",
+                "tanh_dry_friction",
+                "unilateral_spring",
+                "hydraulic_damper",
+                "elastic_dry_friction"
+            ]
+            .map(String::from)
+            .to_vec()
         }
     );
     assert!(
         e.to_string().ends_with(
-            "unknown kind `cubik`; allowed: cubic, polynomial, viscous, cubic_damper, stop"
+            "unknown kind `cubik`; allowed: cubic, polynomial, viscous, cubic_damper, stop, \
+             tanh_dry_friction, unilateral_spring, hydraulic_damper, elastic_dry_friction"
         ),
         "{e}"
     );

@@ -10,8 +10,8 @@ use std::path::{Path, PathBuf};
 /// single files (the dense kernels and the bounds on work, used by every stage), the others
 /// folders. `test_models` (models shared by the tests) is no stage and is not listed.
 const STAGES: &[&str] = &[
-    "linalg",
     "limits",
+    "linalg",
     "structure",
     "modes",
     "model",

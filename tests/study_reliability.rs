@@ -437,17 +437,36 @@ fn fe_names_its_paths_and_bounds_its_modes() {
 // ---- non-finite results -------------------------------------------------------------------------
 
 /// A Duffing oscillator with a stiffness of 1e100 exited 0 with `multiplier_error = inf` on
-/// every row, each marked stable. Its harmonic balance is exact (the response P/K, checked to
-/// 1e-12 in tests/reliability.rs), but its Floquet steps are capped: every row is now `not
-/// computed`, counted in `frc.json` with the reason, and none is stable.
+/// every row, each marked stable. Such a model is now refused at load: its frequency range
+/// lies more than 1e6 below its diagonal frequency √(K/M) = 1e50 rad/s, and the error names
+/// `continuation.omega_start`. A stiffness of 1e11 (√(K/M) = 3.2e5 rad/s, the range
+/// 0.5–1.6 rad/s inside the allowed factor) still needs more Floquet steps per period than
+/// `stability.max_steps`: its harmonic balance is exact (the response P/K), but every row is
+/// `not computed`, counted in `frc.json` with the reason, and none is stable.
 #[test]
 fn infinite_error_estimates_are_not_computed_never_stable() {
     let d = tmpdir("stiff");
-    let cfg = d.join("stiff.toml");
     let text = std::fs::read_to_string(duffing()).unwrap();
+    let absurd = d.join("absurd.toml");
+    std::fs::write(
+        &absurd,
+        text.replace("stiffness = [[1.0]]", "stiffness = [[1e100]]"),
+    )
+    .unwrap();
+    let (code, err) = run(&[
+        "frc",
+        absurd.to_str().unwrap(),
+        "--out",
+        d.join("absurd").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("continuation.omega_start"), "{err}");
+    assert!(!d.join("absurd").exists());
+    let cfg = d.join("stiff.toml");
     std::fs::write(
         &cfg,
-        text.replace("stiffness = [[1.0]]", "stiffness = [[1e100]]"),
+        text.replace("stiffness = [[1.0]]", "stiffness = [[1e11]]"),
     )
     .unwrap();
     let o = d.join("out");
