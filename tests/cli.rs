@@ -930,3 +930,59 @@ fn nlvib_07_example_runs_from_the_command_line() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--multipliers hill` says in the JSON what was asked and how it went, also when the Hill
+/// search found no root at any point (the default vehicle: every point then falls back to the
+/// exact monodromy, and the note says so), and not only when some point got Hill roots
+/// (NLvib example 02, whose Hill exponents agree with the monodromy to 1e-7: see
+/// src/analysis/stability/hill/tests.rs).
+#[test]
+fn hill_multipliers_report_what_was_asked() {
+    let read = |dir: &Path, file: &str| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(dir.join(file)).unwrap()).unwrap()
+    };
+    let vehicle = tmpdir("hill-vehicle");
+    let (code, _, err) = run(&[
+        "speed",
+        "--single",
+        "--multipliers",
+        "hill",
+        "--from",
+        "300",
+        "--to",
+        "310",
+        "--quiet",
+        "--out",
+        vehicle.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let m = &read(&vehicle, "speed.json")["stability"]["multipliers"];
+    assert_eq!(m["asked"], "hill", "{m}");
+    if m["hill_points"] == 0 {
+        assert!(m["note"].as_str().unwrap().contains("no point"), "{m}");
+        assert!(
+            m["monodromy_points_without_hill"].as_u64().unwrap() > 0,
+            "{m}"
+        );
+    } else {
+        assert_eq!(m["note"], "", "{m}");
+    }
+    let nlvib = tmpdir("hill-nlvib02");
+    let example = format!("{ROOT}/examples/nlvib-02.toml");
+    let (code, _, err) = run(&[
+        "frc",
+        &example,
+        "--multipliers",
+        "hill",
+        "--quiet",
+        "--out",
+        nlvib.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let m = &read(&nlvib, "frc.json")["stability"]["multipliers"];
+    assert_eq!(m["asked"], "hill", "{m}");
+    assert!(m["hill_points"].as_u64().unwrap() > 0, "{m}");
+    assert_eq!(m["note"], "", "{m}");
+    let _ = std::fs::remove_dir_all(&vehicle);
+    let _ = std::fs::remove_dir_all(&nlvib);
+}

@@ -372,13 +372,20 @@ pub fn frc_json(
     let mut stability = stability;
     let hill_points = floquets.iter().filter(|f| f.steps == 0).count();
     let audits: Vec<f64> = floquets.iter().filter_map(|f| f.audit).collect();
+    let hill_asked = result.multipliers == Some(crate::analysis::stability::Multipliers::Hill);
     if let (Some(obj), true) = (
         stability.as_object_mut(),
-        hill_points > 0 || !audits.is_empty(),
+        hill_asked || hill_points > 0 || !audits.is_empty(),
     ) {
         obj.insert(
             "multipliers".into(),
             json!({
+                "asked": if hill_asked { "hill" } else { "exact" },
+                "note": if hill_asked && hill_points == 0 {
+                    "the Hill search found its roots at no point: every point was labelled by the exact monodromy"
+                } else {
+                    ""
+                },
                 "method": "Hill exponents of the condensed harmonic balance (roots of det(I + R(λ)K(λ)) tracked from point to point, H + 2 harmonics for the reported multipliers and their error), audited by the exact monodromy at the first point of every run of audit_every points and at every event (a label change, |μ| within audit_band of 1, undecided counts, roots not found); an audited point reports the exact multipliers",
                 "hill_points": hill_points,
                 "audited_points": audits.len(),

@@ -186,6 +186,8 @@ pub struct FrcResult {
     pub info: ProblemInfo,
     /// Seconds spent building the problem and tracing, post-processing included.
     pub wall_time: f64,
+    /// How the Floquet multipliers were asked for, `None` when stability was skipped.
+    pub multipliers: Option<crate::analysis::stability::Multipliers>,
 }
 
 impl FrcResult {
@@ -400,6 +402,7 @@ fn run_from(
         output_names: job.model.outputs.iter().map(|o| o.name.clone()).collect(),
         info,
         wall_time: t0.elapsed().as_secs_f64(),
+        multipliers: options.stability.as_ref().map(|s| s.multipliers),
     })
 }
 
