@@ -1,6 +1,6 @@
 //! The continuation driver and `continue`: folds against `frc`, the analytic lenses against an
 //! independent residual of the model rebuilt at each value, and one regression test per fixed
-//! reliability item (issue 16 items 7, 8, 12, 14).
+//! reliability items 7, 8, 12 and 14.
 
 use railvib::config::{load_system_job, FrcJob};
 use railvib::continuation::{trace, ContinuationSettings, Outcome, PointKind, Silent, StopReason};
@@ -80,7 +80,7 @@ fn assert_points_solve_rebuilt_model(key: &'static str, r: &parameter::ContinueR
 /// Continuing the Duffing oscillator (examples/duffing.toml) in γ at Ω = 1.2 meets two folds
 /// (where the jump-up and jump-down frequencies of the frequency response pass 1.2). At each
 /// fold's γ, `frc` must have a fold at Ω = 1.2: the two continuations share the residual but
-/// neither the parameter nor the fold locator's arclength. Issue 13's check: 1e-6 relative.
+/// neither the parameter nor the fold locator's arclength. The fold-curve check: 1e-6 relative.
 #[test]
 fn folds_in_gamma_lie_on_folds_of_frc() {
     let r = run_continue("nonlinear.0.coefficient", 0.01, 5.0, 1.2, false);
@@ -148,7 +148,7 @@ fn rebuild_lens_finds_the_same_folds() {
     }
 }
 
-/// Issue 16 item 7: the Duffing example traced from 10000 down to 1.6 rad/s. Every branch stays
+/// Reliability item 7: the Duffing example traced from 10000 down to 1.6 rad/s. Every branch stays
 /// inside the range, none runs to `max_points`, and no branch point is reported at the range's
 /// end (there, the end point used to carry the tangent of the overshooting point beyond it).
 #[test]
@@ -176,7 +176,7 @@ fn branches_stay_inside_the_range() {
     assert_eq!(r.branches.len(), 1, "only the one branch exists");
 }
 
-/// Issue 16 item 8: every end point is a converged solution at the boundary: its residual is
+/// Reliability item 8: every end point is a converged solution at the boundary: its residual is
 /// at the corrector's tolerance (1e-10 of the scale, 1e-8 allowing for the end solve's own
 /// scaling), never the overshooting point's residual at the boundary.
 #[expect(
@@ -202,7 +202,7 @@ fn end_points_are_converged() {
     }
 }
 
-/// Issue 16 item 8, its reproducer: a stop element (k = 100, gap 0.1 on the Duffing
+/// Reliability item 8, its reproducer: a stop element (k = 100, gap 0.1 on the Duffing
 /// structure) traced from 5e5 down to 1.6 rad/s, where the last step overshoots the whole
 /// resonance region and the exact solve at 1.6 fails. The overshooting point's unknowns used
 /// to be written at Ω = 1.6 with a residual of 0.115 (the response's own size); now the run
@@ -238,7 +238,7 @@ fn an_unconverged_end_point_is_never_written() {
     );
 }
 
-/// Issue 16 item 12: reaching `max_points` is its own stop reason and exits with 2.
+/// Reliability item 12: reaching `max_points` is its own stop reason and exits with 2.
 #[test]
 fn max_points_exits_with_2() {
     let out = std::env::temp_dir().join(format!("railvib-maxpoints-{}", std::process::id()));
@@ -265,7 +265,7 @@ fn max_points_exits_with_2() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
-/// Issue 16 item 14: strongly nonlinear first points that the corrector's 12 iterations do
+/// Reliability item 14: strongly nonlinear first points that the corrector's 12 iterations do
 /// not reach from the linear response (γ = 1e6; P = 1e3, both on examples/duffing.toml, where
 /// Newton stopped at residuals 6e-7 and 2e-4) start, and converge.
 #[test]

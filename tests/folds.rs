@@ -139,7 +139,7 @@ fn the_cusp(r: &FoldsResult) -> (f64, f64) {
     (cusps[0].value, cusps[0].omega)
 }
 
-/// Issue 13's check: the closed-form single-harmonic cusp met at H = 1 to 1e-6, with the
+/// The fold-curve check: the closed-form single-harmonic cusp met at H = 1 to 1e-6, with the
 /// force amplitude (loads family), γ (elements family) and the force amplitude again with the
 /// model rebuilt at every value (the generic path of any numeric key) as the parameter, on
 /// examples/duffing.toml (m = 1, c = 0.05, k = 1, γ = 0.1, P = 0.18).
@@ -265,7 +265,7 @@ fn frc_folds(
     frc_folds_on(build, p, false)
 }
 
-/// Issue 13's check: every fold of `frc` at a few parameter values lies on a fold curve, to
+/// The fold-curve check: every fold of `frc` at a few parameter values lies on a fold curve, to
 /// 1e-6 relative in Ω. The fold curve's point at `p` is the extended system solved at fixed
 /// `p`; `frc`'s fold is located independently, along the frequency response.
 fn assert_frc_folds_on_curves(
@@ -408,7 +408,7 @@ fn refinement(label: &str, run: impl Fn(f64) -> FoldsResult) -> (f64, f64) {
     (dv, dw)
 }
 
-/// Issue 13's check: the cusp's parameter value and frequency converge as the steps are
+/// The fold-curve check: the cusp's parameter value and frequency converge as the steps are
 /// halved, on the Duffing oscillator at H = 7 in the force amplitude (no closed form there)
 /// and on the default vehicle in β. The cusp is not a polyline vertex: it is the root of the
 /// tangent's `p` part located by the driver on the curve itself (the corrector converges to

@@ -1,4 +1,4 @@
-//! Every traced point is accurate relative to its own solution and load (issue 16 item 9).
+//! Every traced point is accurate relative to its own solution and load (reliability item 9).
 //!
 //! The corrector stops when `‖R(x; Ω)‖∞ ≤ τ(ρ‖x‖∞ + ‖R(0; Ω)‖∞) + 64ε(‖J‖∞‖x‖∞ + ‖∂R/∂Ω‖∞Ω)`
 //! (the point's solution term plus its load, and the residual's rounding; ρ = 1 for the

@@ -1,5 +1,5 @@
 //! Regression tests of railvib's reliability: each test is the minimal reproducer of one
-//! failure of issue 16 (bad or extreme input ending in a panic, a hang, a NaN or a misleading
+//! failure class of the reliability checks (bad or extreme input ending in a panic, a hang, a NaN or a misleading
 //! message), and checks that it now ends in a typed error naming the file and the key, or in a
 //! correct, finite result.
 
@@ -276,7 +276,7 @@ fn indefinite_stiffness_is_rejected_not_taken_as_rigid() {
     assert!(matches!(e, ModalError::NegativeStiffness { .. }), "{e}");
 }
 
-/// `mass = [[1e-300]]` with `stiffness = [[1e300]]` (issue 16 item 2's reproducer): ω² = 1e600
+/// `mass = [[1e-300]]` with `stiffness = [[1e300]]` (reliability item 2's reproducer): ω² = 1e600
 /// overflows f64, and the infinite ω² passed the rigid test as inf ≤ inf, so the load was
 /// refused as "not orthogonal to a rigid-body mode". Now the modal analysis refuses it, and
 /// the loader's set-up error names the key.

@@ -1,6 +1,6 @@
 //! The sparse path (Matrix Market input, shift-invert Lanczos, residual flexibility by sparse
 //! static solves) against the dense path, its oracle, on the beam-frame car body of
-//! `railvib fe` (issue 12's targets: eigenvalues 1e-10 relative, receptances 1e-10, curves
+//! `railvib fe` (the FE-scale targets: eigenvalues 1e-10 relative, receptances 1e-10, curves
 //! 1e-9, on models up to 2000 DOFs); and the errors of bad `.mtx` input.
 
 use railvib::analysis::stability::{FloquetFailure, FloquetProblem, StabilitySettings};
@@ -452,7 +452,7 @@ fn max_all(b: &CondensedBlocks) -> f64 {
 /// path (a dense complex LU of the same matrix, `receptance.rs`), two independent
 /// factorisations of one matrix. Every block (element × element, element × load, their
 /// Ω-derivatives, output × element, output × load) at every harmonic, at Ω below, between and
-/// above the modes near the bounce, within 1e-10 of the largest entry (issue 12's receptance
+/// above the modes near the bounce, within 1e-10 of the largest entry (the FE-scale receptance
 /// target). The body on its supports has three rigid-body modes (x, y, yaw), deflated in
 /// harmonic 0's static solve; the free body cannot carry the supports' cubic springs (a
 /// harmonic-0 element force on a free body has no steady state).
@@ -519,7 +519,7 @@ fn direct_receptance_matches_dense() {
 /// The whole curve with non-proportional damping (so the direct receptance at every point),
 /// `modal.eigensolver = "sparse"` (sparse LU) against `"dense"` (dense LU), on a 288-DOF body
 /// (3 rings: the dense LU per point keeps the test short): the same points, every harmonic
-/// coefficient within 1e-9 of the largest (issue 12's curve target). The steps are fixed
+/// coefficient within 1e-9 of the largest (the FE-scale curve target). The steps are fixed
 /// (`min_step = max_step = step`, no angle or resonance limit that could bind): with the
 /// adaptive control the two paths, which agree to about 1e-11 at each point, take different
 /// steps where a Newton iteration count sits on the edge of its tolerance (3 against 2

@@ -258,7 +258,7 @@ fn two_dof_multipliers_agree_with_the_physical_variational_equations() {
 }
 
 /// A model without nonlinear elements is a valid linear structure: `frc` answers its FRF
-/// with stability, and the multipliers are the closed-form exp(λ_j T) (issue 16, item 1).
+/// with stability, and the multipliers are the closed-form exp(λ_j T) (reliability item 1).
 #[test]
 fn a_model_without_elements_gets_its_linear_multipliers() {
     let mut job = example("examples/nlvib-02.toml");
@@ -273,14 +273,14 @@ fn a_model_without_elements_gets_its_linear_multipliers() {
     }
 }
 
-/// Steps per period are bounded (issue 16, item 2): a vanishing Ω on the Duffing oscillator and
+/// Steps per period are bounded (reliability item 2): a vanishing Ω on the Duffing oscillator and
 /// a stiffness of 1e100 give, with the splitting integrator, a capped point labelled not
 /// confident, quickly, never a panic. The exponential integrator resolves only the modes that
 /// last over the period, so at Ω = 1e-6 (a period of 6.3e6 s, over which the damped mode decays
 /// to e^{−ξωT} = 0 in double precision) it needs no more than the harmonics' steps and returns
 /// the exact multipliers of the linear orbit, 0; at Ω = 1e-300 and 0 it stays within the cap
 /// and its multipliers are finite at Ω = 1e-300; at Ω = 0, where the period is infinite, both
-/// integrators report the point as not computed (issue 13), never as stable.
+/// integrators report the point as not computed (the stability checks), never as stable.
 #[test]
 fn steps_per_period_are_capped_and_labelled() {
     let job = example("examples/duffing.toml");
@@ -356,7 +356,7 @@ fn steps_per_period_are_capped_and_labelled() {
 }
 
 /// A point whose multipliers cannot be computed is written as `not computed`, never as stable
-/// (issue 13): on the Duffing example's curve, the orbit of one point is replaced by one with a
+/// (the stability checks): on the Duffing example's curve, the orbit of one point is replaced by one with a
 /// NaN coefficient. Its `frc.csv` row says `not computed` and
 /// is not confident, `frc.json` counts it with its reason, and the bifurcations are still
 /// found between the computed rows on either side.

@@ -293,7 +293,7 @@ fn resonance_bends_right_with_beta() {
         "fold reach {reach:?}"
     );
     // The CRH3-like default bends too, weakly: its peak moves right with β (the independent
-    // computation of issue 3: 0.9911 at β = 0, 0.9921 at β = 5).
+    // independent computation of the paper's model: 0.9911 at β = 0, 0.9921 at β = 5).
     let mut at = Vec::new();
     for beta in [0.0, 5.0] {
         let mut p = VehicleParams::default();
