@@ -1,6 +1,6 @@
 //! The continuation driver and `continue`: folds against `frc`, the analytic lenses against an
 //! independent residual of the model rebuilt at each value, and one regression test per fixed
-//! reliability items 7, 8, 12 and 14.
+//! reliability item (items 7, 8, 12 and 14).
 
 use railvib::config::{load_system_job, FrcJob};
 use railvib::continuation::{trace, ContinuationSettings, Outcome, PointKind, Silent, StopReason};

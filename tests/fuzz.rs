@@ -580,7 +580,7 @@ fn case(seed: u64, ci: bool, stability: bool) -> Result<End, String> {
 }
 
 /// Every seed configuration is valid input: the CI seeds load (and, below the CI size, run to
-/// the end) unmutated; the campaign-only stop seed ends in a typed early stop, which the reliability checks require
+/// the end) unmutated; the campaign-only stop seed ends in a typed early stop, in reliability
 /// item 8's territory (a corrector that fails near the stop's contact).
 #[test]
 fn fuzz_seeds_are_valid() {
