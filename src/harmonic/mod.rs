@@ -11,6 +11,7 @@
 //!   |x(t)|, time signal).
 
 pub mod aft;
+pub mod full_order;
 pub mod hb;
 pub mod hysteretic;
 pub mod maxwell;
